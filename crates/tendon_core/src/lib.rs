@@ -1,0 +1,20 @@
+//! Tendon's animation algorithms as plain data and functions, with no ECS:
+//!
+//! - [`spline`]: keyframed channels (Catmull-Rom by default, and step, linear,
+//!   centripetal Catmull-Rom, Hermite, Bezier, natural cubic, B-spline; slerp for rotations).
+//! - [`skeleton`]: the Scotty3D bone model and a general joint model, forward kinematics,
+//!   and inverse kinematics (gradient descent and Levenberg-Marquardt, with joint limits).
+//! - [`skin`]: automatic bone weights and linear blend / dual-quaternion skinning.
+//! - [`particles`] and [`collide`]: emitters of spherical particles bouncing off meshes
+//!   through ray casts against obvhs BVHs.
+//!
+//! Where Tendon offers Scotty3D-compatible behaviour it gives Scotty3D's numbers.
+#![warn(missing_docs)]
+
+pub mod collide;
+pub mod particles;
+pub mod skeleton;
+pub mod skin;
+pub mod spline;
+
+pub use glam;

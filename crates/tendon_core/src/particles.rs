@@ -1,0 +1,335 @@
+//! Spherical particles under gravity that bounce elastically off the scene
+//! (Scotty3D's rules), and emitters that spawn them deterministically from a seed.
+
+use crate::collide::RayCast;
+use glam::{Affine3A, Vec3, Vec3A};
+use rayon::prelude::*;
+
+/// Problems with emitter parameters.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParticleError {
+    /// A parameter is NaN or infinite.
+    #[error("emitter parameter `{0}` is not finite")]
+    NonFinite(&'static str),
+    /// A parameter that must not be negative is.
+    #[error("emitter parameter `{name}` is {value}; it must be >= 0")]
+    Negative {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f32,
+    },
+}
+
+/// One particle: world-space position and velocity, and the time it has left.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Particle {
+    /// Centre of the sphere.
+    pub position: Vec3,
+    /// Velocity.
+    pub velocity: Vec3,
+    /// Seconds left to live.
+    pub age: f32,
+}
+
+/// Bounces allowed within one step; past it the particle rests for the rest of the
+/// step, so a sphere wedged in a crevice can never tunnel.
+const MAX_BOUNCES: u32 = 32;
+
+impl Particle {
+    /// Advances by `dt` (Scotty3D's step): move along the velocity, colliding on the
+    /// way (a sphere of `radius` touches a surface when its ray has gone
+    /// `d - radius/|cos θ|`; it is moved there, its velocity reflected about the normal
+    /// at the same speed, and the rest of the step continues; a negative contact
+    /// distance means already touching: reflect without moving). Then
+    /// `velocity += gravity·dt` and `age -= dt`. Returns true while `age > 0`.
+    ///
+    /// `dt <= 0` or NaN changes nothing. A particle with non-finite state is killed.
+    pub fn update(&mut self, scene: &impl RayCast, gravity: Vec3, radius: f32, dt: f32) -> bool {
+        if !(dt > 0.0) {
+            return self.age > 0.0;
+        }
+        if !(self.position.is_finite() && self.velocity.is_finite()) {
+            self.age = 0.0;
+            return false;
+        }
+        let mut pos = Vec3A::from(self.position);
+        let mut vel = Vec3A::from(self.velocity);
+        let mut remaining = dt;
+        let mut bounces = 0;
+        while remaining > 0.0 {
+            let speed = vel.length();
+            if !(speed > 0.0) {
+                break;
+            }
+            let dir = vel / speed;
+            let travel = speed * remaining;
+            if let Some(hit) = scene.closest_hit(pos, dir, f32::INFINITY) {
+                let cos = dir.dot(hit.normal).abs();
+                if cos > 0.0 {
+                    let contact = hit.distance - radius / cos;
+                    if contact <= travel {
+                        if bounces == MAX_BOUNCES {
+                            break;
+                        }
+                        bounces += 1;
+                        if contact > 0.0 {
+                            pos += dir * contact;
+                            remaining -= contact / speed;
+                        }
+                        vel -= hit.normal * (2.0 * vel.dot(hit.normal));
+                        continue;
+                    }
+                }
+            }
+            pos += vel * remaining;
+            break;
+        }
+        self.position = pos.into();
+        self.velocity = Vec3::from(vel) + gravity * dt;
+        self.age -= dt;
+        self.age > 0.0
+    }
+}
+
+/// Emitter parameters (Scotty3D's `Particles` fields).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmitterParams {
+    /// Acceleration on every particle.
+    pub gravity: Vec3,
+    /// Sphere radius used for collisions.
+    pub radius: f32,
+    /// Initial speed along the emitter's local +y (within the spread cone).
+    pub initial_velocity: f32,
+    /// Full cone angle of spawn directions, degrees.
+    pub spread_angle: f32,
+    /// Seconds a particle lives.
+    pub lifetime: f32,
+    /// Particles per second.
+    pub rate: f32,
+    /// Fixed simulation step, seconds (0 disables simulation).
+    pub step_size: f32,
+    /// Seed of the spawn-direction generator.
+    pub seed: u32,
+}
+
+impl Default for EmitterParams {
+    fn default() -> Self {
+        Self {
+            gravity: Vec3::new(0.0, -9.8, 0.0),
+            radius: 0.1,
+            initial_velocity: 5.0,
+            spread_angle: 0.0,
+            lifetime: 5.0,
+            rate: 5.0,
+            step_size: 0.01,
+            seed: 0,
+        }
+    }
+}
+
+impl EmitterParams {
+    /// Checks every parameter is finite and the non-negative ones are.
+    pub fn validate(&self) -> Result<(), ParticleError> {
+        if !self.gravity.is_finite() {
+            return Err(ParticleError::NonFinite("gravity"));
+        }
+        let scalars = [
+            ("radius", self.radius),
+            ("initial_velocity", self.initial_velocity),
+            ("spread_angle", self.spread_angle),
+            ("lifetime", self.lifetime),
+            ("rate", self.rate),
+            ("step_size", self.step_size),
+        ];
+        for (name, v) in scalars {
+            if !v.is_finite() {
+                return Err(ParticleError::NonFinite(name));
+            }
+        }
+        for (name, value) in [
+            ("radius", self.radius),
+            ("rate", self.rate),
+            ("step_size", self.step_size),
+        ] {
+            if value < 0.0 {
+                return Err(ParticleError::Negative { name, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The 32-bit Mersenne Twister (MT19937), bit-compatible with C++'s `std::mt19937`,
+/// so seeded emitters spawn the same directions as Scotty3D.
+#[derive(Clone)]
+pub struct Mt19937 {
+    state: [u32; 624],
+    index: usize,
+}
+
+impl std::fmt::Debug for Mt19937 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mt19937")
+            .field("index", &self.index)
+            .finish()
+    }
+}
+
+impl Mt19937 {
+    /// Seeds the generator as `std::mt19937::seed` does.
+    pub fn new(seed: u32) -> Self {
+        let mut state = [0u32; 624];
+        state[0] = seed;
+        for i in 1..624 {
+            let prev = state[i - 1];
+            state[i] = 1_812_433_253u32
+                .wrapping_mul(prev ^ (prev >> 30))
+                .wrapping_add(i as u32);
+        }
+        Self { state, index: 624 }
+    }
+
+    fn twist(&mut self) {
+        for i in 0..624 {
+            let y = (self.state[i] & 0x8000_0000) | (self.state[(i + 1) % 624] & 0x7fff_ffff);
+            let mut next = self.state[(i + 397) % 624] ^ (y >> 1);
+            if y & 1 != 0 {
+                next ^= 0x9908_b0df;
+            }
+            self.state[i] = next;
+        }
+        self.index = 0;
+    }
+
+    /// The next 32-bit output.
+    pub fn next_u32(&mut self) -> u32 {
+        if self.index >= 624 {
+            self.twist();
+        }
+        let mut y = self.state[self.index];
+        self.index += 1;
+        y ^= y >> 11;
+        y ^= (y << 7) & 0x9d2c_5680;
+        y ^= (y << 15) & 0xefc6_0000;
+        y ^= y >> 18;
+        y
+    }
+
+    /// Scotty3D's `RNG::unit`: the next output as a float times 2⁻³² (in [0, 1]).
+    pub fn unit(&mut self) -> f32 {
+        self.next_u32() as f32 * (1.0 / 4_294_967_296.0)
+    }
+}
+
+/// An emitter and its live particles.
+#[derive(Debug, Clone)]
+pub struct ParticleSystem {
+    /// Parameters (validated at construction; edit through [`ParticleSystem::set_params`]).
+    params: EmitterParams,
+    /// Live particles, in spawn order.
+    pub particles: Vec<Particle>,
+    step_accum: f32,
+    current_step: u64,
+    rng: Mt19937,
+    alive: Vec<bool>,
+}
+
+/// Particles per parallel task.
+const PARTICLE_CHUNK: usize = 1024;
+
+impl ParticleSystem {
+    /// A system with no particles yet.
+    pub fn new(params: EmitterParams) -> Result<Self, ParticleError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            particles: Vec::new(),
+            step_accum: 0.0,
+            current_step: 0,
+            rng: Mt19937::new(params.seed),
+            alive: Vec::new(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &EmitterParams {
+        &self.params
+    }
+
+    /// Replaces the parameters (an animated channel, an editor). A new seed takes
+    /// effect at the next [`reset`](Self::reset).
+    pub fn set_params(&mut self, params: EmitterParams) -> Result<(), ParticleError> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
+    /// Steps taken since the last reset.
+    pub fn current_step(&self) -> u64 {
+        self.current_step
+    }
+
+    /// Removes every particle and restarts the clock and generator.
+    pub fn reset(&mut self) {
+        self.particles.clear();
+        self.step_accum = 0.0;
+        self.current_step = 0;
+        self.rng = Mt19937::new(self.params.seed);
+    }
+
+    /// Accumulates `dt` and runs whole steps while the accumulator exceeds
+    /// `step_size`. Returns the number of steps. `dt` NaN or `<= 0`, or a zero step
+    /// size, runs nothing.
+    pub fn advance(&mut self, scene: &impl RayCast, to_world: &Affine3A, dt: f32) -> u32 {
+        if !(dt > 0.0) || !(self.params.step_size >= 1e-6) {
+            return 0;
+        }
+        self.step_accum += dt;
+        let mut steps = 0;
+        while self.step_accum > self.params.step_size {
+            self.step(scene, to_world);
+            self.step_accum -= self.params.step_size;
+            steps += 1;
+        }
+        steps
+    }
+
+    /// One step: update every particle (in parallel; each is independent, so the result
+    /// is the same on any number of threads), drop the dead in order, then spawn
+    /// particle `i` for `ceil(n·step·rate) <= i < ceil((n+1)·step·rate)`.
+    pub fn step(&mut self, scene: &impl RayCast, to_world: &Affine3A) {
+        let p = self.params;
+        self.alive.resize(self.particles.len(), false);
+        self.particles
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .zip(self.alive.par_chunks_mut(PARTICLE_CHUNK))
+            .for_each(|(ps, alive)| {
+                for (q, a) in ps.iter_mut().zip(alive.iter_mut()) {
+                    *a = q.update(scene, p.gravity, p.radius, p.step_size);
+                }
+            });
+        let mut keep = self.alive.iter();
+        self.particles.retain(|_| *keep.next().unwrap_or(&false));
+
+        if p.rate > 0.0 {
+            let cos = (p.spread_angle.to_radians() / 2.0).cos();
+            let begin = (self.current_step as f64 * p.step_size as f64 * p.rate as f64).ceil();
+            let end = ((self.current_step + 1) as f64 * p.step_size as f64 * p.rate as f64).ceil();
+            let count = (end.max(0.0) - begin.max(0.0)) as u64;
+            let origin = to_world.transform_point3(Vec3::ZERO);
+            for _ in 0..count {
+                let y = cos + (1.0 - cos) * self.rng.unit();
+                let phi = 2.0 * std::f32::consts::PI * self.rng.unit();
+                let d = (1.0 - y * y).max(0.0).sqrt();
+                let dir = Vec3::new(d * phi.cos(), y, d * phi.sin()) * p.initial_velocity;
+                self.particles.push(Particle {
+                    position: origin,
+                    velocity: to_world.transform_vector3(dir),
+                    age: p.lifetime,
+                });
+            }
+        }
+        self.current_step += 1;
+    }
+}

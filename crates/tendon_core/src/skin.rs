@@ -1,0 +1,679 @@
+//! Linear blend skinning (and dual-quaternion skinning) of positions and normals.
+//!
+//! The reference path ([`skin`]) follows Scotty3D: per vertex, blend the palette
+//! matrices `P_j B_j⁻¹` by its sparse weights, transform the position, and transform
+//! the normal by the inverse transpose of the blend, normalised. The fast path
+//! ([`SkinningJob`]) does the same over packed, fixed-width influences
+//! ([`PackedInfluences`]) in parallel chunks.
+
+use crate::skeleton::Skeleton;
+use glam::{Affine3A, Mat3A, Quat, Vec3, Vec3A};
+use rayon::prelude::*;
+
+/// Problems with skinning inputs.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SkinError {
+    /// Slices that must match in length do not.
+    #[error("{what}: expected {expected} entries, got {got}")]
+    LengthMismatch {
+        /// Which slice.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A vertex refers to a joint the palette does not have.
+    #[error("vertex {vertex}: joint {joint} is out of range (palette has {palette} joints)")]
+    JointOutOfRange {
+        /// The vertex.
+        vertex: usize,
+        /// The joint index.
+        joint: u32,
+        /// Palette length.
+        palette: usize,
+    },
+    /// A weight is negative, NaN or infinite.
+    #[error("vertex {vertex}: weight {weight} is not a finite non-negative number")]
+    BadWeight {
+        /// The vertex.
+        vertex: usize,
+        /// The weight.
+        weight: f32,
+    },
+    /// Influences per vertex must be 1 to 8.
+    #[error("{0} influences per vertex is not supported (1 to 8)")]
+    InfluenceCount(usize),
+    /// A bind matrix cannot be inverted.
+    #[error("joint {0}: bind transform is singular")]
+    SingularBind(usize),
+}
+
+/// The closest point to `p` on the segment from `a` to `b` (ends included).
+/// A zero-length segment gives `a`.
+#[inline]
+pub fn closest_point_on_line_segment(a: Vec3, b: Vec3, p: Vec3) -> Vec3 {
+    let ab = b - a;
+    let len2 = ab.length_squared();
+    if !(len2 > 0.0) {
+        return a;
+    }
+    let t = ((p - a).dot(ab) / len2).clamp(0.0, 1.0);
+    a + ab * t
+}
+
+/// Sparse per-vertex weights (compressed rows): only non-zero weights are stored.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BoneWeights {
+    offsets: Vec<u32>,
+    joints: Vec<u32>,
+    weights: Vec<f32>,
+}
+
+impl BoneWeights {
+    /// Builds from one `(joint, weight)` list per vertex; zero weights are dropped and
+    /// each vertex's weights are renormalised to sum to 1 (an all-zero vertex keeps none).
+    pub fn from_rows<R: AsRef<[(u32, f32)]>>(rows: &[R]) -> Result<Self, SkinError> {
+        let mut out = BoneWeights {
+            offsets: Vec::with_capacity(rows.len() + 1),
+            joints: Vec::new(),
+            weights: Vec::new(),
+        };
+        out.offsets.push(0);
+        for (v, row) in rows.iter().enumerate() {
+            let row = row.as_ref();
+            let mut sum = 0.0;
+            for &(_, w) in row {
+                if !(w.is_finite() && w >= 0.0) {
+                    return Err(SkinError::BadWeight {
+                        vertex: v,
+                        weight: w,
+                    });
+                }
+                sum += w;
+            }
+            if sum > 0.0 {
+                for &(j, w) in row.iter().filter(|(_, w)| *w > 0.0) {
+                    out.joints.push(j);
+                    out.weights.push(w / sum);
+                }
+            }
+            out.offsets.push(out.joints.len() as u32);
+        }
+        Ok(out)
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Joints and weights of vertex `v` (empty when out of range).
+    #[inline]
+    pub fn of(&self, v: usize) -> (&[u32], &[f32]) {
+        if v + 1 >= self.offsets.len() {
+            return (&[], &[]);
+        }
+        let (a, b) = (self.offsets[v] as usize, self.offsets[v + 1] as usize);
+        (&self.joints[a..b], &self.weights[a..b])
+    }
+
+    /// The largest joint index referenced, if any.
+    pub fn max_joint(&self) -> Option<u32> {
+        self.joints.iter().copied().max()
+    }
+}
+
+/// Scotty3D's automatic weights, in the bind pose: `ŵ_ij = max(0, r_j - d_ij) / r_j`
+/// with `d_ij` the distance from vertex i to bone j's segment, normalised per vertex.
+/// Bones with zero radius give no weight. Runs in parallel over vertices.
+pub fn assign_bone_weights(skeleton: &Skeleton, positions: &[Vec3]) -> BoneWeights {
+    let mut bind = vec![Affine3A::IDENTITY; skeleton.bones.len()];
+    skeleton.bind_pose_into(&mut bind);
+    let segments: Vec<(Vec3, Vec3, f32)> = skeleton
+        .bones
+        .iter()
+        .zip(&bind)
+        .map(|(b, m)| {
+            let a = Vec3::from(m.translation);
+            (a, a + b.extent, b.radius)
+        })
+        .collect();
+    let rows: Vec<Vec<(u32, f32)>> = positions
+        .par_iter()
+        .map(|&p| {
+            segments
+                .iter()
+                .enumerate()
+                .filter_map(|(j, &(a, b, r))| {
+                    if !(r > 0.0) {
+                        return None;
+                    }
+                    let d = p.distance(closest_point_on_line_segment(a, b, p));
+                    let w = (r - d).max(0.0) / r;
+                    (w > 0.0).then_some((j as u32, w))
+                })
+                .collect()
+        })
+        .collect();
+    // Rows built from finite geometry are always valid; non-finite input yields no weight.
+    BoneWeights::from_rows(&rows).unwrap_or_else(|_| BoneWeights {
+        offsets: vec![0; positions.len() + 1],
+        ..Default::default()
+    })
+}
+
+/// The skinning palette `P_j · B_j⁻¹` from bind and current joint transforms.
+pub fn skinning_palette(
+    bind: &[Affine3A],
+    current: &[Affine3A],
+    out: &mut [Affine3A],
+) -> Result<(), SkinError> {
+    check_len("current", bind.len(), current.len())?;
+    check_len("palette", bind.len(), out.len())?;
+    for (j, ((b, c), o)) in bind.iter().zip(current).zip(out.iter_mut()).enumerate() {
+        let det = b.matrix3.determinant();
+        if !(det.abs() > 1e-20) || !det.is_finite() {
+            return Err(SkinError::SingularBind(j));
+        }
+        *o = *c * b.inverse();
+    }
+    Ok(())
+}
+
+fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), SkinError> {
+    if expected != got {
+        return Err(SkinError::LengthMismatch {
+            what,
+            expected,
+            got,
+        });
+    }
+    Ok(())
+}
+
+/// Transforms a normal by the inverse transpose of `m`'s linear part, normalised.
+/// Uses the cofactor matrix (`det · M⁻ᵀ`) with the determinant's sign, so it is
+/// defined for singular blends; a zero result keeps the input normal.
+#[inline(always)]
+fn transform_normal(x: Vec3A, y: Vec3A, z: Vec3A, n: Vec3A) -> Vec3A {
+    let cx = y.cross(z);
+    let cy = z.cross(x);
+    let cz = x.cross(y);
+    let det = x.dot(cx);
+    let r = (cx * n.x + cy * n.y + cz * n.z) * det.signum();
+    let len2 = r.length_squared();
+    if len2 > 0.0 && len2.is_finite() {
+        r * len2.sqrt().recip()
+    } else {
+        n
+    }
+}
+
+/// Reference skinning (Scotty3D's rule) with sparse weights. A vertex without weights
+/// is copied unchanged. All slices must have the vertex count of `weights`.
+pub fn skin(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    weights: &BoneWeights,
+    palette: &[Affine3A],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) -> Result<(), SkinError> {
+    let n = weights.vertex_count();
+    check_len("positions", n, positions.len())?;
+    check_len("normals", n, normals.len())?;
+    check_len("out_positions", n, out_positions.len())?;
+    check_len("out_normals", n, out_normals.len())?;
+    if let Some(j) = weights.max_joint()
+        && j as usize >= palette.len()
+    {
+        let vertex = (0..n).find(|&v| weights.of(v).0.contains(&j)).unwrap_or(0);
+        return Err(SkinError::JointOutOfRange {
+            vertex,
+            joint: j,
+            palette: palette.len(),
+        });
+    }
+    for v in 0..n {
+        let (js, ws) = weights.of(v);
+        if js.is_empty() {
+            out_positions[v] = positions[v];
+            out_normals[v] = normals[v];
+            continue;
+        }
+        let mut m = Affine3A::ZERO;
+        for (&j, &w) in js.iter().zip(ws) {
+            let p = &palette[j as usize];
+            m.matrix3 += p.matrix3 * w;
+            m.translation += p.translation * w;
+        }
+        out_positions[v] = m.transform_point3(positions[v]);
+        let Mat3A {
+            x_axis,
+            y_axis,
+            z_axis,
+        } = m.matrix3;
+        out_normals[v] = transform_normal(x_axis, y_axis, z_axis, Vec3A::from(normals[v])).into();
+    }
+    Ok(())
+}
+
+/// Fixed-width influences per vertex (`influences` joints and weights each), kept as
+/// two flat arrays for streaming. Unused slots have weight 0.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PackedInfluences {
+    influences: usize,
+    joints: Vec<u16>,
+    weights: Vec<f32>,
+    max_joint: Option<u16>,
+}
+
+impl PackedInfluences {
+    /// Packs sparse weights, keeping the `influences` largest per vertex (1 to 8)
+    /// and renormalising them.
+    pub fn from_sparse(weights: &BoneWeights, influences: usize) -> Result<Self, SkinError> {
+        if !(1..=8).contains(&influences) {
+            return Err(SkinError::InfluenceCount(influences));
+        }
+        let n = weights.vertex_count();
+        let mut joints = vec![0u16; n * influences];
+        let mut ws = vec![0f32; n * influences];
+        let mut row: Vec<(u32, f32)> = Vec::new();
+        for v in 0..n {
+            let (js, w) = weights.of(v);
+            row.clear();
+            row.extend(js.iter().copied().zip(w.iter().copied()));
+            row.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+            row.truncate(influences);
+            let sum: f32 = row.iter().map(|r| r.1).sum();
+            for (k, &(j, w)) in row.iter().enumerate() {
+                if j > u16::MAX as u32 {
+                    return Err(SkinError::JointOutOfRange {
+                        vertex: v,
+                        joint: j,
+                        palette: u16::MAX as usize + 1,
+                    });
+                }
+                joints[v * influences + k] = j as u16;
+                ws[v * influences + k] = if sum > 0.0 { w / sum } else { 0.0 };
+            }
+        }
+        Self::from_raw(influences, joints, ws)
+    }
+
+    /// Takes already-packed arrays (`influences` entries per vertex), as glTF stores
+    /// them. Weights must be finite and non-negative; each vertex is renormalised.
+    pub fn from_raw(
+        influences: usize,
+        joints: Vec<u16>,
+        mut weights: Vec<f32>,
+    ) -> Result<Self, SkinError> {
+        if !(1..=8).contains(&influences) {
+            return Err(SkinError::InfluenceCount(influences));
+        }
+        check_len("weights", joints.len(), weights.len())?;
+        if joints.len() % influences != 0 {
+            return Err(SkinError::LengthMismatch {
+                what: "joints (a multiple of the influence count)",
+                expected: joints.len() / influences * influences,
+                got: joints.len(),
+            });
+        }
+        for (v, w) in weights.chunks_exact_mut(influences).enumerate() {
+            let mut sum = 0.0;
+            for &x in w.iter() {
+                if !(x.is_finite() && x >= 0.0) {
+                    return Err(SkinError::BadWeight {
+                        vertex: v,
+                        weight: x,
+                    });
+                }
+                sum += x;
+            }
+            if sum > 0.0 {
+                w.iter_mut().for_each(|x| *x /= sum);
+            }
+        }
+        let max_joint = joints
+            .iter()
+            .zip(&weights)
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(j, _)| *j)
+            .max();
+        // Zero-weight slots may hold any index; point them at joint 0 so loads stay in range.
+        let joints = joints
+            .iter()
+            .zip(&weights)
+            .map(|(&j, &w)| if w > 0.0 { j } else { 0 })
+            .collect();
+        Ok(Self {
+            influences,
+            joints,
+            weights,
+            max_joint,
+        })
+    }
+
+    /// Influences per vertex.
+    pub fn influences(&self) -> usize {
+        self.influences
+    }
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.joints.len().checked_div(self.influences).unwrap_or(0)
+    }
+    /// Joint indices, `influences` per vertex.
+    pub fn joints(&self) -> &[u16] {
+        &self.joints
+    }
+    /// Weights, `influences` per vertex.
+    pub fn weights(&self) -> &[f32] {
+        &self.weights
+    }
+}
+
+/// A unit dual quaternion: rotation `real` and translation encoded in `dual`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DualQuat {
+    /// Rotation part.
+    pub real: Quat,
+    /// `½ · t · real`, with `t` the translation as a pure quaternion.
+    pub dual: Quat,
+}
+
+impl DualQuat {
+    /// From an affine transform's rotation and translation (scale and shear are dropped).
+    pub fn from_affine(a: &Affine3A) -> Self {
+        let (_, r, t) = a.to_scale_rotation_translation();
+        let real = r.normalize();
+        let dual = Quat::from_xyzw(t.x, t.y, t.z, 0.0) * real * 0.5;
+        Self { real, dual }
+    }
+}
+
+/// Dual-quaternion palette from a matrix palette.
+pub fn dual_quat_palette(palette: &[Affine3A], out: &mut [DualQuat]) -> Result<(), SkinError> {
+    check_len("dual quaternion palette", palette.len(), out.len())?;
+    for (o, p) in out.iter_mut().zip(palette) {
+        *o = DualQuat::from_affine(p);
+    }
+    Ok(())
+}
+
+/// The palette a [`SkinningJob`] blends.
+#[derive(Debug, Clone, Copy)]
+pub enum Palette<'a> {
+    /// Linear blend of `P_j B_j⁻¹` matrices.
+    Linear(&'a [Affine3A]),
+    /// Dual-quaternion blend (keeps volume on twisting joints; rigid transforms only).
+    DualQuaternion(&'a [DualQuat]),
+}
+
+impl Palette<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Palette::Linear(p) => p.len(),
+            Palette::DualQuaternion(p) => p.len(),
+        }
+    }
+}
+
+/// Skins packed vertices: each step's inputs and outputs as slices, no hidden state.
+pub struct SkinningJob<'a> {
+    /// Joint palette.
+    pub palette: Palette<'a>,
+    /// Per-vertex influences.
+    pub influences: &'a PackedInfluences,
+    /// Bind-space positions.
+    pub positions: &'a [Vec3],
+    /// Bind-space normals.
+    pub normals: &'a [Vec3],
+    /// Output positions.
+    pub out_positions: &'a mut [Vec3],
+    /// Output normals (unit length).
+    pub out_normals: &'a mut [Vec3],
+}
+
+/// Vertices per parallel task: large enough to amortise scheduling, small enough to
+/// balance two to sixteen cores.
+const SKIN_CHUNK: usize = 16 * 1024;
+
+impl SkinningJob<'_> {
+    /// Checks lengths and that every referenced joint is in the palette.
+    pub fn validate(&self) -> Result<(), SkinError> {
+        let n = self.influences.vertex_count();
+        check_len("positions", n, self.positions.len())?;
+        check_len("normals", n, self.normals.len())?;
+        check_len("out_positions", n, self.out_positions.len())?;
+        check_len("out_normals", n, self.out_normals.len())?;
+        let pal = self.palette.len();
+        if let Some(j) = self.influences.max_joint
+            && j as usize >= pal
+        {
+            let k = self.influences.influences;
+            let pos = self
+                .influences
+                .joints
+                .iter()
+                .position(|&x| x == j)
+                .unwrap_or(0);
+            return Err(SkinError::JointOutOfRange {
+                vertex: pos / k,
+                joint: j as u32,
+                palette: pal,
+            });
+        }
+        if self.influences.vertex_count() > 0 && pal == 0 {
+            return Err(SkinError::JointOutOfRange {
+                vertex: 0,
+                joint: 0,
+                palette: 0,
+            });
+        }
+        Ok(())
+    }
+
+    /// Runs on the calling thread.
+    pub fn run(self) -> Result<(), SkinError> {
+        self.validate()?;
+        let k = self.influences.influences;
+        skin_range(
+            self.palette,
+            k,
+            &self.influences.joints,
+            &self.influences.weights,
+            self.positions,
+            self.normals,
+            self.out_positions,
+            self.out_normals,
+        );
+        Ok(())
+    }
+
+    /// Runs in parallel chunks on rayon's pool (results identical to [`run`](Self::run)).
+    pub fn run_parallel(self) -> Result<(), SkinError> {
+        self.validate()?;
+        let k = self.influences.influences;
+        let palette = self.palette;
+        self.out_positions
+            .par_chunks_mut(SKIN_CHUNK)
+            .zip(self.out_normals.par_chunks_mut(SKIN_CHUNK))
+            .zip(self.positions.par_chunks(SKIN_CHUNK))
+            .zip(self.normals.par_chunks(SKIN_CHUNK))
+            .zip(self.influences.joints.par_chunks(SKIN_CHUNK * k))
+            .zip(self.influences.weights.par_chunks(SKIN_CHUNK * k))
+            .for_each(|(((((op, on), p), n), j), w)| {
+                skin_range(palette, k, j, w, p, n, op, on);
+            });
+        Ok(())
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn skin_range(
+    palette: Palette,
+    k: usize,
+    joints: &[u16],
+    weights: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
+    match (palette, k) {
+        (Palette::Linear(p), 4) => lbs::<4>(
+            p,
+            joints,
+            weights,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
+        (Palette::Linear(p), 8) => lbs::<8>(
+            p,
+            joints,
+            weights,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
+        (Palette::Linear(p), _) => lbs_dyn(
+            p,
+            k,
+            joints,
+            weights,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
+        (Palette::DualQuaternion(p), _) => dqs(
+            p,
+            k,
+            joints,
+            weights,
+            positions,
+            normals,
+            out_positions,
+            out_normals,
+        ),
+    }
+}
+
+#[inline(always)]
+fn lbs_vertex(
+    palette: &[Affine3A],
+    joints: &[u16],
+    weights: &[f32],
+    p: Vec3,
+    n: Vec3,
+) -> Option<(Vec3, Vec3)> {
+    let mut x = Vec3A::ZERO;
+    let mut y = Vec3A::ZERO;
+    let mut z = Vec3A::ZERO;
+    let mut t = Vec3A::ZERO;
+    let mut sum = 0.0;
+    for (&j, &w) in joints.iter().zip(weights) {
+        // Validated: every index is below the palette length.
+        let m = &palette[j as usize];
+        x += m.matrix3.x_axis * w;
+        y += m.matrix3.y_axis * w;
+        z += m.matrix3.z_axis * w;
+        t += m.translation * w;
+        sum += w;
+    }
+    if sum == 0.0 {
+        return None;
+    }
+    let pa = Vec3A::from(p);
+    let op = x * pa.x + y * pa.y + z * pa.z + t;
+    let on = transform_normal(x, y, z, Vec3A::from(n));
+    Some((op.into(), on.into()))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn lbs<const K: usize>(
+    palette: &[Affine3A],
+    joints: &[u16],
+    weights: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
+    let it = joints
+        .chunks_exact(K)
+        .zip(weights.chunks_exact(K))
+        .zip(positions.iter().zip(normals))
+        .zip(out_positions.iter_mut().zip(out_normals.iter_mut()));
+    for (((j, w), (&p, &n)), (op, on)) in it {
+        let j: &[u16; K] = j.try_into().unwrap_or(&[0; K]);
+        let w: &[f32; K] = w.try_into().unwrap_or(&[0.0; K]);
+        (*op, *on) = lbs_vertex(palette, j, w, p, n).unwrap_or((p, n));
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn lbs_dyn(
+    palette: &[Affine3A],
+    k: usize,
+    joints: &[u16],
+    weights: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
+    let it = joints
+        .chunks_exact(k)
+        .zip(weights.chunks_exact(k))
+        .zip(positions.iter().zip(normals))
+        .zip(out_positions.iter_mut().zip(out_normals.iter_mut()));
+    for (((j, w), (&p, &n)), (op, on)) in it {
+        (*op, *on) = lbs_vertex(palette, j, w, p, n).unwrap_or((p, n));
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn dqs(
+    palette: &[DualQuat],
+    k: usize,
+    joints: &[u16],
+    weights: &[f32],
+    positions: &[Vec3],
+    normals: &[Vec3],
+    out_positions: &mut [Vec3],
+    out_normals: &mut [Vec3],
+) {
+    let it = joints
+        .chunks_exact(k)
+        .zip(weights.chunks_exact(k))
+        .zip(positions.iter().zip(normals))
+        .zip(out_positions.iter_mut().zip(out_normals.iter_mut()));
+    for (((j, w), (&p, &n)), (op, on)) in it {
+        let pivot = palette[j[0] as usize].real;
+        let mut real = glam::Vec4::ZERO;
+        let mut dual = glam::Vec4::ZERO;
+        for (&ji, &wi) in j.iter().zip(w) {
+            let dq = &palette[ji as usize];
+            // Blend on one hemisphere so opposite signs of the same rotation agree.
+            let s = if dq.real.dot(pivot) < 0.0 { -wi } else { wi };
+            real += glam::Vec4::from(dq.real) * s;
+            dual += glam::Vec4::from(dq.dual) * s;
+        }
+        let len = real.length();
+        if !(len > 0.0) {
+            (*op, *on) = (p, n);
+            continue;
+        }
+        let r = Quat::from_vec4(real / len);
+        let d = Quat::from_vec4(dual / len);
+        let t = d * r.conjugate() * 2.0;
+        *op = r * p + Vec3::new(t.x, t.y, t.z);
+        *on = (r * n).normalize_or(n);
+    }
+}
