@@ -941,16 +941,18 @@ impl Skeleton {
         }
     }
 
-    /// Marks angles at a limit whose step points outward as not free; true if any.
+    /// Marks angles sitting at a limit whose step points further out as not free;
+    /// true if any. (Steps that merely reach a limit are clamped afterwards.)
     fn freeze_limited(&self, ws: &mut IkWorkspace) -> bool {
         let mut any = false;
-        let deg = 180.0 / std::f32::consts::PI;
         for (i, b) in self.bones.iter().enumerate() {
             let Some(l) = b.limits else { continue };
             for a in 0..3 {
                 let c = 3 * i + a;
-                let next = b.pose[a] + ws.step[c] * deg;
-                if ws.free[c] && (next < l.min[a] || next > l.max[a]) {
+                let step = ws.step[c];
+                let pinned =
+                    (b.pose[a] <= l.min[a] && step < 0.0) || (b.pose[a] >= l.max[a] && step > 0.0);
+                if ws.free[c] && pinned {
                     ws.free[c] = false;
                     any = true;
                 }

@@ -1,0 +1,332 @@
+//! Forward and inverse kinematics: FK through both joint models, the analytic IK
+//! gradient against finite differences on random skeletons, both IK solvers on
+//! reachable, unreachable and limited problems, and bad input.
+
+use proptest::prelude::*;
+use tendon_core::glam::{Affine3A, Quat, Vec3};
+use tendon_core::skeleton::{
+    IkWorkspace, JointLimits, JointRig, LmOptions, LocalToModelJob, NO_PARENT, Skeleton,
+    SkeletonError, Transform,
+};
+
+/// A deterministic random skeleton: each bone's parent is an earlier bone.
+fn random_skeleton(seed: u64, bones: usize, handles: usize) -> Skeleton {
+    let mut state = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    let mut rnd = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+    };
+    let mut s = Skeleton {
+        base: Vec3::new(rnd(), rnd(), rnd()),
+        base_offset: Vec3::new(rnd(), rnd(), rnd()) * 0.3,
+        ..Default::default()
+    };
+    for i in 0..bones {
+        let parent = if i == 0 {
+            None
+        } else {
+            Some(((rnd() * 0.5 + 0.5) * i as f32).min(i as f32 - 1.0) as u32)
+        };
+        let b = s
+            .add_bone(parent, Vec3::new(rnd(), rnd() + 1.2, rnd()) * 0.5)
+            .unwrap();
+        s.bones[b as usize].roll = rnd() * 90.0;
+        s.bones[b as usize].pose = Vec3::new(rnd(), rnd(), rnd()) * 60.0;
+    }
+    for _ in 0..handles {
+        let bone = ((rnd() * 0.5 + 0.5) * bones as f32).min(bones as f32 - 1.0) as u32;
+        s.add_handle(bone, Vec3::new(rnd(), rnd() + 1.0, rnd()) * 1.5)
+            .unwrap();
+    }
+    s
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn gradient_matches_finite_differences(seed in 0u64..1_000_000, bones in 1usize..12, handles in 1usize..4) {
+        let s = random_skeleton(seed, bones, handles);
+        let g = s.gradient_in_current_pose();
+        // Central differences in f64-like precision: perturb by h degrees, convert to radians.
+        let h = 1e-2f32;
+        for b in 0..bones {
+            for a in 0..3 {
+                let mut plus = s.clone();
+                let mut minus = s.clone();
+                plus.bones[b].pose[a] += h;
+                minus.bones[b].pose[a] -= h;
+                let fd = (plus.ik_energy() - minus.ik_energy()) / (2.0 * h.to_radians());
+                let an = g[b][a];
+                prop_assert!((fd - an).abs() <= 2e-2 * (1.0 + an.abs()), "bone {} axis {}: analytic {} fd {}", b, a, an, fd);
+            }
+        }
+    }
+
+    #[test]
+    fn bone_model_fk_equals_local_to_model_job(seed in 0u64..1_000_000, bones in 1usize..20) {
+        let s = random_skeleton(seed, bones, 0);
+        let mut direct = vec![Affine3A::IDENTITY; bones];
+        s.current_pose_into(&mut direct);
+        let mut locals = vec![Affine3A::IDENTITY; bones];
+        s.current_locals_into(&mut locals);
+        let mut models = vec![Affine3A::IDENTITY; bones];
+        LocalToModelJob { parents: &s.parents(), locals: &locals, root: Affine3A::IDENTITY, models: &mut models }.run().unwrap();
+        for (a, b) in direct.iter().zip(&models) {
+            prop_assert!(a.abs_diff_eq(*b, 1e-4));
+        }
+    }
+}
+
+#[test]
+fn joint_rig_fk_composes_trs() {
+    let rig = JointRig {
+        names: vec!["hip".into(), "knee".into(), "toe".into()],
+        parents: vec![NO_PARENT, 0, 1],
+        rest: vec![
+            Transform {
+                translation: Vec3::new(0.0, 1.0, 0.0),
+                ..Transform::IDENTITY
+            },
+            Transform {
+                translation: Vec3::new(0.0, -0.5, 0.0),
+                rotation: Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
+                scale: Vec3::splat(2.0),
+            },
+            Transform {
+                translation: Vec3::new(0.0, 0.0, 0.25),
+                ..Transform::IDENTITY
+            },
+        ],
+    };
+    rig.validate().unwrap();
+    let pose = rig.rest_pose();
+    let mut locals = vec![Affine3A::IDENTITY; 3];
+    let mut models = vec![Affine3A::IDENTITY; 3];
+    rig.model_transforms_into(&pose, Affine3A::IDENTITY, &mut locals, &mut models)
+        .unwrap();
+    // The toe: hip (0,1,0) + knee offset (0,-0.5,0), then the knee's R_x(90°)·S(2) maps (0,0,0.25) to (0,-0.5,0).
+    let toe = models[2].transform_point3(Vec3::ZERO);
+    assert!(toe.abs_diff_eq(Vec3::new(0.0, 0.0, 0.0), 1e-6), "{toe}");
+    let bad = JointRig {
+        parents: vec![1, NO_PARENT],
+        names: vec![String::new(); 2],
+        rest: vec![Transform::IDENTITY; 2],
+    };
+    assert_eq!(
+        bad.validate(),
+        Err(SkeletonError::ParentOutOfOrder { bone: 0, parent: 1 })
+    );
+}
+
+fn chain(n: usize, length: f32) -> Skeleton {
+    let mut s = Skeleton::default();
+    let mut parent = None;
+    for _ in 0..n {
+        parent = Some(
+            s.add_bone(parent, Vec3::new(0.0, length / n as f32, 0.0))
+                .unwrap(),
+        );
+    }
+    s
+}
+
+fn max_residual(s: &Skeleton) -> f32 {
+    s.handles
+        .iter()
+        .map(|h| (s.tip_in_current_pose(h.bone as usize).unwrap() - h.target).length())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn lm_solves_three_handles_on_a_30_bone_chain() {
+    let mut s = chain(30, 3.0);
+    s.add_handle(9, Vec3::new(0.6, 0.7, 0.2)).unwrap();
+    s.add_handle(19, Vec3::new(0.9, 1.4, -0.4)).unwrap();
+    s.add_handle(29, Vec3::new(0.6, 2.0, 0.1)).unwrap();
+    let mut ws = IkWorkspace::default();
+    let report = s.solve_ik_lm(&LmOptions::default(), &mut ws);
+    println!("{report:?}");
+    assert!(report.reached && report.converged, "{report:?}");
+    assert!(report.max_residual <= 1e-4 && max_residual(&s) <= 2e-4);
+    assert!(report.iterations < 30, "{report:?}");
+}
+
+#[test]
+fn gradient_descent_solves_the_same_problem_more_slowly() {
+    let mut s = chain(8, 2.0);
+    s.add_handle(7, Vec3::new(1.0, 1.2, 0.3)).unwrap();
+    let before = s.ik_energy();
+    let mut done = false;
+    for _ in 0..50 {
+        if s.solve_ik(100) {
+            done = true;
+            break;
+        }
+    }
+    assert!(done);
+    assert!(
+        s.ik_energy() < before * 1e-6,
+        "{} -> {}",
+        before,
+        s.ik_energy()
+    );
+}
+
+#[test]
+fn unreachable_target_stretches_toward_it_without_nan_or_oscillation() {
+    let mut s = chain(5, 1.0);
+    let target = Vec3::new(3.0, 3.0, 0.0);
+    s.add_handle(4, target).unwrap();
+    let mut ws = IkWorkspace::default();
+    let report = s.solve_ik_lm(
+        &LmOptions {
+            max_iterations: 200,
+            ..Default::default()
+        },
+        &mut ws,
+    );
+    assert!(!report.reached && report.converged, "{report:?}");
+    let tip = s.tip_in_current_pose(4).unwrap();
+    assert!(tip.is_finite());
+    // Fully stretched toward the target: the tip lies on the line to it at full length.
+    assert!((tip.length() - 1.0).abs() < 1e-3, "{tip}");
+    assert!(tip.normalize().dot(target.normalize()) > 0.9999, "{tip}");
+    // Re-solving from there never raises the energy or moves the tip (no oscillation).
+    let energy = s.ik_energy();
+    for _ in 0..5 {
+        s.solve_ik_lm(&LmOptions::default(), &mut ws);
+        assert!(s.ik_energy() <= energy + 1e-6);
+        assert!((s.tip_in_current_pose(4).unwrap() - tip).length() < 1e-3);
+    }
+    // Gradient descent also stays finite and ends at a minimum.
+    let mut g = chain(5, 1.0);
+    g.add_handle(4, target).unwrap();
+    for _ in 0..20 {
+        g.solve_ik(100);
+    }
+    assert!(g.bones.iter().all(|b| b.pose.is_finite()));
+    assert!(
+        g.tip_in_current_pose(4)
+            .unwrap()
+            .normalize()
+            .dot(target.normalize())
+            > 0.999
+    );
+}
+
+#[test]
+fn joint_limits_are_honoured_by_both_solvers() {
+    let limits = JointLimits {
+        min: Vec3::new(-20.0, -180.0, -180.0),
+        max: Vec3::new(20.0, 180.0, 180.0),
+    };
+    for solver in ["gd", "lm"] {
+        let mut s = Skeleton::default();
+        let b = s.add_bone(None, Vec3::new(0.0, 1.0, 0.0)).unwrap();
+        s.bones[0].limits = Some(JointLimits {
+            min: limits.min,
+            max: limits.max,
+        });
+        s.bones[0].limits = Some(JointLimits {
+            min: Vec3::new(-20.0, 0.0, 0.0),
+            max: Vec3::new(20.0, 0.0, 0.0),
+        });
+        s.add_handle(b, Vec3::new(0.0, 1.0, 1.0)).unwrap(); // wants x = 45°
+        match solver {
+            "gd" => {
+                for _ in 0..20 {
+                    s.solve_ik(100);
+                }
+            }
+            _ => {
+                s.solve_ik_lm(&LmOptions::default(), &mut IkWorkspace::default());
+            }
+        }
+        let p = s.bones[0].pose;
+        assert!(
+            (p.x - 20.0).abs() < 1e-2 && p.y == 0.0 && p.z == 0.0,
+            "{solver}: {p}"
+        );
+    }
+}
+
+#[test]
+fn base_offset_never_changes_under_ik() {
+    let mut s = random_skeleton(42, 6, 2);
+    let (base, offset) = (s.base, s.base_offset);
+    s.solve_ik(50);
+    s.solve_ik_lm(&LmOptions::default(), &mut IkWorkspace::default());
+    assert_eq!((s.base, s.base_offset), (base, offset));
+}
+
+#[test]
+fn bad_skeletons_are_reported_and_never_panic() {
+    let mut s = Skeleton::default();
+    assert!(matches!(
+        s.add_bone(Some(0), Vec3::Y),
+        Err(SkeletonError::ParentOutOfOrder { bone: 0, parent: 0 })
+    ));
+    assert!(matches!(
+        s.add_handle(3, Vec3::ZERO),
+        Err(SkeletonError::HandleOnMissingBone { bone: 3, .. })
+    ));
+    let b = s.add_bone(None, Vec3::ZERO).unwrap(); // zero-length bone: axes fall back to +y
+    assert_eq!(s.bones[b as usize].rotation_axes()[1], Vec3::Y);
+    s.bones[0].pose.x = 30.0;
+    assert!(s.current_pose()[0].is_finite());
+    // Cyclic / out-of-order parents edited in by hand.
+    s.add_bone(Some(0), Vec3::Y).unwrap();
+    s.bones[0].parent = Some(1);
+    assert_eq!(
+        s.validate(),
+        Err(SkeletonError::ParentOutOfOrder { bone: 0, parent: 1 })
+    );
+    assert_eq!(
+        s.current_pose().len(),
+        2,
+        "an invalid parent is treated as a root"
+    );
+    assert!(!s.solve_ik(10), "an invalid skeleton is not solved");
+    s.bones[0].parent = None;
+    s.handles.push(tendon_core::skeleton::IkHandle {
+        bone: 9,
+        target: Vec3::ONE,
+        enabled: true,
+        channel_id: 0,
+    });
+    assert!(matches!(
+        s.validate(),
+        Err(SkeletonError::HandleOnMissingBone {
+            handle: 0,
+            bone: 9,
+            ..
+        })
+    ));
+    assert!(s.gradient_in_current_pose().iter().all(|g| g.is_finite()));
+    s.handles.clear();
+    s.bones[1].pose.y = f32::NAN;
+    assert!(matches!(
+        s.validate(),
+        Err(SkeletonError::NonFinite {
+            bone: 1,
+            field: "pose"
+        })
+    ));
+    let report = s.solve_ik_lm(&LmOptions::default(), &mut IkWorkspace::default());
+    assert_eq!(report.iterations, 0);
+    let mut models = vec![Affine3A::IDENTITY; 1];
+    let job = LocalToModelJob {
+        parents: &[NO_PARENT, 0],
+        locals: &[Affine3A::IDENTITY; 2],
+        root: Affine3A::IDENTITY,
+        models: &mut models,
+    };
+    assert!(matches!(
+        job.run(),
+        Err(SkeletonError::LengthMismatch { what: "models", .. })
+    ));
+}

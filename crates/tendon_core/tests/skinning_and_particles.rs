@@ -1,0 +1,534 @@
+//! Skinning (packed and parallel against the reference, dual quaternions, bad input)
+//! and particles (closed box and sphere never leaked, speed kept by bounces,
+//! determinism across thread counts, refitted colliders, bad input).
+
+use tendon_core::collide::{
+    CollideError, CollisionWorld, DeformableCollider, RayCast, StaticCollider,
+};
+use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
+use tendon_core::particles::{EmitterParams, Particle, ParticleError, ParticleSystem};
+use tendon_core::skeleton::Skeleton;
+use tendon_core::skin::{
+    BoneWeights, DualQuat, PackedInfluences, Palette, SkinError, SkinningJob, assign_bone_weights,
+    dual_quat_palette, skin, skinning_palette,
+};
+
+/// A cylinder of rings along +y, radius 0.3, with outward normals.
+fn cylinder(rings: usize, segments: usize, height: f32) -> (Vec<Vec3>, Vec<Vec3>) {
+    let mut p = Vec::new();
+    let mut n = Vec::new();
+    for r in 0..rings {
+        for s in 0..segments {
+            let a = s as f32 / segments as f32 * std::f32::consts::TAU;
+            n.push(Vec3::new(a.cos(), 0.0, a.sin()));
+            p.push(Vec3::new(
+                0.3 * a.cos(),
+                height * r as f32 / (rings - 1) as f32,
+                0.3 * a.sin(),
+            ));
+        }
+    }
+    (p, n)
+}
+
+fn arm() -> Skeleton {
+    let mut s = Skeleton::default();
+    let a = s.add_bone(None, Vec3::new(0.0, 1.0, 0.0)).unwrap();
+    let b = s.add_bone(Some(a), Vec3::new(0.0, 1.0, 0.0)).unwrap();
+    let c = s.add_bone(Some(b), Vec3::new(0.0, 1.0, 0.0)).unwrap();
+    for i in [a, b, c] {
+        s.bones[i as usize].radius = 0.9;
+    }
+    s.bones[1].pose = Vec3::new(0.0, 35.0, 50.0);
+    s.bones[2].pose = Vec3::new(-20.0, 80.0, 10.0);
+    s
+}
+
+fn palette_of(s: &Skeleton) -> Vec<Affine3A> {
+    let n = s.bones.len();
+    let (mut bind, mut cur, mut pal) = (
+        vec![Affine3A::IDENTITY; n],
+        vec![Affine3A::IDENTITY; n],
+        vec![Affine3A::IDENTITY; n],
+    );
+    s.bind_pose_into(&mut bind);
+    s.current_pose_into(&mut cur);
+    skinning_palette(&bind, &cur, &mut pal).unwrap();
+    pal
+}
+
+#[test]
+fn packed_parallel_skinning_matches_the_reference() {
+    let s = arm();
+    let (pos, nrm) = cylinder(300, 64, 3.0);
+    let weights = assign_bone_weights(&s, &pos);
+    let palette = palette_of(&s);
+    let n = pos.len();
+    let (mut rp, mut rn) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
+    skin(&pos, &nrm, &weights, &palette, &mut rp, &mut rn).unwrap();
+    // Every vertex here has at most 3 influences, so packing to 4 or 8 loses nothing.
+    for k in [4, 8, 3] {
+        let packed = PackedInfluences::from_sparse(&weights, k).unwrap();
+        let (mut sp, mut sn) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
+        let (mut pp, mut pn) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
+        SkinningJob {
+            palette: Palette::Linear(&palette),
+            influences: &packed,
+            positions: &pos,
+            normals: &nrm,
+            out_positions: &mut sp,
+            out_normals: &mut sn,
+        }
+        .run()
+        .unwrap();
+        SkinningJob {
+            palette: Palette::Linear(&palette),
+            influences: &packed,
+            positions: &pos,
+            normals: &nrm,
+            out_positions: &mut pp,
+            out_normals: &mut pn,
+        }
+        .run_parallel()
+        .unwrap();
+        assert_eq!(sp, pp, "parallel is bit-identical");
+        assert_eq!(sn, pn);
+        for v in 0..n {
+            assert!(
+                (sp[v] - rp[v]).length() < 1e-5,
+                "k={k} vertex {v}: {} vs {}",
+                sp[v],
+                rp[v]
+            );
+            assert!((sn[v] - rn[v]).length() < 1e-5, "k={k} vertex {v}");
+            assert!((sn[v].length() - 1.0).abs() < 1e-5);
+        }
+    }
+    // The bend moved the far end and not the base ring.
+    assert!((rp[0] - pos[0]).length() < 1e-6);
+    assert!((rp[n - 1] - pos[n - 1]).length() > 0.5);
+}
+
+#[test]
+fn dual_quaternions_keep_volume_on_a_twist() {
+    // Two joints along y; the second twists 120° about y. A vertex weighted ½/½ at
+    // radius 0.3: linear blending collapses it toward the axis, dual quaternions do not.
+    let twist = Affine3A::from_quat(Quat::from_rotation_y(120f32.to_radians()));
+    let palette = [Affine3A::IDENTITY, twist];
+    let weights = BoneWeights::from_rows(&[vec![(0, 0.5), (1, 0.5)]]).unwrap();
+    let packed = PackedInfluences::from_sparse(&weights, 4).unwrap();
+    let pos = [Vec3::new(0.3, 1.0, 0.0)];
+    let nrm = [Vec3::X];
+    let mut dq = [DualQuat {
+        real: Quat::IDENTITY,
+        dual: Quat::IDENTITY,
+    }; 2];
+    dual_quat_palette(&palette, &mut dq).unwrap();
+    let (mut lp, mut ln, mut dp, mut dn) = ([Vec3::ZERO], [Vec3::ZERO], [Vec3::ZERO], [Vec3::ZERO]);
+    SkinningJob {
+        palette: Palette::Linear(&palette),
+        influences: &packed,
+        positions: &pos,
+        normals: &nrm,
+        out_positions: &mut lp,
+        out_normals: &mut ln,
+    }
+    .run()
+    .unwrap();
+    SkinningJob {
+        palette: Palette::DualQuaternion(&dq),
+        influences: &packed,
+        positions: &pos,
+        normals: &nrm,
+        out_positions: &mut dp,
+        out_normals: &mut dn,
+    }
+    .run()
+    .unwrap();
+    let radius = |p: Vec3| Vec3::new(p.x, 0.0, p.z).length();
+    println!(
+        "radius after a 120° twist: linear {:.4}, dual quaternion {:.4}",
+        radius(lp[0]),
+        radius(dp[0])
+    );
+    assert!(radius(lp[0]) < 0.2);
+    assert!((radius(dp[0]) - 0.3).abs() < 1e-5);
+    assert!((dp[0].y - 1.0).abs() < 1e-5);
+    // Halfway: rotated by 60°.
+    let expected = Quat::from_rotation_y(60f32.to_radians()) * pos[0];
+    assert!((dp[0] - expected).length() < 1e-5);
+    assert!((dn[0] - Quat::from_rotation_y(60f32.to_radians()) * Vec3::X).length() < 1e-5);
+}
+
+#[test]
+fn skinning_bad_input_is_typed() {
+    let w = BoneWeights::from_rows(&[vec![(5, 1.0)]]).unwrap();
+    let (mut op, mut on) = ([Vec3::ZERO], [Vec3::ZERO]);
+    assert_eq!(
+        skin(
+            &[Vec3::ZERO],
+            &[Vec3::Y],
+            &w,
+            &[Affine3A::IDENTITY],
+            &mut op,
+            &mut on
+        ),
+        Err(SkinError::JointOutOfRange {
+            vertex: 0,
+            joint: 5,
+            palette: 1
+        })
+    );
+    assert!(matches!(
+        BoneWeights::from_rows(&[vec![(0, f32::NAN)]]),
+        Err(SkinError::BadWeight { vertex: 0, .. })
+    ));
+    assert!(matches!(
+        BoneWeights::from_rows(&[vec![(0, -1.0)]]),
+        Err(SkinError::BadWeight { .. })
+    ));
+    assert_eq!(
+        PackedInfluences::from_sparse(&w, 9),
+        Err(SkinError::InfluenceCount(9))
+    );
+    let packed = PackedInfluences::from_sparse(&w, 4).unwrap();
+    let job = SkinningJob {
+        palette: Palette::Linear(&[Affine3A::IDENTITY]),
+        influences: &packed,
+        positions: &[Vec3::ZERO],
+        normals: &[Vec3::Y],
+        out_positions: &mut op,
+        out_normals: &mut on,
+    };
+    assert!(matches!(
+        job.run(),
+        Err(SkinError::JointOutOfRange { joint: 5, .. })
+    ));
+    let mut short = [Vec3::ZERO; 0];
+    let job = SkinningJob {
+        palette: Palette::Linear(&[Affine3A::IDENTITY; 8]),
+        influences: &packed,
+        positions: &[Vec3::ZERO],
+        normals: &[Vec3::Y],
+        out_positions: &mut short,
+        out_normals: &mut on,
+    };
+    assert!(matches!(
+        job.run(),
+        Err(SkinError::LengthMismatch {
+            what: "out_positions",
+            ..
+        })
+    ));
+    let zero = Affine3A::from_scale(Vec3::ZERO);
+    assert_eq!(
+        skinning_palette(&[zero], &[Affine3A::IDENTITY], &mut [Affine3A::IDENTITY]),
+        Err(SkinError::SingularBind(0))
+    );
+    // A degenerate (all-zero) blend keeps the input normal instead of producing NaN.
+    let w = BoneWeights::from_rows(&[vec![(0, 1.0)]]).unwrap();
+    skin(&[Vec3::ONE], &[Vec3::Y], &w, &[zero], &mut op, &mut on).unwrap();
+    assert_eq!(on[0], Vec3::Y);
+    assert!(op[0].is_finite());
+}
+
+/// Indexed triangles of an axis-aligned box (closed, 12 triangles).
+fn box_mesh(half: Vec3) -> (Vec<Vec3>, Vec<u32>) {
+    let mut p = Vec::new();
+    for i in 0..8 {
+        p.push(Vec3::new(
+            if i & 1 == 0 { -half.x } else { half.x },
+            if i & 2 == 0 { -half.y } else { half.y },
+            if i & 4 == 0 { -half.z } else { half.z },
+        ));
+    }
+    let quads = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    let mut idx = Vec::new();
+    for q in quads {
+        idx.extend_from_slice(&[q[0], q[1], q[2], q[0], q[2], q[3]]);
+    }
+    (p, idx)
+}
+
+/// A closed UV sphere.
+fn sphere_mesh(radius: f32, rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>) {
+    let mut p = vec![Vec3::new(0.0, radius, 0.0)];
+    for r in 1..rings {
+        let th = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let ph = std::f32::consts::TAU * s as f32 / segments as f32;
+            p.push(Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * radius);
+        }
+    }
+    p.push(Vec3::new(0.0, -radius, 0.0));
+    let bottom = p.len() as u32 - 1;
+    let ring = |r: u32, s: u32| 1 + (r - 1) * segments + s % segments;
+    let mut idx = Vec::new();
+    for s in 0..segments {
+        idx.extend_from_slice(&[0, ring(1, s + 1), ring(1, s)]);
+        idx.extend_from_slice(&[bottom, ring(rings - 1, s), ring(rings - 1, s + 1)]);
+    }
+    for r in 1..rings - 1 {
+        for s in 0..segments {
+            let (a, b, c, d) = (
+                ring(r, s),
+                ring(r, s + 1),
+                ring(r + 1, s),
+                ring(r + 1, s + 1),
+            );
+            idx.extend_from_slice(&[a, b, d, a, d, c]);
+        }
+    }
+    (p, idx)
+}
+
+/// Many particles inside a closed mesh, fast and in all directions, for `steps`.
+fn contained(
+    scene: &impl RayCast,
+    inside: impl Fn(Vec3) -> bool,
+    start_radius: f32,
+) -> (usize, f32) {
+    let params = EmitterParams {
+        rate: 4000.0,
+        spread_angle: 360.0,
+        initial_velocity: 6.0,
+        lifetime: 100.0,
+        radius: 0.05,
+        seed: 3,
+        ..Default::default()
+    };
+    let mut sys = ParticleSystem::new(params).unwrap();
+    let mut worst_speed_change = 0.0f32;
+    let mut escaped = 0;
+    for step in 0..250 {
+        let at = Affine3A::from_translation(
+            Vec3::new(0.1, -0.05, 0.07) * (step % 7) as f32 * start_radius,
+        );
+        let before: Vec<Vec3> = sys.particles.iter().map(|p| p.velocity).collect();
+        sys.step(scene, &at);
+        for (p, v0) in sys.particles.iter().zip(&before) {
+            if !inside(p.position) {
+                escaped += 1;
+            }
+            // Gravity adds g·dt per step; bounces must not change speed beyond that.
+            let expected = (v0.length() - p.velocity.length()).abs();
+            worst_speed_change = worst_speed_change.max(expected);
+        }
+    }
+    assert!(sys.particles.len() > 9_000);
+    (escaped, worst_speed_change)
+}
+
+#[test]
+fn particles_never_leave_a_closed_box() {
+    let (p, i) = box_mesh(Vec3::new(1.0, 0.5, 0.75));
+    let scene = StaticCollider::new(&p, &i).unwrap();
+    let (escaped, dv) = contained(
+        &scene,
+        |x| x.abs().cmple(Vec3::new(1.0, 0.5, 0.75)).all(),
+        0.1,
+    );
+    assert_eq!(escaped, 0);
+    assert!(dv <= 9.8 * 0.01 + 1e-3, "speed changed by {dv}");
+}
+
+#[test]
+fn particles_never_leave_a_closed_sphere() {
+    let (p, i) = sphere_mesh(1.0, 24, 48);
+    let scene = StaticCollider::new(&p, &i).unwrap();
+    let (escaped, dv) = contained(&scene, |x| x.length() <= 1.0, 0.2);
+    assert_eq!(escaped, 0);
+    assert!(dv <= 9.8 * 0.01 + 1e-3, "speed changed by {dv}");
+}
+
+#[test]
+fn a_bounce_keeps_speed_and_reflects() {
+    let (p, i) = box_mesh(Vec3::splat(1.0));
+    let scene = StaticCollider::new(&p, &i).unwrap();
+    let mut q = Particle {
+        position: Vec3::new(0.0, 0.0, 0.0),
+        velocity: Vec3::new(3.0, 4.0, 0.0),
+        age: 1.0,
+    };
+    q.update(&scene, Vec3::ZERO, 0.1, 0.25);
+    // Touches y = 1 first (centre at y = 0.9 after 0.225 s), reflects y, then moves 0.025 s.
+    assert!(
+        (q.velocity - Vec3::new(3.0, -4.0, 0.0)).length() < 1e-5,
+        "{}",
+        q.velocity
+    );
+    assert!(
+        (q.position - Vec3::new(0.75, 0.8, 0.0)).length() < 1e-5,
+        "{}",
+        q.position
+    );
+    // Then x = 1 (centre at x = 0.9 after 0.05 s more): velocity (-3, -4), same speed.
+    q.update(&scene, Vec3::ZERO, 0.1, 0.1);
+    assert!(
+        (q.velocity - Vec3::new(-3.0, -4.0, 0.0)).length() < 1e-5,
+        "{}",
+        q.velocity
+    );
+    assert!(
+        (q.position - Vec3::new(0.75, 0.4, 0.0)).length() < 1e-5,
+        "{}",
+        q.position
+    );
+    assert!((q.velocity.length() - 5.0).abs() < 1e-5);
+}
+
+#[test]
+fn stepping_is_bit_identical_on_one_and_many_threads() {
+    let (p, i) = sphere_mesh(1.5, 16, 32);
+    let scene = StaticCollider::new(&p, &i).unwrap();
+    let params = EmitterParams {
+        rate: 50000.0,
+        spread_angle: 120.0,
+        seed: 11,
+        lifetime: 2.0,
+        ..Default::default()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sys = ParticleSystem::new(params).unwrap();
+            sys.advance(&scene, &Affine3A::IDENTITY, 0.8);
+            sys.particles
+                .iter()
+                .map(|p| (p.position.to_array(), p.velocity.to_array(), p.age))
+                .map(|(a, b, c)| {
+                    a.iter()
+                        .chain(b.iter())
+                        .chain([c].iter())
+                        .map(|f| f.to_bits())
+                        .collect::<Vec<u32>>()
+                })
+                .collect::<Vec<_>>()
+        })
+    };
+    let one = run(1);
+    assert!(one.len() > 10_000);
+    assert_eq!(one, run(4));
+    assert_eq!(one, run(3));
+}
+
+#[test]
+fn deformable_collider_follows_its_vertices() {
+    let h = 2.0;
+    let mut plane = vec![
+        Vec3::new(-h, 0.0, -h),
+        Vec3::new(h, 0.0, -h),
+        Vec3::new(h, 0.0, h),
+        Vec3::new(-h, 0.0, h),
+    ];
+    let idx = [0, 1, 2, 0, 2, 3];
+    let mut floor = DeformableCollider::new(&plane, &idx).unwrap();
+    let down = Vec3A::new(0.0, -1.0, 0.0);
+    let o = Vec3A::new(0.3, 5.0, 0.2);
+    assert!((floor.closest_hit(o, down, f32::INFINITY).unwrap().distance - 5.0).abs() < 1e-5);
+    for v in &mut plane {
+        v.y += 2.0;
+    }
+    floor.refit(&plane).unwrap();
+    assert!((floor.closest_hit(o, down, f32::INFINITY).unwrap().distance - 3.0).abs() < 1e-5);
+    assert_eq!(
+        floor.refit(&plane[..3]),
+        Err(CollideError::VertexCount {
+            expected: 4,
+            got: 3
+        })
+    );
+    let world = CollisionWorld {
+        statics: vec![
+            StaticCollider::new(
+                &[
+                    Vec3::new(-h, 1.0, -h),
+                    Vec3::new(h, 1.0, -h),
+                    Vec3::new(0.0, 1.0, h),
+                ],
+                &[0, 1, 2],
+            )
+            .unwrap(),
+        ],
+        deformables: vec![floor],
+    };
+    // Closest of both: the raised floor at y = 2.
+    assert!((world.closest_hit(o, down, f32::INFINITY).unwrap().distance - 3.0).abs() < 1e-5);
+}
+
+#[test]
+fn bad_collision_and_emitter_input_is_typed() {
+    assert_eq!(
+        StaticCollider::new(&[Vec3::ZERO], &[0, 0]).err(),
+        Some(CollideError::IndexCount(2))
+    );
+    assert_eq!(
+        StaticCollider::new(&[Vec3::ZERO], &[0, 0, 7]).err(),
+        Some(CollideError::IndexOutOfRange {
+            position: 2,
+            index: 7,
+            vertices: 1
+        })
+    );
+    assert_eq!(
+        StaticCollider::new(&[Vec3::NAN], &[0, 0, 0]).err(),
+        Some(CollideError::NonFiniteVertex(0))
+    );
+    // Empty and degenerate meshes: a collider nothing hits.
+    let empty = StaticCollider::new(&[], &[]).unwrap();
+    assert!(
+        empty
+            .closest_hit(Vec3A::ZERO, Vec3A::Y, f32::INFINITY)
+            .is_none()
+    );
+    let flat = StaticCollider::new(&[Vec3::ZERO, Vec3::X, Vec3::X * 2.0], &[0, 1, 2]).unwrap();
+    assert_eq!(flat.triangle_count(), 0);
+    assert_eq!(
+        ParticleSystem::new(EmitterParams {
+            gravity: Vec3::NAN,
+            ..Default::default()
+        })
+        .err(),
+        Some(ParticleError::NonFinite("gravity"))
+    );
+    assert!(matches!(
+        ParticleSystem::new(EmitterParams {
+            rate: -1.0,
+            ..Default::default()
+        }),
+        Err(ParticleError::Negative { name: "rate", .. })
+    ));
+    let mut p = Particle {
+        position: Vec3::ZERO,
+        velocity: Vec3::X,
+        age: 1.0,
+    };
+    assert!(p.update(&empty, Vec3::ZERO, 0.1, 0.0));
+    assert!(p.update(&empty, Vec3::ZERO, 0.1, f32::NAN));
+    assert_eq!(p.position, Vec3::ZERO, "dt <= 0 changes nothing");
+    let mut bad = Particle {
+        position: Vec3::NAN,
+        velocity: Vec3::X,
+        age: 1.0,
+    };
+    assert!(
+        !bad.update(&empty, Vec3::ZERO, 0.1, 0.01),
+        "a non-finite particle is removed"
+    );
+    let mut sys = ParticleSystem::new(EmitterParams {
+        step_size: 0.0,
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(sys.advance(&empty, &Affine3A::IDENTITY, 1.0), 0);
+}
