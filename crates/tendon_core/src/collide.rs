@@ -136,7 +136,7 @@ impl RtTri {
 
 /// Validates a mesh and returns its non-degenerate triangles and their source indices.
 fn triangles(positions: &[Vec3], indices: &[u32]) -> Result<(Vec<RtTri>, Vec<u32>), CollideError> {
-    if indices.len() % 3 != 0 {
+    if !indices.len().is_multiple_of(3) {
         return Err(CollideError::IndexCount(indices.len()));
     }
     if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
@@ -287,17 +287,13 @@ impl DeformableCollider {
                 }
             }
         }
-        let nodes = &mut self.bvh.nodes;
-        for i in 0..nodes.len() {
-            if nodes[i].is_leaf() {
-                let n = nodes[i];
-                let mut aabb = obvhs::aabb::Aabb::empty();
-                for k in n.first_index..n.first_index + n.prim_count {
-                    let tri = self.tris[self.bvh.primitive_indices[k as usize] as usize].to_obvhs();
-                    aabb = aabb.union(&tri.aabb());
-                }
-                nodes[i].set_aabb(aabb);
+        let (tris, prim) = (&self.tris, &self.bvh.primitive_indices);
+        for node in self.bvh.nodes.iter_mut().filter(|n| n.is_leaf()) {
+            let mut aabb = obvhs::aabb::Aabb::empty();
+            for k in node.first_index..node.first_index + node.prim_count {
+                aabb = aabb.union(&tris[prim[k as usize] as usize].to_obvhs().aabb());
             }
+            node.set_aabb(aabb);
         }
         self.bvh.refit_all();
         Ok(())

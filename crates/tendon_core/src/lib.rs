@@ -10,6 +10,8 @@
 //!
 //! Where Tendon offers Scotty3D-compatible behaviour it gives Scotty3D's numbers.
 #![warn(missing_docs)]
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN along with the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod collide;
 pub mod particles;

@@ -313,7 +313,7 @@ impl PackedInfluences {
             return Err(SkinError::InfluenceCount(influences));
         }
         check_len("weights", joints.len(), weights.len())?;
-        if joints.len() % influences != 0 {
+        if !joints.len().is_multiple_of(influences) {
             return Err(SkinError::LengthMismatch {
                 what: "joints (a multiple of the influence count)",
                 expected: joints.len() / influences * influences,

@@ -2,6 +2,7 @@
 //! gradient against finite differences on random skeletons, both IK solvers on
 //! reachable, unreachable and limited problems, and bad input.
 
+#![allow(clippy::needless_range_loop)] // index loops mirror the maths (bone b, axis a)
 use proptest::prelude::*;
 use tendon_core::glam::{Affine3A, Quat, Vec3};
 use tendon_core::skeleton::{
