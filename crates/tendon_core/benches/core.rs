@@ -12,7 +12,9 @@ use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
 use tendon_core::skeleton::{IkWorkspace, LmOptions, LocalToModelJob, NO_PARENT, Skeleton};
 use tendon_core::skin::{BoneWeights, PackedInfluences, Palette, SkinningJob};
-use tendon_core::spline::{Cursor, Interpolation, Spline, cubic_unit_spline, sample_tracks};
+use tendon_core::spline::{
+    BakedTracks, Cursor, Interpolation, Spline, cubic_unit_spline, sample_tracks,
+};
 
 /// Small deterministic generator for bench data.
 struct Lcg(u64);
@@ -174,6 +176,15 @@ fn bench_splines(c: &mut Criterion) {
         b.iter(|| {
             let t = clock(&mut frame);
             sample_tracks(&tracks, t, &mut cursors, &mut out);
+            black_box(&out);
+        })
+    });
+    let baked = BakedTracks::new(&tracks);
+    let mut baked_cursors = vec![Cursor::default(); TRACKS];
+    g.bench_function("tendon_baked_tracks", |b| {
+        b.iter(|| {
+            let t = clock(&mut frame);
+            baked.sample_all(t, &mut baked_cursors, &mut out);
             black_box(&out);
         })
     });

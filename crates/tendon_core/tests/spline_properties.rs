@@ -311,3 +311,34 @@ fn sample_tracks_matches_individual_sampling() {
         }
     }
 }
+
+proptest! {
+    #[test]
+    fn baked_tracks_match_splines(
+        vals in prop::collection::vec(-10.0f32..10.0, 0..12),
+        gaps in prop::collection::vec(0.05f32..2.0, 12),
+        times in prop::collection::vec(-2.0f32..30.0, 1..40),
+        kind_index in 0usize..8,
+    ) {
+        let mut t = 0.0;
+        let knots: Vec<(f32, Vec3)> = vals.iter().zip(&gaps).map(|(&v, &g)| { t += g; (t, Vec3::new(v, 1.0 - v, 0.5 * v)) }).collect();
+        let kind = KINDS[kind_index];
+        let s = Spline::from_knots(kind, &knots).unwrap();
+        let other = Spline::from_knots(kind, &[(0.0, Vec3::ONE), (1.0, Vec3::ZERO)]).unwrap();
+        let baked = tendon_core::spline::BakedTracks::new(&[other.clone(), s.clone()]);
+        let mut cursors = [Cursor::default(); 2];
+        let mut sorted = times.clone();
+        sorted.sort_by(f32::total_cmp);
+        for &t in sorted.iter().chain(&times) {
+            let b = baked.sample(1, t, &mut cursors[1]);
+            let r = s.at(t);
+            prop_assert!((b - r).abs().max_element() <= 2e-4 * (1.0 + r.abs().max_element()), "{:?} at {}: baked {} vs {}", kind, t, b, r);
+            prop_assert!((baked.sample(0, t, &mut cursors[0]) - other.at(t)).abs().max_element() <= 1e-5);
+        }
+        for &(t, v) in &knots {
+            if kind != Interpolation::BSpline {
+                prop_assert!((baked.sample(1, t, &mut cursors[1]) - v).abs().max_element() <= 1e-5 * (1.0 + v.abs().max_element()));
+            }
+        }
+    }
+}
