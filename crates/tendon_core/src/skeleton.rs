@@ -559,6 +559,17 @@ impl Skeleton {
 
     /// Current pose and, when `frames` is long enough, each bone's IK frame.
     pub fn pose_frames_into(&self, models: &mut [Affine3A], frames: &mut [BoneFrame]) {
+        self.pose_with_axes(None, models, frames);
+    }
+
+    /// [`Skeleton::pose_frames_into`] with each bone's rotation axes precomputed
+    /// (they depend only on extent and roll, which IK never changes).
+    fn pose_with_axes(
+        &self,
+        axes: Option<&[[Vec3; 3]]>,
+        models: &mut [Affine3A],
+        frames: &mut [BoneFrame],
+    ) {
         for i in 0..self.bones.len().min(models.len()) {
             let b = &self.bones[i];
             let before = match self.parent_of(i) {
@@ -569,7 +580,10 @@ impl Skeleton {
                     a
                 }
             };
-            let [ax, ay, az] = b.rotation_axes();
+            let [ax, ay, az] = match axes.and_then(|a| a.get(i)) {
+                Some(a) => *a,
+                None => b.rotation_axes(),
+            };
             let p = b.pose * (std::f32::consts::PI / 180.0);
             let rz = Quat::from_axis_angle(az, p.z);
             let ry = Quat::from_axis_angle(ay, p.y);
@@ -786,6 +800,7 @@ pub struct IkWorkspace {
     rhs: Vec<f64>,
     step: Vec<f32>,
     free: Vec<bool>,
+    axes: Vec<[Vec3; 3]>,
 }
 
 impl Skeleton {
@@ -813,13 +828,15 @@ impl Skeleton {
         ws.rhs.resize(rows, 0.0);
         ws.step.resize(cols, 0.0);
         ws.free.resize(cols, true);
+        ws.axes.clear();
+        ws.axes.extend(self.bones.iter().map(Bone::rotation_axes));
         let tol2 = options.tolerance * options.tolerance;
         let mut lambda = -1.0f64;
         let mut fresh = true;
         let mut f = 0.0f32;
         while report.iterations < options.max_iterations {
             if fresh {
-                self.pose_frames_into(&mut ws.models, &mut ws.frames);
+                self.pose_with_axes(Some(&ws.axes), &mut ws.models, &mut ws.frames);
                 f = self.fill_jacobian(ws, cols);
                 let worst = max_residual2(&ws.residual);
                 report.energy = f;
@@ -850,7 +867,7 @@ impl Skeleton {
                 self.bones[i].pose = ws.saved[i] + d * deg;
                 self.clamp_pose(i);
             }
-            self.current_pose_into(&mut ws.models);
+            self.pose_with_axes(Some(&ws.axes), &mut ws.models, &mut []);
             let f_new = self.energy_from(&ws.models);
             if f_new < f {
                 lambda = (lambda * 0.3).max(1e-12);

@@ -572,13 +572,15 @@ fn lbs_vertex(
     p: Vec3,
     n: Vec3,
 ) -> Option<(Vec3, Vec3)> {
-    let mut x = Vec3A::ZERO;
-    let mut y = Vec3A::ZERO;
-    let mut z = Vec3A::ZERO;
-    let mut t = Vec3A::ZERO;
-    let mut sum = 0.0;
-    for (&j, &w) in joints.iter().zip(weights) {
-        // Validated: every index is below the palette length.
+    let (&j0, &w0) = (joints.first()?, weights.first()?);
+    // Validated: every index is below the palette length.
+    let m = &palette[j0 as usize];
+    let mut x = m.matrix3.x_axis * w0;
+    let mut y = m.matrix3.y_axis * w0;
+    let mut z = m.matrix3.z_axis * w0;
+    let mut t = m.translation * w0;
+    let mut sum = w0;
+    for (&j, &w) in joints[1..].iter().zip(&weights[1..]) {
         let m = &palette[j as usize];
         x += m.matrix3.x_axis * w;
         y += m.matrix3.y_axis * w;
@@ -589,8 +591,7 @@ fn lbs_vertex(
     if sum == 0.0 {
         return None;
     }
-    let pa = Vec3A::from(p);
-    let op = x * pa.x + y * pa.y + z * pa.z + t;
+    let op = x * p.x + y * p.y + z * p.z + t;
     let on = transform_normal(x, y, z, Vec3A::from(n));
     Some((op.into(), on.into()))
 }
