@@ -10,6 +10,7 @@ use std::time::Duration;
 use tendon_core::collide::StaticCollider;
 use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
+use tendon_core::shapes::uv_sphere;
 use tendon_core::skeleton::{IkWorkspace, LmOptions, LocalToModelJob, NO_PARENT, Skeleton};
 use tendon_core::skin::{BoneWeights, PackedInfluences, Palette, SkinningJob};
 use tendon_core::spline::{
@@ -598,41 +599,10 @@ fn bench_skinning(c: &mut Criterion) {
 
 // ----------------------------------------------------------------------------- particles
 
-fn sphere(radius: f32, rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>) {
-    let mut p = vec![Vec3::new(0.0, radius, 0.0)];
-    for r in 1..rings {
-        let th = std::f32::consts::PI * r as f32 / rings as f32;
-        for s in 0..segments {
-            let ph = std::f32::consts::TAU * s as f32 / segments as f32;
-            p.push(Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * radius);
-        }
-    }
-    p.push(Vec3::new(0.0, -radius, 0.0));
-    let bottom = p.len() as u32 - 1;
-    let ring = |r: u32, s: u32| 1 + (r - 1) * segments + s % segments;
-    let mut idx = Vec::new();
-    for s in 0..segments {
-        idx.extend_from_slice(&[0, ring(1, s + 1), ring(1, s)]);
-        idx.extend_from_slice(&[bottom, ring(rings - 1, s), ring(rings - 1, s + 1)]);
-    }
-    for r in 1..rings - 1 {
-        for s in 0..segments {
-            let (a, b, c, d) = (
-                ring(r, s),
-                ring(r, s + 1),
-                ring(r + 1, s),
-                ring(r + 1, s + 1),
-            );
-            idx.extend_from_slice(&[a, b, d, a, d, c]);
-        }
-    }
-    (p, idx)
-}
-
 fn bench_particles(c: &mut Criterion) {
     const PARTICLES: usize = 100_000;
     // 158 rings × 316 segments ≈ 100,000 triangles.
-    let (p, i) = sphere(2.0, 159, 316);
+    let (p, i) = uv_sphere(2.0, 159, 316);
     let collider = StaticCollider::new(&p, &i).unwrap();
     println!("particle collider: {} triangles", collider.triangle_count());
     let mut rng = Lcg(4);

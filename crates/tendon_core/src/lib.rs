@@ -15,6 +15,7 @@
 
 pub mod collide;
 pub mod particles;
+pub mod shapes;
 pub mod skeleton;
 pub mod skin;
 pub mod spline;

@@ -7,6 +7,7 @@ use tendon_core::collide::{
 };
 use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleError, ParticleSystem};
+use tendon_core::shapes::{box_mesh, uv_sphere};
 use tendon_core::skeleton::Skeleton;
 use tendon_core::skin::{
     BoneWeights, DualQuat, PackedInfluences, Palette, SkinError, SkinningJob, assign_bone_weights,
@@ -232,63 +233,6 @@ fn skinning_bad_input_is_typed() {
     assert!(op[0].is_finite());
 }
 
-/// Indexed triangles of an axis-aligned box (closed, 12 triangles).
-fn box_mesh(half: Vec3) -> (Vec<Vec3>, Vec<u32>) {
-    let mut p = Vec::new();
-    for i in 0..8 {
-        p.push(Vec3::new(
-            if i & 1 == 0 { -half.x } else { half.x },
-            if i & 2 == 0 { -half.y } else { half.y },
-            if i & 4 == 0 { -half.z } else { half.z },
-        ));
-    }
-    let quads = [
-        [0, 1, 3, 2],
-        [4, 6, 7, 5],
-        [0, 4, 5, 1],
-        [2, 3, 7, 6],
-        [0, 2, 6, 4],
-        [1, 5, 7, 3],
-    ];
-    let mut idx = Vec::new();
-    for q in quads {
-        idx.extend_from_slice(&[q[0], q[1], q[2], q[0], q[2], q[3]]);
-    }
-    (p, idx)
-}
-
-/// A closed UV sphere.
-fn sphere_mesh(radius: f32, rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>) {
-    let mut p = vec![Vec3::new(0.0, radius, 0.0)];
-    for r in 1..rings {
-        let th = std::f32::consts::PI * r as f32 / rings as f32;
-        for s in 0..segments {
-            let ph = std::f32::consts::TAU * s as f32 / segments as f32;
-            p.push(Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * radius);
-        }
-    }
-    p.push(Vec3::new(0.0, -radius, 0.0));
-    let bottom = p.len() as u32 - 1;
-    let ring = |r: u32, s: u32| 1 + (r - 1) * segments + s % segments;
-    let mut idx = Vec::new();
-    for s in 0..segments {
-        idx.extend_from_slice(&[0, ring(1, s + 1), ring(1, s)]);
-        idx.extend_from_slice(&[bottom, ring(rings - 1, s), ring(rings - 1, s + 1)]);
-    }
-    for r in 1..rings - 1 {
-        for s in 0..segments {
-            let (a, b, c, d) = (
-                ring(r, s),
-                ring(r, s + 1),
-                ring(r + 1, s),
-                ring(r + 1, s + 1),
-            );
-            idx.extend_from_slice(&[a, b, d, a, d, c]);
-        }
-    }
-    (p, idx)
-}
-
 /// Many particles inside a closed mesh, fast and in all directions, for `steps`.
 fn contained(
     scene: &impl RayCast,
@@ -341,7 +285,7 @@ fn particles_never_leave_a_closed_box() {
 
 #[test]
 fn particles_never_leave_a_closed_sphere() {
-    let (p, i) = sphere_mesh(1.0, 24, 48);
+    let (p, i) = uv_sphere(1.0, 24, 48);
     let scene = StaticCollider::new(&p, &i).unwrap();
     let (escaped, dv) = contained(&scene, |x| x.length() <= 1.0, 0.2);
     assert_eq!(escaped, 0);
@@ -386,7 +330,7 @@ fn a_bounce_keeps_speed_and_reflects() {
 
 #[test]
 fn stepping_is_bit_identical_on_one_and_many_threads() {
-    let (p, i) = sphere_mesh(1.5, 16, 32);
+    let (p, i) = uv_sphere(1.5, 16, 32);
     let scene = StaticCollider::new(&p, &i).unwrap();
     let params = EmitterParams {
         rate: 50000.0,

@@ -1,0 +1,63 @@
+//! Closed triangle meshes for colliders, examples and tests.
+
+use glam::Vec3;
+
+/// A UV sphere of `radius` about the origin with `rings` latitude bands (>= 2) and
+/// `segments` longitude steps (>= 3): positions and counter-clockwise triangle indices.
+pub fn uv_sphere(radius: f32, rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>) {
+    let (rings, segments) = (rings.max(2), segments.max(3));
+    let mut p = vec![Vec3::new(0.0, radius, 0.0)];
+    for r in 1..rings {
+        let th = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let ph = std::f32::consts::TAU * s as f32 / segments as f32;
+            p.push(Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * radius);
+        }
+    }
+    p.push(Vec3::new(0.0, -radius, 0.0));
+    let bottom = p.len() as u32 - 1;
+    let ring = |r: u32, s: u32| 1 + (r - 1) * segments + s % segments;
+    let mut idx = Vec::new();
+    for s in 0..segments {
+        idx.extend_from_slice(&[0, ring(1, s + 1), ring(1, s)]);
+        idx.extend_from_slice(&[bottom, ring(rings - 1, s), ring(rings - 1, s + 1)]);
+    }
+    for r in 1..rings - 1 {
+        for s in 0..segments {
+            let (a, b, c, d) = (
+                ring(r, s),
+                ring(r, s + 1),
+                ring(r + 1, s),
+                ring(r + 1, s + 1),
+            );
+            idx.extend_from_slice(&[a, b, d, a, d, c]);
+        }
+    }
+    (p, idx)
+}
+
+/// An axis-aligned box with half extents `half` about the origin: 8 corners, 12 triangles.
+pub fn box_mesh(half: Vec3) -> (Vec<Vec3>, Vec<u32>) {
+    let p = (0..8)
+        .map(|i| {
+            Vec3::new(
+                if i & 1 == 0 { -half.x } else { half.x },
+                if i & 2 == 0 { -half.y } else { half.y },
+                if i & 4 == 0 { -half.z } else { half.z },
+            )
+        })
+        .collect();
+    let quads = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    let idx = quads
+        .iter()
+        .flat_map(|q| [q[0], q[1], q[2], q[0], q[2], q[3]])
+        .collect();
+    (p, idx)
+}
