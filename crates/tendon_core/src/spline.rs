@@ -214,46 +214,57 @@ impl<V: Copy> Knots<V> {
         self.times.truncate(len);
         self.values.truncate(len);
     }
-    /// Where `time` falls: before the first knot, after the last, or inside segment
-    /// `k` (from knot `k` to `k + 1`, with `times[k] <= time < times[k + 1]`).
-    /// NaN counts as before the first knot.
+    /// Where `time` falls among the knots; see [`locate`].
     #[inline]
     pub fn locate(&self, time: f32) -> Location {
-        let n = self.times.len();
-        if n == 0 {
-            return Location::Empty;
-        }
-        if !(time > self.times[0]) {
-            return Location::Before;
-        }
-        if time >= self.times[n - 1] {
-            return Location::After;
-        }
-        let k2 = self.times.partition_point(|&t| t <= time);
-        Location::Segment(k2 - 1)
+        locate(&self.times, time)
     }
-    /// [`Knots::locate`] starting from the segment a cursor remembers; updates it.
+    /// [`Knots::locate`] starting from a cursor; see [`locate_from`].
     #[inline]
     pub fn locate_from(&self, time: f32, cursor: &mut Cursor) -> Location {
-        let n = self.times.len();
-        let k = cursor.segment as usize;
-        if k + 1 < n {
-            let (t1, t2) = (self.times[k], self.times[k + 1]);
-            if time >= t1 && time < t2 {
-                return Location::Segment(k);
-            }
-            // Playback moves forward: try the next segment before searching.
-            if k + 2 < n && time >= t2 && time < self.times[k + 2] {
-                cursor.segment = (k + 1) as u32;
-                return Location::Segment(k + 1);
-            }
-        }
-        let loc = self.locate(time);
-        if let Location::Segment(s) = loc {
-            cursor.segment = s as u32;
-        }
-        loc
+        locate_from(&self.times, time, cursor)
     }
+}
+
+/// Where `time` falls in ascending `times`: before the first, after the last, or
+/// inside segment `k` (from `times[k]` to `times[k + 1]`, with
+/// `times[k] <= time < times[k + 1]`). NaN counts as before the first knot.
+#[inline]
+pub fn locate(times: &[f32], time: f32) -> Location {
+    let n = times.len();
+    if n == 0 {
+        return Location::Empty;
+    }
+    if !(time > times[0]) {
+        return Location::Before;
+    }
+    if time >= times[n - 1] {
+        return Location::After;
+    }
+    Location::Segment(times.partition_point(|&t| t <= time) - 1)
+}
+
+/// [`locate`] starting from the segment a cursor remembers, and updating it: the
+/// same segment or the next one (forward playback) costs no search.
+#[inline]
+pub fn locate_from(times: &[f32], time: f32, cursor: &mut Cursor) -> Location {
+    let n = times.len();
+    let k = cursor.segment as usize;
+    if k + 1 < n {
+        let (t1, t2) = (times[k], times[k + 1]);
+        if time >= t1 && time < t2 {
+            return Location::Segment(k);
+        }
+        if k + 2 < n && time >= t2 && time < times[k + 2] {
+            cursor.segment = (k + 1) as u32;
+            return Location::Segment(k + 1);
+        }
+    }
+    let loc = locate(times, time);
+    if let Location::Segment(s) = loc {
+        cursor.segment = s as u32;
+    }
+    loc
 }
 
 /// Result of [`Knots::locate`].
@@ -328,18 +339,7 @@ impl<T: Interpolant> Spline<T> {
         for (i, &(t, v, h)) in knots.iter().enumerate() {
             check_knot(i, t, v, h)?;
         }
-        let mut order: Vec<usize> = (0..knots.len()).collect();
-        order.sort_by(|&a, &b| knots[a].0.total_cmp(&knots[b].0));
-        for w in order.windows(2) {
-            if knots[w[0]].0 == knots[w[1]].0 {
-                let (first, second) = (w[0].min(w[1]), w[0].max(w[1]));
-                return Err(SplineError::DuplicateTime {
-                    first,
-                    second,
-                    time: knots[w[0]].0,
-                });
-            }
-        }
+        let order = time_order(knots.iter().map(|k| k.0))?;
         let mut s = Self::new(kind);
         s.knots.times = order.iter().map(|&i| knots[i].0).collect();
         s.knots.values = order.iter().map(|&i| knots[i].1).collect();
@@ -575,6 +575,23 @@ impl<T: Interpolant> Spline<T> {
     }
 }
 
+/// Input indices in ascending time order; two equal times are an error naming both.
+fn time_order(times: impl Iterator<Item = f32>) -> Result<Vec<usize>, SplineError> {
+    let times: Vec<f32> = times.collect();
+    let mut order: Vec<usize> = (0..times.len()).collect();
+    order.sort_by(|&a, &b| times[a].total_cmp(&times[b]).then(a.cmp(&b)));
+    for w in order.windows(2) {
+        if times[w[0]] == times[w[1]] {
+            return Err(SplineError::DuplicateTime {
+                first: w[0],
+                second: w[1],
+                time: times[w[0]],
+            });
+        }
+    }
+    Ok(order)
+}
+
 fn default_handles<T: Interpolant>(kind: Interpolation, value: T) -> [T; 2] {
     match kind {
         Interpolation::Bezier => [value, value],
@@ -677,25 +694,13 @@ impl QuatSpline {
 
     /// Builds from `(time, rotation)` pairs; rotations are normalised.
     pub fn from_knots(kind: QuatInterpolation, knots: &[(f32, Quat)]) -> Result<Self, SplineError> {
-        let mut s = Self::new(kind);
-        let mut seen: Vec<(f32, usize)> = Vec::with_capacity(knots.len());
         for (i, &(t, q)) in knots.iter().enumerate() {
             check_quat(i, t, q)?;
-            seen.push((t, i));
         }
-        seen.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for w in seen.windows(2) {
-            if w[0].0 == w[1].0 {
-                return Err(SplineError::DuplicateTime {
-                    first: w[0].1.min(w[1].1),
-                    second: w[0].1.max(w[1].1),
-                    time: w[0].0,
-                });
-            }
-        }
-        for &(t, i) in &seen {
-            s.knots.insert(t, knots[i].1.normalize());
-        }
+        let order = time_order(knots.iter().map(|k| k.0))?;
+        let mut s = Self::new(kind);
+        s.knots.times = order.iter().map(|&i| knots[i].0).collect();
+        s.knots.values = order.iter().map(|&i| knots[i].1.normalize()).collect();
         Ok(s)
     }
 
@@ -953,22 +958,11 @@ impl<T: Interpolant> BakedTracks<T> {
         );
         let ts = &self.times[a..b];
         let ends = self.ends[track];
-        let n = ts.len();
-        if n < 2 || !(time > ts[0]) {
-            return ends[0];
-        }
-        if time >= ts[n - 1] {
-            return ends[1];
-        }
-        let mut k = cursor.segment as usize;
-        if !(k + 1 < n && ts[k] <= time && time < ts[k + 1]) {
-            k = if k + 2 < n && ts[k + 1] <= time && time < ts[k + 2] {
-                k + 1
-            } else {
-                ts.partition_point(|&t| t <= time) - 1
-            };
-            cursor.segment = k as u32;
-        }
+        let k = match locate_from(ts, time, cursor) {
+            Location::Empty | Location::Before => return ends[0],
+            Location::After => return ends[1],
+            Location::Segment(k) => k,
+        };
         let seg = &self.segments[a - track + k];
         let u = (time - ts[k]) * seg.inv_dt;
         ((seg.c[0] * u + seg.c[1]) * u + seg.c[2]) * u + seg.c[3]
