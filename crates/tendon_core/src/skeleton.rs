@@ -685,43 +685,43 @@ impl Skeleton {
     /// Returns true once at a minimum (energy ~0 or gradient ~0), false if the steps
     /// ran out first or the skeleton is invalid (then nothing changes).
     pub fn solve_ik(&mut self, steps: u32) -> bool {
+        self.solve_ik_with(steps, &mut IkWorkspace::default())
+    }
+
+    /// [`Skeleton::solve_ik`] with reusable scratch, so solving every tick does not allocate.
+    pub fn solve_ik_with(&mut self, steps: u32, ws: &mut IkWorkspace) -> bool {
         if self.validate().is_err() {
             return false;
         }
+        ws.prepare(self);
         let n = self.bones.len();
-        let mut models = vec![Affine3A::IDENTITY; n];
-        let mut frames = vec![BoneFrame::default(); n];
-        let mut grad = vec![Vec3A::ZERO; n];
-        let mut saved = vec![Vec3::ZERO; n];
         let deg = 180.0 / std::f32::consts::PI;
         for _ in 0..steps {
-            self.pose_frames_into(&mut models, &mut frames);
-            let f = self.energy_from(&models);
+            self.pose_with_axes(Some(&ws.axes), &mut ws.models, &mut ws.frames);
+            let f = self.energy_from(&ws.models);
             if f <= CONVERGED_ENERGY {
                 return true;
             }
-            self.gradient_from(&models, &frames, &mut grad);
+            self.gradient_from(&ws.models, &ws.frames, &mut ws.grad);
             // Gradient with respect to degrees (the units of `pose`).
-            let g2: f32 = grad.iter().map(|g| g.length_squared()).sum::<f32>() / (deg * deg);
+            let g2: f32 = ws.grad.iter().map(|g| g.length_squared()).sum::<f32>() / (deg * deg);
             if g2 <= CONVERGED_GRADIENT2 {
                 return true;
             }
-            for (s, b) in saved.iter_mut().zip(&self.bones) {
-                *s = b.pose;
-            }
+            ws.save_poses(self);
             // Start from the step that would zero a linear model of f, then halve.
             let mut tau = 2.0 * f / g2;
             let mut accepted = false;
             for _ in 0..40 {
                 let mut decrease = 0.0;
                 for i in 0..n {
-                    let g = Vec3::from(grad[i]) / deg;
-                    self.bones[i].pose = saved[i] - tau * g;
+                    let g = Vec3::from(ws.grad[i]) / deg;
+                    self.bones[i].pose = ws.saved[i] - tau * g;
                     self.clamp_pose(i);
-                    decrease += g.dot(saved[i] - self.bones[i].pose);
+                    decrease += g.dot(ws.saved[i] - self.bones[i].pose);
                 }
-                self.current_pose_into(&mut models);
-                let f_new = self.energy_from(&models);
+                self.pose_with_axes(Some(&ws.axes), &mut ws.models, &mut []);
+                let f_new = self.energy_from(&ws.models);
                 if f_new <= f - 1e-4 * decrease && f_new < f {
                     accepted = true;
                     break;
@@ -730,9 +730,7 @@ impl Skeleton {
             }
             if !accepted {
                 // No descent possible along the (projected) gradient: a minimum.
-                for (b, s) in self.bones.iter_mut().zip(&saved) {
-                    b.pose = *s;
-                }
+                ws.restore_poses(self);
                 return true;
             }
         }
@@ -801,6 +799,33 @@ pub struct IkWorkspace {
     step: Vec<f32>,
     free: Vec<bool>,
     axes: Vec<[Vec3; 3]>,
+    grad: Vec<Vec3A>,
+}
+
+impl IkWorkspace {
+    /// Sizes the per-bone scratch for `s` and caches its rotation axes (IK never
+    /// changes extents or rolls).
+    fn prepare(&mut self, s: &Skeleton) {
+        let n = s.bones.len();
+        self.models.resize(n, Affine3A::IDENTITY);
+        self.frames.resize(n, BoneFrame::default());
+        self.saved.resize(n, Vec3::ZERO);
+        self.grad.resize(n, Vec3A::ZERO);
+        self.axes.clear();
+        self.axes.extend(s.bones.iter().map(Bone::rotation_axes));
+    }
+
+    fn save_poses(&mut self, s: &Skeleton) {
+        for (saved, b) in self.saved.iter_mut().zip(&s.bones) {
+            *saved = b.pose;
+        }
+    }
+
+    fn restore_poses(&self, s: &mut Skeleton) {
+        for (b, saved) in s.bones.iter_mut().zip(&self.saved) {
+            b.pose = *saved;
+        }
+    }
 }
 
 impl Skeleton {
@@ -819,17 +844,13 @@ impl Skeleton {
         let active: usize = self.handles.iter().filter(|h| self.active(h)).count();
         let rows = 3 * active;
         let cols = 3 * n;
-        ws.models.resize(n, Affine3A::IDENTITY);
-        ws.frames.resize(n, BoneFrame::default());
-        ws.saved.resize(n, Vec3::ZERO);
+        ws.prepare(self);
         ws.jac.resize(rows * cols, 0.0);
         ws.residual.resize(rows, 0.0);
         ws.normal.resize(rows * rows, 0.0);
         ws.rhs.resize(rows, 0.0);
         ws.step.resize(cols, 0.0);
         ws.free.resize(cols, true);
-        ws.axes.clear();
-        ws.axes.extend(self.bones.iter().map(Bone::rotation_axes));
         let tol2 = options.tolerance * options.tolerance;
         let mut lambda = -1.0f64;
         let mut fresh = true;
@@ -858,9 +879,7 @@ impl Skeleton {
             if self.freeze_limited(ws) {
                 self.lm_step(ws, rows, cols, lambda);
             }
-            for (s, b) in ws.saved.iter_mut().zip(&self.bones) {
-                *s = b.pose;
-            }
+            ws.save_poses(self);
             let deg = 180.0 / std::f32::consts::PI;
             for i in 0..n {
                 let d = Vec3::new(ws.step[3 * i], ws.step[3 * i + 1], ws.step[3 * i + 2]);
@@ -873,9 +892,7 @@ impl Skeleton {
                 lambda = (lambda * 0.3).max(1e-12);
                 fresh = true;
             } else {
-                for (b, s) in self.bones.iter_mut().zip(&ws.saved) {
-                    b.pose = *s;
-                }
+                ws.restore_poses(self);
                 lambda *= 4.0;
                 fresh = false;
                 // Damping this large means no step helps: a minimum.
@@ -898,7 +915,7 @@ impl Skeleton {
                 }
             }
         }
-        self.current_pose_into(&mut ws.models);
+        self.pose_with_axes(Some(&ws.axes), &mut ws.models, &mut []);
         report.energy = self.energy_from(&ws.models);
         report
     }
