@@ -478,16 +478,15 @@ impl SkinningJob<'_> {
     pub fn run(self) -> Result<(), SkinError> {
         self.validate()?;
         let k = self.influences.influences;
-        skin_range(
-            self.palette,
-            k,
-            &self.influences.joints,
-            &self.influences.weights,
-            self.positions,
-            self.normals,
-            self.out_positions,
-            self.out_normals,
-        );
+        let stream = VertexStream {
+            joints: &self.influences.joints,
+            weights: &self.influences.weights,
+            positions: self.positions,
+            normals: self.normals,
+            out_positions: self.out_positions,
+            out_normals: self.out_normals,
+        };
+        skin_range(self.palette, k, stream);
         Ok(())
     }
 
@@ -503,64 +502,65 @@ impl SkinningJob<'_> {
             .zip(self.normals.par_chunks(SKIN_CHUNK))
             .zip(self.influences.joints.par_chunks(SKIN_CHUNK * k))
             .zip(self.influences.weights.par_chunks(SKIN_CHUNK * k))
-            .for_each(|(((((op, on), p), n), j), w)| {
-                skin_range(palette, k, j, w, p, n, op, on);
-            });
+            .for_each(
+                |(((((out_positions, out_normals), positions), normals), joints), weights)| {
+                    let stream = VertexStream {
+                        joints,
+                        weights,
+                        positions,
+                        normals,
+                        out_positions,
+                        out_normals,
+                    };
+                    skin_range(palette, k, stream);
+                },
+            );
         Ok(())
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn skin_range(
-    palette: Palette,
+/// One chunk of a skinning job's slices.
+struct VertexStream<'a> {
+    joints: &'a [u16],
+    weights: &'a [f32],
+    positions: &'a [Vec3],
+    normals: &'a [Vec3],
+    out_positions: &'a mut [Vec3],
+    out_normals: &'a mut [Vec3],
+}
+
+/// Runs `f(joints, weights, position, normal)` for every vertex of the stream, `k`
+/// influences each. Inlined so a constant `k` unrolls the influence loop.
+#[inline(always)]
+fn for_each_vertex(
     k: usize,
-    joints: &[u16],
-    weights: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
+    s: VertexStream,
+    f: impl Fn(&[u16], &[f32], Vec3, Vec3) -> (Vec3, Vec3),
 ) {
-    match (palette, k) {
-        (Palette::Linear(p), 4) => lbs::<4>(
-            p,
-            joints,
-            weights,
-            positions,
-            normals,
-            out_positions,
-            out_normals,
-        ),
-        (Palette::Linear(p), 8) => lbs::<8>(
-            p,
-            joints,
-            weights,
-            positions,
-            normals,
-            out_positions,
-            out_normals,
-        ),
-        (Palette::Linear(p), _) => lbs_dyn(
-            p,
-            k,
-            joints,
-            weights,
-            positions,
-            normals,
-            out_positions,
-            out_normals,
-        ),
-        (Palette::DualQuaternion(p), _) => dqs(
-            p,
-            k,
-            joints,
-            weights,
-            positions,
-            normals,
-            out_positions,
-            out_normals,
-        ),
+    let it = s
+        .joints
+        .chunks_exact(k)
+        .zip(s.weights.chunks_exact(k))
+        .zip(s.positions.iter().zip(s.normals))
+        .zip(s.out_positions.iter_mut().zip(s.out_normals.iter_mut()));
+    for (((j, w), (&p, &n)), (op, on)) in it {
+        (*op, *on) = f(j, w, p, n);
+    }
+}
+
+fn skin_range(palette: Palette, k: usize, s: VertexStream) {
+    match palette {
+        Palette::Linear(pal) => {
+            let f = |j: &[u16], w: &[f32], p, n| lbs_vertex(pal, j, w, p, n).unwrap_or((p, n));
+            match k {
+                4 => for_each_vertex(4, s, f),
+                8 => for_each_vertex(8, s, f),
+                k => for_each_vertex(k, s, f),
+            }
+        }
+        Palette::DualQuaternion(pal) => {
+            for_each_vertex(k, s, |j, w, p, n| dqs_vertex(pal, j, w, p, n))
+        }
     }
 }
 
@@ -596,85 +596,34 @@ fn lbs_vertex(
     Some((op.into(), on.into()))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn lbs<const K: usize>(
-    palette: &[Affine3A],
-    joints: &[u16],
-    weights: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-) {
-    let it = joints
-        .chunks_exact(K)
-        .zip(weights.chunks_exact(K))
-        .zip(positions.iter().zip(normals))
-        .zip(out_positions.iter_mut().zip(out_normals.iter_mut()));
-    for (((j, w), (&p, &n)), (op, on)) in it {
-        let j: &[u16; K] = j.try_into().unwrap_or(&[0; K]);
-        let w: &[f32; K] = w.try_into().unwrap_or(&[0.0; K]);
-        (*op, *on) = lbs_vertex(palette, j, w, p, n).unwrap_or((p, n));
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn lbs_dyn(
-    palette: &[Affine3A],
-    k: usize,
-    joints: &[u16],
-    weights: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-) {
-    let it = joints
-        .chunks_exact(k)
-        .zip(weights.chunks_exact(k))
-        .zip(positions.iter().zip(normals))
-        .zip(out_positions.iter_mut().zip(out_normals.iter_mut()));
-    for (((j, w), (&p, &n)), (op, on)) in it {
-        (*op, *on) = lbs_vertex(palette, j, w, p, n).unwrap_or((p, n));
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn dqs(
+/// Dual-quaternion blend of one vertex (a zero blend leaves it unchanged).
+#[inline(always)]
+fn dqs_vertex(
     palette: &[DualQuat],
-    k: usize,
     joints: &[u16],
     weights: &[f32],
-    positions: &[Vec3],
-    normals: &[Vec3],
-    out_positions: &mut [Vec3],
-    out_normals: &mut [Vec3],
-) {
-    let it = joints
-        .chunks_exact(k)
-        .zip(weights.chunks_exact(k))
-        .zip(positions.iter().zip(normals))
-        .zip(out_positions.iter_mut().zip(out_normals.iter_mut()));
-    for (((j, w), (&p, &n)), (op, on)) in it {
-        let pivot = palette[j[0] as usize].real;
-        let mut real = glam::Vec4::ZERO;
-        let mut dual = glam::Vec4::ZERO;
-        for (&ji, &wi) in j.iter().zip(w) {
-            let dq = &palette[ji as usize];
-            // Blend on one hemisphere so opposite signs of the same rotation agree.
-            let s = if dq.real.dot(pivot) < 0.0 { -wi } else { wi };
-            real += glam::Vec4::from(dq.real) * s;
-            dual += glam::Vec4::from(dq.dual) * s;
-        }
-        let len = real.length();
-        if !(len > 0.0) {
-            (*op, *on) = (p, n);
-            continue;
-        }
-        let r = Quat::from_vec4(real / len);
-        let d = Quat::from_vec4(dual / len);
-        let t = d * r.conjugate() * 2.0;
-        *op = r * p + Vec3::new(t.x, t.y, t.z);
-        *on = (r * n).normalize_or(n);
+    p: Vec3,
+    n: Vec3,
+) -> (Vec3, Vec3) {
+    let Some(&first) = joints.first() else {
+        return (p, n);
+    };
+    let pivot = palette[first as usize].real;
+    let mut real = glam::Vec4::ZERO;
+    let mut dual = glam::Vec4::ZERO;
+    for (&j, &w) in joints.iter().zip(weights) {
+        let dq = &palette[j as usize];
+        // Blend on one hemisphere so opposite signs of the same rotation agree.
+        let s = if dq.real.dot(pivot) < 0.0 { -w } else { w };
+        real += glam::Vec4::from(dq.real) * s;
+        dual += glam::Vec4::from(dq.dual) * s;
     }
+    let len = real.length();
+    if !(len > 0.0) {
+        return (p, n);
+    }
+    let r = Quat::from_vec4(real / len);
+    let d = Quat::from_vec4(dual / len);
+    let t = d * r.conjugate() * 2.0;
+    (r * p + Vec3::new(t.x, t.y, t.z), (r * n).normalize_or(n))
 }
