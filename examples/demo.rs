@@ -8,40 +8,12 @@ use std::time::Instant;
 use tendon_core::collide::{CollisionWorld, DeformableCollider, StaticCollider};
 use tendon_core::glam::{Affine3A, Vec3};
 use tendon_core::particles::{EmitterParams, ParticleSystem};
+use tendon_core::shapes::tube;
 use tendon_core::skeleton::{IkWorkspace, LmOptions, Skeleton};
 use tendon_core::skin::{
     PackedInfluences, Palette, SkinningJob, assign_bone_weights, skinning_palette,
 };
 use tendon_core::spline::{Interpolation, Spline};
-
-/// A tube around the y axis (rings × segments vertices) and its triangles.
-fn tube(
-    rings: usize,
-    segments: usize,
-    height: f32,
-    radius: f32,
-) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
-    let (mut p, mut n, mut idx) = (Vec::new(), Vec::new(), Vec::new());
-    for r in 0..rings {
-        for s in 0..segments {
-            let a = s as f32 / segments as f32 * std::f32::consts::TAU;
-            n.push(Vec3::new(a.cos(), 0.0, a.sin()));
-            p.push(Vec3::new(
-                radius * a.cos(),
-                height * r as f32 / (rings - 1) as f32,
-                radius * a.sin(),
-            ));
-        }
-    }
-    for r in 0..rings as u32 - 1 {
-        for s in 0..segments as u32 {
-            let seg = segments as u32;
-            let (a, b) = (r * seg + s, r * seg + (s + 1) % seg);
-            idx.extend_from_slice(&[a, b + seg, b, a, a + seg, b + seg]);
-        }
-    }
-    (p, n, idx)
-}
 
 fn quad(corners: [Vec3; 4]) -> (Vec<Vec3>, Vec<u32>) {
     (corners.to_vec(), vec![0, 1, 2, 0, 2, 3])

@@ -61,3 +61,33 @@ pub fn box_mesh(half: Vec3) -> (Vec<Vec3>, Vec<u32>) {
         .collect();
     (p, idx)
 }
+
+/// An open tube of `radius` along +y from 0 to `height`: `rings` (>= 2) rings of
+/// `segments` (>= 3) vertices, with outward normals and triangle indices.
+pub fn tube(
+    rings: u32,
+    segments: u32,
+    height: f32,
+    radius: f32,
+) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
+    let (rings, segments) = (rings.max(2), segments.max(3));
+    let (mut p, mut n, mut idx) = (Vec::new(), Vec::new(), Vec::new());
+    for r in 0..rings {
+        for s in 0..segments {
+            let a = s as f32 / segments as f32 * std::f32::consts::TAU;
+            n.push(Vec3::new(a.cos(), 0.0, a.sin()));
+            p.push(Vec3::new(
+                radius * a.cos(),
+                height * r as f32 / (rings - 1) as f32,
+                radius * a.sin(),
+            ));
+        }
+    }
+    for r in 0..rings - 1 {
+        for s in 0..segments {
+            let (a, b) = (r * segments + s, r * segments + (s + 1) % segments);
+            idx.extend_from_slice(&[a, b + segments, b, a, a + segments, b + segments]);
+        }
+    }
+    (p, n, idx)
+}

@@ -7,30 +7,12 @@ use tendon_core::collide::{
 };
 use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleError, ParticleSystem};
-use tendon_core::shapes::{box_mesh, uv_sphere};
+use tendon_core::shapes::{box_mesh, tube, uv_sphere};
 use tendon_core::skeleton::Skeleton;
 use tendon_core::skin::{
     BoneWeights, DualQuat, PackedInfluences, Palette, SkinError, SkinningJob, assign_bone_weights,
     dual_quat_palette, skin, skinning_palette,
 };
-
-/// A cylinder of rings along +y, radius 0.3, with outward normals.
-fn cylinder(rings: usize, segments: usize, height: f32) -> (Vec<Vec3>, Vec<Vec3>) {
-    let mut p = Vec::new();
-    let mut n = Vec::new();
-    for r in 0..rings {
-        for s in 0..segments {
-            let a = s as f32 / segments as f32 * std::f32::consts::TAU;
-            n.push(Vec3::new(a.cos(), 0.0, a.sin()));
-            p.push(Vec3::new(
-                0.3 * a.cos(),
-                height * r as f32 / (rings - 1) as f32,
-                0.3 * a.sin(),
-            ));
-        }
-    }
-    (p, n)
-}
 
 fn arm() -> Skeleton {
     let mut s = Skeleton::default();
@@ -61,7 +43,7 @@ fn palette_of(s: &Skeleton) -> Vec<Affine3A> {
 #[test]
 fn packed_parallel_skinning_matches_the_reference() {
     let s = arm();
-    let (pos, nrm) = cylinder(300, 64, 3.0);
+    let (pos, nrm, _) = tube(300, 64, 3.0, 0.3);
     let weights = assign_bone_weights(&s, &pos);
     let palette = palette_of(&s);
     let n = pos.len();
