@@ -535,8 +535,10 @@ fn bench_skinning(c: &mut Criterion) {
         |op: &mut [Vec3], on: &mut [Vec3], p: &[Vec3], n: &[Vec3], j: &[u16], w: &[f32]| {
             op.copy_from_slice(p);
             on.copy_from_slice(n);
-            let js: u32 = j.iter().map(|&x| x as u32).sum();
-            let ws: f32 = w.iter().sum();
+            // Integer folds vectorise, so reading these costs memory bandwidth only (a
+            // float sum would be one long dependency chain and flatter the ratio).
+            let js = j.iter().fold(0u32, |a, &x| a.wrapping_add(x as u32));
+            let ws = w.iter().fold(0u32, |a, &x| a ^ x.to_bits());
             black_box((js, ws));
         };
     g.bench_function("baseline_stream_same_bytes_1_thread", |b| {

@@ -192,19 +192,24 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), Skin
     Ok(())
 }
 
-/// Transforms a normal by the inverse transpose of `m`'s linear part, normalised.
-/// Uses the cofactor matrix (`det · M⁻ᵀ`) with the determinant's sign, so it is
-/// defined for singular blends; a zero result keeps the input normal.
+/// The normal `n` transformed by the cofactor matrix of the linear part `[x y z]`
+/// (`det · M⁻ᵀ`, with the determinant's sign so mirrors keep their orientation), not yet
+/// normalised. Cofactors are defined for singular blends where the inverse is not.
 #[inline(always)]
-fn transform_normal(x: Vec3A, y: Vec3A, z: Vec3A, n: Vec3A) -> Vec3A {
+fn cofactor_normal(x: Vec3A, y: Vec3A, z: Vec3A, n: Vec3A) -> Vec3A {
     let cx = y.cross(z);
     let cy = z.cross(x);
     let cz = x.cross(y);
-    let det = x.dot(cx);
-    let r = (cx * n.x + cy * n.y + cz * n.z) * det.signum();
-    let len2 = r.length_squared();
-    if len2 > 0.0 && len2.is_finite() {
-        r * len2.sqrt().recip()
+    let sign = 1f32.copysign(x.dot(cx));
+    (cx * n.x + cy * n.y + cz * n.z) * sign
+}
+
+/// `r / |r|` given `inv_len = 1 / sqrt(|r|²)`, or the bind normal `n` when `r` has no
+/// usable length (zero, infinite or NaN).
+#[inline(always)]
+fn unit_or(r: Vec3A, inv_len: f32, n: Vec3) -> Vec3 {
+    if inv_len.is_finite() && inv_len > 0.0 {
+        (r * inv_len).into()
     } else {
         n
     }
@@ -242,19 +247,9 @@ pub fn skin(
             out_normals[v] = normals[v];
             continue;
         }
-        let mut m = Affine3A::ZERO;
-        for (&j, &w) in js.iter().zip(ws) {
-            let p = &palette[j as usize];
-            m.matrix3 += p.matrix3 * w;
-            m.translation += p.translation * w;
-        }
-        out_positions[v] = m.transform_point3(positions[v]);
-        let Mat3A {
-            x_axis,
-            y_axis,
-            z_axis,
-        } = m.matrix3;
-        out_normals[v] = transform_normal(x_axis, y_axis, z_axis, Vec3A::from(normals[v])).into();
+        let (p, r) = lbs_vertex(palette, js, ws, positions[v], normals[v]);
+        out_positions[v] = p;
+        out_normals[v] = unit_or(r, r.length_squared().sqrt().recip(), normals[v]);
     }
     Ok(())
 }
@@ -267,6 +262,8 @@ pub struct PackedInfluences {
     joints: Vec<u16>,
     weights: Vec<f32>,
     max_joint: Option<u16>,
+    /// Vertices whose weights are all zero, ascending: they keep their bind pose.
+    unweighted: Vec<usize>,
 }
 
 impl PackedInfluences {
@@ -341,6 +338,12 @@ impl PackedInfluences {
             .filter(|(_, w)| **w > 0.0)
             .map(|(j, _)| *j)
             .max();
+        let unweighted = weights
+            .chunks_exact(influences)
+            .enumerate()
+            .filter(|(_, w)| w.iter().all(|&x| x == 0.0))
+            .map(|(v, _)| v)
+            .collect();
         // Zero-weight slots may hold any index; point them at joint 0 so loads stay in range.
         let joints = joints
             .iter()
@@ -352,6 +355,7 @@ impl PackedInfluences {
             joints,
             weights,
             max_joint,
+            unweighted,
         })
     }
 
@@ -477,7 +481,6 @@ impl SkinningJob<'_> {
     /// Runs on the calling thread.
     pub fn run(self) -> Result<(), SkinError> {
         self.validate()?;
-        let k = self.influences.influences;
         let stream = VertexStream {
             joints: &self.influences.joints,
             weights: &self.influences.weights,
@@ -486,7 +489,7 @@ impl SkinningJob<'_> {
             out_positions: self.out_positions,
             out_normals: self.out_normals,
         };
-        skin_range(self.palette, k, stream);
+        skin_chunk(self.palette, self.influences, 0, stream);
         Ok(())
     }
 
@@ -494,7 +497,7 @@ impl SkinningJob<'_> {
     pub fn run_parallel(self) -> Result<(), SkinError> {
         self.validate()?;
         let k = self.influences.influences;
-        let palette = self.palette;
+        let (palette, influences) = (self.palette, self.influences);
         self.out_positions
             .par_chunks_mut(SKIN_CHUNK)
             .zip(self.out_normals.par_chunks_mut(SKIN_CHUNK))
@@ -502,8 +505,9 @@ impl SkinningJob<'_> {
             .zip(self.normals.par_chunks(SKIN_CHUNK))
             .zip(self.influences.joints.par_chunks(SKIN_CHUNK * k))
             .zip(self.influences.weights.par_chunks(SKIN_CHUNK * k))
+            .enumerate()
             .for_each(
-                |(((((out_positions, out_normals), positions), normals), joints), weights)| {
+                |(i, (((((out_positions, out_normals), positions), normals), joints), weights))| {
                     let stream = VertexStream {
                         joints,
                         weights,
@@ -512,12 +516,15 @@ impl SkinningJob<'_> {
                         out_positions,
                         out_normals,
                     };
-                    skin_range(palette, k, stream);
+                    skin_chunk(palette, influences, i * SKIN_CHUNK, stream);
                 },
             );
         Ok(())
     }
 }
+
+#[cfg(target_arch = "x86_64")]
+mod lbs_x86;
 
 /// One chunk of a skinning job's slices.
 struct VertexStream<'a> {
@@ -527,6 +534,32 @@ struct VertexStream<'a> {
     normals: &'a [Vec3],
     out_positions: &'a mut [Vec3],
     out_normals: &'a mut [Vec3],
+}
+
+impl<'a> VertexStream<'a> {
+    /// The same slices, borrowed again.
+    fn reborrow(&mut self) -> VertexStream<'_> {
+        VertexStream {
+            joints: self.joints,
+            weights: self.weights,
+            positions: self.positions,
+            normals: self.normals,
+            out_positions: self.out_positions,
+            out_normals: self.out_normals,
+        }
+    }
+
+    /// The stream without its first `n` vertices (`k` influences each).
+    fn skip(self, n: usize, k: usize) -> VertexStream<'a> {
+        VertexStream {
+            joints: &self.joints[n * k..],
+            weights: &self.weights[n * k..],
+            positions: &self.positions[n..],
+            normals: &self.normals[n..],
+            out_positions: &mut self.out_positions[n..],
+            out_normals: &mut self.out_normals[n..],
+        }
+    }
 }
 
 /// Runs `f(joints, weights, position, normal)` for every vertex of the stream, `k`
@@ -548,52 +581,131 @@ fn for_each_vertex(
     }
 }
 
+/// Skins one chunk whose first vertex is `first`. The kernels leave vertices without
+/// weight unspecified; they are restored to their bind pose here.
+fn skin_chunk(palette: Palette, influences: &PackedInfluences, first: usize, mut s: VertexStream) {
+    skin_range(palette, influences.influences, s.reborrow());
+    let list = &influences.unweighted;
+    let lo = list.partition_point(|&v| v < first);
+    let hi = list.partition_point(|&v| v < first + s.positions.len());
+    for &v in &list[lo..hi] {
+        let i = v - first;
+        s.out_positions[i] = s.positions[i];
+        s.out_normals[i] = s.normals[i];
+    }
+}
+
 fn skin_range(palette: Palette, k: usize, s: VertexStream) {
     match palette {
-        Palette::Linear(pal) => {
-            let f = |j: &[u16], w: &[f32], p, n| lbs_vertex(pal, j, w, p, n).unwrap_or((p, n));
-            match k {
-                4 => for_each_vertex(4, s, f),
-                8 => for_each_vertex(8, s, f),
-                k => for_each_vertex(k, s, f),
-            }
-        }
+        // One instance per influence count (`PackedInfluences` holds 1 to 8), so each
+        // unrolls its influence loop.
+        Palette::Linear(pal) => match k {
+            1 => lbs_dispatch::<1>(pal, s),
+            2 => lbs_dispatch::<2>(pal, s),
+            3 => lbs_dispatch::<3>(pal, s),
+            4 => lbs_dispatch::<4>(pal, s),
+            5 => lbs_dispatch::<5>(pal, s),
+            6 => lbs_dispatch::<6>(pal, s),
+            7 => lbs_dispatch::<7>(pal, s),
+            _ => lbs_dispatch::<8>(pal, s),
+        },
         Palette::DualQuaternion(pal) => {
             for_each_vertex(k, s, |j, w, p, n| dqs_vertex(pal, j, w, p, n))
         }
     }
 }
 
+/// Linear blend skinning: four or eight vertices per step where SIMD is available, the
+/// portable loop for the rest (bit-identical either way).
 #[inline(always)]
-fn lbs_vertex(
+#[allow(unused_mut)]
+fn lbs_dispatch<const K: usize>(palette: &[Affine3A], mut s: VertexStream) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: `run`/`run_parallel` validated every joint index against the palette,
+        // and the kernels check the CPU features they use.
+        let done = unsafe { lbs_x86::lbs_prefix::<K>(palette, &mut s) };
+        s = s.skip(done, K);
+    }
+    lbs_stream(palette, K, s);
+}
+
+/// Vertices whose normals are normalised together. One square root and division per
+/// vertex, each waiting on its own blend, stalled the loop; a block of them runs as one
+/// vector loop instead (same IEEE operations, so the same bits as the reference).
+const NORMAL_BLOCK: usize = 64;
+
+/// Linear blend skinning of a stream, `k` influences per vertex (inlined so a constant
+/// `k` unrolls the influence loop).
+#[inline(always)]
+fn lbs_stream(palette: &[Affine3A], k: usize, s: VertexStream) {
+    let mut raw = [Vec3A::ZERO; NORMAL_BLOCK];
+    let mut inv_len = [0f32; NORMAL_BLOCK];
+    let blocks = s
+        .joints
+        .chunks(k * NORMAL_BLOCK)
+        .zip(s.weights.chunks(k * NORMAL_BLOCK))
+        .zip(
+            s.positions
+                .chunks(NORMAL_BLOCK)
+                .zip(s.normals.chunks(NORMAL_BLOCK)),
+        )
+        .zip(
+            s.out_positions
+                .chunks_mut(NORMAL_BLOCK)
+                .zip(s.out_normals.chunks_mut(NORMAL_BLOCK)),
+        );
+    for (((js, ws), (ps, ns)), (ops, ons)) in blocks {
+        let verts = js
+            .chunks_exact(k)
+            .zip(ws.chunks_exact(k))
+            .zip(ps.iter().zip(ns))
+            .zip(ops.iter_mut().zip(raw.iter_mut().zip(inv_len.iter_mut())));
+        for (((j, w), (&p, &n)), (op, (r, len2))) in verts {
+            (*op, *r) = lbs_vertex(palette, j, w, p, n);
+            *len2 = r.length_squared();
+        }
+        // Vectorises: sqrt and division on whole registers.
+        for l in inv_len.iter_mut() {
+            *l = l.sqrt().recip();
+        }
+        for (((on, &r), &l), &n) in ons.iter_mut().zip(&raw).zip(&inv_len).zip(ns) {
+            *on = unit_or(r, l, n);
+        }
+    }
+}
+
+/// One vertex's skinned position and unnormalised normal (`k ≥ 1` influences; a vertex
+/// without weight gets a zero blend, which [`skin_chunk`] then restores).
+#[inline(always)]
+fn lbs_vertex<J: Copy + Into<u32>>(
     palette: &[Affine3A],
-    joints: &[u16],
+    joints: &[J],
     weights: &[f32],
     p: Vec3,
     n: Vec3,
-) -> Option<(Vec3, Vec3)> {
-    let (&j0, &w0) = (joints.first()?, weights.first()?);
-    // Validated: every index is below the palette length.
-    let m = &palette[j0 as usize];
-    let mut x = m.matrix3.x_axis * w0;
-    let mut y = m.matrix3.y_axis * w0;
-    let mut z = m.matrix3.z_axis * w0;
-    let mut t = m.translation * w0;
-    let mut sum = w0;
-    for (&j, &w) in joints[1..].iter().zip(&weights[1..]) {
-        let m = &palette[j as usize];
-        x += m.matrix3.x_axis * w;
-        y += m.matrix3.y_axis * w;
-        z += m.matrix3.z_axis * w;
-        t += m.translation * w;
-        sum += w;
+) -> (Vec3, Vec3A) {
+    let mut m = Affine3A::ZERO;
+    for (i, (&j, &w)) in joints.iter().zip(weights).enumerate() {
+        // Validated: every index is below the palette length.
+        let b = &palette[j.into() as usize];
+        if i == 0 {
+            m.matrix3 = b.matrix3 * w;
+            m.translation = b.translation * w;
+        } else {
+            m.matrix3 += b.matrix3 * w;
+            m.translation += b.translation * w;
+        }
     }
-    if sum == 0.0 {
-        return None;
-    }
-    let op = x * p.x + y * p.y + z * p.z + t;
-    let on = transform_normal(x, y, z, Vec3A::from(n));
-    Some((op.into(), on.into()))
+    let Mat3A {
+        x_axis,
+        y_axis,
+        z_axis,
+    } = m.matrix3;
+    (
+        m.transform_point3(p),
+        cofactor_normal(x_axis, y_axis, z_axis, n.into()),
+    )
 }
 
 /// Dual-quaternion blend of one vertex (a zero blend leaves it unchanged).

@@ -1,0 +1,493 @@
+//! Linear blend skinning on x86-64 SIMD, four vertices per step.
+//!
+//! Each vertex's matrices are blended column by column (one load per column), then four
+//! blended vertices are transposed so that the point transform, the cofactor normal, its
+//! sign and its normalisation run one vertex per lane with no horizontal operations.
+//! The square root and division of the normalisation wait on a long chain, so each block
+//! runs every chain first and every normalisation after: many short independent
+//! iterations that the processor overlaps, instead of one long one it stalls on.
+//!
+//! One body, two instruction sets:
+//! - `sse2` (every x86-64 CPU) performs the operations of `lbs_vertex` and `unit_or` in
+//!   their order, so it gives the portable path's bits exactly;
+//! - `fma` (CPUs with AVX and FMA) fuses each multiply-add, rounding once where the
+//!   portable path rounds twice: at most a few units in the last place apart, and
+//!   faster. Which kernel runs depends only on the CPU, so a machine's results do not
+//!   depend on the number of threads.
+
+use core::arch::x86_64::*;
+
+use glam::Affine3A;
+
+use super::VertexStream;
+
+/// `_mm_shuffle_ps` selector: lanes `a` and `b` of the first operand, then `c` and `d` of
+/// the second.
+const fn sel(a: i32, b: i32, c: i32, d: i32) -> i32 {
+    a | (b << 2) | (c << 4) | (d << 6)
+}
+
+/// Groups of four vertices per block (see the module notes).
+const GROUPS: usize = 16;
+
+/// `a · b + c` in two roundings.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn mul_add_sse2(a: __m128, b: __m128, c: __m128) -> __m128 {
+    _mm_add_ps(_mm_mul_ps(a, b), c)
+}
+
+/// `a · b − c` in two roundings.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn mul_sub_sse2(a: __m128, b: __m128, c: __m128) -> __m128 {
+    _mm_sub_ps(_mm_mul_ps(a, b), c)
+}
+
+/// The kernel for one instruction set: `$mul_add(a, b, c) = a·b + c` and
+/// `$mul_sub(a, b, c) = a·b − c`. Written so that with separate roundings every
+/// operation matches the portable path (addition is commutative, so `a·b + c` is `c + a·b`).
+macro_rules! isa_kernel {
+    ($isa:ident, $feature:literal, $mul_add:ident, $mul_sub:ident) => {
+        mod $isa {
+            use super::*;
+            use glam::Vec3;
+
+            /// A 3-vector per lane.
+            #[derive(Clone, Copy)]
+            struct Soa {
+                x: __m128,
+                y: __m128,
+                z: __m128,
+            }
+
+            impl Soa {
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn zero() -> Self {
+                    let z = _mm_setzero_ps();
+                    Self { x: z, y: z, z }
+                }
+
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn mul(self, s: __m128) -> Self {
+                    Self {
+                        x: _mm_mul_ps(self.x, s),
+                        y: _mm_mul_ps(self.y, s),
+                        z: _mm_mul_ps(self.z, s),
+                    }
+                }
+
+                /// `self · s + o`.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn mul_add(self, s: __m128, o: Self) -> Self {
+                    Self {
+                        x: $mul_add(self.x, s, o.x),
+                        y: $mul_add(self.y, s, o.y),
+                        z: $mul_add(self.z, s, o.z),
+                    }
+                }
+
+                /// The formula of `Vec3A::cross`, operand for operand.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn cross(self, o: Self) -> Self {
+                    Self {
+                        x: $mul_sub(self.y, o.z, _mm_mul_ps(o.y, self.z)),
+                        y: $mul_sub(self.z, o.x, _mm_mul_ps(o.z, self.x)),
+                        z: $mul_sub(self.x, o.y, _mm_mul_ps(o.x, self.y)),
+                    }
+                }
+
+                /// `(x·x' + y·y') + z·z'`, the order of `Vec3A::dot`.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn dot(self, o: Self) -> __m128 {
+                    $mul_add(self.z, o.z, $mul_add(self.y, o.y, _mm_mul_ps(self.x, o.x)))
+                }
+
+                /// `mask ? a : b`, lane by lane.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn select(mask: __m128, a: Self, b: Self) -> Self {
+                    let pick = |a, b| _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b));
+                    Self {
+                        x: pick(a.x, b.x),
+                        y: pick(a.y, b.y),
+                        z: pick(a.z, b.z),
+                    }
+                }
+
+                /// Rows `x`, `y`, `z` of four column vectors (lane 3 of each is ignored).
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn transpose(a: __m128, b: __m128, c: __m128, d: __m128) -> Self {
+                    let ab_lo = _mm_unpacklo_ps(a, b);
+                    let cd_lo = _mm_unpacklo_ps(c, d);
+                    let ab_hi = _mm_unpackhi_ps(a, b);
+                    let cd_hi = _mm_unpackhi_ps(c, d);
+                    Self {
+                        x: _mm_movelh_ps(ab_lo, cd_lo),
+                        y: _mm_movehl_ps(cd_lo, ab_lo),
+                        z: _mm_movelh_ps(ab_hi, cd_hi),
+                    }
+                }
+
+                /// Four packed `Vec3`s (12 floats).
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn load(v: &[Vec3; 4]) -> Self {
+                    // SAFETY: `Vec3` is `repr(C)` of three f32, so four of them are 12
+                    // contiguous floats; the three unaligned loads read exactly those.
+                    let (a, b, c) = unsafe {
+                        let p = v.as_ptr().cast::<f32>();
+                        (
+                            _mm_loadu_ps(p),
+                            _mm_loadu_ps(p.add(4)),
+                            _mm_loadu_ps(p.add(8)),
+                        )
+                    };
+                    // a = x0 y0 z0 x1, b = y1 z1 x2 y2, c = z2 x3 y3 z3
+                    let b2c1 = _mm_shuffle_ps::<{ sel(2, 2, 1, 1) }>(b, c);
+                    let a1b0 = _mm_shuffle_ps::<{ sel(1, 1, 0, 0) }>(a, b);
+                    let b3c2 = _mm_shuffle_ps::<{ sel(3, 3, 2, 2) }>(b, c);
+                    let a2b1 = _mm_shuffle_ps::<{ sel(2, 2, 1, 1) }>(a, b);
+                    Self {
+                        x: _mm_shuffle_ps::<{ sel(0, 3, 0, 2) }>(a, b2c1),
+                        y: _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(a1b0, b3c2),
+                        z: _mm_shuffle_ps::<{ sel(0, 2, 0, 3) }>(a2b1, c),
+                    }
+                }
+
+                /// Writes four packed `Vec3`s.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn store(self, out: &mut [Vec3; 4]) {
+                    let (x, y, z) = (self.x, self.y, self.z);
+                    let x0y0 = _mm_shuffle_ps::<{ sel(0, 0, 0, 0) }>(x, y);
+                    let z0x1 = _mm_shuffle_ps::<{ sel(0, 0, 1, 1) }>(z, x);
+                    let y1z1 = _mm_shuffle_ps::<{ sel(1, 1, 1, 1) }>(y, z);
+                    let x2y2 = _mm_shuffle_ps::<{ sel(2, 2, 2, 2) }>(x, y);
+                    let z2x3 = _mm_shuffle_ps::<{ sel(2, 2, 3, 3) }>(z, x);
+                    let y3z3 = _mm_shuffle_ps::<{ sel(3, 3, 3, 3) }>(y, z);
+                    let a = _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(x0y0, z0x1);
+                    let b = _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(y1z1, x2y2);
+                    let c = _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(z2x3, y3z3);
+                    // SAFETY: as in `load`, the 48 bytes of four `Vec3`s, written once each.
+                    unsafe {
+                        let p = out.as_mut_ptr().cast::<f32>();
+                        _mm_storeu_ps(p, a);
+                        _mm_storeu_ps(p.add(4), b);
+                        _mm_storeu_ps(p.add(8), c);
+                    }
+                }
+
+                /// `x·p.x + y·p.y + z·p.z + t`, left to right as `Affine3A::transform_point3`.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn transform_point(x: Self, y: Self, z: Self, t: Self, p: Self) -> Self {
+                    let xyz = z.mul_add(p.z, y.mul_add(p.y, x.mul(p.x)));
+                    Self {
+                        x: _mm_add_ps(xyz.x, t.x),
+                        y: _mm_add_ps(xyz.y, t.y),
+                        z: _mm_add_ps(xyz.z, t.z),
+                    }
+                }
+
+                /// `cofactor_normal` and the squared length of its result.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn cofactor_normal(x: Self, y: Self, z: Self, n: Self) -> (Self, __m128) {
+                    let cx = y.cross(z);
+                    let cy = z.cross(x);
+                    let cz = x.cross(y);
+                    // Times copysign(1, det): flipping the sign bit is the same for numbers.
+                    let sign = _mm_and_ps(x.dot(cx), _mm_set1_ps(-0.0));
+                    let r = cz.mul_add(n.z, cy.mul_add(n.y, cx.mul(n.x)));
+                    let flip = |v| _mm_xor_ps(v, sign);
+                    let r = Self {
+                        x: flip(r.x),
+                        y: flip(r.y),
+                        z: flip(r.z),
+                    };
+                    (r, r.dot(r))
+                }
+
+                /// `unit_or`: `r / |r|`, or the bind normal where `r` has no usable length.
+                #[inline]
+                #[target_feature(enable = $feature)]
+                fn unit_or(r: Self, len2: __m128, n: Self) -> Self {
+                    let inv_len = _mm_div_ps(_mm_set1_ps(1.0), _mm_sqrt_ps(len2));
+                    let finite = _mm_cmplt_ps(inv_len, _mm_set1_ps(f32::INFINITY));
+                    let usable = _mm_and_ps(finite, _mm_cmpgt_ps(inv_len, _mm_setzero_ps()));
+                    let unit = r.mul(inv_len);
+                    // Nearly always every lane is usable; then there is nothing to select.
+                    if _mm_movemask_ps(usable) == 0b1111 {
+                        unit
+                    } else {
+                        Self::select(usable, unit, n)
+                    }
+                }
+            }
+
+            /// One vertex's blended columns `x, y, z, t`, in the order of `lbs_vertex`.
+            ///
+            /// # Safety
+            /// Every joint index must be below the palette length.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            unsafe fn blend<const K: usize>(
+                palette: &[Affine3A],
+                joints: &[u16],
+                weights: &[f32],
+            ) -> [__m128; 4] {
+                let mut c = [_mm_setzero_ps(); 4];
+                for (i, (&j, &w)) in joints[..K].iter().zip(&weights[..K]).enumerate() {
+                    debug_assert!((j as usize) < palette.len());
+                    // SAFETY: the caller guarantees the index is in range.
+                    let m = unsafe { palette.get_unchecked(j as usize) };
+                    let wv = _mm_set1_ps(w);
+                    let cols = [
+                        m.matrix3.x_axis,
+                        m.matrix3.y_axis,
+                        m.matrix3.z_axis,
+                        m.translation,
+                    ];
+                    for (acc, col) in c.iter_mut().zip(cols) {
+                        *acc = if i == 0 {
+                            _mm_mul_ps(col.into(), wv)
+                        } else {
+                            $mul_add(col.into(), wv, *acc)
+                        };
+                    }
+                }
+                c
+            }
+
+            /// Skins the first `4 · ⌊n / 4⌋` vertices, `K` influences each, and returns
+            /// how many.
+            ///
+            /// # Safety
+            /// Every joint index must be below the palette length
+            /// (`SkinningJob::validate`), and the CPU must have the features this enables.
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn lbs_stream4<const K: usize>(
+                palette: &[Affine3A],
+                s: &mut VertexStream,
+            ) -> usize {
+                const W: usize = 4;
+                let done = s.positions.len() / W * W;
+                let block = W * GROUPS;
+                let blocks = s.joints[..done * K]
+                    .chunks(block * K)
+                    .zip(s.weights[..done * K].chunks(block * K))
+                    .zip(s.positions[..done].chunks(block))
+                    .zip(s.normals[..done].chunks(block))
+                    .zip(s.out_positions[..done].chunks_mut(block))
+                    .zip(s.out_normals[..done].chunks_mut(block));
+                let mut raw = [(Soa::zero(), Soa::zero(), _mm_setzero_ps()); GROUPS];
+                for (((((js, ws), ps), ns), ops), ons) in blocks {
+                    let groups = js
+                        .chunks_exact(W * K)
+                        .zip(ws.chunks_exact(W * K))
+                        .zip(ps.as_chunks::<W>().0.iter().zip(ns.as_chunks::<W>().0))
+                        .zip(ops.as_chunks_mut::<W>().0.iter_mut())
+                        .zip(raw.iter_mut());
+                    for ((((js, ws), (ps, ns)), ops), raw) in groups {
+                        // SAFETY: the caller vouches for every index.
+                        let [v0, v1, v2, v3] = unsafe {
+                            [
+                                blend::<K>(palette, js, ws),
+                                blend::<K>(palette, &js[K..], &ws[K..]),
+                                blend::<K>(palette, &js[2 * K..], &ws[2 * K..]),
+                                blend::<K>(palette, &js[3 * K..], &ws[3 * K..]),
+                            ]
+                        };
+                        let x = Soa::transpose(v0[0], v1[0], v2[0], v3[0]);
+                        let y = Soa::transpose(v0[1], v1[1], v2[1], v3[1]);
+                        let z = Soa::transpose(v0[2], v1[2], v2[2], v3[2]);
+                        let t = Soa::transpose(v0[3], v1[3], v2[3], v3[3]);
+                        let n = Soa::load(ns);
+                        Soa::transform_point(x, y, z, t, Soa::load(ps)).store(ops);
+                        let (r, len2) = Soa::cofactor_normal(x, y, z, n);
+                        *raw = (r, n, len2);
+                    }
+                    for (ons, &(r, n, len2)) in ons.as_chunks_mut::<W>().0.iter_mut().zip(&raw) {
+                        Soa::unit_or(r, len2, n).store(ons);
+                    }
+                }
+                done
+            }
+        }
+    };
+}
+
+isa_kernel!(sse2, "sse2", mul_add_sse2, mul_sub_sse2);
+isa_kernel!(fma, "avx,fma", _mm_fmadd_ps, _mm_fmsub_ps);
+
+/// Whether this CPU runs the fused kernel.
+fn has_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// Skins a prefix of the stream, `K` influences per vertex, with the best kernel the CPU
+/// runs, and returns how many vertices it did (the rest is fewer than four).
+///
+/// # Safety
+/// Every joint index must be below the palette length (`SkinningJob::validate`).
+pub(super) unsafe fn lbs_prefix<const K: usize>(
+    palette: &[Affine3A],
+    s: &mut VertexStream,
+) -> usize {
+    if has_fma() {
+        // SAFETY: AVX and FMA were detected; the caller vouches for the indices.
+        unsafe { fma::lbs_stream4::<K>(palette, s) }
+    } else {
+        // SAFETY: SSE2 is part of every x86-64 CPU; the caller vouches for the indices.
+        unsafe { sse2::lbs_stream4::<K>(palette, s) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skin::{PackedInfluences, lbs_stream};
+    use glam::{Quat, Vec3};
+
+    /// A palette with rotations, scales, a mirror, a singular and a zero matrix, and
+    /// vertices whose influences hit all of them (some with no weight at all).
+    fn case(k: usize, n: usize) -> (Vec<Affine3A>, PackedInfluences, Vec<Vec3>, Vec<Vec3>) {
+        let mut seed = 7u32;
+        let mut next = move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        };
+        let mut palette: Vec<Affine3A> = (0..12)
+            .map(|i| {
+                Affine3A::from_scale_rotation_translation(
+                    Vec3::splat(0.5 + i as f32 * 0.1),
+                    Quat::from_euler(glam::EulerRot::XYZ, i as f32, 0.3 * i as f32, 1.0),
+                    Vec3::new(i as f32, -1.0, 0.5),
+                )
+            })
+            .collect();
+        palette.push(Affine3A::from_scale(Vec3::new(-1.0, 1.0, 1.0)));
+        palette.push(Affine3A::from_scale(Vec3::new(1.0, 0.0, 1.0)));
+        palette.push(Affine3A::ZERO);
+        let joints: Vec<u16> = (0..n * k).map(|_| (next() * 15.0) as u16 % 15).collect();
+        let weights: Vec<f32> = (0..n * k)
+            .map(|i| if (i / k) % 9 == 4 { 0.0 } else { next() })
+            .collect();
+        let influences = PackedInfluences::from_raw(k, joints, weights).unwrap();
+        let v3 = |f: &mut dyn FnMut() -> f32| Vec3::new(f() - 0.5, f() - 0.5, f() - 0.5);
+        let positions = (0..n).map(|_| v3(&mut next) * 4.0).collect();
+        let normals = (0..n)
+            .map(|_| v3(&mut next).normalize_or(Vec3::Z))
+            .collect();
+        (palette, influences, positions, normals)
+    }
+
+    fn run(
+        kernel: unsafe fn(&[Affine3A], &mut VertexStream) -> usize,
+        portable: bool,
+        k: usize,
+    ) -> (Vec<Vec3>, Vec<Vec3>) {
+        let n = 203;
+        let (palette, inf, p, nrm) = case(k, n);
+        let (mut op, mut on) = (vec![Vec3::NAN; n], vec![Vec3::NAN; n]);
+        let mut s = VertexStream {
+            joints: inf.joints(),
+            weights: inf.weights(),
+            positions: &p,
+            normals: &nrm,
+            out_positions: &mut op,
+            out_normals: &mut on,
+        };
+        let done = if portable {
+            0
+        } else {
+            // SAFETY: `from_raw` keeps indices below 15, the palette length; callers
+            // check the CPU features first.
+            let done = unsafe { kernel(&palette, &mut s) };
+            assert_eq!(done, n / 4 * 4);
+            done
+        };
+        lbs_stream(&palette, k, s.skip(done, k));
+        (op, on)
+    }
+
+    fn sse2_kernel<const K: usize>(p: &[Affine3A], s: &mut VertexStream) -> usize {
+        // SAFETY: SSE2 is baseline; the caller's indices are in range.
+        unsafe { sse2::lbs_stream4::<K>(p, s) }
+    }
+
+    unsafe fn fma_kernel<const K: usize>(p: &[Affine3A], s: &mut VertexStream) -> usize {
+        // SAFETY: the caller checked `has_fma`.
+        unsafe { fma::lbs_stream4::<K>(p, s) }
+    }
+
+    #[test]
+    fn sse2_kernel_matches_the_portable_path_bit_for_bit() {
+        for (k, kernel) in [
+            (
+                1,
+                sse2_kernel::<1> as unsafe fn(&[Affine3A], &mut VertexStream) -> usize,
+            ),
+            (3, sse2_kernel::<3>),
+            (4, sse2_kernel::<4>),
+            (8, sse2_kernel::<8>),
+        ] {
+            let (p, n) = run(kernel, false, k);
+            let (rp, rn) = run(kernel, true, k);
+            for v in 0..p.len() {
+                assert_eq!(
+                    p[v].to_array().map(f32::to_bits),
+                    rp[v].to_array().map(f32::to_bits),
+                    "k {k} v {v}"
+                );
+                assert_eq!(
+                    n[v].to_array().map(f32::to_bits),
+                    rn[v].to_array().map(f32::to_bits),
+                    "k {k} v {v}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn fused_kernel_is_within_rounding_of_the_portable_path() {
+        if !has_fma() {
+            println!("skipped: this CPU has no FMA, so the fused kernel never runs here");
+            return;
+        }
+        for (k, kernel) in [
+            (
+                1,
+                fma_kernel::<1> as unsafe fn(&[Affine3A], &mut VertexStream) -> usize,
+            ),
+            (4, fma_kernel::<4>),
+            (8, fma_kernel::<8>),
+        ] {
+            let (p, n) = run(kernel, false, k);
+            let (rp, rn) = run(kernel, true, k);
+            for v in 0..p.len() {
+                assert!(
+                    (p[v] - rp[v]).abs().max_element() <= 1e-5 * (1.0 + rp[v].abs().max_element()),
+                    "k {k} v {v}: {} vs {}",
+                    p[v],
+                    rp[v]
+                );
+                // Normals of a singular blend fall back in both paths, so they agree too.
+                assert!(
+                    (n[v] - rn[v]).length() <= 1e-4,
+                    "k {k} v {v}: {} vs {}",
+                    n[v],
+                    rn[v]
+                );
+                assert!(n[v].is_finite());
+            }
+        }
+    }
+}
