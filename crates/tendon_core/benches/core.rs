@@ -314,18 +314,6 @@ fn bench_fk(c: &mut Criterion) {
 
 // ----------------------------------------------------------------------------- IK
 
-fn chain(n: usize, length: f32) -> Skeleton {
-    let mut s = Skeleton::default();
-    let mut parent = None;
-    for _ in 0..n {
-        parent = Some(
-            s.add_bone(parent, Vec3::new(0.0, length / n as f32, 0.0))
-                .unwrap(),
-        );
-    }
-    s
-}
-
 fn k_chain(n: usize, length: f32) -> (k::SerialChain<f32>, Vec<k::Node<f32>>) {
     use k::nalgebra::{Translation3, Vector3};
     let nodes: Vec<k::Node<f32>> = (0..n)
@@ -363,7 +351,7 @@ fn k_chain(n: usize, length: f32) -> (k::SerialChain<f32>, Vec<k::Node<f32>>) {
 }
 
 fn bench_ik(c: &mut Criterion) {
-    let mut three = chain(30, 3.0);
+    let mut three = Skeleton::chain(30, 3.0);
     three.add_handle(9, Vec3::new(0.6, 0.7, 0.2)).unwrap();
     three.add_handle(19, Vec3::new(0.9, 1.4, -0.4)).unwrap();
     three.add_handle(29, Vec3::new(0.6, 2.0, 0.1)).unwrap();
@@ -423,7 +411,7 @@ fn bench_ik(c: &mut Criterion) {
 
     // Single target: tendon LM vs k's Jacobian solver, both to 1e-4 in position.
     let target = Vec3::new(0.8, 2.3, 0.5);
-    let mut single = chain(30, 3.0);
+    let mut single = Skeleton::chain(30, 3.0);
     for (i, b) in single.bones.iter_mut().enumerate() {
         b.pose = Vec3::new(2.0, 0.0, if i % 2 == 0 { 3.0 } else { -1.0 });
     }

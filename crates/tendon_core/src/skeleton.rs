@@ -365,6 +365,25 @@ pub struct BoneFrame {
 }
 
 impl Skeleton {
+    /// A straight chain of `bones` equal bones along +Y from the base, `length` long in
+    /// all (an arm, a tail, a rope; the IK benchmarks' test subject). A zero count or a
+    /// length that is not positive and finite gives an empty skeleton.
+    pub fn chain(bones: usize, length: f32) -> Self {
+        let mut s = Self::default();
+        if !(length > 0.0 && length.is_finite()) {
+            return s;
+        }
+        let extent = Vec3::new(0.0, length / bones.max(1) as f32, 0.0);
+        let mut parent = None;
+        for _ in 0..bones {
+            match s.add_bone(parent, extent) {
+                Ok(b) => parent = Some(b),
+                Err(_) => break,
+            }
+        }
+        s
+    }
+
     /// Appends a bone; `parent` must be an existing bone.
     pub fn add_bone(&mut self, parent: Option<u32>, extent: Vec3) -> Result<u32, SkeletonError> {
         let index = self.bones.len();

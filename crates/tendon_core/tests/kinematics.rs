@@ -123,18 +123,6 @@ fn joint_rig_fk_composes_trs() {
     );
 }
 
-fn chain(n: usize, length: f32) -> Skeleton {
-    let mut s = Skeleton::default();
-    let mut parent = None;
-    for _ in 0..n {
-        parent = Some(
-            s.add_bone(parent, Vec3::new(0.0, length / n as f32, 0.0))
-                .unwrap(),
-        );
-    }
-    s
-}
-
 fn max_residual(s: &Skeleton) -> f32 {
     s.handles
         .iter()
@@ -144,7 +132,7 @@ fn max_residual(s: &Skeleton) -> f32 {
 
 #[test]
 fn lm_solves_three_handles_on_a_30_bone_chain() {
-    let mut s = chain(30, 3.0);
+    let mut s = Skeleton::chain(30, 3.0);
     s.add_handle(9, Vec3::new(0.6, 0.7, 0.2)).unwrap();
     s.add_handle(19, Vec3::new(0.9, 1.4, -0.4)).unwrap();
     s.add_handle(29, Vec3::new(0.6, 2.0, 0.1)).unwrap();
@@ -158,7 +146,7 @@ fn lm_solves_three_handles_on_a_30_bone_chain() {
 
 #[test]
 fn gradient_descent_solves_the_same_problem_more_slowly() {
-    let mut s = chain(8, 2.0);
+    let mut s = Skeleton::chain(8, 2.0);
     s.add_handle(7, Vec3::new(1.0, 1.2, 0.3)).unwrap();
     let before = s.ik_energy();
     let mut done = false;
@@ -179,7 +167,7 @@ fn gradient_descent_solves_the_same_problem_more_slowly() {
 
 #[test]
 fn unreachable_target_stretches_toward_it_without_nan_or_oscillation() {
-    let mut s = chain(5, 1.0);
+    let mut s = Skeleton::chain(5, 1.0);
     let target = Vec3::new(3.0, 3.0, 0.0);
     s.add_handle(4, target).unwrap();
     let mut ws = IkWorkspace::default();
@@ -204,7 +192,7 @@ fn unreachable_target_stretches_toward_it_without_nan_or_oscillation() {
         assert!((s.tip_in_current_pose(4).unwrap() - tip).length() < 1e-3);
     }
     // Gradient descent also stays finite and ends at a minimum.
-    let mut g = chain(5, 1.0);
+    let mut g = Skeleton::chain(5, 1.0);
     g.add_handle(4, target).unwrap();
     for _ in 0..20 {
         g.solve_ik(100);
