@@ -333,19 +333,40 @@ pub struct CollisionWorld {
 
 impl RayCast for CollisionWorld {
     fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut limit = t_max;
         let all = self
             .statics
             .iter()
             .map(|c| c as &dyn RayCast)
             .chain(self.deformables.iter().map(|c| c as &dyn RayCast));
-        for c in all {
-            if let Some(h) = c.closest_hit(origin, dir, limit) {
-                limit = h.distance;
-                best = Some(h);
-            }
-        }
-        best
+        closest_of(all, origin, dir, t_max)
     }
+}
+
+/// Colliders owned elsewhere (an ECS world's components), borrowed for one step.
+#[derive(Clone, Copy)]
+pub struct Colliders<'a>(pub &'a [&'a dyn RayCast]);
+
+impl RayCast for Colliders<'_> {
+    fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
+        closest_of(self.0.iter().copied(), origin, dir, t_max)
+    }
+}
+
+/// The nearest hit among several colliders: each is asked only for hits nearer than
+/// the best so far.
+fn closest_of<'a>(
+    colliders: impl Iterator<Item = &'a dyn RayCast>,
+    origin: Vec3A,
+    dir: Vec3A,
+    t_max: f32,
+) -> Option<Hit> {
+    let mut best: Option<Hit> = None;
+    let mut limit = t_max;
+    for c in colliders {
+        if let Some(h) = c.closest_hit(origin, dir, limit) {
+            limit = h.distance;
+            best = Some(h);
+        }
+    }
+    best
 }

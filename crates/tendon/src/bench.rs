@@ -1,0 +1,368 @@
+//! `tendon bench`: the headline benchmarks, each against a baseline measured in the
+//! same run, so anyone can reproduce the README's ratios in minutes. Times are medians
+//! of repeated runs on rayon's pool (all cores) unless a row says otherwise.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use glam::{Affine3A, Quat, Vec3, Vec3A};
+use rayon::prelude::*;
+use serde::Serialize;
+use tendon_core::collide::{RayCast, StaticCollider};
+use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
+use tendon_core::shapes::uv_sphere;
+use tendon_core::skeleton::{LocalToModelJob, NO_PARENT};
+use tendon_core::skin::{BoneWeights, PackedInfluences, Palette, SkinningJob};
+use tendon_core::spline::{BakedTracks, Cursor, Interpolation, Spline};
+use tendon_ecs::{Headless, SkeletonClips, SkeletonPose, SkinnedMesh, scenes};
+
+/// One benchmark and its same-run baseline.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// What was measured.
+    pub work: String,
+    /// Tendon's median, milliseconds.
+    pub tendon_ms: f64,
+    /// What it is compared with.
+    pub baseline: String,
+    /// The baseline's median, milliseconds.
+    pub baseline_ms: f64,
+    /// `tendon_ms / baseline_ms` (below 1: Tendon is faster).
+    pub ratio: f64,
+}
+
+/// Every benchmark; `quick` shrinks sizes and repetitions to run in seconds.
+pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
+    let reps = if quick { 5 } else { 15 };
+    let scale = if quick { 10 } else { 1 };
+    let mut rows = Vec::new();
+    let mut push = |row: Row, progress: &mut dyn FnMut(&str)| {
+        progress(&row.work);
+        rows.push(row);
+    };
+    push(splines(10_000 / scale, reps), &mut progress);
+    push(fk(1000 / scale, reps), &mut progress);
+    push(skinning(1_000_000 / scale, reps), &mut progress);
+    push(particles(100_000 / scale, quick, reps), &mut progress);
+    push(crowd(1000 / scale, reps), &mut progress);
+    rows
+}
+
+fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut t: Vec<f64> = (0..reps)
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+fn row(work: String, tendon_ms: f64, baseline: &str, baseline_ms: f64) -> Row {
+    Row {
+        work,
+        tendon_ms,
+        baseline: baseline.to_owned(),
+        baseline_ms,
+        ratio: tendon_ms / baseline_ms,
+    }
+}
+
+/// A deterministic generator for workloads.
+struct Lcg(u64);
+
+impl Lcg {
+    fn unit(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn signed(&mut self) -> f32 {
+        self.unit() * 2.0 - 1.0
+    }
+    fn vec(&mut self) -> Vec3 {
+        Vec3::new(self.signed(), self.signed(), self.signed())
+    }
+}
+
+fn splines(tracks: usize, reps: usize) -> Row {
+    let mut rng = Lcg(1);
+    let splines: Vec<Spline<Vec3>> = (0..tracks)
+        .map(|_| {
+            let knots: Vec<(f32, Vec3)> = (0..20).map(|k| (k as f32 * 0.5, rng.vec())).collect();
+            Spline::from_knots(Interpolation::CatmullRom, &knots).unwrap_or_default()
+        })
+        .collect();
+    let baked = BakedTracks::new(&splines);
+    let mut cursors = vec![Cursor::default(); tracks];
+    let mut out = vec![Vec3::ZERO; tracks];
+    let mut t = 0.0;
+    let tendon = median_ms(reps, || {
+        t = (t + 0.0137) % 9.5;
+        baked.sample_all(t, &mut cursors, &mut out);
+        black_box(&out);
+    });
+    let baseline = median_ms(reps, || {
+        t = (t + 0.0137) % 9.5;
+        for (o, s) in out.iter_mut().zip(&splines) {
+            *o = s.at(t);
+        }
+        black_box(&out);
+    });
+    row(
+        format!("spline sampling, {tracks} Vec3 Catmull-Rom tracks × 20 keys, 1 core"),
+        tendon,
+        "Spline::at (binary search per call)",
+        baseline,
+    )
+}
+
+fn fk(skeletons: usize, reps: usize) -> Row {
+    const JOINTS: usize = 64;
+    let mut rng = Lcg(2);
+    let parents: Vec<u32> = (0..JOINTS)
+        .map(|i| match i {
+            0 => NO_PARENT,
+            i if i % 8 == 1 => (i / 8 * 8) as u32,
+            i => (i - 1) as u32,
+        })
+        .collect();
+    let locals: Vec<Vec<Affine3A>> = (0..skeletons)
+        .map(|_| {
+            (0..JOINTS)
+                .map(|_| {
+                    Affine3A::from_rotation_translation(
+                        Quat::from_scaled_axis(rng.vec()),
+                        Vec3::new(0.0, 0.2, 0.05),
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let mut models = vec![vec![Affine3A::IDENTITY; JOINTS]; skeletons];
+    let tendon = median_ms(reps, || {
+        locals
+            .par_iter()
+            .zip(models.par_iter_mut())
+            .for_each(|(l, m)| {
+                let job = LocalToModelJob {
+                    parents: &parents,
+                    locals: l,
+                    root: Affine3A::IDENTITY,
+                    models: m,
+                };
+                let _ = black_box(job.run());
+            });
+    });
+    let baseline = median_ms(reps, || {
+        locals
+            .par_iter()
+            .zip(models.par_iter_mut())
+            .for_each(|(l, m)| {
+                for (j, out) in m.iter_mut().enumerate() {
+                    // Naive: walk to the root for every joint.
+                    let mut acc = l[j];
+                    let mut p = parents[j];
+                    while p != NO_PARENT {
+                        acc = l[p as usize] * acc;
+                        p = parents[p as usize];
+                    }
+                    *out = acc;
+                }
+                black_box(m);
+            });
+    });
+    row(
+        format!("FK, {skeletons} skeletons × {JOINTS} joints"),
+        tendon,
+        "naive per-joint path product",
+        baseline,
+    )
+}
+
+fn skinning(vertices: usize, reps: usize) -> Row {
+    const JOINTS: usize = 64;
+    let mut rng = Lcg(3);
+    let positions: Vec<Vec3> = (0..vertices).map(|_| rng.vec()).collect();
+    let normals: Vec<Vec3> = (0..vertices)
+        .map(|_| rng.vec().normalize_or(Vec3::Y))
+        .collect();
+    let rows: Vec<Vec<(u32, f32)>> = (0..vertices)
+        .map(|v| {
+            let base = (v * JOINTS / vertices) as u32;
+            (0..4)
+                .map(|k| ((base + k * 3) % JOINTS as u32, 0.1 + rng.unit()))
+                .collect()
+        })
+        .collect();
+    let packed = BoneWeights::from_rows(&rows)
+        .and_then(|w| PackedInfluences::from_sparse(&w, 4))
+        .unwrap_or_default();
+    let palette: Vec<Affine3A> = (0..JOINTS)
+        .map(|_| Affine3A::from_rotation_translation(Quat::from_scaled_axis(rng.vec()), rng.vec()))
+        .collect();
+    let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
+    let tendon = median_ms(reps, || {
+        let job = SkinningJob {
+            palette: Palette::Linear(&palette),
+            influences: &packed,
+            positions: &positions,
+            normals: &normals,
+            out_positions: &mut op,
+            out_normals: &mut on,
+        };
+        let _ = black_box(job.run_parallel());
+    });
+    let chunk = 16 * 1024;
+    let baseline = median_ms(reps, || {
+        op.par_chunks_mut(chunk)
+            .zip(on.par_chunks_mut(chunk))
+            .zip(positions.par_chunks(chunk).zip(normals.par_chunks(chunk)))
+            .zip(packed.joints().par_chunks(chunk * 4))
+            .zip(packed.weights().par_chunks(chunk * 4))
+            .for_each(|((((op, on), (p, n)), j), w)| {
+                op.copy_from_slice(p);
+                on.copy_from_slice(n);
+                let js = j.iter().fold(0u32, |a, &x| a.wrapping_add(x as u32));
+                let ws = w.iter().fold(0u32, |a, &x| a ^ x.to_bits());
+                black_box((js, ws));
+            });
+    });
+    row(
+        format!("linear blend skinning, {vertices} vertices × 4 influences, positions + normals"),
+        tendon,
+        "streaming the same bytes",
+        baseline,
+    )
+}
+
+fn particles(count: usize, quick: bool, reps: usize) -> Row {
+    let rings = if quick { 70 } else { 224 };
+    let (p, idx) = uv_sphere(1.0, rings, rings);
+    let collider = StaticCollider::new(&p, &idx);
+    let Ok(collider) = collider else {
+        return row("particles (collider failed)".into(), f64::NAN, "", f64::NAN);
+    };
+    let mut rng = Lcg(4);
+    let params = EmitterParams {
+        gravity: Vec3::new(0.0, -9.8, 0.0),
+        radius: 0.01,
+        initial_velocity: 0.0,
+        spread_angle: 0.0,
+        lifetime: 1e9,
+        rate: 0.0,
+        step_size: 1.0 / 60.0,
+        seed: 1,
+    };
+    let start: Vec<Particle> = (0..count)
+        .map(|_| Particle {
+            position: rng.vec() * 0.5,
+            velocity: rng.vec() * 3.0,
+            age: 1e9,
+        })
+        .collect();
+    let Ok(mut system) = ParticleSystem::new(params) else {
+        return row("particles (bad parameters)".into(), f64::NAN, "", f64::NAN);
+    };
+    let tendon = median_ms(reps, || {
+        system.particles.clone_from(&start);
+        system.step(&collider, &Affine3A::IDENTITY);
+        black_box(&system.particles);
+    });
+    let baseline = median_ms(reps, || {
+        let hits: usize = start
+            .par_iter()
+            .filter(|q| {
+                collider
+                    .closest_hit(
+                        Vec3A::from(q.position),
+                        Vec3A::from(q.velocity.normalize_or(Vec3::Y)),
+                        f32::INFINITY,
+                    )
+                    .is_some()
+            })
+            .count();
+        black_box(hits);
+    });
+    row(
+        format!(
+            "particle step, {count} particles in a {}-triangle sphere",
+            collider.triangle_count()
+        ),
+        tendon,
+        "the collider casting the same rays, nothing else",
+        baseline,
+    )
+}
+
+fn crowd(characters: usize, reps: usize) -> Row {
+    let mut app = Headless::new();
+    scenes::crowd(app.world_mut(), characters);
+    let dt = 1.0 / 60.0;
+    let tendon = median_ms(reps, || app.tick(dt));
+    // The same work straight on tendon_core: sample the clip, pose, palette, skin.
+    let world = app.world_mut();
+    let mut items: Vec<(
+        SkeletonClips,
+        tendon_ecs::Skeleton,
+        SkeletonPose,
+        SkinnedMesh,
+    )> = world
+        .query::<(
+            &SkeletonClips,
+            &tendon_ecs::Skeleton,
+            &SkeletonPose,
+            &SkinnedMesh,
+        )>()
+        .iter(world)
+        .map(|(c, s, p, m)| (c.clone(), s.clone(), p.clone(), m.clone()))
+        .collect();
+    let mut time = 0.0;
+    let baseline = median_ms(reps, || {
+        time += dt;
+        items
+            .par_iter_mut()
+            .for_each(|(clips, skeleton, pose, mesh)| {
+                let clip = &mut clips.0[0];
+                let t = (time - clip.start).rem_euclid(clip.length);
+                let mut cursors = vec![Cursor::default(); clip.bones.len()];
+                let mut poses = vec![Vec3::ZERO; clip.bones.len()];
+                clip.poses.sample_all(t, &mut cursors, &mut poses);
+                for (&b, &p) in clip.bones.iter().zip(&poses) {
+                    skeleton.rig.bones[b as usize].pose = p;
+                }
+                skeleton.rig.bind_pose_into(&mut pose.bind);
+                skeleton.rig.current_pose_into(&mut pose.current);
+                let palette: Vec<Affine3A> = pose
+                    .current
+                    .iter()
+                    .zip(&pose.bind)
+                    .map(|(c, b)| pose.world * *c * b.inverse())
+                    .collect();
+                let job = SkinningJob {
+                    palette: Palette::Linear(&palette),
+                    influences: &mesh.weights,
+                    positions: &mesh.bind_positions,
+                    normals: &mesh.bind_normals,
+                    out_positions: &mut mesh.positions,
+                    out_normals: &mut mesh.normals,
+                };
+                let _ = black_box(job.run());
+            });
+    });
+    let joints = items.first().map_or(0, |i| i.1.rig.bones.len());
+    let verts = items.first().map_or(0, |i| i.3.bind_positions.len());
+    row(
+        format!(
+            "crowd tick (animate + FK + skin), {characters} characters × {joints} joints × {verts} vertices, ECS"
+        ),
+        tendon,
+        "the same work called on tendon_core directly",
+        baseline,
+    )
+}

@@ -1,0 +1,12 @@
+//! Tendon: real-time character animation on an ECS.
+//!
+//! The facade over [`core`] (the algorithms as plain data and functions) and [`ecs`]
+//! (components, the five chained system sets, the clock, the headless runner and the
+//! example scenes), plus the [`bench`] behind `tendon bench`.
+
+#![warn(missing_docs)]
+
+pub mod bench;
+
+pub use tendon_core as core;
+pub use tendon_ecs as ecs;

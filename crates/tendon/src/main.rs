@@ -1,0 +1,261 @@
+//! The `tendon` program: runs, samples, simulates and benchmarks scenes headless.
+
+use std::io::Write;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use tendon::bench;
+use tendon::ecs::{Headless, ParticleState, TickStats, scenes, snapshot};
+
+#[derive(Parser)]
+#[command(
+    name = "tendon",
+    version,
+    about = "Real-time character animation: splines, FK/IK, skinning, particles."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs a scene headless for a while and prints a summary.
+    Run {
+        /// A built-in scene: default, human, waterfall, crowd.
+        scene: String,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
+        seconds: f32,
+        /// Clip to play (the scene's default when omitted).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Seconds per tick.
+        #[arg(long, default_value_t = 1.0 / 60.0)]
+        tick: f32,
+        /// Worker threads (all cores when omitted).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Prints the state at a time: joints, skinned meshes and particles, world space.
+    Sample {
+        /// A built-in scene: default, human, waterfall, crowd.
+        scene: String,
+        /// Time in seconds (the scene is run from 0 to it).
+        #[arg(long, allow_hyphen_values = true)]
+        time: f32,
+        /// Clip to play (the scene's default when omitted).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Print JSON (otherwise a short summary).
+        #[arg(long)]
+        json: bool,
+        /// Seconds per tick.
+        #[arg(long, default_value_t = 1.0 / 60.0)]
+        tick: f32,
+    },
+    /// Prints the particles after simulating for a while.
+    Simulate {
+        /// A built-in scene: default, human, waterfall, crowd.
+        scene: String,
+        /// Simulated seconds.
+        #[arg(long, allow_hyphen_values = true)]
+        seconds: f32,
+        /// Print JSON (otherwise a short summary).
+        #[arg(long)]
+        json: bool,
+        /// Seconds per tick.
+        #[arg(long, default_value_t = 1.0 / 60.0)]
+        tick: f32,
+    },
+    /// Runs the headline benchmarks against same-run baselines.
+    Bench {
+        /// Smaller sizes, fewer repetitions: seconds instead of a minute.
+        #[arg(long)]
+        quick: bool,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn check_time(what: &str, t: f32) -> Result<(), String> {
+    if t.is_finite() && t >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what} must be a finite number of seconds >= 0, not {t}"
+        ))
+    }
+}
+
+fn check_tick(t: f32) -> Result<(), String> {
+    if t.is_finite() && t > 0.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "--tick must be a positive number of seconds, not {t}"
+        ))
+    }
+}
+
+fn load(scene: &str, clip: Option<&str>, threads: Option<usize>) -> Result<Headless, String> {
+    let mut app = match threads {
+        Some(n) => Headless::with_threads(n).map_err(|e| e.to_string())?,
+        None => Headless::new(),
+    };
+    scenes::spawn(app.world_mut(), scene, clip).map_err(|e| e.to_string())?;
+    Ok(app)
+}
+
+fn summary(scene: &str, s: &TickStats) -> String {
+    let per_tick = s.elapsed.as_secs_f64() * 1e3 / s.ticks.max(1) as f64;
+    format!(
+        "{scene}: {} ticks, {per_tick:.3} ms per tick, {} particles alive, IK residual {:.2e}",
+        s.ticks, s.particles, s.ik_residual
+    )
+}
+
+/// Runs to `seconds` with a progress bar when it takes a while.
+fn run_with_progress(app: &mut Headless, seconds: f32, tick: f32) -> TickStats {
+    let ticks = (seconds / tick).ceil() as u64;
+    let bar = (ticks > 600).then(|| {
+        let b = ProgressBar::new(ticks);
+        if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} ticks {eta}") {
+            b.set_style(style);
+        }
+        b
+    });
+    let start = Instant::now();
+    let mut done = 0;
+    let chunk = 60.0 * tick;
+    while app.clock().time < seconds {
+        let to = (app.clock().time + chunk).min(seconds);
+        done += app.run_to(to, tick).ticks;
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    app.stats(done, start.elapsed())
+}
+
+fn print_json(value: &impl serde::Serialize) -> Result<(), String> {
+    let text = serde_json::to_string(value).map_err(|e| e.to_string())?;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{text}").map_err(|e| e.to_string())
+}
+
+fn main_inner(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        None => {
+            // No renderer yet: the default scene runs headless.
+            let mut app = load("default", None, None)?;
+            let stats = run_with_progress(&mut app, 5.0, 1.0 / 60.0);
+            println!("{}", summary("default", &stats));
+        }
+        Some(Command::Run {
+            scene,
+            seconds,
+            clip,
+            tick,
+            threads,
+        }) => {
+            check_time("--seconds", seconds)?;
+            check_tick(tick)?;
+            let mut app = load(&scene, clip.as_deref(), threads)?;
+            let stats = run_with_progress(&mut app, seconds, tick);
+            println!("{}", summary(&scene, &stats));
+        }
+        Some(Command::Sample {
+            scene,
+            time,
+            clip,
+            json,
+            tick,
+        }) => {
+            check_time("--time", time)?;
+            check_tick(tick)?;
+            let mut app = load(&scene, clip.as_deref(), None)?;
+            app.run_to(time, tick);
+            let snap = snapshot(app.world_mut());
+            if json {
+                print_json(&snap)?;
+            } else {
+                let joints: usize = snap.skeletons.iter().map(|s| s.joints.len()).sum();
+                let verts: usize = snap.meshes.iter().map(|m| m.positions.len()).sum();
+                println!(
+                    "{scene} at {time} s: {} skeletons ({joints} joints), {} meshes ({verts} vertices), {} particles",
+                    snap.skeletons.len(),
+                    snap.meshes.len(),
+                    snap.particles.len()
+                );
+            }
+        }
+        Some(Command::Simulate {
+            scene,
+            seconds,
+            json,
+            tick,
+        }) => {
+            check_time("--seconds", seconds)?;
+            check_tick(tick)?;
+            let mut app = load(&scene, None, None)?;
+            let stats = run_with_progress(&mut app, seconds, tick);
+            let snap = snapshot(app.world_mut());
+            if json {
+                #[derive(serde::Serialize)]
+                struct Particles {
+                    time: f32,
+                    particles: Vec<ParticleState>,
+                }
+                print_json(&Particles {
+                    time: snap.time,
+                    particles: snap.particles,
+                })?;
+            } else {
+                println!("{}", summary(&scene, &stats));
+            }
+        }
+        Some(Command::Bench { quick, json }) => {
+            let rows = bench::run(quick, |w| {
+                if !json {
+                    eprintln!("done: {w}");
+                }
+            });
+            if json {
+                print_json(&rows)?;
+            } else {
+                println!(
+                    "threads: {}\n{:<100} {:>12} {:>12} {:>8}  baseline",
+                    rayon::current_num_threads(),
+                    "work",
+                    "tendon ms",
+                    "base ms",
+                    "ratio"
+                );
+                for r in rows {
+                    println!(
+                        "{:<100} {:>12.3} {:>12.3} {:>8.2}  {}",
+                        r.work, r.tendon_ms, r.baseline_ms, r.ratio, r.baseline
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match main_inner(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

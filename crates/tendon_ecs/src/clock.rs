@@ -1,0 +1,103 @@
+//! The animation clock.
+
+use bevy_ecs::prelude::Resource;
+
+/// Animation time: what the Animate set samples, and the step the Simulate set advances.
+///
+/// Each tick the runner calls [`Clock::advance`] with the wall (or fixed) time that
+/// passed; `speed`, `paused` and `loop_range` turn that into animation time.
+#[derive(Resource, Debug, Clone, Copy, PartialEq)]
+pub struct Clock {
+    /// Current animation time in seconds.
+    pub time: f32,
+    /// Animation seconds per real second (negative plays backwards).
+    pub speed: f32,
+    /// While paused, time stands still and nothing is simulated.
+    pub paused: bool,
+    /// `Some((start, end))` wraps time into `[start, end)`; `None` runs on.
+    pub loop_range: Option<(f32, f32)>,
+    /// Frames per second of frame-keyed channels (Scotty3D scenes key in frames).
+    pub frame_rate: f32,
+    /// Animation time that passed in the last tick (non-negative; what particles step).
+    pub delta: f32,
+}
+
+impl Default for Clock {
+    fn default() -> Self {
+        Self {
+            time: 0.0,
+            speed: 1.0,
+            paused: false,
+            loop_range: None,
+            frame_rate: 24.0,
+            delta: 0.0,
+        }
+    }
+}
+
+impl Clock {
+    /// Moves time on by `real_dt` seconds of real time. NaN, infinite or negative
+    /// `real_dt` counts as zero.
+    pub fn advance(&mut self, real_dt: f32) {
+        let dt = if real_dt.is_finite() && real_dt > 0.0 {
+            real_dt
+        } else {
+            0.0
+        };
+        let step = if self.paused || !self.speed.is_finite() {
+            0.0
+        } else {
+            dt * self.speed
+        };
+        self.delta = step.abs();
+        self.time = self.wrap(self.time + step);
+    }
+
+    /// Sets the time directly (a scrub); the next tick simulates nothing extra.
+    pub fn seek(&mut self, time: f32) {
+        if time.is_finite() {
+            self.time = self.wrap(time);
+        }
+        self.delta = 0.0;
+    }
+
+    /// The current time in frames at [`Clock::frame_rate`].
+    pub fn frame(&self) -> f32 {
+        self.time * self.frame_rate
+    }
+
+    fn wrap(&self, t: f32) -> f32 {
+        match self.loop_range {
+            Some((a, b)) if b > a && a.is_finite() && b.is_finite() => {
+                a + (t - a).rem_euclid(b - a)
+            }
+            _ => t,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speed_pause_and_loop() {
+        let mut c = Clock {
+            speed: 2.0,
+            loop_range: Some((1.0, 3.0)),
+            ..Default::default()
+        };
+        c.advance(0.75);
+        assert_eq!((c.time, c.delta), (1.5, 1.5));
+        c.advance(1.0);
+        assert_eq!(c.time, 1.5); // 3.5 wraps to 1.5
+        c.paused = true;
+        c.advance(1.0);
+        assert_eq!((c.time, c.delta), (1.5, 0.0));
+        c.paused = false;
+        c.advance(f32::NAN);
+        assert_eq!((c.time, c.delta), (1.5, 0.0));
+        c.frame_rate = 24.0;
+        assert_eq!(c.frame(), 36.0);
+    }
+}

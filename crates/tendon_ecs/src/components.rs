@@ -1,0 +1,365 @@
+//! The components of Tendon's pipeline. Each wraps `tendon_core` data; systems move it
+//! between the world and the algorithms.
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::world::EntityWorldMut;
+use bevy_transform::components::Transform;
+use glam::{Affine3A, Quat, Vec3};
+use tendon_core::collide::{CollideError, DeformableCollider, StaticCollider};
+use tendon_core::particles::ParticleSystem;
+use tendon_core::skeleton::{IkWorkspace, LmOptions};
+use tendon_core::skin::PackedInfluences;
+use tendon_core::spline::{BakedTracks, Cursor, QuatSpline, Spline, StepSpline};
+
+/// Per-vertex joint influences of a skinned mesh (1 to 8 per vertex).
+pub type SkinWeights = PackedInfluences;
+
+/// The keys of a channel, by value type.
+#[derive(Debug, Clone)]
+pub enum Channel {
+    /// A number (an emitter rate, a custom field).
+    Scalar(Spline<f32>),
+    /// A 3-vector (a translation, a scale, a bone's Euler pose in degrees).
+    Vector(Spline<Vec3>),
+    /// A rotation (slerp or squad).
+    Rotation(QuatSpline),
+    /// On/off (an IK handle's `enabled`), holding the last key.
+    Flag(StepSpline<bool>),
+}
+
+/// One sample of a [`Channel`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TrackValue {
+    /// From [`Channel::Scalar`].
+    Scalar(f32),
+    /// From [`Channel::Vector`].
+    Vector(Vec3),
+    /// From [`Channel::Rotation`].
+    Rotation(Quat),
+    /// From [`Channel::Flag`].
+    Flag(bool),
+}
+
+impl Channel {
+    /// The channel's value at `time` (in its own key unit).
+    pub fn at(&self, time: f32) -> TrackValue {
+        match self {
+            Channel::Scalar(s) => TrackValue::Scalar(s.at(time)),
+            Channel::Vector(s) => TrackValue::Vector(s.at(time)),
+            Channel::Rotation(s) => TrackValue::Rotation(s.at(time)),
+            Channel::Flag(s) => TrackValue::Flag(s.at(time)),
+        }
+    }
+}
+
+/// A user's property: called with the entity and the sampled value.
+pub type Setter = fn(&mut EntityWorldMut, TrackValue);
+
+/// The property a [`SplineTrack`] drives on its target entity.
+#[derive(Debug, Clone, Copy)]
+pub enum TrackTarget {
+    /// `Transform::translation` (a Vector channel).
+    Translation,
+    /// `Transform::rotation` (a Rotation channel).
+    Rotation,
+    /// `Transform::scale` (a Vector channel).
+    Scale,
+    /// The Euler pose, in degrees, of bone `n` of the target's [`Skeleton`] (Vector).
+    BonePose(u32),
+    /// The target skeleton's `base_offset` (Vector).
+    BaseOffset,
+    /// The target [`IkHandle`]'s `enabled` (Flag). Its target is the entity's position:
+    /// animate that with [`TrackTarget::Translation`].
+    IkEnabled,
+    /// The target [`Emitter`]'s spawn rate, particles per second (Scalar).
+    EmitterRate,
+    /// The target emitter's initial speed (Scalar).
+    EmitterSpeed,
+    /// The target emitter's spread cone angle in degrees (Scalar).
+    EmitterSpread,
+    /// The target emitter's particle lifetime in seconds (Scalar).
+    EmitterLifetime,
+    /// Anything else, through a setter run with world access.
+    Setter(Setter),
+}
+
+/// How a channel's key times are measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum KeyUnit {
+    /// Seconds of [`Clock`](crate::Clock) time.
+    #[default]
+    Seconds,
+    /// Frames at the clock's `frame_rate` (Scotty3D's animator).
+    Frames,
+}
+
+/// A keyframed channel driving one property of an entity, sampled every tick by the
+/// Animate set.
+#[derive(Component, Debug, Clone)]
+pub struct SplineTrack {
+    /// The keys.
+    pub channel: Channel,
+    /// What they drive.
+    pub target: TrackTarget,
+    /// The entity driven; `None` drives the track's own entity.
+    pub entity: Option<Entity>,
+    /// Unit of the key times.
+    pub keys: KeyUnit,
+    /// The clip this track belongs to: it plays only while that clip is active
+    /// ([`ActiveClip`](crate::ActiveClip)). `None` plays always.
+    pub clip: Option<String>,
+}
+
+impl SplineTrack {
+    /// A track in seconds on its own entity, in no clip.
+    pub fn new(channel: Channel, target: TrackTarget) -> Self {
+        Self {
+            channel,
+            target,
+            entity: None,
+            keys: KeyUnit::Seconds,
+            clip: None,
+        }
+    }
+
+    /// The same track driving `entity`.
+    pub fn on(mut self, entity: Entity) -> Self {
+        self.entity = Some(entity);
+        self
+    }
+
+    /// The same track in clip `name`.
+    pub fn in_clip(mut self, name: &str) -> Self {
+        self.clip = Some(name.to_owned());
+        self
+    }
+}
+
+/// A skeleton's clips, on the skeleton's entity: each plays while
+/// [`ActiveClip`](crate::ActiveClip) selects it.
+#[derive(Component, Debug, Clone, Default)]
+pub struct SkeletonClips(pub Vec<SkeletonClip>);
+
+/// Every bone's Euler pose for one skeleton, baked together for fast playback: the
+/// per-character form of [`TrackTarget::BonePose`] tracks.
+#[derive(Debug, Clone)]
+pub struct SkeletonClip {
+    /// Clip name (matched against [`ActiveClip`](crate::ActiveClip); `None` plays always).
+    pub clip: Option<String>,
+    /// Bone `bones[i]` is driven by track `i`.
+    pub bones: Vec<u32>,
+    /// One Vector track (degrees) per entry of `bones`.
+    pub poses: BakedTracks<Vec3>,
+    /// Unit of the key times.
+    pub keys: KeyUnit,
+    /// Clip time = clock time - `start`, wrapped into `[0, length)` when `looping`.
+    pub start: f32,
+    /// Length of the clip in its key unit (for looping).
+    pub length: f32,
+    /// Whether the clip repeats.
+    pub looping: bool,
+    pub(crate) cursors: Vec<Cursor>,
+    pub(crate) scratch: Vec<Vec3>,
+}
+
+impl SkeletonClip {
+    /// A clip from one Euler-pose spline per listed bone.
+    pub fn new(bones: Vec<u32>, poses: &[Spline<Vec3>], length: f32, looping: bool) -> Self {
+        let n = bones.len().min(poses.len());
+        Self {
+            clip: None,
+            bones: bones[..n].to_vec(),
+            poses: BakedTracks::new(&poses[..n]),
+            keys: KeyUnit::Seconds,
+            start: 0.0,
+            length,
+            looping,
+            cursors: vec![Cursor::default(); n],
+            scratch: vec![Vec3::ZERO; n],
+        }
+    }
+}
+
+/// A Scotty3D skeleton (bones, base, and handles rebuilt each tick from [`IkHandle`]
+/// entities that point at it), with joint names for output.
+#[derive(Component, Debug, Clone, Default)]
+#[require(SkeletonPose, Transform)]
+pub struct Skeleton {
+    /// The bones and base.
+    pub rig: tendon_core::skeleton::Skeleton,
+    /// One name per bone (missing names print as `bone<i>`).
+    pub names: Vec<String>,
+}
+
+/// Joint transforms computed by the FK set (and corrected by the IK set).
+#[derive(Component, Debug, Clone, Default)]
+pub struct SkeletonPose {
+    /// Each bone's bind-pose transform, skeleton-local.
+    pub bind: Vec<Affine3A>,
+    /// Each bone's current transform, skeleton-local.
+    pub current: Vec<Affine3A>,
+    /// Each bone's skinning transform `P_j · B_j⁻¹`, skeleton-local.
+    pub skin: Vec<Affine3A>,
+    /// The skeleton entity's world transform this tick.
+    pub world: Affine3A,
+}
+
+impl SkeletonPose {
+    /// Bone `i`'s world transform.
+    pub fn joint_world(&self, i: usize) -> Option<Affine3A> {
+        self.current.get(i).map(|c| self.world * *c)
+    }
+}
+
+/// How a skeleton's IK handles are solved each tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IkMethod {
+    /// Levenberg-Marquardt on all handles at once (the fast default).
+    LevenbergMarquardt(LmOptions),
+    /// Scotty3D's gradient descent with backtracking, this many steps per tick.
+    GradientDescent(u32),
+}
+
+/// Puts a skeleton under IK; also reports the last solve.
+///
+/// Each tick IK starts from the animated pose (the [`Skeleton`]'s bones as the Animate
+/// set left them) and writes its result to [`SkeletonPose`] and [`IkSolver::solved`]
+/// only, so a pose depends on the time alone, not on the ticks before it.
+#[derive(Component, Debug, Clone)]
+pub struct IkSolver {
+    /// The solver.
+    pub method: IkMethod,
+    /// Largest distance of an enabled handle's tip from its target after the last solve.
+    pub residual: f32,
+    /// The skeleton as solved this tick (bones with IK's pose, and the handles).
+    pub solved: tendon_core::skeleton::Skeleton,
+    pub(crate) workspace: IkWorkspace,
+}
+
+impl Default for IkSolver {
+    fn default() -> Self {
+        Self {
+            method: IkMethod::LevenbergMarquardt(LmOptions::default()),
+            residual: 0.0,
+            solved: Default::default(),
+            workspace: IkWorkspace::default(),
+        }
+    }
+}
+
+/// An IK handle: pulls the tip of `bone` of `skeleton` toward this entity's world
+/// position while `enabled`.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+#[require(Transform)]
+pub struct IkHandle {
+    /// The skeleton entity (with [`Skeleton`] and [`IkSolver`]).
+    pub skeleton: Entity,
+    /// The bone whose tip is pulled.
+    pub bone: u32,
+    /// Disabled handles pull nothing.
+    pub enabled: bool,
+}
+
+/// A mesh skinned to a skeleton entity; the Skin set writes world-space `positions`
+/// and `normals` from the bind data. The bind data is in the skeleton's space.
+#[derive(Component, Debug, Clone)]
+pub struct SkinnedMesh {
+    /// The skeleton entity (with [`Skeleton`] and [`SkeletonPose`]).
+    pub skeleton: Entity,
+    /// Influences per vertex (indices are bones of the skeleton).
+    pub weights: SkinWeights,
+    /// Bind positions.
+    pub bind_positions: Vec<Vec3>,
+    /// Bind normals.
+    pub bind_normals: Vec<Vec3>,
+    /// Triangles.
+    pub indices: Vec<u32>,
+    /// Skinned positions, world space.
+    pub positions: Vec<Vec3>,
+    /// Skinned unit normals, world space.
+    pub normals: Vec<Vec3>,
+    pub(crate) palette: Vec<Affine3A>,
+}
+
+impl SkinnedMesh {
+    /// A mesh before its first skin: outputs start at the bind pose.
+    pub fn new(
+        skeleton: Entity,
+        weights: SkinWeights,
+        bind_positions: Vec<Vec3>,
+        bind_normals: Vec<Vec3>,
+        indices: Vec<u32>,
+    ) -> Self {
+        Self {
+            skeleton,
+            weights,
+            positions: bind_positions.clone(),
+            normals: bind_normals.clone(),
+            bind_positions,
+            bind_normals,
+            indices,
+            palette: Vec::new(),
+        }
+    }
+}
+
+/// A rigid mesh, local to its entity's transform (floors, walls, props).
+#[derive(Component, Debug, Clone, Default)]
+#[require(Transform)]
+pub struct Mesh {
+    /// Positions.
+    pub positions: Vec<Vec3>,
+    /// Unit normals (may be empty).
+    pub normals: Vec<Vec3>,
+    /// Triangles.
+    pub indices: Vec<u32>,
+}
+
+/// A particle emitter at its entity's transform (particles start at its origin and fly
+/// around its +y axis) with its live particles.
+#[derive(Component, Debug, Clone)]
+#[require(Transform)]
+pub struct Emitter {
+    /// The emitter and its particles, world space.
+    pub system: ParticleSystem,
+}
+
+/// Geometry that particles bounce off.
+#[derive(Component)]
+pub enum Collider {
+    /// World-space triangles that never move (a compressed wide BVH).
+    Fixed(StaticCollider),
+    /// Triangles local to the entity, following its transform every tick (refitted).
+    Moving {
+        /// Local positions.
+        local: Vec<Vec3>,
+        /// The refitted BVH over the world positions.
+        bvh: DeformableCollider,
+        /// World positions this tick.
+        world: Vec<Vec3>,
+    },
+    /// The entity's own [`SkinnedMesh`], refitted to its skinned positions every tick
+    /// (built at the first skin).
+    Skinned(Option<DeformableCollider>),
+}
+
+impl Collider {
+    /// A collider that never moves, from world-space triangles.
+    pub fn fixed(positions: &[Vec3], indices: &[u32]) -> Result<Self, CollideError> {
+        StaticCollider::new(positions, indices).map(Collider::Fixed)
+    }
+
+    /// A rigid collider following its entity, from entity-local triangles.
+    pub fn moving(positions: &[Vec3], indices: &[u32]) -> Result<Self, CollideError> {
+        Ok(Collider::Moving {
+            bvh: DeformableCollider::new(positions, indices)?,
+            local: positions.to_vec(),
+            world: positions.to_vec(),
+        })
+    }
+
+    /// The entity's skinned mesh, deforming with it.
+    pub fn skinned() -> Self {
+        Collider::Skinned(None)
+    }
+}

@@ -1,0 +1,141 @@
+//! The headless runner: an app with [`TendonPlugin`] ticked by fixed steps, no window,
+//! no GPU.
+
+use std::time::{Duration, Instant};
+
+use bevy_app::{App, Update};
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::SingleThreadedExecutor;
+
+use crate::{Clock, Emitter, IkSolver, TendonPlugin};
+
+/// Tendon's own runner. Systems run one after another on the calling thread (the sets
+/// are a chain anyway); each parallelises inside on its rayon pool, which
+/// [`Headless::with_threads`] sizes.
+pub struct Headless {
+    /// The app; spawn a scene into `app.world_mut()`.
+    pub app: App,
+    pool: Option<rayon::ThreadPool>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickStats {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Wall time they took.
+    pub elapsed: Duration,
+    /// Particles alive at the end, over every emitter.
+    pub particles: usize,
+    /// Largest IK residual of the last tick, over every solver.
+    pub ik_residual: f32,
+}
+
+impl Default for Headless {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Headless {
+    /// A runner on rayon's global pool.
+    pub fn new() -> Self {
+        let mut app = App::new();
+        app.add_plugins(TendonPlugin);
+        app.edit_schedule(Update, |s| {
+            s.set_executor(SingleThreadedExecutor::new());
+        });
+        Self { app, pool: None }
+    }
+
+    /// A runner whose parallel work uses exactly `threads` threads (at least one).
+    pub fn with_threads(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()?;
+        Ok(Self {
+            pool: Some(pool),
+            ..Self::new()
+        })
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        self.app.world()
+    }
+
+    /// The world, to spawn into or edit.
+    pub fn world_mut(&mut self) -> &mut World {
+        self.app.world_mut()
+    }
+
+    /// The clock.
+    pub fn clock(&self) -> Clock {
+        *self.world().resource::<Clock>()
+    }
+
+    /// One tick: the clock advances by `dt` real seconds, then every set runs.
+    pub fn tick(&mut self, dt: f32) {
+        self.world_mut().resource_mut::<Clock>().advance(dt);
+        self.update();
+    }
+
+    fn update(&mut self) {
+        // The main sub-app is what `App::update` runs when there are no others; unlike
+        // the `App`, it can move to the pool's threads.
+        let main = self.app.main_mut();
+        match &self.pool {
+            Some(pool) => pool.install(|| main.update()),
+            None => main.update(),
+        }
+    }
+
+    /// Runs ticks of at most `max_dt` until the clock reads exactly `time` (speed 1,
+    /// forward; an earlier or non-finite time runs nothing). The last tick is shortened
+    /// to land on `time`.
+    pub fn run_to(&mut self, time: f32, max_dt: f32) -> TickStats {
+        let start = Instant::now();
+        let mut ticks = 0;
+        let step = if max_dt.is_finite() && max_dt > 0.0 {
+            max_dt
+        } else {
+            1.0 / 60.0
+        };
+        while time.is_finite() && self.clock().time < time {
+            let now = self.clock().time;
+            {
+                let mut clock = self.world_mut().resource_mut::<Clock>();
+                if time - now > step * 1.0001 {
+                    clock.advance(step);
+                } else {
+                    clock.delta = time - now;
+                    clock.time = time;
+                }
+            }
+            self.update();
+            ticks += 1;
+        }
+        self.stats(ticks, start.elapsed())
+    }
+
+    /// The run's summary after `ticks` ticks in `elapsed`.
+    pub fn stats(&mut self, ticks: u64, elapsed: Duration) -> TickStats {
+        let world = self.world_mut();
+        let particles = world
+            .query::<&Emitter>()
+            .iter(world)
+            .map(|e| e.system.particles.len())
+            .sum();
+        let ik_residual = world
+            .query::<&IkSolver>()
+            .iter(world)
+            .map(|s| s.residual)
+            .fold(0.0, f32::max);
+        TickStats {
+            ticks,
+            elapsed,
+            particles,
+            ik_residual,
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! The state of a world as plain data (what `tendon sample --json` prints).
+
+use bevy_ecs::name::Name;
+use bevy_ecs::prelude::*;
+use bevy_transform::components::GlobalTransform;
+use serde::{Deserialize, Serialize};
+
+use crate::{Clock, Emitter, Mesh, Skeleton, SkeletonPose, SkinnedMesh};
+
+/// Everything a scene shows at one time, world space.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// Clock time.
+    pub time: f32,
+    /// Skeletons in spawn order.
+    pub skeletons: Vec<SkeletonState>,
+    /// Skinned meshes (after skinning), then rigid meshes, each in spawn order.
+    pub meshes: Vec<MeshState>,
+    /// Every emitter's particles, emitters in spawn order.
+    pub particles: Vec<ParticleState>,
+}
+
+/// One skeleton.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkeletonState {
+    /// Entity name.
+    pub name: String,
+    /// Bones in order.
+    pub joints: Vec<JointState>,
+}
+
+/// One joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    /// Bone name.
+    pub name: String,
+    /// World transform, column-major 4×4.
+    pub world: [f32; 16],
+}
+
+/// One mesh.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshState {
+    /// Entity name.
+    pub name: String,
+    /// World positions.
+    pub positions: Vec<[f32; 3]>,
+    /// World unit normals.
+    pub normals: Vec<[f32; 3]>,
+}
+
+/// One particle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParticleState {
+    /// World position.
+    pub position: [f32; 3],
+    /// World velocity.
+    pub velocity: [f32; 3],
+    /// Seconds left to live.
+    pub age: f32,
+}
+
+fn name_of(name: Option<&Name>, e: Entity) -> String {
+    name.map(|n| n.as_str().to_owned())
+        .unwrap_or_else(|| format!("entity{}", e.index()))
+}
+
+fn sorted<T>(mut v: Vec<(Entity, T)>) -> Vec<T> {
+    v.sort_by_key(|(e, _)| e.index());
+    v.into_iter().map(|(_, t)| t).collect()
+}
+
+/// The world's state now (after the last tick).
+pub fn snapshot(world: &mut World) -> Snapshot {
+    let time = world.resource::<Clock>().time;
+    let skeletons = world
+        .query::<(Entity, &Skeleton, &SkeletonPose, Option<&Name>)>()
+        .iter(world)
+        .map(|(e, s, pose, name)| {
+            let joints = (0..pose.current.len())
+                .map(|i| JointState {
+                    name: s
+                        .names
+                        .get(i)
+                        .cloned()
+                        .unwrap_or_else(|| format!("bone{i}")),
+                    world: glam::Mat4::from(pose.joint_world(i).unwrap_or_default())
+                        .to_cols_array(),
+                })
+                .collect();
+            (
+                e,
+                SkeletonState {
+                    name: name_of(name, e),
+                    joints,
+                },
+            )
+        })
+        .collect();
+    let mut meshes = sorted(
+        world
+            .query::<(Entity, &SkinnedMesh, Option<&Name>)>()
+            .iter(world)
+            .map(|(e, m, name)| {
+                (
+                    e,
+                    MeshState {
+                        name: name_of(name, e),
+                        positions: m.positions.iter().map(|p| p.to_array()).collect(),
+                        normals: m.normals.iter().map(|n| n.to_array()).collect(),
+                    },
+                )
+            })
+            .collect(),
+    );
+    meshes.extend(sorted(
+        world
+            .query::<(Entity, &Mesh, &GlobalTransform, Option<&Name>)>()
+            .iter(world)
+            .map(|(e, m, g, name)| {
+                let a = g.affine();
+                (
+                    e,
+                    MeshState {
+                        name: name_of(name, e),
+                        positions: m
+                            .positions
+                            .iter()
+                            .map(|&p| a.transform_point3(p).to_array())
+                            .collect(),
+                        normals: m
+                            .normals
+                            .iter()
+                            .map(|&n| {
+                                let inv_t = a.matrix3.inverse().transpose();
+                                (inv_t * glam::Vec3A::from(n))
+                                    .normalize_or(n.into())
+                                    .to_array()
+                            })
+                            .collect(),
+                    },
+                )
+            })
+            .collect(),
+    ));
+    let particles = sorted(
+        world
+            .query::<(Entity, &Emitter)>()
+            .iter(world)
+            .map(|(e, em)| {
+                let ps: Vec<ParticleState> = em
+                    .system
+                    .particles
+                    .iter()
+                    .map(|p| ParticleState {
+                        position: p.position.to_array(),
+                        velocity: p.velocity.to_array(),
+                        age: p.age,
+                    })
+                    .collect();
+                (e, ps)
+            })
+            .collect(),
+    )
+    .into_iter()
+    .flatten()
+    .collect();
+    Snapshot {
+        time,
+        skeletons: sorted(skeletons),
+        meshes,
+        particles,
+    }
+}

@@ -1,0 +1,366 @@
+//! The systems of the five sets. Each gathers its components, runs `tendon_core` on them
+//! (in parallel where entities are independent, which keeps results identical on any
+//! number of threads) and writes the results back.
+
+use std::collections::{HashMap, HashSet};
+
+use bevy_ecs::prelude::*;
+use bevy_transform::components::{GlobalTransform, Transform};
+use glam::{Affine3A, Vec3};
+use rayon::prelude::*;
+use tendon_core::collide::{Colliders, DeformableCollider, RayCast};
+use tendon_core::skin::{Palette, SkinningJob};
+
+use crate::Clock;
+use crate::components::*;
+
+/// Which clip plays: tracks and skeleton clips tagged with another clip are skipped;
+/// untagged ones always play. `None` plays every clip.
+#[derive(Resource, Debug, Clone, Default, PartialEq, Eq)]
+pub struct ActiveClip(pub Option<String>);
+
+impl ActiveClip {
+    fn plays(&self, clip: &Option<String>) -> bool {
+        match (&self.0, clip) {
+            (_, None) | (None, Some(_)) => true,
+            (Some(a), Some(c)) => a == c,
+        }
+    }
+}
+
+/// Entities already warned about, so a broken entity logs once, not every tick.
+#[derive(Resource, Default)]
+pub struct Warnings(HashSet<(Entity, &'static str)>);
+
+impl Warnings {
+    /// Logs `what` about `entity` the first time only.
+    pub fn once(&mut self, entity: Entity, what: &'static str) {
+        if self.0.insert((entity, what)) {
+            tracing::warn!("{entity}: {what}; skipped");
+        }
+    }
+
+    /// How many distinct problems were logged.
+    pub fn count(&self) -> usize {
+        self.0.len()
+    }
+}
+
+fn track_time(clock: &Clock, keys: KeyUnit) -> f32 {
+    match keys {
+        KeyUnit::Seconds => clock.time,
+        KeyUnit::Frames => clock.frame(),
+    }
+}
+
+/// Animate: samples every [`SplineTrack`] (except setters) into its property.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn animate_tracks(
+    clock: Res<Clock>,
+    active: Res<ActiveClip>,
+    tracks: Query<(Entity, &SplineTrack)>,
+    mut transforms: Query<&mut Transform>,
+    mut skeletons: Query<&mut Skeleton>,
+    mut handles: Query<&mut IkHandle>,
+    mut emitters: Query<&mut Emitter>,
+    mut warnings: ResMut<Warnings>,
+) {
+    for (own, track) in &tracks {
+        if !active.plays(&track.clip) || matches!(track.target, TrackTarget::Setter(_)) {
+            continue;
+        }
+        let entity = track.entity.unwrap_or(own);
+        let value = track.channel.at(track_time(&clock, track.keys));
+        let ok = match (track.target, value) {
+            (TrackTarget::Translation, TrackValue::Vector(v)) => transforms
+                .get_mut(entity)
+                .map(|mut t| t.translation = v)
+                .is_ok(),
+            (TrackTarget::Rotation, TrackValue::Rotation(q)) => transforms
+                .get_mut(entity)
+                .map(|mut t| t.rotation = q)
+                .is_ok(),
+            (TrackTarget::Scale, TrackValue::Vector(v)) => {
+                transforms.get_mut(entity).map(|mut t| t.scale = v).is_ok()
+            }
+            (TrackTarget::BonePose(b), TrackValue::Vector(v)) => skeletons
+                .get_mut(entity)
+                .ok()
+                .and_then(|mut s| s.rig.bones.get_mut(b as usize).map(|bone| bone.pose = v))
+                .is_some(),
+            (TrackTarget::BaseOffset, TrackValue::Vector(v)) => skeletons
+                .get_mut(entity)
+                .map(|mut s| s.rig.base_offset = v)
+                .is_ok(),
+            (TrackTarget::IkEnabled, TrackValue::Flag(f)) => {
+                handles.get_mut(entity).map(|mut h| h.enabled = f).is_ok()
+            }
+            (
+                target @ (TrackTarget::EmitterRate
+                | TrackTarget::EmitterSpeed
+                | TrackTarget::EmitterSpread
+                | TrackTarget::EmitterLifetime),
+                TrackValue::Scalar(x),
+            ) => emitters
+                .get_mut(entity)
+                .map(|mut e| {
+                    let mut p = *e.system.params();
+                    match target {
+                        TrackTarget::EmitterRate => p.rate = x,
+                        TrackTarget::EmitterSpeed => p.initial_velocity = x,
+                        TrackTarget::EmitterSpread => p.spread_angle = x,
+                        _ => p.lifetime = x,
+                    }
+                    // An invalid value (negative rate, NaN) keeps the last good one.
+                    e.system.set_params(p).is_ok()
+                })
+                .unwrap_or(false),
+            _ => {
+                warnings.once(own, "track value type does not fit its target");
+                continue;
+            }
+        };
+        if !ok {
+            warnings.once(own, "track target entity lacks the driven component");
+        }
+    }
+}
+
+/// Animate: runs [`TrackTarget::Setter`] tracks, which need world access.
+pub fn animate_setters(world: &mut World) {
+    let clock = *world.resource::<Clock>();
+    let active = world.resource::<ActiveClip>().clone();
+    let mut query = world.query::<(Entity, &SplineTrack)>();
+    let calls: Vec<(Entity, Entity, Setter, TrackValue)> = query
+        .iter(world)
+        .filter_map(|(own, t)| match t.target {
+            TrackTarget::Setter(f) if active.plays(&t.clip) => Some((
+                own,
+                t.entity.unwrap_or(own),
+                f,
+                t.channel.at(track_time(&clock, t.keys)),
+            )),
+            _ => None,
+        })
+        .collect();
+    for (own, entity, f, value) in calls {
+        match world.get_entity_mut(entity) {
+            Ok(mut e) => f(&mut e, value),
+            Err(_) => world
+                .resource_mut::<Warnings>()
+                .once(own, "setter track's entity is gone"),
+        }
+    }
+}
+
+/// Animate: plays every [`SkeletonClip`] into its skeleton's bone poses, skeletons in
+/// parallel.
+pub fn animate_skeleton_clips(
+    clock: Res<Clock>,
+    active: Res<ActiveClip>,
+    mut q: Query<(&mut SkeletonClips, &mut Skeleton)>,
+) {
+    let mut items: Vec<_> = q.iter_mut().collect();
+    items.par_iter_mut().for_each(|(clips, skeleton)| {
+        for clip in clips.0.iter_mut().filter(|c| active.plays(&c.clip)) {
+            let mut t = track_time(&clock, clip.keys) - clip.start;
+            if clip.looping && clip.length > 0.0 {
+                t = t.rem_euclid(clip.length);
+            }
+            clip.poses
+                .sample_all(t, &mut clip.cursors, &mut clip.scratch);
+            let bones = &mut skeleton.rig.bones;
+            for (&b, &pose) in clip.bones.iter().zip(&clip.scratch) {
+                if let Some(bone) = bones.get_mut(b as usize) {
+                    bone.pose = pose;
+                }
+            }
+        }
+    });
+}
+
+/// Poses one skeleton: bind and current bone transforms, and its world transform.
+fn pose_skeleton(
+    rig: &tendon_core::skeleton::Skeleton,
+    world: &GlobalTransform,
+    pose: &mut SkeletonPose,
+) {
+    let n = rig.bones.len();
+    pose.bind.resize(n, Affine3A::IDENTITY);
+    pose.current.resize(n, Affine3A::IDENTITY);
+    pose.skin.resize(n, Affine3A::IDENTITY);
+    rig.bind_pose_into(&mut pose.bind);
+    rig.current_pose_into(&mut pose.current);
+    // Bind transforms are translations (Scotty3D's model), so always invertible.
+    for ((s, c), b) in pose.skin.iter_mut().zip(&pose.current).zip(&pose.bind) {
+        *s = *c * b.inverse();
+    }
+    pose.world = world.affine();
+}
+
+/// FK: every skeleton's bone transforms from its pose, skeletons in parallel.
+pub fn forward_kinematics(mut q: Query<(&Skeleton, &GlobalTransform, &mut SkeletonPose)>) {
+    let mut items: Vec<_> = q.iter_mut().collect();
+    items
+        .par_iter_mut()
+        .for_each(|(s, g, pose)| pose_skeleton(&s.rig, g, pose));
+}
+
+/// IK: gathers each skeleton's [`IkHandle`]s (targets into skeleton space), solves from
+/// the animated pose, and redoes the FK the solve invalidated. Skeletons in parallel.
+pub fn inverse_kinematics(
+    handles: Query<(Entity, &IkHandle, &GlobalTransform)>,
+    mut skeletons: Query<(
+        Entity,
+        &Skeleton,
+        &mut IkSolver,
+        &GlobalTransform,
+        &mut SkeletonPose,
+    )>,
+    mut warnings: ResMut<Warnings>,
+) {
+    let mut by_skeleton: HashMap<Entity, Vec<(u32, Vec3, bool)>> = HashMap::new();
+    for (e, h, g) in &handles {
+        if skeletons.get(h.skeleton).is_err() {
+            warnings.once(e, "IK handle's skeleton is missing or has no IkSolver");
+            continue;
+        }
+        by_skeleton
+            .entry(h.skeleton)
+            .or_default()
+            .push((h.bone, g.translation(), h.enabled));
+    }
+    let mut items: Vec<_> = skeletons.iter_mut().collect();
+    items
+        .par_iter_mut()
+        .for_each(|(e, skeleton, solver, g, pose)| {
+            let Some(list) = by_skeleton.get(e) else {
+                return;
+            };
+            let to_local = g.affine().inverse();
+            let solver = &mut **solver;
+            let rig = &mut solver.solved;
+            rig.clone_from(&skeleton.rig);
+            rig.handles.clear();
+            for (i, &(bone, target, enabled)) in list.iter().enumerate() {
+                rig.handles.push(tendon_core::skeleton::IkHandle {
+                    bone,
+                    target: to_local.transform_point3(target),
+                    enabled,
+                    channel_id: i as u32,
+                });
+            }
+            solver.residual = match solver.method {
+                IkMethod::LevenbergMarquardt(options) => {
+                    rig.solve_ik_lm(&options, &mut solver.workspace)
+                        .max_residual
+                }
+                IkMethod::GradientDescent(steps) => {
+                    rig.solve_ik_with(steps, &mut solver.workspace);
+                    rig.handles
+                        .iter()
+                        .filter(|h| h.enabled)
+                        .filter_map(|h| {
+                            Some((rig.tip_in_current_pose(h.bone as usize)? - h.target).length())
+                        })
+                        .fold(0.0, f32::max)
+                }
+            };
+            pose_skeleton(rig, g, pose);
+        });
+}
+
+/// Skin: every skinned mesh's world positions and normals (palette `W · P_j · B_j⁻¹`),
+/// meshes in parallel; skinned colliders are refitted to the result.
+pub fn skin_meshes(
+    poses: Query<&SkeletonPose>,
+    mut meshes: Query<(Entity, &mut SkinnedMesh, Option<&mut Collider>)>,
+    mut warnings: ResMut<Warnings>,
+) {
+    let mut items: Vec<_> = meshes.iter_mut().collect();
+    let failures: Vec<(Entity, &'static str)> = items
+        .par_iter_mut()
+        .filter_map(|(e, mesh, collider)| {
+            let Ok(pose) = poses.get(mesh.skeleton) else {
+                return Some((*e, "skinned mesh's skeleton is missing"));
+            };
+            let mesh = &mut **mesh;
+            mesh.palette.clear();
+            mesh.palette
+                .extend(pose.skin.iter().map(|s| pose.world * *s));
+            let n = mesh.bind_positions.len();
+            mesh.positions.resize(n, Vec3::ZERO);
+            mesh.normals.resize(n, Vec3::ZERO);
+            let job = SkinningJob {
+                palette: Palette::Linear(&mesh.palette),
+                influences: &mesh.weights,
+                positions: &mesh.bind_positions,
+                normals: &mesh.bind_normals,
+                out_positions: &mut mesh.positions,
+                out_normals: &mut mesh.normals,
+            };
+            if job.run().is_err() {
+                return Some((
+                    *e,
+                    "skinned mesh's weights or sizes do not fit its skeleton",
+                ));
+            }
+            if let Some(collider) = collider
+                && let Collider::Skinned(bvh) = &mut **collider
+            {
+                match bvh {
+                    Some(b) => {
+                        if b.refit(&mesh.positions).is_err() {
+                            return Some((*e, "skinned collider lost its vertices"));
+                        }
+                    }
+                    None => match DeformableCollider::new(&mesh.positions, &mesh.indices) {
+                        Ok(b) => *bvh = Some(b),
+                        Err(_) => return Some((*e, "skinned collider has no usable triangles")),
+                    },
+                }
+            }
+            None
+        })
+        .collect();
+    for (e, what) in failures {
+        warnings.once(e, what);
+    }
+}
+
+/// Skin: moving rigid colliders follow their entity's transform (refitted).
+pub fn move_colliders(mut q: Query<(&GlobalTransform, &mut Collider)>) {
+    for (g, mut c) in &mut q {
+        if let Collider::Moving { local, bvh, world } = &mut *c {
+            let a = g.affine();
+            world.clear();
+            world.extend(local.iter().map(|&p| a.transform_point3(p)));
+            // Same vertex count as at construction, so refit cannot fail.
+            let _ = bvh.refit(world);
+        }
+    }
+}
+
+/// Simulate: advances every emitter by the clock's delta (fixed steps inside each
+/// emitter's accumulator) against every collider as it is this tick.
+pub fn simulate_particles(
+    clock: Res<Clock>,
+    colliders: Query<&Collider>,
+    mut emitters: Query<(&GlobalTransform, &mut Emitter)>,
+) {
+    if clock.delta <= 0.0 || clock.delta.is_nan() {
+        return;
+    }
+    let refs: Vec<&dyn RayCast> = colliders
+        .iter()
+        .filter_map(|c| match c {
+            Collider::Fixed(s) => Some(s as &dyn RayCast),
+            Collider::Moving { bvh, .. } => Some(bvh as &dyn RayCast),
+            Collider::Skinned(b) => b.as_ref().map(|b| b as &dyn RayCast),
+        })
+        .collect();
+    let scene = Colliders(&refs);
+    for (g, mut e) in &mut emitters {
+        e.system.advance(&scene, &g.affine(), clock.delta);
+    }
+}

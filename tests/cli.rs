@@ -1,0 +1,109 @@
+//! The `tendon` program, run as a user runs it.
+
+use std::process::{Command, Output};
+
+use tendon_ecs::{Headless, Snapshot, scenes, snapshot};
+
+fn tendon(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tendon"))
+        .args(args)
+        .output()
+        .expect("the tendon binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn sample_json_has_the_documented_shape_and_matches_the_library() {
+    let o = tendon(&["sample", "human", "--time", "0.75", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let value: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    let keys: Vec<&str> = value
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
+    assert_eq!(keys.len(), 4, "{keys:?}");
+    for k in ["time", "skeletons", "meshes", "particles"] {
+        assert!(keys.contains(&k), "{k} missing");
+    }
+    let joint = &value["skeletons"][0]["joints"][0];
+    assert!(joint["name"].is_string());
+    assert_eq!(joint["world"].as_array().unwrap().len(), 16);
+    assert_eq!(
+        value["meshes"][0]["positions"][0].as_array().unwrap().len(),
+        3
+    );
+
+    let printed: Snapshot = serde_json::from_str(&text).unwrap();
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", None).unwrap();
+    app.run_to(0.75, 1.0 / 60.0);
+    assert_eq!(
+        printed,
+        snapshot(app.world_mut()),
+        "the CLI and the library disagree"
+    );
+}
+
+#[test]
+fn simulate_prints_particles_above_the_floor() {
+    let o = tendon(&["simulate", "waterfall", "--seconds", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["time"].as_f64().unwrap(), 2.0);
+    let ps = v["particles"].as_array().unwrap();
+    assert!(ps.len() > 500, "{} particles", ps.len());
+    for p in ps {
+        assert!(p["position"][1].as_f64().unwrap() >= 0.0);
+        assert!(p["age"].as_f64().unwrap() > 0.0);
+        assert_eq!(p["velocity"].as_array().unwrap().len(), 3);
+    }
+}
+
+#[test]
+fn run_prints_a_summary() {
+    let o = tendon(&["run", "default", "--seconds", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(
+        s.contains("60 ticks") && s.contains("particles alive") && s.contains("IK residual"),
+        "{s}"
+    );
+}
+
+#[test]
+fn bad_input_is_one_line_and_a_failure() {
+    for args in [
+        &["sample", "nowhere", "--time", "1"][..],
+        &["sample", "human", "--time=-1"],
+        &["sample", "human", "--time", "NaN"],
+        &["sample", "human", "--time", "1", "--clip", "dance"],
+        &["run", "waterfall", "--seconds", "inf"],
+        &["run", "waterfall", "--tick", "0"],
+    ] {
+        let o = tendon(args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        let e = stderr(&o);
+        assert_eq!(e.trim().lines().count(), 1, "{args:?}: {e}");
+        assert!(e.starts_with("error: "), "{args:?}: {e}");
+        assert!(stdout(&o).is_empty());
+    }
+}
+
+#[test]
+fn every_command_has_help() {
+    for cmd in ["run", "sample", "simulate", "bench"] {
+        let o = tendon(&[cmd, "--help"]);
+        assert!(o.status.success());
+        assert!(stdout(&o).contains("Usage"), "{cmd}");
+    }
+}

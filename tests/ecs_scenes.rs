@@ -1,0 +1,324 @@
+//! The example scenes run headless through tendon_ecs's public API.
+
+use tendon_core::glam::{Affine3A, Vec3};
+use tendon_core::skeleton::IkHandle as CoreHandle;
+use tendon_core::skin::{Palette, SkinningJob};
+use tendon_core::spline::Cursor;
+use tendon_ecs::bevy_ecs::name::Name;
+use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::*;
+
+const TICK: f32 = 1.0 / 60.0;
+
+fn scene(name: &str, clip: Option<&str>) -> Headless {
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), name, clip).unwrap();
+    app
+}
+
+fn named(world: &mut World, name: &str) -> Entity {
+    world
+        .query::<(Entity, &Name)>()
+        .iter(world)
+        .find(|(_, n)| n.as_str() == name)
+        .map(|(e, _)| e)
+        .unwrap_or_else(|| panic!("no entity named {name}"))
+}
+
+fn world_tip(world: &mut World, skeleton: Entity, bone: &str) -> Vec3 {
+    let s = world.get::<Skeleton>(skeleton).unwrap();
+    let i = s.names.iter().position(|n| n == bone).unwrap();
+    let extent = s.rig.bones[i].extent;
+    let pose = world.get::<SkeletonPose>(skeleton).unwrap();
+    pose.joint_world(i).unwrap().transform_point3(extent)
+}
+
+#[test]
+fn the_hand_reaches_its_moving_target() {
+    let mut app = scene("human", None);
+    let w = app.world_mut();
+    let (body, target) = (named(w, "human"), named(w, "hand target"));
+    let mut seen = Vec::new();
+    for t in [0.5, 1.3, 2.9] {
+        app.run_to(t, TICK);
+        let w = app.world_mut();
+        let goal = w
+            .get::<tendon_ecs::bevy_transform::components::GlobalTransform>(target)
+            .unwrap()
+            .translation();
+        let tip = world_tip(w, body, "hand_r");
+        println!(
+            "t {t}: tip {tip}, target {goal}, distance {}",
+            (tip - goal).length()
+        );
+        assert!(
+            (tip - goal).length() < 1e-3,
+            "t {t}: tip {tip} target {goal}"
+        );
+        seen.push(goal);
+    }
+    // The target really moves, and so the hand follows it.
+    assert!((seen[0] - seen[1]).length() > 0.05);
+    let stats = app.stats(0, Default::default());
+    assert!(stats.ik_residual < 1e-3);
+}
+
+#[test]
+fn the_walk_moves_the_feet_and_carries_the_body() {
+    let mut app = scene("human", Some("walk"));
+    let body = named(app.world_mut(), "human");
+    app.run_to(TICK, TICK);
+    let w = app.world_mut();
+    let (l0, r0) = (world_tip(w, body, "foot_l"), world_tip(w, body, "foot_r"));
+    app.run_to(0.5, TICK);
+    let w = app.world_mut();
+    let (l1, r1) = (world_tip(w, body, "foot_l"), world_tip(w, body, "foot_r"));
+    let root = w
+        .get::<tendon_ecs::bevy_transform::components::Transform>(body)
+        .unwrap()
+        .translation;
+    println!("left {l0} -> {l1}, right {r0} -> {r1}, root {root}");
+    // Root motion: 1.2 m/s forward.
+    assert!((root.z - 0.6).abs() < 1e-3, "{root}");
+    // Relative to the body, each foot swings; the two are out of phase.
+    let rel = |p: Vec3, at: f32| p.z - at;
+    assert!((rel(l1, 0.6) - rel(l0, 0.0)).abs() > 0.1);
+    assert!((rel(r1, 0.6) - rel(r0, 0.0)).abs() > 0.1);
+    assert!(rel(l1, 0.6) * rel(r1, 0.6) < 0.0, "feet on opposite sides");
+    // Feet stay near the ground (never far below it).
+    assert!(l1.y > -0.05 && r1.y > -0.05);
+}
+
+#[test]
+fn no_particle_ends_below_the_floor() {
+    let mut app = scene("waterfall", None);
+    let mut most = 0;
+    for t in 1..=8 {
+        app.run_to(t as f32 * 0.5, TICK);
+        let snap = snapshot(app.world_mut());
+        most = most.max(snap.particles.len());
+        for p in &snap.particles {
+            let [x, y, z] = p.position;
+            assert!(y >= 0.0, "t {t}: particle at {:?}", p.position);
+            assert!(
+                (-1.0..=1.6).contains(&x) && z.abs() < 3.0,
+                "escaped: {:?}",
+                p.position
+            );
+        }
+    }
+    println!("up to {most} particles");
+    assert!(most > 1000);
+}
+
+/// The human scene straight on tendon_core with the data the scene put in the world:
+/// clip sampling, root motion, the IK target, LM, FK, skinning.
+#[test]
+fn sample_matches_tendon_core_run_directly_on_the_same_data() {
+    let mut app = scene("human", None);
+    let w = app.world_mut();
+    let (body, target) = (named(w, "human"), named(w, "hand target"));
+    let mut rig = w.get::<Skeleton>(body).unwrap().rig.clone();
+    let clips = w.get::<SkeletonClips>(body).unwrap().clone();
+    let mesh = w.get::<SkinnedMesh>(body).unwrap().clone();
+    let root_track = w.get::<SplineTrack>(body).unwrap().clone();
+    let target_track = w.get::<SplineTrack>(target).unwrap().clone();
+    let handle = *w.get::<IkHandle>(target).unwrap();
+    let IkMethod::LevenbergMarquardt(options) = w.get::<IkSolver>(body).unwrap().method else {
+        panic!("the human uses LM");
+    };
+    let walk = clips
+        .0
+        .iter()
+        .find(|c| c.clip.as_deref() == Some("walk"))
+        .unwrap();
+    let vector = |t: &SplineTrack, time: f32| match t.channel.at(time) {
+        TrackValue::Vector(v) => v,
+        other => panic!("{other:?}"),
+    };
+
+    let end = 1.25;
+    app.run_to(end, TICK);
+    let snap = snapshot(app.world_mut());
+
+    // IK starts from the animated pose every tick, so the pose at `end` depends on
+    // `end` alone: one evaluation reproduces it.
+    let mut cursors = vec![Cursor::default(); walk.bones.len()];
+    let mut poses = vec![Vec3::ZERO; walk.bones.len()];
+    let mut current = vec![Affine3A::IDENTITY; rig.bones.len()];
+    walk.poses.sample_all(
+        (end - walk.start).rem_euclid(walk.length),
+        &mut cursors,
+        &mut poses,
+    );
+    for (&b, &p) in walk.bones.iter().zip(&poses) {
+        rig.bones[b as usize].pose = p;
+    }
+    let root = Affine3A::from_translation(vector(&root_track, end));
+    let goal = root * Affine3A::from_translation(vector(&target_track, end));
+    rig.handles = vec![CoreHandle {
+        bone: handle.bone,
+        target: root.inverse().transform_point3(goal.translation.into()),
+        enabled: true,
+        channel_id: 0,
+    }];
+    rig.solve_ik_lm(&options, &mut Default::default());
+    rig.current_pose_into(&mut current);
+    let joints = &snap.skeletons[0].joints;
+    assert_eq!(joints.len(), current.len());
+    for (j, c) in joints.iter().zip(&current) {
+        let expect = tendon_core::glam::Mat4::from(root * *c).to_cols_array();
+        for (a, b) in j.world.iter().zip(expect) {
+            assert!((a - b).abs() < 1e-5, "{}: {a} vs {b}", j.name);
+        }
+    }
+    let mut bind = vec![Affine3A::IDENTITY; rig.bones.len()];
+    rig.bind_pose_into(&mut bind);
+    let palette: Vec<Affine3A> = current
+        .iter()
+        .zip(&bind)
+        .map(|(c, b)| root * (*c * b.inverse()))
+        .collect();
+    let n = mesh.bind_positions.len();
+    let (mut p, mut nrm) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
+    SkinningJob {
+        palette: Palette::Linear(&palette),
+        influences: &mesh.weights,
+        positions: &mesh.bind_positions,
+        normals: &mesh.bind_normals,
+        out_positions: &mut p,
+        out_normals: &mut nrm,
+    }
+    .run()
+    .unwrap();
+    let m = &snap.meshes[0];
+    for v in 0..n {
+        let d = (Vec3::from(m.positions[v]) - p[v]).length();
+        assert!(d < 1e-4, "vertex {v}: {:?} vs {}", m.positions[v], p[v]);
+        assert!((Vec3::from(m.normals[v]) - nrm[v]).length() < 1e-4);
+    }
+}
+
+#[test]
+fn results_are_bit_identical_on_one_and_many_threads() {
+    let run = |threads| {
+        let mut app = Headless::with_threads(threads).unwrap();
+        scenes::spawn(app.world_mut(), "default", None).unwrap();
+        app.run_to(1.5, TICK);
+        snapshot(app.world_mut())
+    };
+    let one = run(1);
+    assert!(!one.particles.is_empty());
+    for threads in [2, 4] {
+        assert!(one == run(threads), "{threads} threads differ from 1");
+    }
+}
+
+#[test]
+fn particles_bounce_off_the_moving_skin() {
+    // The default scene pours onto the human; without its collider the same particles
+    // fall straight through to the floor.
+    let with = {
+        let mut app = scene("default", None);
+        app.run_to(1.5, TICK);
+        snapshot(app.world_mut()).particles
+    };
+    let without = {
+        let mut app = scene("default", None);
+        let body = named(app.world_mut(), "human");
+        app.world_mut().entity_mut(body).remove::<Collider>();
+        app.run_to(1.5, TICK);
+        snapshot(app.world_mut()).particles
+    };
+    let differ = with.iter().zip(&without).filter(|(a, b)| a != b).count();
+    println!("{differ} of {} particles changed by the skin", with.len());
+    assert!(differ > 10);
+}
+
+#[test]
+fn a_paused_clock_freezes_everything() {
+    let mut app = scene("default", None);
+    app.run_to(0.5, TICK);
+    let before = snapshot(app.world_mut());
+    app.world_mut().resource_mut::<Clock>().paused = true;
+    for _ in 0..30 {
+        app.tick(TICK);
+    }
+    let after = snapshot(app.world_mut());
+    assert_eq!(after.time, before.time);
+    assert!(after.particles == before.particles, "particles moved");
+    for (a, b) in after.skeletons[0]
+        .joints
+        .iter()
+        .zip(&before.skeletons[0].joints)
+    {
+        assert!(a == b, "{} moved: {:?} vs {:?}", a.name, a.world, b.world);
+    }
+    assert!(after.meshes == before.meshes, "meshes moved");
+}
+
+#[test]
+fn broken_references_are_skipped_with_one_warning_each() {
+    let mut app = scene("human", None);
+    let w = app.world_mut();
+    let gone = w.spawn_empty().id();
+    w.despawn(gone);
+    let not_a_skeleton = w.spawn(Name::new("plain")).id();
+    w.spawn(
+        SplineTrack::new(
+            Channel::Vector(Default::default()),
+            TrackTarget::Translation,
+        )
+        .on(gone),
+    );
+    w.spawn(SplineTrack::new(
+        Channel::Scalar(Default::default()),
+        TrackTarget::Rotation,
+    ));
+    w.spawn(SkinnedMesh::new(
+        not_a_skeleton,
+        Default::default(),
+        vec![Vec3::ONE],
+        vec![Vec3::Y],
+        vec![],
+    ));
+    w.spawn(IkHandle {
+        skeleton: gone,
+        bone: 0,
+        enabled: true,
+    });
+    for _ in 0..20 {
+        app.tick(TICK);
+    }
+    assert_eq!(app.world().resource::<Warnings>().count(), 4);
+    // The rest of the scene still runs.
+    assert!(app.stats(0, Default::default()).ik_residual < 1e-3);
+}
+
+#[test]
+fn unknown_scenes_and_clips_are_errors() {
+    let mut app = Headless::new();
+    assert!(matches!(
+        scenes::spawn(app.world_mut(), "nope", None),
+        Err(scenes::SceneError::UnknownScene(_))
+    ));
+    assert!(matches!(
+        scenes::spawn(app.world_mut(), "human", Some("dance")),
+        Err(scenes::SceneError::UnknownClip { .. })
+    ));
+}
+
+#[test]
+fn a_pose_depends_on_the_time_not_the_tick_size() {
+    let at = |tick| {
+        let mut app = scene("human", None);
+        app.run_to(0.9, tick);
+        snapshot(app.world_mut()).skeletons
+    };
+    let (fine, coarse) = (at(1.0 / 120.0), at(1.0 / 24.0));
+    for (a, b) in fine[0].joints.iter().zip(&coarse[0].joints) {
+        for (x, y) in a.world.iter().zip(&b.world) {
+            assert!((x - y).abs() < 1e-5, "{}: {x} vs {y}", a.name);
+        }
+    }
+}
