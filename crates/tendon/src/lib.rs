@@ -2,7 +2,7 @@
 //!
 //! The facade over [`core`] (the algorithms as plain data and functions) and [`ecs`]
 //! (components, the five chained system sets, the clock, the headless runner and the
-//! example scenes), plus the [`bench`] behind `tendon bench`.
+//! example scenes), plus the [`bench`](mod@bench) behind `tendon bench`.
 
 #![warn(missing_docs)]
 
