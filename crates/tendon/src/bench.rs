@@ -48,17 +48,21 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     rows
 }
 
-fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut t: Vec<f64> = (0..reps)
-        .map(|_| {
-            let s = Instant::now();
-            f();
-            s.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
+/// Medians in milliseconds of `work(true)` (Tendon) and `work(false)` (the baseline),
+/// timed alternately so that the machine's drift from minute to minute hits both alike.
+fn paired(reps: usize, mut work: impl FnMut(bool)) -> (f64, f64) {
+    let mut time = |tendon| {
+        let s = Instant::now();
+        work(tendon);
+        s.elapsed().as_secs_f64() * 1e3
+    };
+    time(true);
+    time(false);
+    let (mut ta, mut tb): (Vec<f64>, Vec<f64>) =
+        (0..reps).map(|_| (time(true), time(false))).unzip();
+    ta.sort_by(f64::total_cmp);
+    tb.sort_by(f64::total_cmp);
+    (ta[reps / 2], tb[reps / 2])
 }
 
 fn row(work: String, tendon_ms: f64, baseline: &str, baseline_ms: f64) -> Row {
@@ -102,17 +106,18 @@ fn splines(tracks: usize, reps: usize) -> Row {
     let mut cursors = vec![Cursor::default(); tracks];
     let mut out = vec![Vec3::ZERO; tracks];
     let mut t = 0.0;
-    let tendon = median_ms(reps, || {
-        t = (t + 0.0137) % 9.5;
-        baked.sample_all(t, &mut cursors, &mut out);
-        black_box(&out);
-    });
-    let baseline = median_ms(reps, || {
-        t = (t + 0.0137) % 9.5;
-        for (o, s) in out.iter_mut().zip(&splines) {
-            *o = s.at(t);
+    let (tendon, baseline) = paired(reps, |tendon| {
+        if tendon {
+            t = (t + 0.0137) % 9.5;
+            baked.sample_all(t, &mut cursors, &mut out);
+            black_box(&out);
+        } else {
+            t = (t + 0.0137) % 9.5;
+            for (o, s) in out.iter_mut().zip(&splines) {
+                *o = s.at(t);
+            }
+            black_box(&out);
         }
-        black_box(&out);
     });
     row(
         format!("spline sampling, {tracks} Vec3 Catmull-Rom tracks × 20 keys, 1 core"),
@@ -145,37 +150,38 @@ fn fk(skeletons: usize, reps: usize) -> Row {
         })
         .collect();
     let mut models = vec![vec![Affine3A::IDENTITY; JOINTS]; skeletons];
-    let tendon = median_ms(reps, || {
-        locals
-            .par_iter()
-            .zip(models.par_iter_mut())
-            .for_each(|(l, m)| {
-                let job = LocalToModelJob {
-                    parents: &parents,
-                    locals: l,
-                    root: Affine3A::IDENTITY,
-                    models: m,
-                };
-                let _ = black_box(job.run());
-            });
-    });
-    let baseline = median_ms(reps, || {
-        locals
-            .par_iter()
-            .zip(models.par_iter_mut())
-            .for_each(|(l, m)| {
-                for (j, out) in m.iter_mut().enumerate() {
-                    // Naive: walk to the root for every joint.
-                    let mut acc = l[j];
-                    let mut p = parents[j];
-                    while p != NO_PARENT {
-                        acc = l[p as usize] * acc;
-                        p = parents[p as usize];
+    let (tendon, baseline) = paired(reps, |tendon| {
+        if tendon {
+            locals
+                .par_iter()
+                .zip(models.par_iter_mut())
+                .for_each(|(l, m)| {
+                    let job = LocalToModelJob {
+                        parents: &parents,
+                        locals: l,
+                        root: Affine3A::IDENTITY,
+                        models: m,
+                    };
+                    let _ = black_box(job.run());
+                });
+        } else {
+            locals
+                .par_iter()
+                .zip(models.par_iter_mut())
+                .for_each(|(l, m)| {
+                    for (j, out) in m.iter_mut().enumerate() {
+                        // Naive: walk to the root for every joint.
+                        let mut acc = l[j];
+                        let mut p = parents[j];
+                        while p != NO_PARENT {
+                            acc = l[p as usize] * acc;
+                            p = parents[p as usize];
+                        }
+                        *out = acc;
                     }
-                    *out = acc;
-                }
-                black_box(m);
-            });
+                    black_box(m);
+                });
+        }
     });
     row(
         format!("FK, {skeletons} skeletons × {JOINTS} joints"),
@@ -207,31 +213,33 @@ fn skinning(vertices: usize, reps: usize) -> Row {
         .map(|_| Affine3A::from_rotation_translation(Quat::from_scaled_axis(rng.vec()), rng.vec()))
         .collect();
     let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
-    let tendon = median_ms(reps, || {
-        let job = SkinningJob {
-            palette: Palette::Linear(&palette),
-            influences: &packed,
-            positions: &positions,
-            normals: &normals,
-            out_positions: &mut op,
-            out_normals: &mut on,
-        };
-        let _ = black_box(job.run_parallel());
-    });
+    // The skinning job's own chunk size.
     let chunk = 16 * 1024;
-    let baseline = median_ms(reps, || {
-        op.par_chunks_mut(chunk)
-            .zip(on.par_chunks_mut(chunk))
-            .zip(positions.par_chunks(chunk).zip(normals.par_chunks(chunk)))
-            .zip(packed.joints().par_chunks(chunk * 4))
-            .zip(packed.weights().par_chunks(chunk * 4))
-            .for_each(|((((op, on), (p, n)), j), w)| {
-                op.copy_from_slice(p);
-                on.copy_from_slice(n);
-                let js = j.iter().fold(0u32, |a, &x| a.wrapping_add(x as u32));
-                let ws = w.iter().fold(0u32, |a, &x| a ^ x.to_bits());
-                black_box((js, ws));
-            });
+    let (tendon, baseline) = paired(reps, |tendon| {
+        if tendon {
+            let job = SkinningJob {
+                palette: Palette::Linear(&palette),
+                influences: &packed,
+                positions: &positions,
+                normals: &normals,
+                out_positions: &mut op,
+                out_normals: &mut on,
+            };
+            let _ = black_box(job.run_parallel());
+        } else {
+            op.par_chunks_mut(chunk)
+                .zip(on.par_chunks_mut(chunk))
+                .zip(positions.par_chunks(chunk).zip(normals.par_chunks(chunk)))
+                .zip(packed.joints().par_chunks(chunk * 4))
+                .zip(packed.weights().par_chunks(chunk * 4))
+                .for_each(|((((op, on), (p, n)), j), w)| {
+                    op.copy_from_slice(p);
+                    on.copy_from_slice(n);
+                    let js = j.iter().fold(0u32, |a, &x| a.wrapping_add(x as u32));
+                    let ws = w.iter().fold(0u32, |a, &x| a ^ x.to_bits());
+                    black_box((js, ws));
+                });
+        }
     });
     row(
         format!("linear blend skinning, {vertices} vertices × 4 influences, positions + normals"),
@@ -269,25 +277,26 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
     let Ok(mut system) = ParticleSystem::new(params) else {
         return row("particles (bad parameters)".into(), f64::NAN, "", f64::NAN);
     };
-    let tendon = median_ms(reps, || {
-        system.particles.clone_from(&start);
-        system.step(&collider, &Affine3A::IDENTITY);
-        black_box(&system.particles);
-    });
-    let baseline = median_ms(reps, || {
-        let hits: usize = start
-            .par_iter()
-            .filter(|q| {
-                collider
-                    .closest_hit(
-                        Vec3A::from(q.position),
-                        Vec3A::from(q.velocity.normalize_or(Vec3::Y)),
-                        f32::INFINITY,
-                    )
-                    .is_some()
-            })
-            .count();
-        black_box(hits);
+    let (tendon, baseline) = paired(reps, |tendon| {
+        if tendon {
+            system.particles.clone_from(&start);
+            system.step(&collider, &Affine3A::IDENTITY);
+            black_box(&system.particles);
+        } else {
+            let hits: usize = start
+                .par_iter()
+                .filter(|q| {
+                    collider
+                        .closest_hit(
+                            Vec3A::from(q.position),
+                            Vec3A::from(q.velocity.normalize_or(Vec3::Y)),
+                            f32::INFINITY,
+                        )
+                        .is_some()
+                })
+                .count();
+            black_box(hits);
+        }
     });
     row(
         format!(
@@ -304,15 +313,20 @@ fn crowd(characters: usize, reps: usize) -> Row {
     let mut app = Headless::new();
     scenes::crowd(app.world_mut(), characters);
     let dt = 1.0 / 60.0;
-    let tendon = median_ms(reps, || app.tick(dt));
-    // The same work straight on tendon_core: sample the clip, pose, palette, skin.
-    let world = app.world_mut();
-    let mut items: Vec<(
+    app.tick(dt);
+    // The same data, for the same work straight on tendon_core: sample the clip, pose,
+    // palette, skin (with scratch allocated once, as the ECS has it).
+    type Item = (
         SkeletonClips,
         tendon_ecs::Skeleton,
         SkeletonPose,
         SkinnedMesh,
-    )> = world
+        Vec<Cursor>,
+        Vec<Vec3>,
+        Vec<Affine3A>,
+    );
+    let world = app.world_mut();
+    let mut items: Vec<Item> = world
         .query::<(
             &SkeletonClips,
             &tendon_ecs::Skeleton,
@@ -320,32 +334,44 @@ fn crowd(characters: usize, reps: usize) -> Row {
             &SkinnedMesh,
         )>()
         .iter(world)
-        .map(|(c, s, p, m)| (c.clone(), s.clone(), p.clone(), m.clone()))
+        .map(|(c, s, p, m)| {
+            let n = c.0[0].bones.len();
+            let palette = vec![Affine3A::IDENTITY; s.rig.bones.len()];
+            let scratch = (vec![Cursor::default(); n], vec![Vec3::ZERO; n], palette);
+            (
+                c.clone(),
+                s.clone(),
+                p.clone(),
+                m.clone(),
+                scratch.0,
+                scratch.1,
+                scratch.2,
+            )
+        })
         .collect();
-    let mut time = 0.0;
-    let baseline = median_ms(reps, || {
+    let mut time = app.clock().time;
+    let (tendon, baseline) = paired(reps, |tendon| {
+        if tendon {
+            app.tick(dt);
+            return;
+        }
         time += dt;
         items
             .par_iter_mut()
-            .for_each(|(clips, skeleton, pose, mesh)| {
-                let clip = &mut clips.0[0];
+            .for_each(|(clips, skeleton, pose, mesh, cursors, poses, palette)| {
+                let clip = &clips.0[0];
                 let t = (time - clip.start).rem_euclid(clip.length);
-                let mut cursors = vec![Cursor::default(); clip.bones.len()];
-                let mut poses = vec![Vec3::ZERO; clip.bones.len()];
-                clip.poses.sample_all(t, &mut cursors, &mut poses);
-                for (&b, &p) in clip.bones.iter().zip(&poses) {
+                clip.poses.sample_all(t, cursors, poses);
+                for (&b, &p) in clip.bones.iter().zip(poses.iter()) {
                     skeleton.rig.bones[b as usize].pose = p;
                 }
                 skeleton.rig.bind_pose_into(&mut pose.bind);
                 skeleton.rig.current_pose_into(&mut pose.current);
-                let palette: Vec<Affine3A> = pose
-                    .current
-                    .iter()
-                    .zip(&pose.bind)
-                    .map(|(c, b)| pose.world * *c * b.inverse())
-                    .collect();
+                for ((o, c), b) in palette.iter_mut().zip(&pose.current).zip(&pose.bind) {
+                    *o = pose.world * (*c * b.inverse());
+                }
                 let job = SkinningJob {
-                    palette: Palette::Linear(&palette),
+                    palette: Palette::Linear(palette),
                     influences: &mesh.weights,
                     positions: &mesh.bind_positions,
                     normals: &mesh.bind_normals,

@@ -108,6 +108,15 @@ impl BoneWeights {
         self.offsets.len().saturating_sub(1)
     }
 
+    /// The most influences any vertex has (the packing width that loses nothing).
+    pub fn max_influences(&self) -> usize {
+        self.offsets
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as usize)
+            .max()
+            .unwrap_or(0)
+    }
+
     /// Joints and weights of vertex `v` (empty when out of range).
     #[inline]
     pub fn of(&self, v: usize) -> (&[u32], &[f32]) {
