@@ -322,3 +322,57 @@ fn a_pose_depends_on_the_time_not_the_tick_size() {
         }
     }
 }
+
+#[test]
+fn a_joint_follower_sits_on_its_bone() {
+    let mut app = scene("human", None);
+    let body = named(app.world_mut(), "human");
+    let prop = app
+        .world_mut()
+        .spawn(Joint {
+            skeleton: body,
+            bone: 15, // hand_r
+        })
+        .id();
+    app.run_to(0.8, TICK);
+    let w = app.world_mut();
+    assert_eq!(w.get::<Skeleton>(body).unwrap().names[15], "hand_r");
+    let expect = w
+        .get::<SkeletonPose>(body)
+        .unwrap()
+        .joint_world(15)
+        .unwrap();
+    let got = w
+        .get::<tendon_ecs::bevy_transform::components::GlobalTransform>(prop)
+        .unwrap()
+        .affine();
+    assert!(got.abs_diff_eq(expect, 1e-6), "{got:?} vs {expect:?}");
+}
+
+/// The plugin in a plain bevy_app `App` with its default (multi-threaded) executor and
+/// bevy_transform's own plugin beside it, as a Bevy game would have it.
+#[test]
+fn the_plugin_runs_inside_a_bevy_app() {
+    use tendon_ecs::bevy_app::{App, Update};
+    let mut app = App::new();
+    app.add_plugins((TendonPlugin, tendon_ecs::bevy_transform::TransformPlugin));
+    app.add_systems(
+        Update,
+        (|mut c: ResMut<Clock>| c.advance(1.0 / 60.0)).before(TendonSet::Animate),
+    );
+    scenes::spawn(app.world_mut(), "default", None).unwrap();
+    for _ in 0..60 {
+        app.update();
+    }
+    let world = app.world_mut();
+    assert!((world.resource::<Clock>().time - 1.0).abs() < 1e-4);
+    let snap = snapshot(world);
+    assert!(snap.particles.len() > 300);
+    let body = named(world, "human");
+    let target = named(world, "hand target");
+    let goal = world
+        .get::<tendon_ecs::bevy_transform::components::GlobalTransform>(target)
+        .unwrap()
+        .translation();
+    assert!((world_tip(world, body, "hand_r") - goal).length() < 1e-3);
+}

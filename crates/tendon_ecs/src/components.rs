@@ -211,6 +211,18 @@ impl SkeletonPose {
     }
 }
 
+/// An entity that follows bone `bone` of `skeleton` (to attach props, cameras, sounds):
+/// after IK, its `Transform` and `GlobalTransform` become that joint's world transform.
+/// Give it no parent, since the transform it gets is already world space.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+#[require(Transform)]
+pub struct Joint {
+    /// The skeleton entity.
+    pub skeleton: Entity,
+    /// The bone followed.
+    pub bone: u32,
+}
+
 /// How a skeleton's IK handles are solved each tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum IkMethod {
@@ -314,6 +326,10 @@ pub struct Mesh {
     /// Triangles.
     pub indices: Vec<u32>,
 }
+
+/// One particle (position, velocity, seconds left). Particles live in their [`Emitter`]
+/// as one contiguous array rather than as entities, so a step touches no entity storage.
+pub use tendon_core::particles::Particle;
 
 /// A particle emitter at its entity's transform (particles start at its origin and fly
 /// around its +y axis) with its live particles.

@@ -32,7 +32,7 @@ pub use components::*;
 pub use runner::{Headless, TickStats};
 pub use snapshot::{JointState, MeshState, ParticleState, SkeletonState, Snapshot, snapshot};
 pub use systems::{
-    ActiveClip, Warnings, animate_setters, animate_skeleton_clips, animate_tracks,
+    ActiveClip, Warnings, animate_setters, animate_skeleton_clips, animate_tracks, follow_joints,
     forward_kinematics, inverse_kinematics, move_colliders, simulate_particles, skin_meshes,
 };
 
@@ -50,7 +50,8 @@ pub enum TendonSet {
     Fk,
     /// Solve IK handles, then redo the FK they invalidate.
     Ik,
-    /// Skin meshes into world space; refit deforming and moving colliders.
+    /// Place joint followers; skin meshes into world space; refit deforming and moving
+    /// colliders.
     Skin,
     /// Step particles against this tick's colliders.
     Simulate,
@@ -86,7 +87,12 @@ impl Plugin for TendonPlugin {
                     .in_set(Fk),
             )
             .add_systems(Update, inverse_kinematics.in_set(Ik))
-            .add_systems(Update, (skin_meshes, move_colliders).chain().in_set(Skin))
+            .add_systems(
+                Update,
+                (follow_joints, skin_meshes, move_colliders)
+                    .chain()
+                    .in_set(Skin),
+            )
             .add_systems(Update, simulate_particles.in_set(Simulate));
     }
 }

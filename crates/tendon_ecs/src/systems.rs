@@ -270,6 +270,27 @@ pub fn inverse_kinematics(
         });
 }
 
+/// Skin (first): [`Joint`] entities take their joint's world transform.
+pub fn follow_joints(
+    poses: Query<&SkeletonPose>,
+    mut joints: Query<(Entity, &Joint, &mut Transform, &mut GlobalTransform)>,
+    mut warnings: ResMut<Warnings>,
+) {
+    for (e, joint, mut t, mut g) in &mut joints {
+        match poses
+            .get(joint.skeleton)
+            .ok()
+            .and_then(|p| p.joint_world(joint.bone as usize))
+        {
+            Some(world) => {
+                *t = Transform::from_matrix(world.into());
+                *g = GlobalTransform::from(world);
+            }
+            None => warnings.once(e, "joint's skeleton or bone is missing"),
+        }
+    }
+}
+
 /// Skin: every skinned mesh's world positions and normals (palette `W · P_j · B_j⁻¹`),
 /// meshes in parallel; skinned colliders are refitted to the result.
 pub fn skin_meshes(
