@@ -376,3 +376,88 @@ fn the_plugin_runs_inside_a_bevy_app() {
         .translation();
     assert!((world_tip(world, body, "hand_r") - goal).length() < 1e-3);
 }
+
+#[derive(Component, Default)]
+struct Brightness(f32);
+
+#[test]
+fn tracks_drive_every_kind_of_target() {
+    use tendon_core::glam::Quat;
+    use tendon_core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline, StepSpline};
+    use tendon_ecs::bevy_transform::components::Transform;
+    let mut app = scene("waterfall", None);
+    let w = app.world_mut();
+    let emitter = w
+        .query_filtered::<Entity, With<Emitter>>()
+        .single(w)
+        .unwrap();
+    let lin =
+        |a: f32, b: f32| Spline::from_knots(Interpolation::Linear, &[(0.0, a), (24.0, b)]).unwrap();
+    let thing = w.spawn((Transform::default(), Brightness(0.0))).id();
+    let mut frames = SplineTrack::new(
+        Channel::Vector(
+            Spline::from_knots(
+                Interpolation::Linear,
+                &[(0.0, Vec3::ZERO), (24.0, Vec3::X * 2.0)],
+            )
+            .unwrap(),
+        ),
+        TrackTarget::Translation,
+    )
+    .on(thing);
+    frames.keys = KeyUnit::Frames;
+    w.spawn(frames);
+    w.spawn(
+        SplineTrack::new(
+            Channel::Rotation(
+                QuatSpline::from_knots(
+                    QuatInterpolation::Slerp,
+                    &[(0.0, Quat::IDENTITY), (1.0, Quat::from_rotation_y(1.0))],
+                )
+                .unwrap(),
+            ),
+            TrackTarget::Rotation,
+        )
+        .on(thing),
+    );
+    w.spawn(
+        SplineTrack::new(Channel::Scalar(lin(400.0, 0.0)), TrackTarget::EmitterRate).on(emitter),
+    );
+    w.spawn(
+        SplineTrack::new(
+            Channel::Scalar(lin(0.0, 10.0)),
+            TrackTarget::Setter(|e, v| {
+                if let (Some(mut b), TrackValue::Scalar(x)) = (e.get_mut::<Brightness>(), v) {
+                    b.0 = x;
+                }
+            }),
+        )
+        .on(thing),
+    );
+    let mut off = StepSpline::default();
+    off.set(0.0, true).unwrap();
+    off.set(0.25, false).unwrap();
+    let handle = w
+        .spawn(IkHandle {
+            skeleton: emitter,
+            bone: 0,
+            enabled: true,
+        })
+        .id();
+    w.spawn(SplineTrack::new(Channel::Flag(off), TrackTarget::IkEnabled).on(handle));
+
+    app.run_to(0.5, TICK);
+    let w = app.world_mut();
+    let t = w.get::<Transform>(thing).unwrap();
+    // 0.5 s is frame 12 of 24 at the default 24 fps.
+    assert!(
+        (t.translation - Vec3::X).length() < 1e-6,
+        "{}",
+        t.translation
+    );
+    assert!(t.rotation.angle_between(Quat::from_rotation_y(0.5)) < 1e-5);
+    assert!((w.get::<Brightness>(thing).unwrap().0 - 0.5 * 10.0 / 24.0).abs() < 1e-5);
+    let rate = w.get::<Emitter>(emitter).unwrap().system.params().rate;
+    assert!((rate - (400.0 - 400.0 * 0.5 / 24.0)).abs() < 1e-3, "{rate}");
+    assert!(!w.get::<IkHandle>(handle).unwrap().enabled);
+}
