@@ -1,0 +1,1081 @@
+//! glTF 2.0 import: nodes, meshes (every triangle primitive, morph targets, sparse
+//! accessors, normalised integers), skins and animations (every channel and
+//! interpolation), evaluated by the rules of the specification.
+
+use std::path::{Component, Path, PathBuf};
+
+use base64::Engine;
+use glam::{Affine3A, Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
+use gltf::Document;
+use gltf::accessor::{DataType, Dimensions};
+use gltf::animation::util::{MorphTargetWeights, ReadOutputs};
+use gltf::animation::{Interpolation as GltfInterpolation, Property};
+use tendon_core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline};
+
+use crate::{IoError, MAX_BUFFER_BYTES, MAX_IMPLICIT_ELEMENTS};
+
+/// A node's local transform as translation, rotation, scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trs {
+    /// Translation.
+    pub translation: Vec3,
+    /// Unit rotation.
+    pub rotation: Quat,
+    /// Scale.
+    pub scale: Vec3,
+}
+
+impl Default for Trs {
+    fn default() -> Self {
+        Self {
+            translation: Vec3::ZERO,
+            rotation: Quat::IDENTITY,
+            scale: Vec3::ONE,
+        }
+    }
+}
+
+impl Trs {
+    /// As a matrix (`T · R · S`).
+    pub fn matrix(&self) -> Affine3A {
+        Affine3A::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+}
+
+/// A node of the hierarchy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node {
+    /// Name (`node<i>` when unnamed).
+    pub name: String,
+    /// Parent node, `None` for a root.
+    pub parent: Option<usize>,
+    /// Children, in file order.
+    pub children: Vec<usize>,
+    /// Local transform at rest.
+    pub rest: Trs,
+    /// Mesh drawn at this node.
+    pub mesh: Option<usize>,
+    /// Skin of that mesh.
+    pub skin: Option<usize>,
+    /// Morph weights at rest (the node's, else its mesh's).
+    pub weights: Vec<f32>,
+}
+
+/// One morph target: deltas per vertex (empty when the target has none).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MorphTarget {
+    /// Position deltas.
+    pub positions: Vec<Vec3>,
+    /// Normal deltas.
+    pub normals: Vec<Vec3>,
+}
+
+/// A triangle primitive.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Primitive {
+    /// Positions.
+    pub positions: Vec<Vec3>,
+    /// Unit normals (computed from the triangles when the file has none).
+    pub normals: Vec<Vec3>,
+    /// First texture coordinates (empty when absent).
+    pub uvs: Vec<Vec2>,
+    /// Triangles (`0..n` when the file has no indices).
+    pub indices: Vec<u32>,
+    /// Influences per vertex in `joints`/`weights`: 0, 4 or 8.
+    pub influences: usize,
+    /// Joint slots (indices into the skin's joints), `influences` per vertex.
+    pub joints: Vec<u16>,
+    /// Weights, `influences` per vertex, renormalised to sum to 1.
+    pub weights: Vec<f32>,
+    /// Morph targets.
+    pub targets: Vec<MorphTarget>,
+}
+
+/// A mesh.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Name.
+    pub name: String,
+    /// Triangle primitives (points and lines are skipped).
+    pub primitives: Vec<Primitive>,
+}
+
+/// A skin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skin {
+    /// Name.
+    pub name: String,
+    /// Joint nodes.
+    pub joints: Vec<usize>,
+    /// One inverse bind matrix per joint (identity when the file has none).
+    pub inverse_bind: Vec<Mat4>,
+    /// The skeleton root node, if the file names one.
+    pub skeleton: Option<usize>,
+}
+
+/// A rotation channel's curve.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RotationCurve {
+    /// STEP or LINEAR (normalised shortest-path slerp).
+    Quat(QuatSpline),
+    /// CUBICSPLINE: Hermite on the four components, normalised after.
+    Cubic(Spline<Vec4>),
+}
+
+impl RotationCurve {
+    /// The rotation at `time`.
+    pub fn at(&self, time: f32) -> Quat {
+        match self {
+            RotationCurve::Quat(q) => q.at(time),
+            RotationCurve::Cubic(s) => Quat::from_vec4(s.at(time)).normalize(),
+        }
+    }
+}
+
+/// What a channel animates.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Curve {
+    /// Translation.
+    Translation(Spline<Vec3>),
+    /// Rotation.
+    Rotation(RotationCurve),
+    /// Scale.
+    Scale(Spline<Vec3>),
+    /// Morph weights, one curve per target.
+    Weights(Vec<Spline<f32>>),
+}
+
+/// One animated property of one node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channel {
+    /// The node.
+    pub node: usize,
+    /// Its curve.
+    pub curve: Curve,
+}
+
+/// An animation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    /// Name (`animation<i>` when unnamed).
+    pub name: String,
+    /// Channels.
+    pub channels: Vec<Channel>,
+    /// Last key time over every channel.
+    pub duration: f32,
+}
+
+/// A node's animated state at some time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodePose {
+    /// Local transform.
+    pub local: Trs,
+    /// Morph weights.
+    pub weights: Vec<f32>,
+}
+
+/// A loaded glTF file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Asset {
+    /// Every node.
+    pub nodes: Vec<Node>,
+    /// Root nodes of the displayed scene.
+    pub roots: Vec<usize>,
+    /// Meshes.
+    pub meshes: Vec<Mesh>,
+    /// Skins.
+    pub skins: Vec<Skin>,
+    /// Animations.
+    pub clips: Vec<Clip>,
+    /// Nodes ordered parents first.
+    pub order: Vec<usize>,
+}
+
+/// Loads a `.gltf` or `.glb` file (external buffers are read from its folder).
+pub fn load(path: &Path) -> Result<Asset, IoError> {
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read {
+        file: path.to_owned(),
+        source,
+    })?;
+    let dir = path.parent().map(Path::to_owned).unwrap_or_default();
+    from_slice(&bytes, path, Some(&dir))
+}
+
+/// Loads glTF or GLB bytes. `file` names them in errors; `dir` is where external
+/// buffers live (`None` refuses them).
+pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset, IoError> {
+    let l = Loader {
+        file: file.to_owned(),
+    };
+    let parsed = gltf::Gltf::from_slice(bytes).map_err(|e| IoError::Parse {
+        file: l.file.clone(),
+        message: e.to_string(),
+    })?;
+    let buffers = l.buffers(&parsed.document, parsed.blob.as_deref(), dir)?;
+    l.check_accessors(&parsed.document, &buffers)?;
+    l.check_types(&parsed.document)?;
+    l.asset(&parsed.document, &buffers)
+}
+
+struct Loader {
+    file: PathBuf,
+}
+
+/// The element size of an accessor in bytes.
+fn element_size(a: &gltf::Accessor) -> usize {
+    a.size()
+}
+
+impl Loader {
+    fn invalid(&self, path: impl Into<String>, message: impl Into<String>) -> IoError {
+        IoError::Invalid {
+            file: self.file.clone(),
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+
+    /// Every buffer's bytes, checked against its declared length.
+    fn buffers(
+        &self,
+        doc: &Document,
+        blob: Option<&[u8]>,
+        dir: Option<&Path>,
+    ) -> Result<Vec<Vec<u8>>, IoError> {
+        let mut out = Vec::new();
+        for b in doc.buffers() {
+            let path = format!("buffers[{}]", b.index());
+            if b.length() > MAX_BUFFER_BYTES {
+                return Err(self.invalid(
+                    &path,
+                    format!("byteLength {} is over the limit", b.length()),
+                ));
+            }
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => blob
+                    .ok_or_else(|| {
+                        self.invalid(&path, "refers to a GLB binary chunk there is none of")
+                    })?
+                    .to_vec(),
+                gltf::buffer::Source::Uri(uri) => self.uri(uri, dir, &path)?,
+            };
+            if data.len() < b.length() {
+                return Err(self.invalid(
+                    &path,
+                    format!("has {} bytes, byteLength says {}", data.len(), b.length()),
+                ));
+            }
+            out.push(data);
+        }
+        Ok(out)
+    }
+
+    fn uri(&self, uri: &str, dir: Option<&Path>, path: &str) -> Result<Vec<u8>, IoError> {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let Some((_, payload)) = rest.split_once(";base64,") else {
+                return Err(self.invalid(path, "data URI is not base64"));
+            };
+            if payload.len() / 4 * 3 > MAX_BUFFER_BYTES {
+                return Err(self.invalid(path, "data URI is over the size limit"));
+            }
+            return base64::engine::general_purpose::STANDARD
+                .decode(payload.trim_end())
+                .map_err(|e| self.invalid(path, format!("bad base64: {e}")));
+        }
+        let decoded = percent_decode(uri);
+        let rel = Path::new(&decoded);
+        let escapes = rel.is_absolute()
+            || decoded.contains(':')
+            || rel
+                .components()
+                .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir));
+        if escapes {
+            return Err(self.invalid(path, format!("URI `{uri}` leaves the asset's folder")));
+        }
+        let Some(dir) = dir else {
+            return Err(self.invalid(path, "external buffers are not allowed here"));
+        };
+        let full = dir.join(rel);
+        let len = std::fs::metadata(&full)
+            .map_err(|source| IoError::Read {
+                file: full.clone(),
+                source,
+            })?
+            .len();
+        if len > MAX_BUFFER_BYTES as u64 {
+            return Err(self.invalid(path, format!("`{uri}` is over the size limit")));
+        }
+        std::fs::read(&full).map_err(|source| IoError::Read { file: full, source })
+    }
+
+    /// Bounds of every accessor's bytes (and its sparse parts) inside its buffer, so
+    /// that reading never runs past the data and no count is trusted unchecked.
+    fn check_accessors(&self, doc: &Document, buffers: &[Vec<u8>]) -> Result<(), IoError> {
+        let view_ok = |v: &gltf::buffer::View, what: &str| -> Result<usize, IoError> {
+            let len = buffers.get(v.buffer().index()).map_or(0, Vec::len);
+            let end = v.offset().checked_add(v.length());
+            if end.is_none_or(|e| e > len) {
+                return Err(self.invalid(
+                    format!("bufferViews[{}]", v.index()),
+                    format!(
+                        "{what}: bytes {}..{} run past its buffer ({len} bytes)",
+                        v.offset(),
+                        v.offset().saturating_add(v.length())
+                    ),
+                ));
+            }
+            Ok(v.length())
+        };
+        for a in doc.accessors() {
+            let path = format!("accessors[{}]", a.index());
+            let size = element_size(&a);
+            match a.view() {
+                Some(v) => {
+                    let len = view_ok(&v, &path)?;
+                    let stride = v.stride().unwrap_or(size).max(size);
+                    let need = match a.count() {
+                        0 => Some(0),
+                        n => (n - 1)
+                            .checked_mul(stride)
+                            .and_then(|x| x.checked_add(size))
+                            .and_then(|x| x.checked_add(a.offset())),
+                    };
+                    if need.is_none_or(|n| n > len) {
+                        return Err(self.invalid(
+                            &path,
+                            format!("{} elements of {size} bytes do not fit bufferViews[{}] ({len} bytes)", a.count(), v.index()),
+                        ));
+                    }
+                }
+                None if a.count() > MAX_IMPLICIT_ELEMENTS => {
+                    return Err(self.invalid(
+                        &path,
+                        format!("count {} with no data is over the limit", a.count()),
+                    ));
+                }
+                None => {}
+            }
+            if let Some(s) = a.sparse() {
+                let n = s.count();
+                if n > a.count() {
+                    return Err(self.invalid(
+                        format!("{path}.sparse"),
+                        "more sparse elements than the accessor has",
+                    ));
+                }
+                let idx = s.indices();
+                let isize = match idx.index_type() {
+                    gltf::accessor::sparse::IndexType::U8 => 1,
+                    gltf::accessor::sparse::IndexType::U16 => 2,
+                    gltf::accessor::sparse::IndexType::U32 => 4,
+                };
+                let ilen = view_ok(&idx.view(), &format!("{path}.sparse.indices"))?;
+                if n.checked_mul(isize)
+                    .and_then(|x| x.checked_add(idx.offset()))
+                    .is_none_or(|x| x > ilen)
+                {
+                    return Err(self.invalid(
+                        format!("{path}.sparse.indices"),
+                        "do not fit their buffer view",
+                    ));
+                }
+                let vals = s.values();
+                let vlen = view_ok(&vals.view(), &format!("{path}.sparse.values"))?;
+                if n.checked_mul(size)
+                    .and_then(|x| x.checked_add(vals.offset()))
+                    .is_none_or(|x| x > vlen)
+                {
+                    return Err(self.invalid(
+                        format!("{path}.sparse.values"),
+                        "do not fit their buffer view",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuses an accessor whose type or component type does not fit its use (the
+    /// `gltf` readers assume they do).
+    fn expect(
+        &self,
+        path: &str,
+        a: Option<gltf::Accessor>,
+        dims: Dimensions,
+        types: &[DataType],
+    ) -> Result<(), IoError> {
+        let Some(a) = a else { return Ok(()) };
+        if a.dimensions() != dims || !types.contains(&a.data_type()) {
+            return Err(self.invalid(
+                format!("{path} (accessors[{}])", a.index()),
+                format!(
+                    "is {:?} of {:?}; this use needs {dims:?} of one of {types:?}",
+                    a.dimensions(),
+                    a.data_type()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks every accessor a primitive, skin or animation will be read through.
+    fn check_types(&self, doc: &Document) -> Result<(), IoError> {
+        use DataType::*;
+        use Dimensions::*;
+        for m in doc.meshes() {
+            for p in m.primitives() {
+                let path = format!("meshes[{}].primitives[{}]", m.index(), p.index());
+                self.expect(
+                    &format!("{path}.indices"),
+                    p.indices(),
+                    Scalar,
+                    &[U8, U16, U32],
+                )?;
+                for (sem, a) in p.attributes() {
+                    let at = format!("{path}.attributes.{}", sem.to_string());
+                    let a = Some(a);
+                    match sem {
+                        gltf::Semantic::Positions | gltf::Semantic::Normals => {
+                            self.expect(&at, a, Vec3, &[F32])?
+                        }
+                        gltf::Semantic::TexCoords(_) => {
+                            self.expect(&at, a, Vec2, &[F32, U8, U16])?
+                        }
+                        gltf::Semantic::Joints(_) => self.expect(&at, a, Vec4, &[U8, U16])?,
+                        gltf::Semantic::Weights(_) => self.expect(&at, a, Vec4, &[F32, U8, U16])?,
+                        _ => {}
+                    }
+                }
+                for (t, target) in p.morph_targets().enumerate() {
+                    let tp = format!("{path}.targets[{t}]");
+                    self.expect(&format!("{tp}.POSITION"), target.positions(), Vec3, &[F32])?;
+                    self.expect(&format!("{tp}.NORMAL"), target.normals(), Vec3, &[F32])?;
+                    self.expect(&format!("{tp}.TANGENT"), target.tangents(), Vec3, &[F32])?;
+                }
+            }
+        }
+        for s in doc.skins() {
+            let path = format!("skins[{}].inverseBindMatrices", s.index());
+            self.expect(&path, s.inverse_bind_matrices(), Mat4, &[F32])?;
+        }
+        for a in doc.animations() {
+            for c in a.channels() {
+                let path = format!("animations[{}].channels[{}].sampler", a.index(), c.index());
+                let sm = c.sampler();
+                self.expect(&format!("{path}.input"), Some(sm.input()), Scalar, &[F32])?;
+                let (dims, types): (Dimensions, &[DataType]) = match c.target().property() {
+                    Property::Translation | Property::Scale => (Vec3, &[F32]),
+                    Property::Rotation => (Vec4, &[F32, I8, U8, I16, U16]),
+                    Property::MorphTargetWeights => (Scalar, &[F32, I8, U8, I16, U16]),
+                };
+                self.expect(&format!("{path}.output"), Some(sm.output()), dims, types)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finite<const N: usize>(&self, path: &str, v: &[[f32; N]]) -> Result<(), IoError> {
+        match v.iter().position(|x| !x.iter().all(|f| f.is_finite())) {
+            Some(i) => Err(self.invalid(path, format!("element {i} is not finite"))),
+            None => Ok(()),
+        }
+    }
+
+    fn asset(&self, doc: &Document, buffers: &[Vec<u8>]) -> Result<Asset, IoError> {
+        let data = source(buffers);
+        // Nodes and the hierarchy.
+        let mut nodes: Vec<Node> = Vec::new();
+        for n in doc.nodes() {
+            let (t, r, s) = n.transform().decomposed();
+            let rest = Trs {
+                translation: Vec3::from(t),
+                rotation: Quat::from_array(r).normalize(),
+                scale: Vec3::from(s),
+            };
+            if !(rest.translation.is_finite()
+                && rest.rotation.is_finite()
+                && rest.scale.is_finite())
+            {
+                return Err(
+                    self.invalid(format!("nodes[{}]", n.index()), "transform is not finite")
+                );
+            }
+            let weights = n
+                .weights()
+                .or_else(|| n.mesh().and_then(|m| m.weights()))
+                .map(<[f32]>::to_vec)
+                .unwrap_or_default();
+            nodes.push(Node {
+                name: n
+                    .name()
+                    .map_or_else(|| format!("node{}", n.index()), str::to_owned),
+                parent: None,
+                children: n.children().map(|c| c.index()).collect(),
+                rest,
+                mesh: n.mesh().map(|m| m.index()),
+                skin: n.skin().map(|s| s.index()),
+                weights,
+            });
+        }
+        for i in 0..nodes.len() {
+            for c in nodes[i].children.clone() {
+                if c == i || nodes[c].parent.is_some() {
+                    return Err(self.invalid(
+                        format!("nodes[{i}].children"),
+                        format!("node {c} has more than one parent or is its own child"),
+                    ));
+                }
+                nodes[c].parent = Some(i);
+            }
+        }
+        let roots: Vec<usize> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+            Some(scene) => scene.nodes().map(|n| n.index()).collect(),
+            None => (0..nodes.len())
+                .filter(|&i| nodes[i].parent.is_none())
+                .collect(),
+        };
+        // Parents first; a cycle leaves nodes unreached from any parentless node.
+        let mut order: Vec<usize> = (0..nodes.len())
+            .filter(|&i| nodes[i].parent.is_none())
+            .collect();
+        let mut k = 0;
+        while k < order.len() {
+            let children = nodes[order[k]].children.clone();
+            order.extend(children);
+            k += 1;
+        }
+        if order.len() != nodes.len() {
+            return Err(self.invalid("nodes", "the hierarchy has a cycle"));
+        }
+
+        // Meshes.
+        let mut meshes = Vec::new();
+        for m in doc.meshes() {
+            let mut prims = Vec::new();
+            for p in m.primitives() {
+                let path = format!("meshes[{}].primitives[{}]", m.index(), p.index());
+                if p.mode() != gltf::mesh::Mode::Triangles {
+                    continue;
+                }
+                prims.push(self.primitive(&p, &path, buffers)?);
+            }
+            meshes.push(Mesh {
+                name: m
+                    .name()
+                    .map_or_else(|| format!("mesh{}", m.index()), str::to_owned),
+                primitives: prims,
+            });
+        }
+
+        // Skins.
+        let mut skins = Vec::new();
+        for s in doc.skins() {
+            let path = format!("skins[{}]", s.index());
+            let joints: Vec<usize> = s.joints().map(|j| j.index()).collect();
+            let inverse_bind: Vec<Mat4> = match s.reader(data).read_inverse_bind_matrices() {
+                Some(it) => it.map(|m| Mat4::from_cols_array_2d(&m)).collect(),
+                None => vec![Mat4::IDENTITY; joints.len()],
+            };
+            if inverse_bind.len() < joints.len() {
+                return Err(self.invalid(
+                    format!("{path}.inverseBindMatrices"),
+                    format!(
+                        "{} matrices for {} joints",
+                        inverse_bind.len(),
+                        joints.len()
+                    ),
+                ));
+            }
+            if inverse_bind.iter().any(|m| !m.is_finite()) {
+                return Err(self.invalid(format!("{path}.inverseBindMatrices"), "not finite"));
+            }
+            skins.push(Skin {
+                name: s
+                    .name()
+                    .map_or_else(|| format!("skin{}", s.index()), str::to_owned),
+                inverse_bind: inverse_bind[..joints.len()].to_vec(),
+                joints,
+                skeleton: s.skeleton().map(|n| n.index()),
+            });
+        }
+
+        // Animations.
+        let mut clips = Vec::new();
+        for a in doc.animations() {
+            let mut channels = Vec::new();
+            let mut duration: f32 = 0.0;
+            for c in a.channels() {
+                let path = format!("animations[{}].channels[{}]", a.index(), c.index());
+                let sampler = c.sampler();
+                let reader = c.reader(data);
+                let times: Vec<f32> = reader
+                    .read_inputs()
+                    .ok_or_else(|| self.invalid(&path, "sampler input is unreadable"))?
+                    .collect();
+                if times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[1] <= w[0]) {
+                    return Err(self.invalid(
+                        format!("{path}.sampler.input"),
+                        "times are not finite and strictly increasing",
+                    ));
+                }
+                duration = duration.max(times.last().copied().unwrap_or(0.0));
+                let interp = sampler.interpolation();
+                let outputs = reader
+                    .read_outputs()
+                    .ok_or_else(|| self.invalid(&path, "sampler output is unreadable"))?;
+                let node = c.target().node().index();
+                let curve = match (c.target().property(), outputs) {
+                    (Property::Translation, ReadOutputs::Translations(v)) => {
+                        Curve::Translation(self.vec3_curve(&path, &times, v.collect(), interp)?)
+                    }
+                    (Property::Scale, ReadOutputs::Scales(v)) => {
+                        Curve::Scale(self.vec3_curve(&path, &times, v.collect(), interp)?)
+                    }
+                    (Property::Rotation, ReadOutputs::Rotations(v)) => {
+                        let v: Vec<[f32; 4]> = v.into_f32().collect();
+                        Curve::Rotation(self.rotation_curve(&path, &times, v, interp)?)
+                    }
+                    (Property::MorphTargetWeights, ReadOutputs::MorphTargetWeights(w)) => {
+                        let w: Vec<f32> = match w {
+                            MorphTargetWeights::F32(i) => i.collect(),
+                            other => other.into_f32().collect(),
+                        };
+                        Curve::Weights(self.weight_curves(&path, &times, w, interp)?)
+                    }
+                    _ => {
+                        return Err(self.invalid(&path, "output type does not fit the target path"));
+                    }
+                };
+                channels.push(Channel { node, curve });
+            }
+            clips.push(Clip {
+                name: a
+                    .name()
+                    .map_or_else(|| format!("animation{}", a.index()), str::to_owned),
+                channels,
+                duration,
+            });
+        }
+        Ok(Asset {
+            nodes,
+            roots,
+            meshes,
+            skins,
+            clips,
+            order,
+        })
+    }
+
+    fn primitive(
+        &self,
+        p: &gltf::Primitive,
+        path: &str,
+        buffers: &[Vec<u8>],
+    ) -> Result<Primitive, IoError> {
+        let r = p.reader(source(buffers));
+        let positions: Vec<[f32; 3]> = r
+            .read_positions()
+            .ok_or_else(|| self.invalid(format!("{path}.attributes"), "no POSITION"))?
+            .collect();
+        self.finite(&format!("{path}.attributes.POSITION"), &positions)?;
+        let n = positions.len();
+        let positions: Vec<Vec3> = positions.into_iter().map(Vec3::from).collect();
+        let indices: Vec<u32> = match r.read_indices() {
+            Some(i) => i.into_u32().collect(),
+            None => (0..n as u32).collect(),
+        };
+        if let Some(bad) = indices.iter().position(|&i| i as usize >= n) {
+            return Err(self.invalid(
+                format!("{path}.indices"),
+                format!(
+                    "index {} at {bad} is out of range ({n} vertices)",
+                    indices[bad]
+                ),
+            ));
+        }
+        let indices: Vec<u32> = indices[..indices.len() / 3 * 3].to_vec();
+        let normals = match r.read_normals() {
+            Some(it) => {
+                let v: Vec<[f32; 3]> = it.collect();
+                self.finite(&format!("{path}.attributes.NORMAL"), &v)?;
+                self.count(&format!("{path}.attributes.NORMAL"), v.len(), n)?;
+                v.into_iter()
+                    .map(|x| Vec3::from(x).normalize_or(Vec3::Y))
+                    .collect()
+            }
+            None => face_normals(&positions, &indices),
+        };
+        let uvs = match r.read_tex_coords(0) {
+            Some(it) => {
+                let v: Vec<[f32; 2]> = it.into_f32().collect();
+                self.finite(&format!("{path}.attributes.TEXCOORD_0"), &v)?;
+                self.count(&format!("{path}.attributes.TEXCOORD_0"), v.len(), n)?;
+                v.into_iter().map(Vec2::from).collect()
+            }
+            None => Vec::new(),
+        };
+        let mut joints = Vec::new();
+        let mut weights = Vec::new();
+        let mut sets = 0;
+        for set in 0..2 {
+            let (Some(j), Some(w)) = (r.read_joints(set), r.read_weights(set)) else {
+                break;
+            };
+            let j: Vec<[u16; 4]> = j.into_u16().collect();
+            let w: Vec<[f32; 4]> = w.into_f32().collect();
+            self.count(&format!("{path}.attributes.JOINTS_{set}"), j.len(), n)?;
+            self.count(&format!("{path}.attributes.WEIGHTS_{set}"), w.len(), n)?;
+            self.finite(&format!("{path}.attributes.WEIGHTS_{set}"), &w)?;
+            joints.push(j);
+            weights.push(w);
+            sets += 1;
+        }
+        let influences = sets * 4;
+        let mut flat_j = Vec::with_capacity(n * influences);
+        let mut flat_w = Vec::with_capacity(n * influences);
+        for v in 0..n {
+            let start = flat_w.len();
+            for s in 0..sets {
+                flat_j.extend_from_slice(&joints[s][v]);
+                flat_w.extend(weights[s][v].iter().map(|&x| x.max(0.0)));
+            }
+            let sum: f32 = flat_w[start..].iter().sum();
+            if sum > 0.0 {
+                flat_w[start..].iter_mut().for_each(|x| *x /= sum);
+            }
+        }
+        let mut targets = Vec::new();
+        for (t, (tp, tn, _)) in r.read_morph_targets().enumerate() {
+            let tpath = format!("{path}.targets[{t}]");
+            let positions: Vec<[f32; 3]> = tp.map(Iterator::collect).unwrap_or_default();
+            let normals: Vec<[f32; 3]> = tn.map(Iterator::collect).unwrap_or_default();
+            for (what, v) in [("POSITION", &positions), ("NORMAL", &normals)] {
+                if !v.is_empty() {
+                    self.count(&format!("{tpath}.{what}"), v.len(), n)?;
+                    self.finite(&format!("{tpath}.{what}"), v)?;
+                }
+            }
+            targets.push(MorphTarget {
+                positions: positions.into_iter().map(Vec3::from).collect(),
+                normals: normals.into_iter().map(Vec3::from).collect(),
+            });
+        }
+        Ok(Primitive {
+            positions,
+            normals,
+            uvs,
+            indices,
+            influences,
+            joints: flat_j,
+            weights: flat_w,
+            targets,
+        })
+    }
+
+    fn count(&self, path: &str, got: usize, want: usize) -> Result<(), IoError> {
+        if got == want {
+            Ok(())
+        } else {
+            Err(self.invalid(path, format!("{got} elements, POSITION has {want}")))
+        }
+    }
+
+    /// `(times, values)` into spline knots: CUBICSPLINE outputs are
+    /// `[in-tangent, value, out-tangent]` per key, `width` values each.
+    fn keyed<T: Copy>(
+        &self,
+        path: &str,
+        times: &[f32],
+        values: &[T],
+        interp: GltfInterpolation,
+    ) -> Result<Vec<(f32, T, [T; 2])>, IoError> {
+        let cubic = interp == GltfInterpolation::CubicSpline;
+        let per = if cubic { 3 } else { 1 };
+        if values.len() != times.len() * per {
+            return Err(self.invalid(
+                format!("{path}.sampler.output"),
+                format!("{} values for {} keys", values.len(), times.len()),
+            ));
+        }
+        Ok(times
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| {
+                if cubic {
+                    (t, values[3 * k + 1], [values[3 * k], values[3 * k + 2]])
+                } else {
+                    (t, values[k], [values[k], values[k]])
+                }
+            })
+            .collect())
+    }
+
+    fn spline<T: tendon_core::spline::Interpolant>(
+        &self,
+        path: &str,
+        knots: &[(f32, T, [T; 2])],
+        interp: GltfInterpolation,
+    ) -> Result<Spline<T>, IoError> {
+        let kind = match interp {
+            GltfInterpolation::Step => Interpolation::Step,
+            GltfInterpolation::Linear => Interpolation::Linear,
+            GltfInterpolation::CubicSpline => Interpolation::Hermite,
+        };
+        Spline::from_knots_with_handles(kind, knots)
+            .map_err(|e| self.invalid(format!("{path}.sampler"), e.to_string()))
+    }
+
+    fn vec3_curve(
+        &self,
+        path: &str,
+        times: &[f32],
+        values: Vec<[f32; 3]>,
+        interp: GltfInterpolation,
+    ) -> Result<Spline<Vec3>, IoError> {
+        self.finite(&format!("{path}.sampler.output"), &values)?;
+        let v: Vec<Vec3> = values.into_iter().map(Vec3::from).collect();
+        let knots = self.keyed(path, times, &v, interp)?;
+        self.spline(path, &knots, interp)
+    }
+
+    fn rotation_curve(
+        &self,
+        path: &str,
+        times: &[f32],
+        values: Vec<[f32; 4]>,
+        interp: GltfInterpolation,
+    ) -> Result<RotationCurve, IoError> {
+        self.finite(&format!("{path}.sampler.output"), &values)?;
+        let v: Vec<Vec4> = values.into_iter().map(Vec4::from).collect();
+        let knots = self.keyed(path, times, &v, interp)?;
+        if interp == GltfInterpolation::CubicSpline {
+            return self.spline(path, &knots, interp).map(RotationCurve::Cubic);
+        }
+        let kind = if interp == GltfInterpolation::Step {
+            QuatInterpolation::Step
+        } else {
+            QuatInterpolation::Slerp
+        };
+        let q: Vec<(f32, Quat)> = knots
+            .iter()
+            .map(|&(t, v, _)| (t, Quat::from_vec4(v).normalize()))
+            .collect();
+        QuatSpline::from_knots(kind, &q)
+            .map(RotationCurve::Quat)
+            .map_err(|e| self.invalid(format!("{path}.sampler.output"), e.to_string()))
+    }
+
+    fn weight_curves(
+        &self,
+        path: &str,
+        times: &[f32],
+        values: Vec<f32>,
+        interp: GltfInterpolation,
+    ) -> Result<Vec<Spline<f32>>, IoError> {
+        let per = if interp == GltfInterpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
+        let keys = times.len() * per;
+        if keys == 0 || !values.len().is_multiple_of(keys) {
+            return Err(self.invalid(
+                format!("{path}.sampler.output"),
+                format!("{} weights is not a multiple of {keys}", values.len()),
+            ));
+        }
+        if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+            return Err(self.invalid(
+                format!("{path}.sampler.output"),
+                format!("element {i} is not finite"),
+            ));
+        }
+        let targets = values.len() / keys;
+        (0..targets)
+            .map(|t| {
+                let v: Vec<f32> = (0..keys).map(|k| values[k * targets + t]).collect();
+                let knots = self.keyed(path, times, &v, interp)?;
+                self.spline(path, &knots, interp)
+            })
+            .collect()
+    }
+}
+
+/// How the `gltf` readers reach the checked buffers.
+fn source<'s>(buffers: &'s [Vec<u8>]) -> impl Fn(gltf::Buffer) -> Option<&'s [u8]> + Copy {
+    move |b| buffers.get(b.index()).map(Vec::as_slice)
+}
+
+/// `%xx` escapes in a URI decoded (invalid escapes are kept as written).
+fn percent_decode(uri: &str) -> String {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let Ok(x) =
+                u8::from_str_radix(std::str::from_utf8(&b[i + 1..i + 3]).unwrap_or("zz"), 16)
+        {
+            out.push(x);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// Area-weighted vertex normals from triangles (+y where a vertex has none).
+pub fn face_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        let f = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+        for i in [a, b, c] {
+            n[i] += f;
+        }
+    }
+    n.into_iter().map(|v| v.normalize_or(Vec3::Y)).collect()
+}
+
+impl Asset {
+    /// A clip by name or by index (as text).
+    pub fn clip(&self, name_or_index: &str) -> Option<usize> {
+        self.clips
+            .iter()
+            .position(|c| c.name == name_or_index)
+            .or_else(|| {
+                name_or_index
+                    .parse()
+                    .ok()
+                    .filter(|&i: &usize| i < self.clips.len())
+            })
+    }
+
+    /// Every node's pose at `time` of `clip` (rest where a node is not animated; no
+    /// clip gives the rest pose). With `looping`, time wraps by the clip's duration;
+    /// otherwise it clamps.
+    pub fn pose(&self, clip: Option<usize>, time: f32, looping: bool) -> Vec<NodePose> {
+        let mut out: Vec<NodePose> = self
+            .nodes
+            .iter()
+            .map(|n| NodePose {
+                local: n.rest,
+                weights: n.weights.clone(),
+            })
+            .collect();
+        let Some(c) = clip.and_then(|c| self.clips.get(c)) else {
+            return out;
+        };
+        let t = if looping && c.duration > 0.0 {
+            time.rem_euclid(c.duration)
+        } else {
+            time
+        };
+        for ch in &c.channels {
+            let Some(p) = out.get_mut(ch.node) else {
+                continue;
+            };
+            match &ch.curve {
+                Curve::Translation(s) => p.local.translation = s.at(t),
+                Curve::Rotation(r) => p.local.rotation = r.at(t),
+                Curve::Scale(s) => p.local.scale = s.at(t),
+                Curve::Weights(ws) => {
+                    p.weights = ws.iter().map(|s| s.at(t)).collect();
+                }
+            }
+        }
+        out
+    }
+
+    /// World transforms of every node for a pose.
+    pub fn world(&self, pose: &[NodePose]) -> Vec<Affine3A> {
+        let mut w = vec![Affine3A::IDENTITY; self.nodes.len()];
+        for &i in &self.order {
+            let local = pose.get(i).map_or(self.nodes[i].rest, |p| p.local).matrix();
+            w[i] = match self.nodes[i].parent {
+                Some(p) => w[p] * local,
+                None => local,
+            };
+        }
+        w
+    }
+
+    /// The skin's joint matrices for the mesh at `node`:
+    /// `inverse(world(node)) · world(joint) · inverseBind`.
+    pub fn joint_matrices(&self, skin: usize, node: usize, world: &[Affine3A]) -> Vec<Affine3A> {
+        let Some(s) = self.skins.get(skin) else {
+            return Vec::new();
+        };
+        let to_mesh = world.get(node).map_or(Affine3A::IDENTITY, |w| w.inverse());
+        s.joints
+            .iter()
+            .zip(&s.inverse_bind)
+            .map(|(&j, ibm)| {
+                to_mesh * world.get(j).copied().unwrap_or_default() * Affine3A::from_mat4(*ibm)
+            })
+            .collect()
+    }
+
+    /// The world-space positions and normals of the mesh at `node` for a pose: morph
+    /// targets, then skinning (weights renormalised), then the node's world transform.
+    pub fn deform(
+        &self,
+        node: usize,
+        pose: &[NodePose],
+        world: &[Affine3A],
+    ) -> Vec<(Vec<Vec3>, Vec<Vec3>)> {
+        let Some(n) = self.nodes.get(node) else {
+            return Vec::new();
+        };
+        let Some(mesh) = n.mesh.and_then(|m| self.meshes.get(m)) else {
+            return Vec::new();
+        };
+        let weights = pose.get(node).map_or(&n.weights, |p| &p.weights);
+        let joints = n.skin.map(|s| self.joint_matrices(s, node, world));
+        let to_world = world.get(node).copied().unwrap_or_default();
+        mesh.primitives
+            .iter()
+            .map(|p| {
+                let mut pos = p.positions.clone();
+                let mut nrm = p.normals.clone();
+                for (t, &w) in p.targets.iter().zip(weights) {
+                    if w == 0.0 {
+                        continue;
+                    }
+                    for (a, d) in pos.iter_mut().zip(&t.positions) {
+                        *a += *d * w;
+                    }
+                    for (a, d) in nrm.iter_mut().zip(&t.normals) {
+                        *a += *d * w;
+                    }
+                }
+                let k = p.influences;
+                for v in 0..pos.len() {
+                    let mut m = to_world;
+                    if let (Some(js), true) = (&joints, k > 0) {
+                        let mut blend = Affine3A::ZERO;
+                        for s in 0..k {
+                            let w = p.weights[v * k + s];
+                            if w > 0.0 {
+                                let j = js
+                                    .get(p.joints[v * k + s] as usize)
+                                    .copied()
+                                    .unwrap_or_default();
+                                blend.matrix3 += j.matrix3 * w;
+                                blend.translation += j.translation * w;
+                            }
+                        }
+                        m = to_world * blend;
+                    }
+                    pos[v] = m.transform_point3(pos[v]);
+                    let it = m.matrix3.inverse().transpose();
+                    nrm[v] = Vec3::from(it * Vec3A::from(nrm[v])).normalize_or(nrm[v]);
+                }
+                (pos, nrm)
+            })
+            .collect()
+    }
+}

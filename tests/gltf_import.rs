@@ -1,0 +1,615 @@
+//! glTF import against the sample models in `../shared/gltf`.
+
+use std::path::PathBuf;
+
+use base64::Engine;
+use serde_json::Value;
+use tendon_core::glam::{DMat4, DQuat, DVec3, DVec4, Vec3};
+use tendon_io::gltf::{self, Asset};
+
+/// The shared sample folder, or `None` (printed) when this checkout has none. CI always
+/// has it, so there a missing folder fails.
+fn samples() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf");
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "CI must have {}",
+        dir.display()
+    );
+    println!("skipped: {} is absent", dir.display());
+    None
+}
+
+fn load(name: &str) -> Option<Asset> {
+    let dir = samples()?;
+    Some(gltf::load(&dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}")))
+}
+
+#[test]
+fn every_listed_model_loads_and_plays() {
+    for (name, clips) in [
+        ("RiggedSimple.glb", 1),
+        ("RiggedFigure.glb", 1),
+        ("CesiumMan.glb", 1),
+        ("Fox.glb", 3),
+        ("RecursiveSkeletons.glb", 1),
+        ("SimpleSkin.gltf", 1),
+        ("InterpolationTest.glb", 9),
+        ("BoxAnimated.glb", 1),
+        ("SimpleMorph.gltf", 1),
+        ("AnimatedMorphCube.glb", 1),
+        ("AnimatedTriangle.gltf", 1),
+        ("SimpleSparseAccessor.gltf", 0),
+    ] {
+        let Some(a) = load(name) else { return };
+        assert_eq!(a.clips.len(), clips, "{name}");
+        let mut verts = 0;
+        for c in 0..a.clips.len().max(1) {
+            for t in [0.0, 0.37, 1.1] {
+                let pose = a.pose(Some(c).filter(|_| !a.clips.is_empty()), t, true);
+                let world = a.world(&pose);
+                for n in 0..a.nodes.len() {
+                    for (p, nrm) in a.deform(n, &pose, &world) {
+                        assert!(p.iter().all(|v| v.is_finite()), "{name}");
+                        assert!(
+                            nrm.iter().all(|v| (v.length() - 1.0).abs() < 1e-3),
+                            "{name}"
+                        );
+                        verts += p.len();
+                    }
+                }
+            }
+        }
+        println!(
+            "{name}: {} nodes, {} meshes, {} skins, clips {:?}, {verts} vertices posed",
+            a.nodes.len(),
+            a.meshes.len(),
+            a.skins.len(),
+            a.clips.iter().map(|c| &c.name).collect::<Vec<_>>()
+        );
+        assert!(verts > 0, "{name}");
+    }
+}
+
+/// An independent reader for the tests: the JSON with serde_json and the bytes behind
+/// accessors read by hand (GLB chunks, data URIs, strides, component types), in f64.
+struct Raw {
+    json: Value,
+    bins: Vec<Vec<u8>>,
+}
+
+impl Raw {
+    fn open(name: &str) -> Option<Raw> {
+        let bytes = std::fs::read(samples()?.join(name)).unwrap();
+        let (json, blob) = if bytes.starts_with(b"glTF") {
+            let u32_at =
+                |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap()) as usize;
+            let jlen = u32_at(12);
+            let json: Value = serde_json::from_slice(&bytes[20..20 + jlen]).unwrap();
+            let b = 20 + jlen;
+            let blen = u32_at(b);
+            (json, Some(bytes[b + 8..b + 8 + blen].to_vec()))
+        } else {
+            (serde_json::from_slice(&bytes).unwrap(), None)
+        };
+        let bins = json["buffers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| match b["uri"].as_str() {
+                Some(uri) => {
+                    let payload = uri.split_once(";base64,").unwrap().1;
+                    base64::engine::general_purpose::STANDARD
+                        .decode(payload)
+                        .unwrap()
+                }
+                None => blob.clone().unwrap(),
+            })
+            .collect();
+        Some(Raw { json, bins })
+    }
+
+    /// Accessor `i` as f64 components per element (normalised integers mapped to [0, 1]).
+    fn read(&self, i: usize) -> Vec<Vec<f64>> {
+        let a = &self.json["accessors"][i];
+        let comps = match a["type"].as_str().unwrap() {
+            "SCALAR" => 1,
+            "VEC2" => 2,
+            "VEC3" => 3,
+            "VEC4" => 4,
+            "MAT4" => 16,
+            t => panic!("{t}"),
+        };
+        let ct = a["componentType"].as_u64().unwrap();
+        let csize = match ct {
+            5126 | 5125 => 4,
+            5123 | 5122 => 2,
+            _ => 1,
+        };
+        let norm = a["normalized"].as_bool().unwrap_or(false);
+        let v = &self.json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+        let data = &self.bins[v["buffer"].as_u64().unwrap() as usize];
+        let base = v["byteOffset"].as_u64().unwrap_or(0) as usize
+            + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let stride = v["byteStride"]
+            .as_u64()
+            .map_or(comps * csize, |s| s as usize);
+        (0..a["count"].as_u64().unwrap() as usize)
+            .map(|e| {
+                (0..comps)
+                    .map(|c| {
+                        let o = base + e * stride + c * csize;
+                        let b = &data[o..o + csize];
+                        match ct {
+                            5126 => f32::from_le_bytes(b.try_into().unwrap()) as f64,
+                            5123 => {
+                                let x = u16::from_le_bytes(b.try_into().unwrap()) as f64;
+                                if norm { x / 65535.0 } else { x }
+                            }
+                            5125 => u32::from_le_bytes(b.try_into().unwrap()) as f64,
+                            _ => {
+                                let x = b[0] as f64;
+                                if norm { x / 255.0 } else { x }
+                            }
+                        }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+fn dquat(v: &[f64]) -> DQuat {
+    DQuat::from_xyzw(v[0], v[1], v[2], v[3])
+}
+
+/// Spherical interpolation on the shorter arc, written out (not glam's).
+fn slerp(a: DQuat, b: DQuat, s: f64) -> DQuat {
+    let mut d = a.dot(b);
+    let b = if d < 0.0 {
+        d = -d;
+        -b
+    } else {
+        b
+    };
+    if d > 0.9995 {
+        return (a * (1.0 - s) + b * s).normalize();
+    }
+    let th = d.acos();
+    (a * ((1.0 - s) * th).sin() + b * (s * th).sin()) * (1.0 / th.sin())
+}
+
+/// The cubic Hermite of the glTF spec on one segment of duration `dt`.
+fn hermite(p0: f64, out0: f64, in1: f64, p1: f64, s: f64, dt: f64) -> f64 {
+    let (s2, s3) = (s * s, s * s * s);
+    (2.0 * s3 - 3.0 * s2 + 1.0) * p0
+        + (s3 - 2.0 * s2 + s) * dt * out0
+        + (-2.0 * s3 + 3.0 * s2) * p1
+        + (s3 - s2) * dt * in1
+}
+
+#[test]
+fn interpolation_test_matches_the_spec_formulas_inside_every_segment() {
+    let (Some(a), Some(raw)) = (
+        load("InterpolationTest.glb"),
+        Raw::open("InterpolationTest.glb"),
+    ) else {
+        return;
+    };
+    let mut checked = 0;
+    for (c, anim) in raw.json["animations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let ch = &anim["channels"][0];
+        let sampler = &anim["samplers"][ch["sampler"].as_u64().unwrap() as usize];
+        let node = ch["target"]["node"].as_u64().unwrap() as usize;
+        let path = ch["target"]["path"].as_str().unwrap();
+        let mode = sampler["interpolation"].as_str().unwrap_or("LINEAR");
+        let times: Vec<f64> = raw
+            .read(sampler["input"].as_u64().unwrap() as usize)
+            .iter()
+            .map(|v| v[0])
+            .collect();
+        let out = raw.read(sampler["output"].as_u64().unwrap() as usize);
+        let key = |k: usize| {
+            if mode == "CUBICSPLINE" {
+                &out[3 * k + 1]
+            } else {
+                &out[k]
+            }
+        };
+        for k in 0..times.len() - 1 {
+            for s in [0.0, 0.3, 0.75] {
+                let dt = times[k + 1] - times[k];
+                let t = times[k] + s * dt;
+                let expect: Vec<f64> = match (mode, path) {
+                    ("STEP", _) => key(k).clone(),
+                    ("LINEAR", "rotation") => slerp(dquat(key(k)), dquat(key(k + 1)), s)
+                        .to_array()
+                        .to_vec(),
+                    ("LINEAR", _) => key(k)
+                        .iter()
+                        .zip(key(k + 1))
+                        .map(|(x, y)| x + (y - x) * s)
+                        .collect(),
+                    ("CUBICSPLINE", _) => {
+                        let v: Vec<f64> = (0..key(k).len())
+                            .map(|i| {
+                                hermite(
+                                    out[3 * k + 1][i],
+                                    out[3 * k + 2][i],
+                                    out[3 * k + 3][i],
+                                    out[3 * k + 4][i],
+                                    s,
+                                    dt,
+                                )
+                            })
+                            .collect();
+                        if path == "rotation" {
+                            dquat(&v).normalize().to_array().to_vec()
+                        } else {
+                            v
+                        }
+                    }
+                    other => panic!("{other:?}"),
+                };
+                let local = a.pose(Some(c), t as f32, false)[node].local;
+                let got: Vec<f64> = match path {
+                    "translation" => local
+                        .translation
+                        .to_array()
+                        .iter()
+                        .map(|&x| x as f64)
+                        .collect(),
+                    "scale" => local.scale.to_array().iter().map(|&x| x as f64).collect(),
+                    _ => {
+                        let q = local.rotation.to_array().map(|x| x as f64);
+                        // q and -q are one rotation.
+                        let sign = if dquat(&q).dot(dquat(&expect)) < 0.0 {
+                            -1.0
+                        } else {
+                            1.0
+                        };
+                        q.iter().map(|x| x * sign).collect()
+                    }
+                };
+                for (g, e) in got.iter().zip(&expect) {
+                    assert!(
+                        (g - e).abs() < 1e-4,
+                        "{} ({mode} {path}) at t {t}: {got:?} vs {expect:?}",
+                        a.clips[c].name
+                    );
+                }
+                checked += 1;
+            }
+        }
+    }
+    println!("{checked} samples checked");
+    assert!(checked > 50);
+}
+
+#[test]
+fn simple_skin_positions_match_the_spec_computed_independently() {
+    let (Some(a), Some(raw)) = (load("SimpleSkin.gltf"), Raw::open("SimpleSkin.gltf")) else {
+        return;
+    };
+    let j = &raw.json;
+    let node_local = |n: usize, rot: Option<DQuat>| {
+        let node = &j["nodes"][n];
+        let v = |k: &str, d: [f64; 4]| -> Vec<f64> {
+            node[k].as_array().map_or(d.to_vec(), |a| {
+                a.iter().map(|x| x.as_f64().unwrap()).collect()
+            })
+        };
+        let t = v("translation", [0.0; 4]);
+        let r = rot.unwrap_or_else(|| dquat(&v("rotation", [0.0, 0.0, 0.0, 1.0])));
+        let s = v("scale", [1.0; 4]);
+        DMat4::from_scale_rotation_translation(
+            DVec3::new(s[0], s[1], s[2]),
+            r,
+            DVec3::new(t[0], t[1], t[2]),
+        )
+    };
+    let anim = &j["animations"][0];
+    let sampler = &anim["samplers"][0];
+    let times: Vec<f64> = raw
+        .read(sampler["input"].as_u64().unwrap() as usize)
+        .iter()
+        .map(|v| v[0])
+        .collect();
+    let rots = raw.read(sampler["output"].as_u64().unwrap() as usize);
+    let mesh = &j["meshes"][0]["primitives"][0];
+    let attr = |k: &str| raw.read(mesh["attributes"][k].as_u64().unwrap() as usize);
+    let (pos, joints, weights) = (attr("POSITION"), attr("JOINTS_0"), attr("WEIGHTS_0"));
+    let ibm: Vec<DMat4> = raw
+        .read(j["skins"][0]["inverseBindMatrices"].as_u64().unwrap() as usize)
+        .iter()
+        .map(|m| DMat4::from_cols_array(&m.clone().try_into().unwrap()))
+        .collect();
+    let skin_joints: Vec<usize> = j["skins"][0]["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap() as usize)
+        .collect();
+    for t in [0.0, 0.8, 2.25, 3.6, 5.5] {
+        // Node 2's rotation at t (linear slerp), then the hierarchy 1 -> 2; node 0 is the mesh.
+        let k = times
+            .iter()
+            .rposition(|&x| x <= t)
+            .unwrap()
+            .min(times.len() - 2);
+        let s = ((t - times[k]) / (times[k + 1] - times[k])).clamp(0.0, 1.0);
+        // Keys are stored to 3 decimals; rotations are unit quaternions, so normalise.
+        let rot = slerp(
+            dquat(&rots[k]).normalize(),
+            dquat(&rots[k + 1]).normalize(),
+            s,
+        );
+        let w1 = node_local(1, None);
+        let world = [node_local(0, None), w1, w1 * node_local(2, Some(rot))];
+        let jm: Vec<DMat4> = skin_joints
+            .iter()
+            .zip(&ibm)
+            .map(|(&n, b)| world[0].inverse() * world[n] * *b)
+            .collect();
+        let pose = a.pose(Some(0), t as f32, false);
+        let wt = a.world(&pose);
+        let (got, _) = &a.deform(0, &pose, &wt)[0];
+        for v in 0..pos.len() {
+            let mut acc = DVec4::ZERO;
+            let p = DVec4::new(pos[v][0], pos[v][1], pos[v][2], 1.0);
+            let wsum: f64 = weights[v].iter().sum();
+            for i in 0..4 {
+                acc += jm[joints[v][i] as usize] * p * (weights[v][i] / wsum);
+            }
+            let e = world[0] * acc;
+            let g = got[v];
+            assert!(
+                (DVec3::new(g.x as f64, g.y as f64, g.z as f64) - e.truncate()).length() < 1e-5,
+                "t {t} v {v}: {g} vs {e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn sparse_accessors_and_morph_targets_apply() {
+    let (Some(sparse), Some(raw)) = (
+        load("SimpleSparseAccessor.gltf"),
+        Raw::open("SimpleSparseAccessor.gltf"),
+    ) else {
+        return;
+    };
+    // The independent reader sees the dense base; the sparse part replaces some of it.
+    let pa = raw.json["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap() as usize;
+    let sp = &raw.json["accessors"][pa]["sparse"];
+    let count = sp["count"].as_u64().unwrap() as usize;
+    let base = raw.read(pa);
+    let loaded = &sparse.meshes[0].primitives[0].positions;
+    let changed = base
+        .iter()
+        .zip(loaded)
+        .filter(|(b, l)| (Vec3::new(b[0] as f32, b[1] as f32, b[2] as f32) - **l).length() > 1e-6)
+        .count();
+    assert_eq!(
+        changed, count,
+        "the sparse values replace exactly `count` positions"
+    );
+
+    let Some(morph) = load("AnimatedMorphCube.glb") else {
+        return;
+    };
+    let prim = &morph.meshes[0].primitives[0];
+    assert_eq!(prim.targets.len(), 2);
+    let rest = morph.pose(None, 0.0, false);
+    let wt = morph.world(&rest);
+    let (p0, _) = &morph.deform(0, &rest, &wt)[0];
+    let c = morph.clip("Square").unwrap();
+    let mid = morph.pose(Some(c), morph.clips[c].duration * 0.25, false);
+    let w = &mid[0].weights;
+    let (p1, _) = &morph.deform(0, &mid, &wt)[0];
+    for (v, (&base, got)) in prim.positions.iter().zip(p1).enumerate() {
+        let mut e = base;
+        for (t, &wt) in prim.targets.iter().zip(w) {
+            e += t.positions[v] * wt;
+        }
+        let e = morph.world(&mid)[0].transform_point3(e);
+        assert!((*got - e).length() < 1e-5);
+    }
+    assert!(
+        p0.iter().zip(p1).any(|(a, b)| (*a - *b).length() > 1e-3),
+        "the weights move the cube"
+    );
+}
+
+/// A one-triangle glTF with an embedded buffer; `edit` changes its JSON first.
+fn triangle(edit: impl FnOnce(&mut Value), positions: [f32; 9], indices: [u16; 3]) -> Vec<u8> {
+    let mut bytes: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
+    bytes.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    bytes.extend([0, 0]);
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bytes)
+    );
+    let mut json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [{"byteLength": 44, "uri": uri}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]},
+            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}
+        ]
+    });
+    edit(&mut json);
+    serde_json::to_vec(&json).unwrap()
+}
+
+#[test]
+fn malformed_inputs_get_typed_errors_that_name_the_place() {
+    let tri = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let ok = triangle(|_| {}, tri, [0, 1, 2]);
+    let from = |b: &[u8]| {
+        gltf::from_slice(
+            b,
+            std::path::Path::new("t.gltf"),
+            Some(std::path::Path::new("/nonexistent")),
+        )
+    };
+    assert_eq!(
+        from(&ok).unwrap().meshes[0].primitives[0].normals[0],
+        Vec3::Z
+    );
+    let mut glb_head = Vec::new();
+    if let Some(dir) = samples() {
+        glb_head = std::fs::read(dir.join("Fox.glb")).unwrap()[..200].to_vec();
+    }
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty file", vec![], "not a valid glTF"),
+        (
+            "garbage",
+            b"\x00\x01garbage\xff".to_vec(),
+            "not a valid glTF",
+        ),
+        (
+            "truncated GLB",
+            if glb_head.is_empty() {
+                b"glTF\x02\x00\x00\x00".to_vec()
+            } else {
+                glb_head
+            },
+            "not a valid glTF",
+        ),
+        (
+            "URI with ..",
+            triangle(
+                |j| j["buffers"][0]["uri"] = "../secret.bin".into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "buffers[0]: URI `../secret.bin` leaves",
+        ),
+        (
+            "absolute URI",
+            triangle(
+                |j| j["buffers"][0]["uri"] = "/etc/passwd".into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "buffers[0]: URI `/etc/passwd` leaves",
+        ),
+        (
+            "bad base64",
+            triangle(
+                |j| j["buffers"][0]["uri"] = "data:x;base64,@@@".into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "buffers[0]: bad base64",
+        ),
+        (
+            "buffer shorter than byteLength",
+            triangle(
+                |j| j["buffers"][0]["byteLength"] = 4000.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "buffers[0]: has 44 bytes",
+        ),
+        (
+            "count past the view",
+            triangle(
+                |j| j["accessors"][0]["count"] = 1_000_000_000.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "accessors[0]:",
+        ),
+        (
+            "view past the buffer",
+            triangle(
+                |j| j["bufferViews"][1]["byteLength"] = 600.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "bufferViews[1]:",
+        ),
+        (
+            "index out of range",
+            triangle(|_| {}, tri, [0, 1, 7]),
+            "meshes[0].primitives[0].indices: index 7",
+        ),
+        (
+            "NaN position",
+            triangle(
+                |_| {},
+                [f32::NAN, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+                [0, 1, 2],
+            ),
+            "POSITION: element 0 is not finite",
+        ),
+        (
+            "wrong accessor type",
+            triangle(
+                |j| j["accessors"][0]["type"] = "VEC2".into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "POSITION (accessors[0]): is Vec2 of F32",
+        ),
+        (
+            "hierarchy cycle",
+            triangle(
+                |j| {
+                    j["nodes"] =
+                        serde_json::json!([{"mesh": 0, "children": [1]}, {"children": [0]}])
+                },
+                tri,
+                [0, 1, 2],
+            ),
+            "nodes: the hierarchy has a cycle",
+        ),
+        (
+            "joint that is not a node",
+            triangle(
+                |j| {
+                    j["skins"] = serde_json::json!([{"joints": [5]}]);
+                    j["nodes"][0]["skin"] = 0.into();
+                },
+                tri,
+                [0, 1, 2],
+            ),
+            "not a valid glTF",
+        ),
+        (
+            "accessor index out of range",
+            triangle(
+                |j| j["meshes"][0]["primitives"][0]["indices"] = 9.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "not a valid glTF",
+        ),
+    ];
+    println!("| input | error |\n|---|---|");
+    for (what, bytes, expect) in cases {
+        let err = match from(&bytes) {
+            Ok(_) => panic!("{what}: loaded"),
+            Err(e) => e.to_string(),
+        };
+        println!("| {what} | {} |", err.replace('|', "/"));
+        assert!(err.starts_with("t.gltf: "), "{what}: {err}");
+        assert!(err.contains(expect), "{what}: {err}");
+    }
+}
