@@ -107,3 +107,84 @@ fn every_command_has_help() {
         assert!(stdout(&o).contains("Usage"), "{cmd}");
     }
 }
+
+/// The shared glTF samples, or `None` (printed) when absent; CI always has them.
+fn gltf_samples() -> Option<std::path::PathBuf> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf");
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "CI must have {}",
+        dir.display()
+    );
+    println!("skipped: {} is absent", dir.display());
+    None
+}
+
+#[test]
+fn gltf_files_sample_through_the_ecs_as_the_importer_evaluates_them() {
+    let Some(dir) = gltf_samples() else { return };
+    for (file, clip, time) in [
+        ("Fox.glb", "Walk", 0.5),
+        ("Fox.glb", "Run", 2.9),
+        ("CesiumMan.glb", "0", 1.3),
+        ("RiggedFigure.glb", "0", 0.7),
+        ("AnimatedMorphCube.glb", "Square", 0.6),
+        ("BoxAnimated.glb", "0", 2.2),
+    ] {
+        let path = dir.join(file);
+        let ts = time.to_string();
+        let o = tendon(&[
+            "sample",
+            path.to_str().unwrap(),
+            "--time",
+            &ts,
+            "--clip",
+            clip,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{file}: {}", stderr(&o));
+        let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+        assert_eq!(snap.time, time);
+
+        let asset = tendon_io::gltf::load(&path).unwrap();
+        let c = asset.clip(clip).unwrap();
+        let pose = asset.pose(Some(c), time, true);
+        let world = asset.world(&pose);
+        for (s, skin) in snap.skeletons.iter().zip(&asset.skins) {
+            for (j, &node) in s.joints.iter().zip(&skin.joints) {
+                let expect = tendon_core::glam::Mat4::from(world[node]).to_cols_array();
+                for (a, b) in j.world.iter().zip(expect) {
+                    assert!((a - b).abs() < 1e-4, "{file} {}: {a} vs {b}", j.name);
+                }
+            }
+        }
+        let mut meshes = snap.meshes.iter();
+        let mut compared = 0;
+        for (n, node) in asset.nodes.iter().enumerate() {
+            if node.mesh.is_none() {
+                continue;
+            }
+            for (p, nrm) in asset.deform(n, &pose, &world) {
+                let m = meshes.next().unwrap();
+                assert_eq!(m.positions.len(), p.len());
+                for v in 0..p.len() {
+                    let got = tendon_core::glam::Vec3::from(m.positions[v]);
+                    let scale = 1.0 + p[v].abs().max_element();
+                    assert!(
+                        (got - p[v]).length() < 1e-4 * scale,
+                        "{file} {} v{v}: {got} vs {}",
+                        m.name,
+                        p[v]
+                    );
+                    assert!((tendon_core::glam::Vec3::from(m.normals[v]) - nrm[v]).length() < 1e-3);
+                    compared += 1;
+                }
+            }
+        }
+        println!("{file} {clip} at {time}: {compared} vertices agree");
+        assert!(compared > 0 && meshes.next().is_none(), "{file}");
+    }
+}

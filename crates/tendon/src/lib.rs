@@ -2,11 +2,13 @@
 //!
 //! The facade over [`core`] (the algorithms as plain data and functions) and [`ecs`]
 //! (components, the five chained system sets, the clock, the headless runner and the
-//! example scenes), plus the [`bench`](mod@bench) behind `tendon bench`.
+//! example scenes), plus [`scene`] (built-in scenes and files by name) and the
+//! [`bench`](mod@bench) behind `tendon bench`.
 
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod scene;
 
 pub use tendon_core as core;
 pub use tendon_ecs as ecs;

@@ -7,7 +7,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon::bench;
-use tendon::ecs::{Headless, ParticleState, TickStats, scenes, snapshot};
+use tendon::ecs::{Headless, ParticleState, TickStats, snapshot};
 
 #[derive(Parser)]
 #[command(
@@ -24,7 +24,7 @@ struct Cli {
 enum Command {
     /// Runs a scene headless for a while and prints a summary.
     Run {
-        /// A built-in scene: default, human, waterfall, crowd.
+        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb file.
         scene: String,
         /// Simulated seconds.
         #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
@@ -41,7 +41,7 @@ enum Command {
     },
     /// Prints the state at a time: joints, skinned meshes and particles, world space.
     Sample {
-        /// A built-in scene: default, human, waterfall, crowd.
+        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb file.
         scene: String,
         /// Time in seconds (the scene is run from 0 to it).
         #[arg(long, allow_hyphen_values = true)]
@@ -58,7 +58,7 @@ enum Command {
     },
     /// Prints the particles after simulating for a while.
     Simulate {
-        /// A built-in scene: default, human, waterfall, crowd.
+        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb file.
         scene: String,
         /// Simulated seconds.
         #[arg(long, allow_hyphen_values = true)]
@@ -106,7 +106,7 @@ fn load(scene: &str, clip: Option<&str>, threads: Option<usize>) -> Result<Headl
         Some(n) => Headless::with_threads(n).map_err(|e| e.to_string())?,
         None => Headless::new(),
     };
-    scenes::spawn(app.world_mut(), scene, clip).map_err(|e| e.to_string())?;
+    tendon::scene::spawn(app.world_mut(), scene, clip).map_err(|e| e.to_string())?;
     Ok(app)
 }
 
@@ -131,8 +131,8 @@ fn run_with_progress(app: &mut Headless, seconds: f32, tick: f32) -> TickStats {
     let start = Instant::now();
     let mut done = 0;
     let chunk = 60.0 * tick;
-    while app.clock().time < seconds {
-        let to = (app.clock().time + chunk).min(seconds);
+    while app.clock().elapsed < seconds {
+        let to = (app.clock().elapsed + chunk).min(seconds);
         done += app.run_to(to, tick).ticks;
         if let Some(b) = &bar {
             b.set_position(done);

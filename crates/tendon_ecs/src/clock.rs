@@ -8,8 +8,10 @@ use bevy_ecs::prelude::Resource;
 /// passed; `speed`, `paused` and `loop_range` turn that into animation time.
 #[derive(Resource, Debug, Clone, Copy, PartialEq)]
 pub struct Clock {
-    /// Current animation time in seconds.
+    /// Current animation time in seconds (inside `loop_range` when looping).
     pub time: f32,
+    /// Animation time since the start, never wrapped.
+    pub elapsed: f32,
     /// Animation seconds per real second (negative plays backwards).
     pub speed: f32,
     /// While paused, time stands still and nothing is simulated.
@@ -26,6 +28,7 @@ impl Default for Clock {
     fn default() -> Self {
         Self {
             time: 0.0,
+            elapsed: 0.0,
             speed: 1.0,
             paused: false,
             loop_range: None,
@@ -50,7 +53,21 @@ impl Clock {
             dt * self.speed
         };
         self.delta = step.abs();
+        self.elapsed += step;
         self.time = self.wrap(self.time + step);
+    }
+
+    /// Moves on to elapsed time `elapsed` exactly (at speed 1, forward): what a runner
+    /// calls for a last, shortened tick so that it lands on a requested time without
+    /// rounding drift. An earlier or non-finite time changes nothing.
+    pub fn advance_to(&mut self, elapsed: f32) {
+        if !(elapsed.is_finite() && elapsed > self.elapsed) || self.paused {
+            self.delta = 0.0;
+            return;
+        }
+        self.delta = elapsed - self.elapsed;
+        self.elapsed = elapsed;
+        self.time = self.wrap(elapsed);
     }
 
     /// Sets the time directly (a scrub); the next tick simulates nothing extra.
@@ -66,7 +83,8 @@ impl Clock {
         self.time * self.frame_rate
     }
 
-    fn wrap(&self, t: f32) -> f32 {
+    /// `t` wrapped into the loop range (unchanged when not looping).
+    pub fn wrap(&self, t: f32) -> f32 {
         match self.loop_range {
             Some((a, b)) if b > a && a.is_finite() && b.is_finite() => {
                 a + (t - a).rem_euclid(b - a)

@@ -4,7 +4,7 @@
 use bevy_ecs::prelude::*;
 use bevy_ecs::world::EntityWorldMut;
 use bevy_transform::components::Transform;
-use glam::{Affine3A, Quat, Vec3};
+use glam::{Affine3A, Quat, Vec3, Vec4};
 use tendon_core::collide::{CollideError, DeformableCollider, StaticCollider};
 use tendon_core::particles::ParticleSystem;
 use tendon_core::skeleton::{IkWorkspace, LmOptions};
@@ -23,6 +23,9 @@ pub enum Channel {
     Vector(Spline<Vec3>),
     /// A rotation (slerp or squad).
     Rotation(QuatSpline),
+    /// A rotation as a cubic Hermite on its four components, normalised after (glTF
+    /// CUBICSPLINE rotations).
+    CubicRotation(Spline<Vec4>),
     /// On/off (an IK handle's `enabled`), holding the last key.
     Flag(StepSpline<bool>),
 }
@@ -47,6 +50,14 @@ impl Channel {
             Channel::Scalar(s) => TrackValue::Scalar(s.at(time)),
             Channel::Vector(s) => TrackValue::Vector(s.at(time)),
             Channel::Rotation(s) => TrackValue::Rotation(s.at(time)),
+            Channel::CubicRotation(s) => {
+                let v = s.at(time);
+                TrackValue::Rotation(if v.length_squared() > 0.0 {
+                    Quat::from_vec4(v.normalize())
+                } else {
+                    Quat::IDENTITY
+                })
+            }
             Channel::Flag(s) => TrackValue::Flag(s.at(time)),
         }
     }
@@ -75,6 +86,8 @@ pub enum TrackTarget {
     EmitterRate,
     /// The target emitter's initial speed (Scalar).
     EmitterSpeed,
+    /// Morph weight `n` in the target's [`MorphWeights`] (Scalar).
+    MorphWeight(u32),
     /// The target emitter's spread cone angle in degrees (Scalar).
     EmitterSpread,
     /// The target emitter's particle lifetime in seconds (Scalar).
@@ -276,7 +289,9 @@ pub struct IkHandle {
 /// and `normals` from the bind data. The bind data is in the skeleton's space.
 #[derive(Component, Debug, Clone)]
 pub struct SkinnedMesh {
-    /// The skeleton entity (with [`Skeleton`] and [`SkeletonPose`]).
+    /// The skeleton entity: one with [`Skeleton`] and [`SkeletonPose`], or with a
+    /// [`JointSkin`], or any entity with a transform (the mesh then follows it rigidly
+    /// through joint 0).
     pub skeleton: Entity,
     /// Influences per vertex (indices are bones of the skeleton).
     pub weights: SkinWeights,
@@ -311,6 +326,47 @@ impl SkinnedMesh {
             bind_normals,
             indices,
             palette: Vec::new(),
+        }
+    }
+}
+
+/// The joints of a skin whose joints are entities (glTF): a [`SkinnedMesh`] whose
+/// `skeleton` is this entity gets the palette `world(joint) · inverse_bind`.
+#[derive(Component, Debug, Clone, Default)]
+pub struct JointSkin {
+    /// The joint entities.
+    pub joints: Vec<Entity>,
+    /// Their names (for output).
+    pub names: Vec<String>,
+    /// One inverse bind matrix per joint.
+    pub inverse_bind: Vec<Affine3A>,
+}
+
+/// A node's morph weights (animated by [`TrackTarget::MorphWeight`] tracks).
+#[derive(Component, Debug, Clone, Default, PartialEq)]
+pub struct MorphWeights(pub Vec<f32>);
+
+/// Morph targets of a [`SkinnedMesh`], blended into its bind data before skinning with
+/// the [`MorphWeights`] of entity `weights`.
+#[derive(Component, Debug, Clone)]
+pub struct MorphTargets {
+    /// The entity whose weights apply.
+    pub weights: Entity,
+    /// Position deltas per target (empty for a target without them).
+    pub positions: Vec<Vec<Vec3>>,
+    /// Normal deltas per target (empty for a target without them).
+    pub normals: Vec<Vec<Vec3>>,
+    pub(crate) scratch: (Vec<Vec3>, Vec<Vec3>),
+}
+
+impl MorphTargets {
+    /// Targets blended with the weights of entity `weights`.
+    pub fn new(weights: Entity, positions: Vec<Vec<Vec3>>, normals: Vec<Vec<Vec3>>) -> Self {
+        Self {
+            weights,
+            positions,
+            normals,
+            scratch: Default::default(),
         }
     }
 }

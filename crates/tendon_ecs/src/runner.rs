@@ -90,9 +90,10 @@ impl Headless {
         }
     }
 
-    /// Runs ticks of at most `max_dt` until the clock reads exactly `time` (speed 1,
-    /// forward; an earlier or non-finite time runs nothing). The last tick is shortened
-    /// to land on `time`.
+    /// Runs ticks of at most `max_dt` until the clock's elapsed time is exactly `time`
+    /// (at speed 1; an earlier or non-finite time runs nothing). The last tick is
+    /// shortened to land on `time`. With a loop range the clock's `time` wraps, but the
+    /// run still ends at elapsed `time`.
     pub fn run_to(&mut self, time: f32, max_dt: f32) -> TickStats {
         let start = Instant::now();
         let mut ticks = 0;
@@ -101,15 +102,15 @@ impl Headless {
         } else {
             1.0 / 60.0
         };
-        while time.is_finite() && self.clock().time < time {
-            let now = self.clock().time;
+        let moves = |c: Clock| !c.paused && c.speed > 0.0 && c.speed.is_finite();
+        while time.is_finite() && self.clock().elapsed < time && moves(self.clock()) {
+            let now = self.clock().elapsed;
             {
                 let mut clock = self.world_mut().resource_mut::<Clock>();
                 if time - now > step * 1.0001 {
                     clock.advance(step);
                 } else {
-                    clock.delta = time - now;
-                    clock.time = time;
+                    clock.advance_to(time);
                 }
             }
             self.update();

@@ -5,12 +5,12 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::GlobalTransform;
 use serde::{Deserialize, Serialize};
 
-use crate::{Clock, Emitter, Mesh, Skeleton, SkeletonPose, SkinnedMesh};
+use crate::{Clock, Emitter, JointSkin, Mesh, Skeleton, SkeletonPose, SkinnedMesh};
 
 /// Everything a scene shows at one time, world space.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
-    /// Clock time.
+    /// Elapsed clock time (unwrapped when the clock loops).
     pub time: f32,
     /// Skeletons in spawn order.
     pub skeletons: Vec<SkeletonState>,
@@ -72,8 +72,8 @@ fn sorted<T>(mut v: Vec<(Entity, T)>) -> Vec<T> {
 
 /// The world's state now (after the last tick).
 pub fn snapshot(world: &mut World) -> Snapshot {
-    let time = world.resource::<Clock>().time;
-    let skeletons = world
+    let time = world.resource::<Clock>().elapsed;
+    let skeletons: Vec<(Entity, SkeletonState)> = world
         .query::<(Entity, &Skeleton, &SkeletonPose, Option<&Name>)>()
         .iter(world)
         .map(|(e, s, pose, name)| {
@@ -97,6 +97,26 @@ pub fn snapshot(world: &mut World) -> Snapshot {
             )
         })
         .collect();
+    let mut skeletons: Vec<(Entity, SkeletonState)> = skeletons;
+    let joint_skins: Vec<(Entity, Vec<Entity>, Vec<String>, String)> = world
+        .query::<(Entity, &JointSkin, Option<&Name>)>()
+        .iter(world)
+        .map(|(e, s, n)| (e, s.joints.clone(), s.names.clone(), name_of(n, e)))
+        .collect();
+    for (e, joints, names, name) in joint_skins {
+        let joints = joints
+            .iter()
+            .enumerate()
+            .map(|(i, &j)| JointState {
+                name: names.get(i).cloned().unwrap_or_else(|| format!("joint{i}")),
+                world: world
+                    .get::<GlobalTransform>(j)
+                    .map_or(glam::Mat4::IDENTITY, |g| g.to_matrix())
+                    .to_cols_array(),
+            })
+            .collect();
+        skeletons.push((e, SkeletonState { name, joints }));
+    }
     let mut meshes = sorted(
         world
             .query::<(Entity, &SkinnedMesh, Option<&Name>)>()

@@ -63,6 +63,7 @@ pub fn animate_tracks(
     mut skeletons: Query<&mut Skeleton>,
     mut handles: Query<&mut IkHandle>,
     mut emitters: Query<&mut Emitter>,
+    mut morphs: Query<&mut MorphWeights>,
     mut warnings: ResMut<Warnings>,
 ) {
     for (own, track) in &tracks {
@@ -95,6 +96,11 @@ pub fn animate_tracks(
             (TrackTarget::IkEnabled, TrackValue::Flag(f)) => {
                 handles.get_mut(entity).map(|mut h| h.enabled = f).is_ok()
             }
+            (TrackTarget::MorphWeight(i), TrackValue::Scalar(x)) => morphs
+                .get_mut(entity)
+                .ok()
+                .and_then(|mut m| m.0.get_mut(i as usize).map(|w| *w = x))
+                .is_some(),
             (
                 target @ (TrackTarget::EmitterRate
                 | TrackTarget::EmitterSpeed
@@ -291,32 +297,80 @@ pub fn follow_joints(
     }
 }
 
-/// Skin: every skinned mesh's world positions and normals (palette `W · P_j · B_j⁻¹`),
-/// meshes in parallel; skinned colliders are refitted to the result.
+/// Skin: every skinned mesh's world positions and normals, meshes in parallel. The
+/// palette is `W · P_j · B_j⁻¹` for a Scotty3D skeleton, `world(joint) · IBM_j` for a
+/// [`JointSkin`], and the entity's world transform (one joint) for any other entity
+/// with a transform; morph targets are blended in first; skinned colliders are refitted to
+/// the result.
+#[allow(clippy::type_complexity)]
 pub fn skin_meshes(
     poses: Query<&SkeletonPose>,
-    mut meshes: Query<(Entity, &mut SkinnedMesh, Option<&mut Collider>)>,
+    joint_skins: Query<&JointSkin>,
+    globals: Query<&GlobalTransform>,
+    weights: Query<&MorphWeights>,
+    mut meshes: Query<(
+        Entity,
+        &mut SkinnedMesh,
+        Option<&mut MorphTargets>,
+        Option<&mut Collider>,
+    )>,
     mut warnings: ResMut<Warnings>,
 ) {
     let mut items: Vec<_> = meshes.iter_mut().collect();
     let failures: Vec<(Entity, &'static str)> = items
         .par_iter_mut()
-        .filter_map(|(e, mesh, collider)| {
-            let Ok(pose) = poses.get(mesh.skeleton) else {
-                return Some((*e, "skinned mesh's skeleton is missing"));
-            };
+        .filter_map(|(e, mesh, morph, collider)| {
             let mesh = &mut **mesh;
             mesh.palette.clear();
-            mesh.palette
-                .extend(pose.skin.iter().map(|s| pose.world * *s));
+            if let Ok(pose) = poses.get(mesh.skeleton) {
+                mesh.palette
+                    .extend(pose.skin.iter().map(|s| pose.world * *s));
+            } else if let Ok(skin) = joint_skins.get(mesh.skeleton) {
+                for (j, ibm) in skin.joints.iter().zip(&skin.inverse_bind) {
+                    let Ok(g) = globals.get(*j) else {
+                        return Some((*e, "skin joint entity is gone"));
+                    };
+                    mesh.palette.push(g.affine() * *ibm);
+                }
+            } else if let Ok(g) = globals.get(mesh.skeleton) {
+                // Bound to a plain entity: the mesh follows it rigidly (joint 0).
+                mesh.palette.push(g.affine());
+            } else {
+                return Some((*e, "skinned mesh's skeleton is missing"));
+            }
             let n = mesh.bind_positions.len();
             mesh.positions.resize(n, Vec3::ZERO);
             mesh.normals.resize(n, Vec3::ZERO);
+            let (bind_p, bind_n) = match morph {
+                Some(m) => {
+                    let m = &mut **m;
+                    let w = weights
+                        .get(m.weights)
+                        .map(|w| w.0.as_slice())
+                        .unwrap_or(&[]);
+                    let (sp, sn) = &mut m.scratch;
+                    sp.clone_from(&mesh.bind_positions);
+                    sn.clone_from(&mesh.bind_normals);
+                    for (t, &wt) in w.iter().enumerate() {
+                        if wt == 0.0 {
+                            continue;
+                        }
+                        for (a, d) in sp.iter_mut().zip(m.positions.get(t).into_iter().flatten()) {
+                            *a += *d * wt;
+                        }
+                        for (a, d) in sn.iter_mut().zip(m.normals.get(t).into_iter().flatten()) {
+                            *a += *d * wt;
+                        }
+                    }
+                    (&sp[..], &sn[..])
+                }
+                None => (&mesh.bind_positions[..], &mesh.bind_normals[..]),
+            };
             let job = SkinningJob {
                 palette: Palette::Linear(&mesh.palette),
                 influences: &mesh.weights,
-                positions: &mesh.bind_positions,
-                normals: &mesh.bind_normals,
+                positions: bind_p,
+                normals: bind_n,
                 out_positions: &mut mesh.positions,
                 out_normals: &mut mesh.normals,
             };
