@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod gltf;
+pub mod js3d;
 
 use std::path::PathBuf;
 
