@@ -68,3 +68,120 @@ fn the_human_loads_its_skeleton_and_stored_weights() {
     );
     assert!(weighted > m.vertex_weights.len() / 2);
 }
+
+#[test]
+fn malformed_scenes_get_typed_errors_that_name_the_place() {
+    use base64::Engine;
+    use serde_json::{Value, json};
+    let Some(dir) = scene_dir() else { return };
+    let base: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("A4-particles.js3d")).unwrap()).unwrap();
+    let b64 = |bytes: &[u8]| base64::engine::general_purpose::STANDARD.encode(bytes);
+    let u32s = |v: &[u32]| {
+        format!(
+            "uint32:{}",
+            b64(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>())
+        )
+    };
+    let edit = |f: &dyn Fn(&mut Value)| {
+        let mut v = base.clone();
+        f(&mut v);
+        serde_json::to_vec(&v).unwrap()
+    };
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "not JSON",
+            b"{\"scene\": [1, 2".to_vec(),
+            "not a valid js3d file",
+        ),
+        ("no scene", b"{\"animator\": {}}".to_vec(), "scene: missing"),
+        (
+            "wrong array type",
+            edit(&|v| v["scene"]["meshes"]["Square"]["halfedge_nexts"] = "float:AAAAAA".into()),
+            "scene.meshes.Square.halfedge_nexts: is `float`, expected `uint32`",
+        ),
+        (
+            "halfedge out of range",
+            edit(&|v| {
+                v["scene"]["meshes"]["Square"]["halfedge_nexts"] =
+                    u32s(&[2, 5, 4, 6, 0, 9, 8, 1, 3, 99]).into()
+            }),
+            "halfedge_nexts: entry 9 is not a halfedge",
+        ),
+        (
+            "NaN position",
+            edit(&|v| {
+                let mut bytes: Vec<u8> = Vec::new();
+                for _ in 0..12 {
+                    bytes.extend(f32::NAN.to_le_bytes());
+                }
+                v["scene"]["meshes"]["Square"]["vertex_positions"] =
+                    format!("vec3:{}", b64(&bytes)).into();
+            }),
+            "vertex_positions: element 0 is not finite",
+        ),
+        (
+            "bool without end marker",
+            edit(&|v| v["scene"]["meshes"]["Square"]["face_boundaries"] = "bool:AA".into()),
+            "face_boundaries: has no end marker",
+        ),
+        (
+            "weight ends out of order",
+            edit(&|v| {
+                v["scene"]["meshes"]["Square"]["vertex_bone_weight_ends"] =
+                    u32s(&[0, 3, 0, 0]).into()
+            }),
+            "vertex_bone_weight_ends: entry 1",
+        ),
+        (
+            "transform cycle",
+            edit(&|v| {
+                v["scene"]["transforms"]["Floor_transform"]["parent"] = "Wall_transform_1".into();
+                v["scene"]["transforms"]["Wall_transform_1"]["parent"] = "Floor_transform".into();
+            }),
+            "parents form a cycle",
+        ),
+        (
+            "unknown parent",
+            edit(&|v| v["scene"]["transforms"]["Floor_transform"]["parent"] = "Nowhere".into()),
+            "Floor_transform.parent: no transform `Nowhere`",
+        ),
+        (
+            "instance of a missing mesh",
+            edit(&|v| v["scene"]["instances"]["meshes"]["Floor_instance"]["mesh"] = "Cube".into()),
+            "Floor_instance.mesh: no meshes resource `Cube`",
+        ),
+        (
+            "negative particle rate",
+            edit(&|v| v["scene"]["particles"]["Particles"]["rate"] = json!(-5)),
+            "scene.particles.Particles:",
+        ),
+        (
+            "odd knots",
+            edit(
+                &|v| v["animator"]["splines"] = json!({"Floor_transform": {"translation": {"type": "Vec3", "knots": [0, [0, 0, 0], 12]}}}),
+            ),
+            "translation.knots: not time, value pairs",
+        ),
+        (
+            "unknown spline type",
+            edit(&|v| {
+                v["animator"]["splines"] =
+                    json!({"Floor_transform": {"translation": {"type": "Vec9", "knots": []}}})
+            }),
+            "type: unknown type `Vec9`",
+        ),
+    ];
+    println!("| input | error |\n|---|---|");
+    for (what, bytes, expect) in cases {
+        let err = match js3d::from_slice(&bytes, std::path::Path::new("s.js3d")) {
+            Ok(_) => panic!("{what}: loaded"),
+            Err(e) => e.to_string(),
+        };
+        println!("| {what} | {err} |");
+        assert!(
+            err.starts_with("s.js3d: ") && err.contains(expect),
+            "{what}: {err}"
+        );
+    }
+}

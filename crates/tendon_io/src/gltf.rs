@@ -208,6 +208,7 @@ pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset
         file: file.to_owned(),
     };
     let parsed = gltf::Gltf::from_slice(bytes).map_err(|e| IoError::Parse {
+        format: "glTF",
         file: l.file.clone(),
         message: e.to_string(),
     })?;

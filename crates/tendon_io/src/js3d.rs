@@ -147,6 +147,7 @@ pub fn from_slice(bytes: &[u8], file: &Path) -> Result<Scene, IoError> {
         file: file.to_owned(),
     };
     let root: Value = serde_json::from_slice(bytes).map_err(|e| IoError::Parse {
+        format: "js3d",
         file: file.to_owned(),
         message: e.to_string(),
     })?;

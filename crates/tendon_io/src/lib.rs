@@ -32,10 +32,12 @@ pub enum IoError {
         source: std::io::Error,
     },
     /// Not parseable as the format (truncated, garbage, invalid JSON or GLB).
-    #[error("{file}: not a valid glTF file: {message}")]
+    #[error("{file}: not a valid {format} file: {message}")]
     Parse {
         /// The file.
         file: PathBuf,
+        /// The format expected (`glTF`, `js3d`).
+        format: &'static str,
         /// The parser's message.
         message: String,
     },
