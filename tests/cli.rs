@@ -89,6 +89,18 @@ fn bad_input_is_one_line_and_a_failure() {
         &["sample", "human", "--time", "1", "--clip", "dance"],
         &["run", "waterfall", "--seconds", "inf"],
         &["run", "waterfall", "--tick", "0"],
+        &[
+            "bake",
+            "human",
+            "--seconds",
+            "1",
+            "--fps",
+            "0",
+            "--out",
+            "/tmp/tendon-never.glb",
+        ],
+        &["sample", "/nonexistent/scene.glb", "--time", "1"],
+        &["sample", "scene.fbx", "--time", "1"],
     ] {
         let o = tendon(args);
         assert!(!o.status.success(), "{args:?} succeeded");
@@ -101,7 +113,7 @@ fn bad_input_is_one_line_and_a_failure() {
 
 #[test]
 fn every_command_has_help() {
-    for cmd in ["run", "sample", "simulate", "bench"] {
+    for cmd in ["run", "sample", "simulate", "bake", "bench"] {
         let o = tendon(&[cmd, "--help"]);
         assert!(o.status.success());
         assert!(stdout(&o).contains("Usage"), "{cmd}");
@@ -187,4 +199,25 @@ fn gltf_files_sample_through_the_ecs_as_the_importer_evaluates_them() {
         println!("{file} {clip} at {time}: {compared} vertices agree");
         assert!(compared > 0 && meshes.next().is_none(), "{file}");
     }
+}
+
+#[test]
+fn bake_writes_a_glb_that_samples_again() {
+    let out = std::env::temp_dir().join("tendon-cli-bake.glb");
+    let o = tendon(&[
+        "bake",
+        "human",
+        "--seconds",
+        "0.5",
+        "--fps",
+        "12",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("7 frames at 12 fps"), "{}", stdout(&o));
+    let o = tendon(&["sample", out.to_str().unwrap(), "--time", "0.25", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(snap.skeletons[0].joints.len(), 20);
 }

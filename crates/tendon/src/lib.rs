@@ -7,8 +7,10 @@
 
 #![warn(missing_docs)]
 
+pub mod bake;
 pub mod bench;
 pub mod scene;
 
 pub use tendon_core as core;
 pub use tendon_ecs as ecs;
+pub use tendon_io as io;

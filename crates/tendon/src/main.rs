@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon::bench;
 use tendon::ecs::{Headless, ParticleState, TickStats, snapshot};
+use tendon::io as tendon_io;
 
 #[derive(Parser)]
 #[command(
@@ -69,6 +70,24 @@ enum Command {
         /// Seconds per tick.
         #[arg(long, default_value_t = 1.0 / 60.0)]
         tick: f32,
+    },
+    /// Samples a scene's evaluated animation (tracks, IK, skinning, particles) into a
+    /// glTF binary (.glb) that other tools open.
+    Bake {
+        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb/.js3d file.
+        scene: String,
+        /// Seconds to bake.
+        #[arg(long, allow_hyphen_values = true)]
+        seconds: f32,
+        /// Frames per second.
+        #[arg(long, default_value_t = 24.0)]
+        fps: f32,
+        /// Clip to play (the scene's default when omitted).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Output file.
+        #[arg(long)]
+        out: std::path::PathBuf,
     },
     /// Runs the headline benchmarks against same-run baselines.
     Bench {
@@ -220,6 +239,30 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             } else {
                 println!("{}", summary(&scene, &stats));
             }
+        }
+        Some(Command::Bake {
+            scene,
+            seconds,
+            fps,
+            clip,
+            out,
+        }) => {
+            check_time("--seconds", seconds)?;
+            if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+                return Err(format!("--fps must be in (0, 1000], not {fps}"));
+            }
+            let mut app = load(&scene, clip.as_deref(), None)?;
+            let baked = tendon::bake::bake(&mut app, seconds, fps);
+            let bytes = tendon_io::export::to_glb(&baked);
+            std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+            println!(
+                "{}: {} frames at {fps} fps, {} skinned meshes, {} rigid meshes, {} bytes",
+                out.display(),
+                baked.frames,
+                baked.skins.len(),
+                baked.meshes.len(),
+                bytes.len()
+            );
         }
         Some(Command::Bench { quick, json }) => {
             let rows = bench::run(quick, |w| {

@@ -1,4 +1,4 @@
-//! Tendon's importers: glTF 2.0 (`.gltf` with external or embedded buffers, `.glb`)
+//! Tendon's importers and exporter: glTF 2.0 (`.gltf` with external or embedded buffers, `.glb`)
 //! into plain data ([`gltf::Asset`]) that plays with `tendon_core`'s splines and
 //! skinning.
 //!
@@ -9,6 +9,7 @@
 
 #![warn(missing_docs)]
 
+pub mod export;
 pub mod gltf;
 pub mod js3d;
 

@@ -1,0 +1,187 @@
+//! `tendon bake`: a scene's evaluated animation (tracks, IK, skinning, particles)
+//! sampled frame by frame into a glTF that other tools open.
+
+use glam::{Affine3A, Mat4};
+use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
+use tendon_ecs::bevy_ecs::name::Name;
+use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::bevy_transform::components::GlobalTransform;
+use tendon_ecs::{Emitter, Headless, JointSkin, Mesh, Skeleton, SkeletonPose, SkinnedMesh};
+use tendon_io::export::{Bake, BakedMesh, BakedSkin};
+
+/// Where a skinned mesh's joints come from.
+enum Source {
+    /// A Scotty3D skeleton entity.
+    Bones(Entity),
+    /// Joint entities (glTF skins), with their parents among them.
+    Joints(Vec<Entity>),
+}
+
+/// Runs `app` from its current state to `seconds`, sampling `fps` frames per second
+/// (frame 0 at the current time), and returns what [`tendon_io::export::to_glb`] writes.
+pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
+    let fps = if fps.is_finite() && fps > 0.0 {
+        fps
+    } else {
+        24.0
+    };
+    let frames = (seconds.max(0.0) * fps).floor() as usize + 1;
+    app.tick(0.0);
+    let world = app.world_mut();
+    let mut list: Vec<(Entity, BakedSkin, Source)> = Vec::new();
+    let mut meshes: Vec<(Entity, SkinnedMesh)> = world
+        .query::<(Entity, &SkinnedMesh)>()
+        .iter(world)
+        .map(|(e, m)| (e, m.clone()))
+        .collect();
+    meshes.sort_by_key(|(e, _)| e.index());
+    for (e, m) in meshes {
+        let name = world
+            .get::<Name>(e)
+            .map_or_else(|| format!("mesh{}", e.index()), |n| n.as_str().to_owned());
+        let (joint_names, parents, inverse_bind, source) = if let (Some(s), Some(p)) = (
+            world.get::<Skeleton>(m.skeleton),
+            world.get::<SkeletonPose>(m.skeleton),
+        ) {
+            let n = s.rig.bones.len();
+            (
+                (0..n)
+                    .map(|i| {
+                        s.names
+                            .get(i)
+                            .cloned()
+                            .unwrap_or_else(|| format!("bone{i}"))
+                    })
+                    .collect(),
+                s.rig
+                    .bones
+                    .iter()
+                    .map(|b| b.parent.map(|p| p as usize).filter(|&p| p < n))
+                    .collect(),
+                p.bind.iter().map(|b| Mat4::from(b.inverse())).collect(),
+                Source::Bones(m.skeleton),
+            )
+        } else if let Some(js) = world.get::<JointSkin>(m.skeleton) {
+            let parents = js
+                .joints
+                .iter()
+                .map(|&j| {
+                    world
+                        .get::<ChildOf>(j)
+                        .and_then(|c| js.joints.iter().position(|&k| k == c.parent()))
+                })
+                .collect();
+            (
+                js.names.clone(),
+                parents,
+                js.inverse_bind.iter().map(|a| Mat4::from(*a)).collect(),
+                Source::Joints(js.joints.clone()),
+            )
+        } else {
+            (
+                vec![name.clone()],
+                vec![None],
+                vec![Mat4::IDENTITY],
+                Source::Joints(vec![m.skeleton]),
+            )
+        };
+        let k = m.weights.influences();
+        let (mut joints, mut weights) = (Vec::new(), Vec::new());
+        for v in 0..m.bind_positions.len() {
+            let mut slots: Vec<(u16, f32)> = (0..k)
+                .map(|s| {
+                    (
+                        m.weights.joints()[v * k + s],
+                        m.weights.weights()[v * k + s],
+                    )
+                })
+                .collect();
+            // glTF readers take four influences: keep the largest, renormalised.
+            slots.sort_by(|a, b| b.1.total_cmp(&a.1));
+            slots.resize(4, (0, 0.0));
+            let sum: f32 = slots.iter().map(|s| s.1).sum();
+            let scale = if sum > 0.0 { 1.0 / sum } else { 0.0 };
+            joints.push([slots[0].0, slots[1].0, slots[2].0, slots[3].0]);
+            weights.push([
+                slots[0].1 * scale,
+                slots[1].1 * scale,
+                slots[2].1 * scale,
+                slots[3].1 * scale,
+            ]);
+        }
+        list.push((
+            e,
+            BakedSkin {
+                name,
+                joint_names,
+                parents,
+                inverse_bind,
+                frames: Vec::new(),
+                positions: m.bind_positions.clone(),
+                normals: m.bind_normals.clone(),
+                indices: m.indices.clone(),
+                joints,
+                weights,
+            },
+            source,
+        ));
+    }
+    let rigid: Vec<BakedMesh> = world
+        .query::<(Entity, &Mesh, &GlobalTransform, Option<&Name>)>()
+        .iter(world)
+        .map(|(e, m, g, n)| BakedMesh {
+            name: n.map_or_else(|| format!("mesh{}", e.index()), |n| n.as_str().to_owned()),
+            world: g.to_matrix(),
+            positions: m.positions.clone(),
+            indices: m.indices.clone(),
+        })
+        .collect();
+    let mut particles = Vec::new();
+    let start = app.clock().elapsed;
+    for f in 0..frames {
+        if f > 0 {
+            app.run_to(start + f as f32 / fps, 1.0 / 60.0);
+        }
+        let world = app.world_mut();
+        for (_, skin, source) in &mut list {
+            let frame: Vec<Mat4> = match source {
+                Source::Bones(s) => {
+                    let pose = world.get::<SkeletonPose>(*s);
+                    (0..skin.joint_names.len())
+                        .map(|j| {
+                            Mat4::from(
+                                pose.and_then(|p| p.joint_world(j))
+                                    .unwrap_or(Affine3A::IDENTITY),
+                            )
+                        })
+                        .collect()
+                }
+                Source::Joints(js) => js
+                    .iter()
+                    .map(|&j| {
+                        world
+                            .get::<GlobalTransform>(j)
+                            .map_or(Mat4::IDENTITY, |g| g.to_matrix())
+                    })
+                    .collect(),
+            };
+            skin.frames.push(frame);
+        }
+        let points: Vec<glam::Vec3> = world
+            .query::<&Emitter>()
+            .iter(world)
+            .flat_map(|e| e.system.particles.iter().map(|p| p.position))
+            .collect();
+        particles.push(points);
+    }
+    if particles.iter().all(Vec::is_empty) {
+        particles.clear();
+    }
+    Bake {
+        fps,
+        frames,
+        skins: list.into_iter().map(|(_, s, _)| s).collect(),
+        meshes: rigid,
+        particles,
+    }
+}

@@ -1,0 +1,301 @@
+//! glTF export of an evaluated animation: skinned meshes with their joints animated
+//! frame by frame (LINEAR keys at every frame, so players reproduce the frames
+//! exactly), rigid meshes where they stand, and particles as one point cloud per
+//! frame, shown only at its frame.
+
+use glam::{Mat4, Vec3};
+use serde_json::{Value, json};
+
+/// A skinned mesh and its joints over the baked frames.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BakedSkin {
+    /// Mesh name.
+    pub name: String,
+    /// Joint names.
+    pub joint_names: Vec<String>,
+    /// Parent of each joint within this list (an earlier index), `None` for a root.
+    pub parents: Vec<Option<usize>>,
+    /// One inverse bind matrix per joint.
+    pub inverse_bind: Vec<Mat4>,
+    /// Per frame, each joint's world transform.
+    pub frames: Vec<Vec<Mat4>>,
+    /// Bind positions (mesh space).
+    pub positions: Vec<Vec3>,
+    /// Bind normals.
+    pub normals: Vec<Vec3>,
+    /// Triangles.
+    pub indices: Vec<u32>,
+    /// Four joint slots per vertex.
+    pub joints: Vec<[u16; 4]>,
+    /// Four weights per vertex, summing to 1.
+    pub weights: Vec<[f32; 4]>,
+}
+
+/// A rigid mesh placed once.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BakedMesh {
+    /// Name.
+    pub name: String,
+    /// World transform.
+    pub world: Mat4,
+    /// Positions, local.
+    pub positions: Vec<Vec3>,
+    /// Triangles.
+    pub indices: Vec<u32>,
+}
+
+/// Everything to write.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Bake {
+    /// Frames per second of the samples.
+    pub fps: f32,
+    /// Number of frames.
+    pub frames: usize,
+    /// Skinned meshes.
+    pub skins: Vec<BakedSkin>,
+    /// Rigid meshes.
+    pub meshes: Vec<BakedMesh>,
+    /// Per frame, every particle's position (empty for scenes without particles).
+    pub particles: Vec<Vec<Vec3>>,
+}
+
+/// Accumulates the binary buffer and the JSON arrays that index into it.
+#[derive(Default)]
+struct Writer {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Writer {
+    fn push(
+        &mut self,
+        bytes: &[u8],
+        ty: &str,
+        component: u32,
+        count: usize,
+        extra: Value,
+    ) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+        let mut a = json!({
+            "bufferView": self.views.len() - 1,
+            "componentType": component,
+            "count": count,
+            "type": ty,
+        });
+        if let (Some(a), Some(e)) = (a.as_object_mut(), extra.as_object()) {
+            a.extend(e.clone());
+        }
+        self.accessors.push(a);
+        self.accessors.len() - 1
+    }
+
+    fn floats(&mut self, data: &[f32], ty: &str, width: usize, bounds: bool) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let extra = if bounds && width > 0 && !data.is_empty() {
+            let mut min = vec![f32::MAX; width];
+            let mut max = vec![f32::MIN; width];
+            for c in data.chunks_exact(width) {
+                for i in 0..width {
+                    min[i] = min[i].min(c[i]);
+                    max[i] = max[i].max(c[i]);
+                }
+            }
+            json!({"min": min, "max": max})
+        } else {
+            json!({})
+        };
+        self.push(&bytes, ty, 5126, data.len() / width.max(1), extra)
+    }
+
+    fn vec3s(&mut self, v: &[Vec3], bounds: bool) -> usize {
+        let flat: Vec<f32> = v.iter().flat_map(|p| p.to_array()).collect();
+        self.floats(&flat, "VEC3", 3, bounds)
+    }
+
+    fn indices(&mut self, i: &[u32]) -> usize {
+        let bytes: Vec<u8> = i.iter().flat_map(|x| x.to_le_bytes()).collect();
+        self.push(&bytes, "SCALAR", 5125, i.len(), json!({}))
+    }
+}
+
+/// The bake as a binary glTF (`.glb`).
+pub fn to_glb(bake: &Bake) -> Vec<u8> {
+    let mut w = Writer::default();
+    let mut nodes: Vec<Value> = Vec::new();
+    let mut meshes: Vec<Value> = Vec::new();
+    let mut skins: Vec<Value> = Vec::new();
+    let mut roots: Vec<usize> = Vec::new();
+    let mut samplers: Vec<Value> = Vec::new();
+    let mut channels: Vec<Value> = Vec::new();
+    let times: Vec<f32> = (0..bake.frames).map(|f| f as f32 / bake.fps).collect();
+    let time_acc = (!times.is_empty()).then(|| w.floats(&times, "SCALAR", 1, true));
+
+    let animate = |w: &mut Writer,
+                   node: usize,
+                   locals: &[Mat4],
+                   samplers: &mut Vec<Value>,
+                   channels: &mut Vec<Value>| {
+        let Some(input) = time_acc else { return };
+        let (mut t, mut r, mut s) = (Vec::new(), Vec::new(), Vec::new());
+        for m in locals {
+            let (sc, q, tr) = m.to_scale_rotation_translation();
+            t.extend(tr.to_array());
+            r.extend(q.normalize().to_array());
+            s.extend(sc.to_array());
+        }
+        for (path, data, ty, width) in [
+            ("translation", t, "VEC3", 3),
+            ("rotation", r, "VEC4", 4),
+            ("scale", s, "VEC3", 3),
+        ] {
+            let output = w.floats(&data, ty, width, false);
+            samplers.push(json!({"input": input, "output": output, "interpolation": "LINEAR"}));
+            channels.push(
+                json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": path}}),
+            );
+        }
+    };
+
+    for skin in &bake.skins {
+        let first = nodes.len();
+        let n = skin.joint_names.len();
+        let local_at = |frame: &[Mat4], j: usize| match skin.parents.get(j).copied().flatten() {
+            Some(p) => frame[p].inverse() * frame[j],
+            None => frame[j],
+        };
+        for j in 0..n {
+            let locals: Vec<Mat4> = skin.frames.iter().map(|f| local_at(f, j)).collect();
+            // Animated nodes take TRS, not a matrix; the first frame is the rest pose.
+            let (s, r, t) = locals
+                .first()
+                .copied()
+                .unwrap_or_default()
+                .to_scale_rotation_translation();
+            let mut node = json!({
+                "name": skin.joint_names[j],
+                "translation": t.to_array(), "rotation": r.normalize().to_array(), "scale": s.to_array(),
+            });
+            let children: Vec<usize> = (0..n)
+                .filter(|&c| skin.parents[c] == Some(j))
+                .map(|c| first + c)
+                .collect();
+            if !children.is_empty() {
+                node["children"] = json!(children);
+            }
+            nodes.push(node);
+            if skin.parents[j].is_none() {
+                roots.push(first + j);
+            }
+            animate(&mut w, first + j, &locals, &mut samplers, &mut channels);
+        }
+        let ibm: Vec<f32> = skin
+            .inverse_bind
+            .iter()
+            .flat_map(|m| m.to_cols_array())
+            .collect();
+        let ibm = w.floats(&ibm, "MAT4", 16, false);
+        skins.push(
+            json!({"joints": (first..first + n).collect::<Vec<_>>(), "inverseBindMatrices": ibm}),
+        );
+        let pos = w.vec3s(&skin.positions, true);
+        let nrm = w.vec3s(&skin.normals, false);
+        let jb: Vec<u8> = skin
+            .joints
+            .iter()
+            .flat_map(|j| j.iter().flat_map(|x| x.to_le_bytes()))
+            .collect();
+        let joints = w.push(&jb, "VEC4", 5123, skin.joints.len(), json!({}));
+        let wf: Vec<f32> = skin.weights.iter().flat_map(|x| *x).collect();
+        let weights = w.floats(&wf, "VEC4", 4, false);
+        let idx = w.indices(&skin.indices);
+        meshes.push(json!({"name": skin.name, "primitives": [{
+            "attributes": {"POSITION": pos, "NORMAL": nrm, "JOINTS_0": joints, "WEIGHTS_0": weights},
+            "indices": idx,
+        }]}));
+        nodes.push(json!({"name": skin.name, "mesh": meshes.len() - 1, "skin": skins.len() - 1}));
+        roots.push(nodes.len() - 1);
+    }
+    for m in &bake.meshes {
+        let pos = w.vec3s(&m.positions, true);
+        let idx = w.indices(&m.indices);
+        meshes.push(json!({"name": m.name, "primitives": [{"attributes": {"POSITION": pos}, "indices": idx}]}));
+        nodes.push(
+            json!({"name": m.name, "mesh": meshes.len() - 1, "matrix": m.world.to_cols_array()}),
+        );
+        roots.push(nodes.len() - 1);
+    }
+    for (f, points) in bake.particles.iter().enumerate() {
+        if points.is_empty() {
+            continue;
+        }
+        let pos = w.vec3s(points, true);
+        meshes.push(json!({"name": format!("particles {f}"), "primitives": [{"attributes": {"POSITION": pos}, "mode": 0}]}));
+        nodes.push(json!({"name": format!("particles {f}"), "mesh": meshes.len() - 1, "scale": [0.0, 0.0, 0.0]}));
+        let node = nodes.len() - 1;
+        roots.push(node);
+        // Shown (scale 1) from its frame until the next, hidden (scale 0) otherwise.
+        let t = f as f32 / bake.fps;
+        let mut keys: Vec<(f32, f32)> = Vec::new();
+        if f > 0 {
+            keys.push((0.0, 0.0));
+        }
+        keys.push((t, 1.0));
+        if f + 1 < bake.frames {
+            keys.push(((f + 1) as f32 / bake.fps, 0.0));
+        }
+        let input = w.floats(
+            &keys.iter().map(|k| k.0).collect::<Vec<_>>(),
+            "SCALAR",
+            1,
+            true,
+        );
+        let out: Vec<f32> = keys.iter().flat_map(|k| [k.1; 3]).collect();
+        let output = w.floats(&out, "VEC3", 3, false);
+        samplers.push(json!({"input": input, "output": output, "interpolation": "STEP"}));
+        channels.push(
+            json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": "scale"}}),
+        );
+    }
+    while !w.bin.len().is_multiple_of(4) {
+        w.bin.push(0);
+    }
+    let mut doc = json!({
+        "asset": {"version": "2.0", "generator": "tendon bake"},
+        "scene": 0,
+        "scenes": [{"nodes": roots}],
+        "nodes": nodes,
+        "meshes": meshes,
+        "buffers": [{"byteLength": w.bin.len()}],
+        "bufferViews": w.views,
+        "accessors": w.accessors,
+    });
+    if !skins.is_empty() {
+        doc["skins"] = json!(skins);
+    }
+    if !channels.is_empty() {
+        doc["animations"] = json!([{"name": "bake", "samplers": samplers, "channels": channels}]);
+    }
+    let mut text = serde_json::to_vec(&doc).unwrap_or_default();
+    while !text.len().is_multiple_of(4) {
+        text.push(b' ');
+    }
+    let total = 12 + 8 + text.len() + 8 + w.bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((text.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&text);
+    out.extend((w.bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(&w.bin);
+    out
+}

@@ -1,0 +1,122 @@
+//! `tendon bake` round trips: the exported glTF, imported again, gives back the joints
+//! and skinned positions of the original run.
+
+use tendon::ecs::{Headless, snapshot};
+use tendon_core::glam::{Mat4, Vec3};
+
+fn scene(name: &str, clip: Option<&str>) -> Headless {
+    let mut app = Headless::new();
+    tendon::scene::spawn(app.world_mut(), name, clip).unwrap();
+    app
+}
+
+fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
+    let baked = tendon::bake::bake(&mut scene(name, clip), seconds, fps);
+    let glb = tendon_io::export::to_glb(&baked);
+    let asset = tendon_io::gltf::from_slice(&glb, std::path::Path::new("bake.glb"), None).unwrap();
+    assert_eq!(asset.clips.len(), 1);
+    let mut original = scene(name, clip);
+    original.tick(0.0);
+    let mut checked = 0;
+    for f in 0..baked.frames {
+        let t = f as f32 / fps;
+        original.run_to(t, 1.0 / 60.0);
+        let snap = snapshot(original.world_mut());
+        let pose = asset.pose(Some(0), t, false);
+        let world = asset.world(&pose);
+        let skinned: Vec<usize> = (0..asset.nodes.len())
+            .filter(|&n| asset.nodes[n].skin.is_some())
+            .collect();
+        for (s, (skin, &node)) in snap.skeletons.iter().zip(asset.skins.iter().zip(&skinned)) {
+            for (j, &jn) in s.joints.iter().zip(&skin.joints) {
+                let e = Mat4::from(world[jn]).to_cols_array();
+                for (a, b) in j.world.iter().zip(e) {
+                    assert!(
+                        (a - b).abs() < 2e-4,
+                        "{name} frame {f} {}: {a} vs {b}",
+                        j.name
+                    );
+                }
+            }
+            let (p, _) = &asset.deform(node, &pose, &world)[0];
+            let m = snap
+                .meshes
+                .iter()
+                .find(|m| m.name == asset.nodes[node].name)
+                .unwrap();
+            for (got, want) in p.iter().zip(&m.positions) {
+                assert!(
+                    (*got - Vec3::from(*want)).length() < 5e-4 * (1.0 + got.length()),
+                    "{name} frame {f}: {got} vs {want:?}"
+                );
+                checked += 1;
+            }
+        }
+    }
+    println!(
+        "{name}: {} frames, {checked} skinned positions agree",
+        baked.frames
+    );
+    assert!(checked > 0);
+}
+
+#[test]
+fn the_human_with_ik_round_trips() {
+    round_trip("human", None, 1.0, 24.0);
+}
+
+#[test]
+fn a_gltf_scene_round_trips() {
+    let fox =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf/Fox.glb");
+    if !fox.exists() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI must have {}",
+            fox.display()
+        );
+        println!("skipped: {} is absent", fox.display());
+        return;
+    }
+    round_trip(fox.to_str().unwrap(), Some("Walk"), 0.5, 30.0);
+}
+
+#[test]
+fn particles_bake_as_one_point_cloud_per_frame() {
+    let baked = tendon::bake::bake(&mut scene("waterfall", None), 1.0, 10.0);
+    assert_eq!(baked.frames, 11);
+    let glb = tendon_io::export::to_glb(&baked);
+    let doc = gltf_json_of(&glb);
+    let clouds: Vec<&serde_json::Value> = doc["meshes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["primitives"][0]["mode"] == 0)
+        .collect();
+    let nonempty = baked.particles.iter().filter(|p| !p.is_empty()).count();
+    assert_eq!(clouds.len(), nonempty);
+    assert!(nonempty >= 10);
+    // Each cloud has as many points as particles were alive at its frame.
+    let counts: Vec<u64> = clouds
+        .iter()
+        .map(|m| {
+            doc["accessors"][m["primitives"][0]["attributes"]["POSITION"]
+                .as_u64()
+                .unwrap() as usize]["count"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    let expect: Vec<u64> = baked
+        .particles
+        .iter()
+        .filter(|p| !p.is_empty())
+        .map(|p| p.len() as u64)
+        .collect();
+    assert_eq!(counts, expect);
+}
+
+fn gltf_json_of(glb: &[u8]) -> serde_json::Value {
+    let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&glb[20..20 + len]).unwrap()
+}
