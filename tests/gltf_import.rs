@@ -592,6 +592,25 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             ),
             "not a valid glTF",
         ),
+        // Found by fuzzing: the gltf crate's own validation indexed these unchecked.
+        (
+            "POSITION accessor that does not exist",
+            triangle(
+                |j| j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 9.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "attributes.POSITION: accessor 9 does not exist",
+        ),
+        (
+            "animation of a node that does not exist",
+            triangle(
+                |j| j["animations"] = serde_json::json!([{"channels": [{"sampler": 0, "target": {"node": 7, "path": "translation"}}], "samplers": [{"input": 1, "output": 0}]}]),
+                tri,
+                [0, 1, 2],
+            ),
+            "animations[0].channels[0].target.node: node 7 does not exist",
+        ),
         (
             "accessor index out of range",
             triangle(

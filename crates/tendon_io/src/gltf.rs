@@ -207,15 +207,21 @@ pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset
     let l = Loader {
         file: file.to_owned(),
     };
-    let parsed = gltf::Gltf::from_slice(bytes).map_err(|e| IoError::Parse {
+    let parse = |e: gltf::Error| IoError::Parse {
         format: "glTF",
         file: l.file.clone(),
         message: e.to_string(),
-    })?;
-    let buffers = l.buffers(&parsed.document, parsed.blob.as_deref(), dir)?;
-    l.check_accessors(&parsed.document, &buffers)?;
-    l.check_types(&parsed.document)?;
-    l.asset(&parsed.document, &buffers)
+    };
+    let raw = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse)?;
+    let root = raw.document.into_json();
+    // References the `gltf` crate's validation follows without checking (found by
+    // fuzzing): they must be in range before it runs.
+    l.precheck(&root)?;
+    let document = Document::from_json(root).map_err(parse)?;
+    let buffers = l.buffers(&document, raw.blob.as_deref(), dir)?;
+    l.check_accessors(&document, &buffers)?;
+    l.check_types(&document)?;
+    l.asset(&document, &buffers)
 }
 
 struct Loader {
@@ -234,6 +240,37 @@ impl Loader {
             path: path.into(),
             message: message.into(),
         }
+    }
+
+    /// Indices that `gltf`'s own validation (or its accessors) would follow unchecked.
+    fn precheck(&self, root: &gltf::json::Root) -> Result<(), IoError> {
+        for (m, mesh) in root.meshes.iter().enumerate() {
+            for (p, prim) in mesh.primitives.iter().enumerate() {
+                for (sem, index) in &prim.attributes {
+                    if index.value() >= root.accessors.len() {
+                        let name = match sem {
+                            gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                            gltf::json::validation::Checked::Invalid => "(unknown)".to_owned(),
+                        };
+                        return Err(self.invalid(
+                            format!("meshes[{m}].primitives[{p}].attributes.{name}"),
+                            format!("accessor {} does not exist", index.value()),
+                        ));
+                    }
+                }
+            }
+        }
+        for (a, anim) in root.animations.iter().enumerate() {
+            for (c, ch) in anim.channels.iter().enumerate() {
+                if ch.target.node.value() >= root.nodes.len() {
+                    return Err(self.invalid(
+                        format!("animations[{a}].channels[{c}].target.node"),
+                        format!("node {} does not exist", ch.target.node.value()),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Every buffer's bytes, checked against its declared length.
