@@ -612,6 +612,15 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             "animations[0].channels[0].target.node: node 7 does not exist",
         ),
         (
+            "animation of an unknown property",
+            triangle(
+                |j| j["animations"] = serde_json::json!([{"channels": [{"sampler": 0, "target": {"node": 0, "path": "colour"}}], "samplers": [{"input": 1, "output": 0}]}]),
+                tri,
+                [0, 1, 2],
+            ),
+            "animations[0].channels[0].target.path: is not translation",
+        ),
+        (
             "accessor index out of range",
             triangle(
                 |j| j["meshes"][0]["primitives"][0]["indices"] = 9.into(),

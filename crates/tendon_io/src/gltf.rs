@@ -247,6 +247,12 @@ impl Loader {
         for (m, mesh) in root.meshes.iter().enumerate() {
             for (p, prim) in mesh.primitives.iter().enumerate() {
                 for (sem, index) in &prim.attributes {
+                    if matches!(sem, gltf::json::validation::Checked::Invalid) {
+                        return Err(self.invalid(
+                            format!("meshes[{m}].primitives[{p}].attributes"),
+                            "has an attribute name glTF does not define",
+                        ));
+                    }
                     if index.value() >= root.accessors.len() {
                         let name = match sem {
                             gltf::json::validation::Checked::Valid(s) => s.to_string(),
@@ -262,6 +268,12 @@ impl Loader {
         }
         for (a, anim) in root.animations.iter().enumerate() {
             for (c, ch) in anim.channels.iter().enumerate() {
+                if matches!(ch.target.path, gltf::json::validation::Checked::Invalid) {
+                    return Err(self.invalid(
+                        format!("animations[{a}].channels[{c}].target.path"),
+                        "is not translation, rotation, scale or weights",
+                    ));
+                }
                 if ch.target.node.value() >= root.nodes.len() {
                     return Err(self.invalid(
                         format!("animations[{a}].channels[{c}].target.node"),
