@@ -221,3 +221,35 @@ fn bake_writes_a_glb_that_samples_again() {
     let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(snap.skeletons[0].joints.len(), 20);
 }
+
+#[test]
+fn clamp_holds_a_file_clip_at_its_end() {
+    let Some(dir) = gltf_samples() else { return };
+    let path = dir.join("BoxAnimated.glb");
+    let asset = tendon_io::gltf::load(&path).unwrap();
+    let beyond = asset.clips[0].duration + 1.3;
+    for (clamp, looping) in [(true, false), (false, true)] {
+        let ts = beyond.to_string();
+        let mut args = vec!["sample", path.to_str().unwrap(), "--time", &ts, "--json"];
+        if clamp {
+            args.push("--clamp");
+        }
+        let o = tendon(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+        let pose = asset.pose(Some(0), beyond, looping);
+        let world = asset.world(&pose);
+        let mut meshes = snap.meshes.iter();
+        for n in 0..asset.nodes.len() {
+            for (p, _) in asset.deform(n, &pose, &world) {
+                let m = meshes.next().unwrap();
+                for (a, b) in m.positions.iter().zip(&p) {
+                    assert!(
+                        (tendon_core::glam::Vec3::from(*a) - *b).length() < 1e-4,
+                        "clamp {clamp}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -33,6 +33,9 @@ enum Command {
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
         clip: Option<String>,
+        /// Hold a file's clip at its ends instead of looping it.
+        #[arg(long)]
+        clamp: bool,
         /// Seconds per tick.
         #[arg(long, default_value_t = 1.0 / 60.0)]
         tick: f32,
@@ -50,6 +53,9 @@ enum Command {
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
         clip: Option<String>,
+        /// Hold a file's clip at its ends instead of looping it.
+        #[arg(long)]
+        clamp: bool,
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
@@ -85,6 +91,9 @@ enum Command {
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
         clip: Option<String>,
+        /// Hold a file's clip at its ends instead of looping it.
+        #[arg(long)]
+        clamp: bool,
         /// Output file.
         #[arg(long)]
         out: std::path::PathBuf,
@@ -120,12 +129,22 @@ fn check_tick(t: f32) -> Result<(), String> {
     }
 }
 
-fn load(scene: &str, clip: Option<&str>, threads: Option<usize>) -> Result<Headless, String> {
+fn load(
+    scene: &str,
+    clip: Option<&str>,
+    threads: Option<usize>,
+    clamp: bool,
+) -> Result<Headless, String> {
     let mut app = match threads {
         Some(n) => Headless::with_threads(n).map_err(|e| e.to_string())?,
         None => Headless::new(),
     };
     tendon::scene::spawn(app.world_mut(), scene, clip).map_err(|e| e.to_string())?;
+    if clamp {
+        app.world_mut()
+            .resource_mut::<tendon::ecs::Clock>()
+            .loop_range = None;
+    }
     Ok(app)
 }
 
@@ -173,7 +192,7 @@ fn main_inner(cli: Cli) -> Result<(), String> {
     match cli.command {
         None => {
             // No renderer yet: the default scene runs headless.
-            let mut app = load("default", None, None)?;
+            let mut app = load("default", None, None, false)?;
             let stats = run_with_progress(&mut app, 5.0, 1.0 / 60.0);
             println!("{}", summary("default", &stats));
         }
@@ -181,12 +200,13 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             scene,
             seconds,
             clip,
+            clamp,
             tick,
             threads,
         }) => {
             check_time("--seconds", seconds)?;
             check_tick(tick)?;
-            let mut app = load(&scene, clip.as_deref(), threads)?;
+            let mut app = load(&scene, clip.as_deref(), threads, clamp)?;
             let stats = run_with_progress(&mut app, seconds, tick);
             println!("{}", summary(&scene, &stats));
         }
@@ -194,12 +214,13 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             scene,
             time,
             clip,
+            clamp,
             json,
             tick,
         }) => {
             check_time("--time", time)?;
             check_tick(tick)?;
-            let mut app = load(&scene, clip.as_deref(), None)?;
+            let mut app = load(&scene, clip.as_deref(), None, clamp)?;
             app.run_to(time, tick);
             let snap = snapshot(app.world_mut());
             if json {
@@ -223,7 +244,7 @@ fn main_inner(cli: Cli) -> Result<(), String> {
         }) => {
             check_time("--seconds", seconds)?;
             check_tick(tick)?;
-            let mut app = load(&scene, None, None)?;
+            let mut app = load(&scene, None, None, false)?;
             let stats = run_with_progress(&mut app, seconds, tick);
             let snap = snapshot(app.world_mut());
             if json {
@@ -245,13 +266,14 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             seconds,
             fps,
             clip,
+            clamp,
             out,
         }) => {
             check_time("--seconds", seconds)?;
             if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
                 return Err(format!("--fps must be in (0, 1000], not {fps}"));
             }
-            let mut app = load(&scene, clip.as_deref(), None)?;
+            let mut app = load(&scene, clip.as_deref(), None, clamp)?;
             let baked = tendon::bake::bake(&mut app, seconds, fps);
             let bytes = tendon_io::export::to_glb(&baked);
             std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
