@@ -612,6 +612,24 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             "animations[0].channels[0].target.node: node 7 does not exist",
         ),
         (
+            "stride shorter than an element",
+            triangle(
+                |j| j["bufferViews"][0]["byteStride"] = 4.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "bufferViews[0].byteStride: 4 is shorter than the 12-byte elements of accessors[0]",
+        ),
+        (
+            "accessor offset past its view",
+            triangle(
+                |j| j["accessors"][1]["byteOffset"] = 100.into(),
+                tri,
+                [0, 1, 2],
+            ),
+            "accessors[1]:",
+        ),
+        (
             "animation of an unknown property",
             triangle(
                 |j| j["animations"] = serde_json::json!([{"channels": [{"sampler": 0, "target": {"node": 0, "path": "colour"}}], "samplers": [{"input": 1, "output": 0}]}]),

@@ -382,7 +382,28 @@ impl Loader {
             match a.view() {
                 Some(v) => {
                     let len = view_ok(&v, &path)?;
-                    let stride = v.stride().unwrap_or(size).max(size);
+                    // The readers step by the view's stride: one shorter than an
+                    // element would read past it.
+                    if v.stride().is_some_and(|s| s < size) {
+                        return Err(self.invalid(
+                            format!("bufferViews[{}].byteStride", v.index()),
+                            format!(
+                                "{} is shorter than the {size}-byte elements of {path}",
+                                v.stride().unwrap_or(0)
+                            ),
+                        ));
+                    }
+                    if a.offset() > len {
+                        return Err(self.invalid(
+                            &path,
+                            format!(
+                                "byteOffset {} is past bufferViews[{}] ({len} bytes)",
+                                a.offset(),
+                                v.index()
+                            ),
+                        ));
+                    }
+                    let stride = v.stride().unwrap_or(size);
                     let need = match a.count() {
                         0 => Some(0),
                         n => (n - 1)
