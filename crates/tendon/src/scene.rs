@@ -234,7 +234,7 @@ pub fn spawn_gltf(
 }
 
 /// Spawns a Scotty3D scene: transforms as entities; each instance as a child of its
-/// transform (rigid meshes as [`Mesh`] and, when they collide, colliders: fixed unless
+/// transform (rigid meshes as [`Mesh`](tendon_ecs::Mesh) and, when they collide, colliders: fixed unless
 /// an animator spline moves their transform; skinned meshes with their skeleton, IK
 /// handles and stored weights; particle systems with their live particles); animator
 /// splines as frame-keyed tracks.
