@@ -14,3 +14,5 @@ pub mod scene;
 pub use tendon_core as core;
 pub use tendon_ecs as ecs;
 pub use tendon_io as io;
+#[cfg(feature = "render")]
+pub use tendon_render as render;

@@ -98,6 +98,28 @@ enum Command {
         #[arg(long)]
         out: std::path::PathBuf,
     },
+    /// Renders a scene headless into a PNG sequence (works without a GPU through Mesa's
+    /// software Vulkan driver).
+    #[cfg(feature = "render")]
+    Render {
+        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb/.js3d file.
+        scene: String,
+        /// Seconds to render.
+        #[arg(long, allow_hyphen_values = true)]
+        seconds: f32,
+        /// Frames per second.
+        #[arg(long, default_value_t = 24.0)]
+        fps: f32,
+        /// Image size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "960x540")]
+        size: String,
+        /// Clip to play (the scene's default when omitted).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Output folder (created; frames are frame_00000.png, ...).
+        #[arg(long)]
+        out: std::path::PathBuf,
+    },
     /// Runs the headline benchmarks against same-run baselines.
     Bench {
         /// Smaller sizes, fewer repetitions: seconds instead of a minute.
@@ -286,6 +308,15 @@ fn main_inner(cli: Cli) -> Result<(), String> {
                 bytes.len()
             );
         }
+        #[cfg(feature = "render")]
+        Some(Command::Render {
+            scene,
+            seconds,
+            fps,
+            size,
+            clip,
+            out,
+        }) => render(&scene, seconds, fps, &size, clip.as_deref(), &out)?,
         Some(Command::Bench { quick, json }) => {
             let rows = bench::run(quick, |w| {
                 if !json {
@@ -312,6 +343,60 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             }
         }
     }
+    Ok(())
+}
+
+/// `tendon render`: a fixed camera framing the scene's first frame, then one PNG per frame.
+#[cfg(feature = "render")]
+fn render(
+    scene: &str,
+    seconds: f32,
+    fps: f32,
+    size: &str,
+    clip: Option<&str>,
+    out: &std::path::Path,
+) -> Result<(), String> {
+    use tendon::render::{Camera, Renderer, Style, bounds};
+    check_time("--seconds", seconds)?;
+    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        return Err(format!("--fps must be in (0, 1000], not {fps}"));
+    }
+    let (w, h) = size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+        .ok_or_else(|| format!("--size must be WIDTHxHEIGHT, not `{size}`"))?;
+    let renderer = Renderer::new().map_err(|e| e.to_string())?;
+    let mut app = load(scene, clip, None, false)?;
+    app.tick(0.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
+    let camera = Camera::framing(lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
+    let style = Style::default();
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let frames = (seconds * fps).floor() as u64 + 1;
+    let bar = ProgressBar::new(frames);
+    if let Ok(s) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames {eta}") {
+        bar.set_style(s);
+    }
+    let start = Instant::now();
+    for f in 0..frames {
+        if f > 0 {
+            app.run_to(f as f32 / fps, 1.0 / 60.0);
+        }
+        let img = renderer
+            .render(app.world_mut(), &camera, &style, w, h)
+            .map_err(|e| e.to_string())?;
+        let path = out.join(format!("frame_{f:05}.png"));
+        img.save(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let ms = start.elapsed().as_secs_f64() * 1e3 / frames as f64;
+    println!(
+        "{}: {frames} frames of {w}x{h} on {}, {ms:.1} ms per frame (simulation included)",
+        out.display(),
+        renderer.adapter
+    );
     Ok(())
 }
 
