@@ -253,3 +253,51 @@ fn clamp_holds_a_file_clip_at_its_end() {
         }
     }
 }
+
+#[test]
+fn render_writes_png_frames_and_a_gif() {
+    let dir = std::env::temp_dir().join("tendon-cli-render");
+    let _ = std::fs::remove_dir_all(&dir);
+    let gif = std::env::temp_dir().join("tendon-cli-render.gif");
+    let o = tendon(&[
+        "render",
+        "waterfall",
+        "--seconds",
+        "0.5",
+        "--fps",
+        "4",
+        "--size",
+        "64x48",
+        "--out",
+        dir.to_str().unwrap(),
+        "--gif",
+        gif.to_str().unwrap(),
+    ]);
+    if !o.status.success() && stderr(&o).contains("no graphics adapter") {
+        assert!(
+            std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
+            "{}",
+            stderr(&o)
+        );
+        println!("skipped: {}", stderr(&o));
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    let pngs = std::fs::read_dir(&dir).unwrap().count();
+    assert_eq!(pngs, 3);
+    let img = tendon::render::image::open(dir.join("frame_00002.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 48));
+    let bytes = std::fs::read(&gif).unwrap();
+    assert!(bytes.starts_with(b"GIF89a"));
+    let o = tendon(&[
+        "render",
+        "waterfall",
+        "--seconds",
+        "1",
+        "--size",
+        "wide",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("--size must be WIDTHxHEIGHT"));
+}

@@ -119,6 +119,9 @@ enum Command {
         /// Output folder (created; frames are frame_00000.png, ...).
         #[arg(long)]
         out: std::path::PathBuf,
+        /// Also write the frames as an animated GIF.
+        #[arg(long)]
+        gif: Option<std::path::PathBuf>,
     },
     /// Runs the headline benchmarks against same-run baselines.
     Bench {
@@ -316,7 +319,16 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             size,
             clip,
             out,
-        }) => render(&scene, seconds, fps, &size, clip.as_deref(), &out)?,
+            gif,
+        }) => render(
+            &scene,
+            seconds,
+            fps,
+            &size,
+            clip.as_deref(),
+            &out,
+            gif.as_deref(),
+        )?,
         Some(Command::Bench { quick, json }) => {
             let rows = bench::run(quick, |w| {
                 if !json {
@@ -355,6 +367,7 @@ fn render(
     size: &str,
     clip: Option<&str>,
     out: &std::path::Path,
+    gif: Option<&std::path::Path>,
 ) -> Result<(), String> {
     use tendon::render::{Camera, Renderer, Style, bounds};
     check_time("--seconds", seconds)?;
@@ -378,6 +391,18 @@ fn render(
         bar.set_style(s);
     }
     let start = Instant::now();
+    let mut encoder = match gif {
+        Some(p) => {
+            let file = std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let mut e = tendon::render::image::codecs::gif::GifEncoder::new(file);
+            e.set_repeat(tendon::render::image::codecs::gif::Repeat::Infinite)
+                .map_err(|e| e.to_string())?;
+            Some(e)
+        }
+        None => None,
+    };
+    let delay =
+        tendon::render::image::Delay::from_numer_denom_ms(1000, fps.round().max(1.0) as u32);
     for f in 0..frames {
         if f > 0 {
             app.run_to(f as f32 / fps, 1.0 / 60.0);
@@ -388,6 +413,10 @@ fn render(
         let path = out.join(format!("frame_{f:05}.png"));
         img.save(&path)
             .map_err(|e| format!("{}: {e}", path.display()))?;
+        if let Some(e) = &mut encoder {
+            e.encode_frame(tendon::render::image::Frame::from_parts(img, 0, 0, delay))
+                .map_err(|e| e.to_string())?;
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();

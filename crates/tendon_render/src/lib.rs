@@ -8,6 +8,8 @@
 
 #![warn(missing_docs)]
 
+pub use image;
+
 use bevy_ecs_reexport::*;
 use glam::{Mat4, Vec3};
 use tendon_ecs::{Emitter, Mesh, SkinnedMesh};
