@@ -1,6 +1,9 @@
 //! `tendon bake` round trips: the exported glTF, imported again, gives back the joints
 //! and skinned positions of the original run.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use tendon::ecs::{Headless, snapshot};
 use tendon_core::glam::{Mat4, Vec3};
 
@@ -67,17 +70,10 @@ fn the_human_with_ik_round_trips() {
 
 #[test]
 fn a_gltf_scene_round_trips() {
-    let fox =
-        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf/Fox.glb");
-    if !fox.exists() {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI must have {}",
-            fox.display()
-        );
-        println!("skipped: {} is absent", fox.display());
+    let Some(dir) = shared::dir("gltf") else {
         return;
-    }
+    };
+    let fox = dir.join("Fox.glb");
     round_trip(fox.to_str().unwrap(), Some("Walk"), 0.5, 30.0);
 }
 

@@ -1,5 +1,8 @@
 //! The `tendon` program, run as a user runs it.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use std::process::{Command, Output};
 
 use tendon_ecs::{Headless, Snapshot, scenes, snapshot};
@@ -120,19 +123,8 @@ fn every_command_has_help() {
     }
 }
 
-/// The shared glTF samples, or `None` (printed) when absent; CI always has them.
 fn gltf_samples() -> Option<std::path::PathBuf> {
-    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "CI must have {}",
-        dir.display()
-    );
-    println!("skipped: {} is absent", dir.display());
-    None
+    shared::dir("gltf")
 }
 
 #[test]

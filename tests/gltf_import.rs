@@ -1,5 +1,8 @@
 //! glTF import against the sample models in `../shared/gltf`.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use std::path::PathBuf;
 
 use base64::Engine;
@@ -7,20 +10,8 @@ use serde_json::Value;
 use tendon_core::glam::{DMat4, DQuat, DVec3, DVec4, Vec3};
 use tendon_io::gltf::{self, Asset};
 
-/// The shared sample folder, or `None` (printed) when this checkout has none. CI always
-/// has it, so there a missing folder fails.
 fn samples() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "CI must have {}",
-        dir.display()
-    );
-    println!("skipped: {} is absent", dir.display());
-    None
+    shared::dir("gltf")
 }
 
 fn load(name: &str) -> Option<Asset> {

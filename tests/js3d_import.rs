@@ -1,21 +1,14 @@
 //! Scotty3D js3d import against the example scenes in `../shared/scotty3d`.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use std::path::PathBuf;
 
 use tendon_io::js3d::{self, InstanceKind};
 
 fn scene_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scotty3d");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "CI must have {}",
-        dir.display()
-    );
-    println!("skipped: {} is absent", dir.display());
-    None
+    shared::dir("scotty3d")
 }
 
 #[test]

@@ -1,5 +1,8 @@
 //! Scotty3D's example scenes, imported and run through the ECS.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use std::path::PathBuf;
 
 use tendon::ecs::{Headless, Skeleton, SkeletonPose, snapshot};
@@ -7,17 +10,7 @@ use tendon_core::glam::{Affine3A, Mat4, Vec3};
 use tendon_core::spline::{Interpolation, Spline};
 
 fn scene_dir() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scotty3d");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "CI must have {}",
-        dir.display()
-    );
-    println!("skipped: {} is absent", dir.display());
-    None
+    shared::dir("scotty3d")
 }
 
 fn open(path: &std::path::Path) -> Headless {
