@@ -91,3 +91,19 @@ pub fn tube(
     }
     (p, n, idx)
 }
+
+/// Area-weighted vertex normals of a triangle mesh (+y where a vertex has none;
+/// triangles with an index out of range are skipped).
+pub fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        if a < n.len() && b < n.len() && c < n.len() {
+            let f = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+            n[a] += f;
+            n[b] += f;
+            n[c] += f;
+        }
+    }
+    n.into_iter().map(|v| v.normalize_or(Vec3::Y)).collect()
+}

@@ -139,6 +139,7 @@ pub fn snapshot(world: &mut World) -> Snapshot {
             .iter(world)
             .map(|(e, m, g, name)| {
                 let a = g.affine();
+                let inv_t = a.matrix3.inverse().transpose();
                 (
                     e,
                     MeshState {
@@ -152,7 +153,6 @@ pub fn snapshot(world: &mut World) -> Snapshot {
                             .normals
                             .iter()
                             .map(|&n| {
-                                let inv_t = a.matrix3.inverse().transpose();
                                 (inv_t * glam::Vec3A::from(n))
                                     .normalize_or(n.into())
                                     .to_array()

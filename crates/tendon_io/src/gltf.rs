@@ -774,7 +774,7 @@ impl Loader {
                     .map(|x| Vec3::from(x).normalize_or(Vec3::Y))
                     .collect()
             }
-            None => face_normals(&positions, &indices),
+            None => tendon_core::shapes::vertex_normals(&positions, &indices),
         };
         let uvs = match r.read_tex_coords(0) {
             Some(it) => {
@@ -996,19 +996,6 @@ fn percent_decode(uri: &str) -> String {
         }
     }
     String::from_utf8_lossy(&out).into_owned()
-}
-
-/// Area-weighted vertex normals from triangles (+y where a vertex has none).
-pub fn face_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
-    let mut n = vec![Vec3::ZERO; positions.len()];
-    for t in indices.chunks_exact(3) {
-        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-        let f = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
-        for i in [a, b, c] {
-            n[i] += f;
-        }
-    }
-    n.into_iter().map(|v| v.normalize_or(Vec3::Y)).collect()
 }
 
 impl Asset {

@@ -305,7 +305,7 @@ impl Renderer {
                     .map(|&v| a.transform_vector3(v).normalize_or(Vec3::Y))
                     .collect()
             } else {
-                tendon_core_normals(&p, &m.indices)
+                tendon_core::shapes::vertex_normals(&p, &m.indices)
             };
             add(&mut s, &p, &n, &m.indices, style.rigid);
         }
@@ -499,21 +499,6 @@ impl Renderer {
         }
         Ok(img)
     }
-}
-
-/// Face normals for rigid meshes stored without normals.
-fn tendon_core_normals(p: &[Vec3], idx: &[u32]) -> Vec<Vec3> {
-    let mut n = vec![Vec3::ZERO; p.len()];
-    for t in idx.chunks_exact(3) {
-        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
-        if a < p.len() && b < p.len() && c < p.len() {
-            let f = (p[b] - p[a]).cross(p[c] - p[a]);
-            n[a] += f;
-            n[b] += f;
-            n[c] += f;
-        }
-    }
-    n.into_iter().map(|v| v.normalize_or(Vec3::Y)).collect()
 }
 
 /// The bounds of everything drawn (meshes and particles), or `None` when empty.
