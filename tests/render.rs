@@ -123,3 +123,268 @@ fn the_waterfall_shows_particles_where_the_simulation_has_them() {
     assert!(looked > 50);
     assert!(blue as f32 > 0.8 * looked as f32);
 }
+
+/// Share of pixels whose colours differ by more than `tolerance` in some channel.
+fn differing(a: &image::RgbaImage, b: &image::RgbaImage, tolerance: u8) -> f32 {
+    let n = a
+        .pixels()
+        .zip(b.pixels())
+        .filter(|(p, q)| (0..3).any(|i| p[i].abs_diff(q[i]) > tolerance))
+        .count();
+    n as f32 / (a.width() * a.height()) as f32
+}
+
+/// The human at 0.6 s of its walk (IK on), skinned on the CPU or only given palettes.
+fn human_at(target: tendon_ecs::SkinTarget) -> Headless {
+    let mut app = Headless::new();
+    app.world_mut().insert_resource(target);
+    scenes::spawn(app.world_mut(), "human", Some("walk")).unwrap();
+    // Without its collider the body needs no CPU positions under the Gpu target.
+    let world = app.world_mut();
+    let bodies: Vec<_> = world
+        .query_filtered::<tendon_ecs::bevy_ecs::entity::Entity, tendon_ecs::bevy_ecs::query::With<tendon_ecs::SkinnedMesh>>()
+        .iter(world)
+        .collect();
+    for b in bodies {
+        world.entity_mut(b).remove::<tendon_ecs::Collider>();
+    }
+    app.run_to(0.6, 1.0 / 60.0);
+    app
+}
+
+#[test]
+fn gpu_skinning_draws_what_cpu_skinning_draws() {
+    let Some(r) = renderer() else { return };
+    assert!(
+        r.gpu_skinning(),
+        "the adapter reads storage buffers in the vertex stage"
+    );
+    let gpu_style = Style::default();
+    let cpu_style = Style {
+        gpu_skinning: false,
+        ..Style::default()
+    };
+    let mut cpu = human_at(tendon_ecs::SkinTarget::Cpu);
+    let mut gpu = human_at(tendon_ecs::SkinTarget::Gpu);
+    let (lo, hi) = bounds(cpu.world_mut()).unwrap();
+    let camera = Camera::framing(lo, hi, Vec3::new(1.0, 0.4, 0.8));
+    let reference = r
+        .render(cpu.world_mut(), &camera, &cpu_style, W, H)
+        .unwrap();
+    let shaded = r
+        .render(gpu.world_mut(), &camera, &gpu_style, W, H)
+        .unwrap();
+    // The Gpu target left the CPU positions at the bind pose: drawn as they are, they
+    // differ, so the match below is the vertex shader's doing.
+    let stale = r
+        .render(gpu.world_mut(), &camera, &cpu_style, W, H)
+        .unwrap();
+    shaded
+        .save(std::env::temp_dir().join("tendon-gpu-skin.png"))
+        .unwrap();
+    let same = differing(&reference, &shaded, 24);
+    let moved = differing(&reference, &stale, 24);
+    println!(
+        "gpu vs cpu: {:.3}% of pixels differ; stale bind pose: {:.2}%",
+        same * 100.0,
+        moved * 100.0
+    );
+    assert!(moved > 0.02, "the bind pose looks different");
+    assert!(
+        same < 0.003,
+        "GPU and CPU skinning agree to a few edge pixels"
+    );
+}
+
+#[test]
+fn morph_targets_are_blended_on_the_gpu() {
+    use tendon_ecs::{MorphTargets, MorphWeights, SkinTarget, SkinWeights, SkinnedMesh};
+    let Some(r) = renderer() else { return };
+    let (p, i) = tendon_core::shapes::box_mesh(Vec3::splat(0.5));
+    let n = tendon_core::shapes::vertex_normals(&p, &i);
+    // One target stretches the +x half of the box by 1.5 along x.
+    let stretch: Vec<Vec3> = p
+        .iter()
+        .map(|v| Vec3::new(if v.x > 0.0 { 1.5 } else { 0.0 }, 0.0, 0.0))
+        .collect();
+    let frame = |target: SkinTarget, weight: f32, style: &Style| {
+        let mut app = Headless::new();
+        app.world_mut().insert_resource(target);
+        let w = app
+            .world_mut()
+            .spawn((
+                MorphWeights(vec![weight]),
+                tendon_ecs::bevy_transform::components::Transform::default(),
+            ))
+            .id();
+        let rigid = SkinWeights::from_raw(1, vec![0; p.len()], vec![1.0; p.len()]).unwrap();
+        app.world_mut().spawn((
+            SkinnedMesh::new(w, rigid, p.clone(), n.clone(), i.clone()),
+            MorphTargets::new(w, vec![stretch.clone()], vec![]),
+        ));
+        app.tick(0.0);
+        let camera = Camera {
+            eye: Vec3::new(0.75, 0.6, 5.0),
+            target: Vec3::new(0.75, 0.0, 0.0),
+            fov_y: 40f32.to_radians(),
+        };
+        r.render(app.world_mut(), &camera, style, W, H).unwrap()
+    };
+    let cpu_style = Style {
+        gpu_skinning: false,
+        ..Style::default()
+    };
+    let reference = frame(SkinTarget::Cpu, 0.8, &cpu_style);
+    let shaded = frame(SkinTarget::Gpu, 0.8, &Style::default());
+    let unmorphed = frame(SkinTarget::Gpu, 0.0, &Style::default());
+    let bg = Style::default().background.map(srgb);
+    let (a, _) = silhouette(&reference, bg);
+    let (b, _) = silhouette(&shaded, bg);
+    let (c, _) = silhouette(&unmorphed, bg);
+    println!("silhouettes: cpu {a} px, gpu {b} px, weight 0 {c} px");
+    assert!(differing(&reference, &shaded, 24) < 0.003);
+    // The stretch (0.8 × 1.5 m on a 1 m box) more than doubles the silhouette.
+    assert!(b as f32 > 1.8 * c as f32, "{b} vs {c}");
+}
+
+#[test]
+fn overlays_show_joints_ik_handles_paths_and_the_grid_where_they_are() {
+    use tendon_ecs::{IkHandle, Skeleton, SkeletonPose};
+    use tendon_render::Overlays;
+    let Some(r) = renderer() else { return };
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", Some("idle")).unwrap();
+    app.run_to(0.5, 1.0 / 60.0);
+    let style = Style {
+        overlays: Overlays::ALL,
+        ..Style::default()
+    };
+    let plain = r
+        .render(
+            app.world_mut(),
+            &Camera::framing(Vec3::ZERO, Vec3::ONE, Vec3::Z),
+            &Style::default(),
+            8,
+            8,
+        )
+        .unwrap();
+    assert_eq!(plain.width(), 8);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    let camera = Camera::framing(lo, hi, Vec3::new(0.3, 0.5, 1.0));
+    let (w, h) = (480, 360);
+    let img = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    img.save(std::env::temp_dir().join("tendon-overlays.png"))
+        .unwrap();
+    let near = |p: Vec3, want: &dyn Fn([u8; 4]) -> bool| {
+        let Some((x, y)) = camera.project(p, w, h) else {
+            return false;
+        };
+        (-1..=1).any(|dy| {
+            (-1..=1).any(|dx| {
+                let (px, py) = (x as i32 + dx, y as i32 + dy);
+                px >= 0
+                    && py >= 0
+                    && px < w as i32
+                    && py < h as i32
+                    && want(img.get_pixel(px as u32, py as u32).0)
+            })
+        })
+    };
+    let rgb = |c: [u8; 4]| c.map(i32::from);
+    let white = |c: [u8; 4]| {
+        let [r, g, b, _] = rgb(c);
+        r > 120 && (r - g).abs() < 20 && (g - b).abs() < 20
+    };
+    let pink = |c: [u8; 4]| {
+        let [r, g, b, _] = rgb(c);
+        r > g + 60 && b > g + 20
+    };
+    let green = |c: [u8; 4]| {
+        let [r, g, b, _] = rgb(c);
+        g > r + 40 && g > b + 30
+    };
+    let blue = |c: [u8; 4]| {
+        let [r, g, b, _] = rgb(c);
+        b > r + 40 && b > g + 10
+    };
+    // Joints are over the body, at the bones' bases.
+    let world = app.world_mut();
+    let joints: Vec<Vec3> = world
+        .query::<&SkeletonPose>()
+        .iter(world)
+        .flat_map(|p| {
+            (0..p.current.len())
+                .filter_map(|i| p.joint_world(i))
+                .map(|m| Vec3::from(m.translation))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let seen = joints.iter().filter(|&&p| near(p, &white)).count();
+    println!("{seen} of {} joints are drawn as joint dots", joints.len());
+    assert!(joints.len() >= 20 && seen as f32 >= 0.8 * joints.len() as f32);
+    // The IK handle is a pink sphere at its target.
+    let handles: Vec<Vec3> = world
+        .query::<(
+            &IkHandle,
+            &tendon_ecs::bevy_transform::components::GlobalTransform,
+        )>()
+        .iter(world)
+        .map(|(_, g)| g.translation())
+        .collect();
+    assert!(!handles.is_empty() && handles.iter().all(|&p| near(p, &pink)));
+    assert_eq!(world.query::<&Skeleton>().iter(world).count(), 1);
+    // The handle's circling target leaves a green path with a dot at each key.
+    let mut tracks = world.query::<(
+        &tendon_ecs::SplineTrack,
+        &tendon_ecs::bevy_ecs::hierarchy::ChildOf,
+    )>();
+    let mut keys = Vec::new();
+    for (t, parent) in tracks.iter(world) {
+        if let tendon_ecs::Channel::Vector(s) = &t.channel {
+            let g = world
+                .get::<tendon_ecs::bevy_transform::components::GlobalTransform>(parent.parent())
+                .unwrap()
+                .affine();
+            keys.extend(s.keys().iter().map(|&k| g.transform_point3(s.at(k))));
+        }
+    }
+    let dots = keys
+        .iter()
+        .filter(|&&p| near(p, &green) || near(p, &pink))
+        .count();
+    println!("{dots} of {} path keys are drawn", keys.len());
+    assert!(keys.len() == 9 && dots >= 7);
+    // The grid's axes: x red, z blue, wherever they are in frame and not behind the body.
+    let red = |c: [u8; 4]| {
+        let [r, g, b, _] = rgb(c);
+        r > g + 40 && r > b + 20
+    };
+    let inside = |p: Vec3| {
+        camera
+            .project(p, w, h)
+            .is_some_and(|(x, y)| x > 2.0 && y > 2.0 && x < w as f32 - 2.0 && y < h as f32 - 2.0)
+    };
+    let x_axis: Vec<Vec3> = (0..12)
+        .map(|k| Vec3::new(-1.2 + 0.08 * k as f32, 0.0, 0.0))
+        .collect();
+    let z_axis: Vec<Vec3> = (0..12)
+        .map(|k| Vec3::new(0.0, 0.0, hi.z + 0.05 * k as f32))
+        .collect();
+    let (mut looked, mut tinted) = (0, 0);
+    for (points, tint) in [
+        (&x_axis, &red as &dyn Fn([u8; 4]) -> bool),
+        (&z_axis, &blue),
+    ] {
+        for &p in points.iter().filter(|&&p| inside(p)) {
+            looked += 1;
+            let ok = near(p, tint);
+            tinted += ok as usize;
+            if !ok {
+                let (x, y) = camera.project(p, w, h).unwrap();
+                println!("missed {p} at ({x:.0}, {y:.0}): {:?}", img.get_pixel(x as u32, y as u32).0);
+            }
+        }
+    }
+    println!("{tinted} of {looked} points on the grid's axes have the axis colour");
+    assert!(looked >= 8 && tinted as f32 >= 0.9 * looked as f32);
+}

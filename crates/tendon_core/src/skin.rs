@@ -384,6 +384,10 @@ impl PackedInfluences {
     pub fn weights(&self) -> &[f32] {
         &self.weights
     }
+    /// The largest joint index with a non-zero weight (`None` when nothing is weighted).
+    pub fn max_joint(&self) -> Option<u16> {
+        self.max_joint
+    }
 }
 
 /// A unit dual quaternion: rotation `real` and translation encoded in `dual`.

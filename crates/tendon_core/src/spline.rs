@@ -848,6 +848,16 @@ impl<V: Copy + Default> StepSpline<V> {
     pub fn knots(&self) -> &Knots<V> {
         &self.knots
     }
+    /// Removes the knot at exactly `time`; returns whether there was one.
+    pub fn erase(&mut self, time: f32) -> bool {
+        match self.knots.find(time) {
+            Some(i) => {
+                self.knots.remove(i);
+                true
+            }
+            None => false,
+        }
+    }
     /// The value of the last knot at or before `time` (the first before it; default when empty).
     pub fn at(&self, time: f32) -> V {
         let v = &self.knots.values;

@@ -61,6 +61,70 @@ impl Channel {
             Channel::Flag(s) => TrackValue::Flag(s.at(time)),
         }
     }
+
+    /// The key times, ascending (in the channel's own key unit).
+    pub fn key_times(&self) -> &[f32] {
+        match self {
+            Channel::Scalar(s) => s.keys(),
+            Channel::Vector(s) => s.keys(),
+            Channel::Rotation(s) => s.keys(),
+            Channel::CubicRotation(s) => s.keys(),
+            Channel::Flag(s) => s.knots().times(),
+        }
+    }
+
+    /// Sets (adds or replaces) the key at `time` to `value`. A value of another kind
+    /// than the channel's is refused, as are non-finite times and values.
+    pub fn set_key(&mut self, time: f32, value: TrackValue) -> Result<(), KeyError> {
+        let done = match (self, value) {
+            (Channel::Scalar(s), TrackValue::Scalar(v)) => s.set(time, v),
+            (Channel::Vector(s), TrackValue::Vector(v)) => s.set(time, v),
+            (Channel::Rotation(s), TrackValue::Rotation(q)) => s.set(time, q),
+            (Channel::CubicRotation(s), TrackValue::Rotation(q)) => s.set(time, Vec4::from(q)),
+            (Channel::Flag(s), TrackValue::Flag(b)) => s.set(time, b),
+            _ => return Err(KeyError::Kind),
+        };
+        done.map_err(KeyError::Spline)
+    }
+
+    /// Removes the key at exactly `time`; returns whether there was one.
+    pub fn erase_key(&mut self, time: f32) -> bool {
+        match self {
+            Channel::Scalar(s) => s.erase(time),
+            Channel::Vector(s) => s.erase(time),
+            Channel::Rotation(s) => s.erase(time),
+            Channel::CubicRotation(s) => s.erase(time),
+            Channel::Flag(s) => s.erase(time),
+        }
+    }
+
+    /// Moves the key at exactly `from` to `to`, keeping its value (a key already at `to`
+    /// is replaced). Returns whether there was a key at `from`.
+    pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, KeyError> {
+        if !self.key_times().contains(&from) {
+            return Ok(false);
+        }
+        if !to.is_finite() {
+            return Err(KeyError::Spline(
+                tendon_core::spline::SplineError::NonFiniteTime { index: 0, time: to },
+            ));
+        }
+        let value = self.at(from);
+        self.erase_key(from);
+        self.set_key(to, value)?;
+        Ok(true)
+    }
+}
+
+/// Why a key could not be set.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KeyError {
+    /// The value's kind is not the channel's (a rotation for a vector channel, …).
+    #[error("the value's kind does not match the channel")]
+    Kind,
+    /// The spline refused the key (a non-finite time or value).
+    #[error(transparent)]
+    Spline(tendon_core::spline::SplineError),
 }
 
 /// A user's property: called with the entity and the sampled value.
@@ -328,6 +392,26 @@ impl SkinnedMesh {
             palette: Vec::new(),
         }
     }
+}
+
+impl SkinnedMesh {
+    /// The world-space palette (`world · P_j · B_j⁻¹` per joint) of the last skin, for
+    /// skinning on a GPU.
+    pub fn palette(&self) -> &[Affine3A] {
+        &self.palette
+    }
+}
+
+/// Where the Skin set deforms meshes (a resource; [`SkinTarget::Cpu`] when absent).
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SkinTarget {
+    /// Skinned positions and normals are written to every [`SkinnedMesh`].
+    #[default]
+    Cpu,
+    /// Only palettes are computed; a renderer skins in its vertex shader. Meshes with a
+    /// [`Collider::Skinned`] are still skinned on the CPU (particles hit them), the rest
+    /// keep stale `positions` and `normals`.
+    Gpu,
 }
 
 /// The joints of a skin whose joints are entities (glTF): a [`SkinnedMesh`] whose

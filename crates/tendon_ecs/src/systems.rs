@@ -314,8 +314,10 @@ pub fn skin_meshes(
         Option<&mut MorphTargets>,
         Option<&mut Collider>,
     )>,
+    target: Option<Res<SkinTarget>>,
     mut warnings: ResMut<Warnings>,
 ) {
+    let on_gpu = matches!(target.as_deref(), Some(SkinTarget::Gpu));
     let mut items: Vec<_> = meshes.iter_mut().collect();
     let failures: Vec<(Entity, &'static str)> = items
         .par_iter_mut()
@@ -337,6 +339,10 @@ pub fn skin_meshes(
                 mesh.palette.push(g.affine());
             } else {
                 return Some((*e, "skinned mesh's skeleton is missing"));
+            }
+            // A renderer skins it from the palette; only colliders need CPU positions.
+            if on_gpu && !matches!(collider.as_deref(), Some(Collider::Skinned(_))) {
+                return None;
             }
             let n = mesh.bind_positions.len();
             mesh.positions.resize(n, Vec3::ZERO);

@@ -2,17 +2,25 @@
 //! Metal or DX12 adapter, including Mesa's software Vulkan driver (lavapipe) on a
 //! machine with no GPU.
 //!
-//! It draws what the world holds after a tick: skinned meshes (as the Skin set left
-//! them, world space), rigid meshes at their transforms, and particles as instanced
-//! spheres; depth-tested, 4× MSAA, sRGB, one directional light plus ambient.
+//! It draws what the world holds after a tick: skinned meshes (skinned in the vertex
+//! shader from the joint palette and morph weights, or as the Skin set left them on the
+//! CPU), rigid meshes at their transforms, particles as instanced spheres, and the
+//! [`Overlays`] an animator needs; depth-tested, 4× MSAA, sRGB, one directional light
+//! plus ambient.
 
 #![warn(missing_docs)]
 
 pub use image;
 
 use bevy_ecs_reexport::*;
-use glam::{Mat4, Vec3};
-use tendon_ecs::{Emitter, Mesh, SkinnedMesh};
+use glam::Vec3;
+use tendon_ecs::{Emitter, Mesh, MorphTargets, MorphWeights, SkinnedMesh};
+
+mod camera;
+mod overlay;
+
+pub use camera::{Camera, Orbit};
+pub use overlay::Overlays;
 
 mod bevy_ecs_reexport {
     pub use tendon_ecs::bevy_ecs::prelude::*;
@@ -35,64 +43,7 @@ pub enum RenderError {
     Size(u32, u32, u32),
 }
 
-/// Where the camera is and what it sees.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Camera {
-    /// Eye position.
-    pub eye: Vec3,
-    /// Point looked at.
-    pub target: Vec3,
-    /// Vertical field of view, radians.
-    pub fov_y: f32,
-}
-
-impl Camera {
-    /// A camera that frames the box `min..max` from direction `from` (towards the eye).
-    pub fn framing(min: Vec3, max: Vec3, from: Vec3) -> Self {
-        let center = (min + max) * 0.5;
-        let radius = ((max - min).length() * 0.5).max(0.1);
-        let fov_y = 40f32.to_radians();
-        let distance = radius / (fov_y * 0.5).sin() * 1.05;
-        Self {
-            eye: center + from.normalize_or(Vec3::Z) * distance,
-            target: center,
-            fov_y,
-        }
-    }
-
-    /// The view-projection matrix for an image of `width` × `height`.
-    pub fn view_proj(&self, width: u32, height: u32) -> Mat4 {
-        let up = if (self.eye - self.target).normalize_or(Vec3::Z).y.abs() > 0.99 {
-            Vec3::Z
-        } else {
-            Vec3::Y
-        };
-        let dist = (self.eye - self.target).length().max(1e-3);
-        // wgpu's clip space: depth 0 to 1, y up (the DirectX convention).
-        let proj = glam::camera::rh::proj::directx::perspective(
-            self.fov_y,
-            width as f32 / height.max(1) as f32,
-            dist * 0.01,
-            dist * 10.0,
-        );
-        proj * glam::camera::rh::view::look_at_mat4(self.eye, self.target, up)
-    }
-
-    /// Where world point `p` lands in an image of `width` × `height` (pixels from the top
-    /// left), or `None` behind the camera.
-    pub fn project(&self, p: Vec3, width: u32, height: u32) -> Option<(f32, f32)> {
-        let c = self.view_proj(width, height) * p.extend(1.0);
-        (c.w > 0.0).then(|| {
-            let ndc = c.truncate() / c.w;
-            (
-                (ndc.x + 1.0) * 0.5 * width as f32,
-                (1.0 - ndc.y) * 0.5 * height as f32,
-            )
-        })
-    }
-}
-
-/// Colours of what is drawn, linear RGB.
+/// What is drawn and how: colours (linear RGB), light, skinning and overlays.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Style {
     /// Background.
@@ -107,6 +58,11 @@ pub struct Style {
     pub light: Vec3,
     /// Ambient share of the colour (0 to 1).
     pub ambient: f32,
+    /// Skin meshes in the vertex shader from their palettes (where the adapter has
+    /// storage buffers in the vertex stage); otherwise the CPU-skinned positions are drawn.
+    pub gpu_skinning: bool,
+    /// Bones, joints, IK handles, motion paths, grid.
+    pub overlays: Overlays,
 }
 
 impl Default for Style {
@@ -118,6 +74,8 @@ impl Default for Style {
             particles: [0.1, 0.35, 1.0],
             light: Vec3::new(0.4, 1.0, 0.6),
             ambient: 0.25,
+            gpu_skinning: true,
+            overlays: Overlays::NONE,
         }
     }
 }
@@ -139,31 +97,236 @@ struct Instance {
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct LineVertex {
+    position: [f32; 3],
+    color: [f32; 4],
+}
+
+impl LineVertex {
+    pub(crate) fn new(p: Vec3, color: [f32; 4]) -> Self {
+        Self {
+            position: p.to_array(),
+            color,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct FrameUniform {
     view_proj: [f32; 16],
     light_dir: [f32; 4],
     ambient: [f32; 4],
 }
 
-/// Everything of a world that is drawn, gathered on the CPU.
-#[derive(Default)]
-struct Scene {
+/// One mesh skinned in the vertex shader: its bind vertices and what the shader reads.
+struct GpuSkin {
     vertices: Vec<Vertex>,
     indices: Vec<u32>,
-    /// `(first index, index count, instance)` per mesh.
-    draws: Vec<(u32, u32, u32)>,
-    instances: Vec<Instance>,
-    /// Instanced spheres: first instance and count.
-    spheres: (u32, u32),
-    sphere_range: (u32, u32, i32),
+    /// `[influences, active targets, vertices, joints]`.
+    info: [u32; 4],
+    pose: Vec<[f32; 4]>,
+    influences: Vec<u32>,
+    morph: Vec<[f32; 4]>,
+    color: [f32; 4],
 }
 
-/// A headless renderer: an adapter, a device and one pipeline.
+/// Draws of one pass: `(first index, index count, instance)` per mesh, a run of sphere
+/// instances, and a run of line vertices.
+#[derive(Default)]
+struct Pass {
+    draws: Vec<(u32, u32, u32)>,
+    spheres: Vec<Instance>,
+}
+
+/// Everything of a world that is drawn, gathered on the CPU. The first pass is the scene
+/// (and grid and paths); the second, over it with a fresh depth buffer, the overlays.
+#[derive(Default)]
+pub(crate) struct Scene {
+    vertices: Vec<Vertex>,
+    indices: Vec<u32>,
+    instances: Vec<Instance>,
+    scene: Pass,
+    over: Pass,
+    skinned: Vec<GpuSkin>,
+    pub(crate) lines: Vec<LineVertex>,
+    pub(crate) over_lines: Vec<LineVertex>,
+}
+
+impl Scene {
+    fn pass(&mut self, over: bool) -> &mut Pass {
+        if over {
+            &mut self.over
+        } else {
+            &mut self.scene
+        }
+    }
+
+    /// A draw of the indices from `first` to the end, in one colour.
+    pub(crate) fn push_draw(&mut self, first: u32, color: [f32; 4], over: bool) {
+        let count = self.indices.len() as u32 - first;
+        self.instances.push(Instance {
+            offset: [0.0; 3],
+            scale: 1.0,
+            color,
+        });
+        let inst = self.instances.len() as u32 - 1;
+        if count > 0 {
+            self.pass(over).draws.push((first, count, inst));
+        }
+    }
+
+    /// A flat triangle (its own three vertices).
+    pub(crate) fn push_triangle(&mut self, p: [Vec3; 3], n: Vec3) {
+        let base = self.vertices.len() as u32;
+        self.vertices.extend(p.iter().map(|p| Vertex {
+            position: p.to_array(),
+            normal: n.to_array(),
+        }));
+        self.indices.extend([base, base + 1, base + 2]);
+    }
+
+    /// Spheres `(centre, radius, colour)`.
+    pub(crate) fn push_spheres(
+        &mut self,
+        spheres: impl Iterator<Item = (Vec3, f32, [f32; 4])>,
+        over: bool,
+    ) {
+        self.pass(over)
+            .spheres
+            .extend(spheres.map(|(p, r, color)| Instance {
+                offset: p.to_array(),
+                scale: r,
+                color,
+            }));
+    }
+
+    /// A mesh with its own vertices, in one colour.
+    fn push_mesh(&mut self, p: &[Vec3], n: &[Vec3], idx: &[u32], color: [f32; 3]) {
+        let base = self.vertices.len() as u32;
+        let first = self.indices.len() as u32;
+        self.vertices.extend(
+            p.iter()
+                .zip(n.iter().chain(std::iter::repeat(&Vec3::Y)))
+                .map(|(p, n)| Vertex {
+                    position: p.to_array(),
+                    normal: n.to_array(),
+                }),
+        );
+        self.indices.extend(
+            idx.iter()
+                .filter(|&&i| (i as usize) < p.len())
+                .map(|&i| base + i),
+        );
+        self.push_draw(first, [color[0], color[1], color[2], 1.0], false);
+    }
+}
+
+/// The shader's inputs for skinning `m` (with morph targets `morph` at `weights`), or
+/// `None` when its data do not fit together (the CPU result is drawn instead).
+fn gpu_skin(
+    m: &SkinnedMesh,
+    morph: Option<(&MorphTargets, &[f32])>,
+    color: [f32; 3],
+) -> Option<GpuSkin> {
+    let n = m.bind_positions.len();
+    let palette = m.palette();
+    let w = &m.weights;
+    let k = w.influences();
+    if n == 0 || w.vertex_count() != n || palette.is_empty() {
+        return None;
+    }
+    if w.max_joint().is_some_and(|j| j as usize >= palette.len()) {
+        return None;
+    }
+    let mut pose = Vec::with_capacity(palette.len() * 3 + 2);
+    for a in palette {
+        let (x, y, z, t) = (
+            a.matrix3.x_axis,
+            a.matrix3.y_axis,
+            a.matrix3.z_axis,
+            a.translation,
+        );
+        pose.push([x.x, y.x, z.x, t.x]);
+        pose.push([x.y, y.y, z.y, t.y]);
+        pose.push([x.z, y.z, z.z, t.z]);
+    }
+    let mut morph_data = Vec::new();
+    let mut active = Vec::new();
+    if let Some((targets, weights)) = morph {
+        for (t, &wt) in weights.iter().enumerate() {
+            if wt == 0.0 || !wt.is_finite() {
+                continue;
+            }
+            let dp = targets.positions.get(t).map_or(&[][..], |v| &v[..]);
+            let dn = targets.normals.get(t).map_or(&[][..], |v| &v[..]);
+            if !(dp.is_empty() || dp.len() == n) || !(dn.is_empty() || dn.len() == n) {
+                return None;
+            }
+            active.push(wt);
+            for d in [dp, dn] {
+                if d.is_empty() {
+                    morph_data.extend(std::iter::repeat_n([0.0; 4], n));
+                } else {
+                    morph_data.extend(d.iter().map(|v| v.extend(0.0).to_array()));
+                }
+            }
+        }
+    }
+    pose.extend(active.chunks(4).map(|c| {
+        let mut v = [0.0; 4];
+        v[..c.len()].copy_from_slice(c);
+        v
+    }));
+    let mut influences = Vec::with_capacity(n * 2 * k);
+    for (j, wt) in w.joints().chunks_exact(k).zip(w.weights().chunks_exact(k)) {
+        influences.extend(j.iter().map(|&j| j as u32));
+        influences.extend(wt.iter().map(|w| w.to_bits()));
+    }
+    let vertices = m
+        .bind_positions
+        .iter()
+        .zip(m.bind_normals.iter().chain(std::iter::repeat(&Vec3::Y)))
+        .map(|(p, n)| Vertex {
+            position: p.to_array(),
+            normal: n.to_array(),
+        })
+        .collect();
+    Some(GpuSkin {
+        vertices,
+        indices: m
+            .indices
+            .iter()
+            .copied()
+            .filter(|&i| (i as usize) < n)
+            .collect(),
+        info: [
+            k as u32,
+            active.len() as u32,
+            n as u32,
+            palette.len() as u32,
+        ],
+        pose,
+        influences,
+        morph: morph_data,
+        color: [color[0], color[1], color[2], 1.0],
+    })
+}
+
+struct Pipelines {
+    lit: wgpu::RenderPipeline,
+    lines: wgpu::RenderPipeline,
+    /// Absent where the vertex stage cannot read storage buffers.
+    skinned: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    frame: wgpu::BindGroupLayout,
+}
+
+/// A renderer: an adapter's device and the pipelines for one colour format.
 pub struct Renderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::RenderPipeline,
-    layout: wgpu::BindGroupLayout,
+    pipelines: Pipelines,
+    format: wgpu::TextureFormat,
     /// The adapter, for logs (`name (backend)`).
     pub adapter: String,
     max_size: u32,
@@ -173,8 +336,20 @@ const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const SAMPLES: u32 = 4;
 
+/// The adapter's limits that Tendon asks for: WebGL2-level defaults, with the adapter's
+/// own texture and buffer sizes.
+pub fn device_limits(adapter: &wgpu::Adapter) -> wgpu::Limits {
+    let have = adapter.limits();
+    wgpu::Limits {
+        max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
+        max_buffer_size: have.max_buffer_size,
+        max_storage_buffers_per_shader_stage: have.max_storage_buffers_per_shader_stage.min(8),
+        ..wgpu::Limits::downlevel_defaults().using_resolution(have)
+    }
+}
+
 impl Renderer {
-    /// Any adapter the system has (a GPU, or lavapipe).
+    /// Any adapter the system has (a GPU, or lavapipe), drawing into sRGB RGBA images.
     pub fn new() -> Result<Self, RenderError> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
@@ -185,116 +360,72 @@ impl Renderer {
             apply_limit_buckets: false,
         }))
         .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
-        let info = adapter.get_info();
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("tendon"),
-            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            required_limits: device_limits(&adapter),
             ..Default::default()
         }))
         .map_err(|e| RenderError::Device(e.to_string()))?;
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("tendon lit"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("tendon"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let instance_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32, 4 => Float32x4];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("tendon lit"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[
-                    Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &vertex_attrs,
-                    }),
-                    Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Instance>() as u64,
-                        step_mode: wgpu::VertexStepMode::Instance,
-                        attributes: &instance_attrs,
-                    }),
-                ],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: wgpu::MultisampleState {
-                count: SAMPLES,
-                ..Default::default()
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(COLOR.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        Ok(Self {
+        Ok(Self::with_device(&adapter, device, queue, COLOR))
+    }
+
+    /// A renderer on a device made from `adapter` (with [`device_limits`]), drawing
+    /// into textures of `format` (a window's surface format).
+    pub fn with_device(
+        adapter: &wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        format: wgpu::TextureFormat,
+    ) -> Self {
+        let info = adapter.get_info();
+        let vertex_storage = adapter
+            .get_downlevel_capabilities()
+            .flags
+            .contains(wgpu::DownlevelFlags::VERTEX_STORAGE)
+            && device.limits().max_storage_buffers_per_shader_stage >= 3;
+        Self {
+            pipelines: Pipelines::new(&device, format, vertex_storage),
             max_size: device.limits().max_texture_dimension_2d,
             device,
             queue,
-            pipeline,
-            layout,
+            format,
             adapter: format!("{} ({:?})", info.name, info.backend),
-        })
+        }
     }
 
-    fn gather(world: &mut World, style: &Style) -> Scene {
+    /// True when skinned meshes can be skinned in the vertex shader.
+    pub fn gpu_skinning(&self) -> bool {
+        self.pipelines.skinned.is_some()
+    }
+
+    /// The device (for a window's surface and egui).
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    /// The queue.
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    fn gather(&self, world: &mut World, style: &Style) -> Scene {
         let mut s = Scene::default();
-        let add = |s: &mut Scene, p: &[Vec3], n: &[Vec3], idx: &[u32], color: [f32; 3]| {
-            let base = s.vertices.len() as u32;
-            let first = s.indices.len() as u32;
-            s.vertices.extend(
-                p.iter()
-                    .zip(n.iter().chain(std::iter::repeat(&Vec3::Y)))
-                    .map(|(p, n)| Vertex {
-                        position: p.to_array(),
-                        normal: n.to_array(),
-                    }),
-            );
-            s.indices.extend(
-                idx.iter()
-                    .filter(|&&i| (i as usize) < p.len())
-                    .map(|&i| base + i),
-            );
-            s.instances.push(Instance {
-                offset: [0.0; 3],
-                scale: 1.0,
-                color: [color[0], color[1], color[2], 1.0],
-            });
-            let count = s.indices.len() as u32 - first;
-            s.draws.push((first, count, s.instances.len() as u32 - 1));
-        };
-        for m in world.query::<&SkinnedMesh>().iter(world) {
-            add(&mut s, &m.positions, &m.normals, &m.indices, style.skin);
+        let on_gpu = style.gpu_skinning && self.gpu_skinning();
+        let mut q = world.query::<(&SkinnedMesh, Option<&MorphTargets>)>();
+        for (m, targets) in q.iter(world) {
+            let gpu = on_gpu
+                .then(|| {
+                    let morph = targets.map(|t| {
+                        let w = world.get::<MorphWeights>(t.weights);
+                        (t, w.map_or(&[][..], |w| &w.0[..]))
+                    });
+                    gpu_skin(m, morph, style.skin)
+                })
+                .flatten();
+            match gpu {
+                Some(g) => s.skinned.push(g),
+                None => s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin),
+            }
         }
         for (m, g) in world.query::<(&Mesh, &GlobalTransform)>().iter(world) {
             let a = g.affine();
@@ -307,30 +438,19 @@ impl Renderer {
             } else {
                 tendon_core::shapes::vertex_normals(&p, &m.indices)
             };
-            add(&mut s, &p, &n, &m.indices, style.rigid);
+            s.push_mesh(&p, &n, &m.indices, style.rigid);
         }
-        let (sp, si) = tendon_core::shapes::uv_sphere(1.0, 6, 8);
-        let sn: Vec<Vec3> = sp.iter().map(|v| v.normalize_or(Vec3::Y)).collect();
-        let base = s.vertices.len() as i32;
-        let first = s.indices.len() as u32;
-        s.vertices.extend(sp.iter().zip(&sn).map(|(p, n)| Vertex {
-            position: p.to_array(),
-            normal: n.to_array(),
-        }));
-        s.indices.extend(&si);
-        s.sphere_range = (first, si.len() as u32, base);
-        let start = s.instances.len() as u32;
-        for e in world.query::<&Emitter>().iter(world) {
+        let c = style.particles;
+        let color = [c[0], c[1], c[2], 1.0];
+        let mut emitters = world.query::<&Emitter>();
+        for e in emitters.iter(world) {
             let r = e.system.params().radius;
-            let c = style.particles;
-            s.instances
-                .extend(e.system.particles.iter().map(|p| Instance {
-                    offset: p.position.to_array(),
-                    scale: r,
-                    color: [c[0], c[1], c[2], 1.0],
-                }));
+            s.push_spheres(
+                e.system.particles.iter().map(|p| (p.position, r, color)),
+                false,
+            );
         }
-        s.spheres = (start, s.instances.len() as u32 - start);
+        overlay::gather(world, &style.overlays, &mut s);
         s
     }
 
@@ -343,74 +463,25 @@ impl Renderer {
         width: u32,
         height: u32,
     ) -> Result<image::RgbaImage, RenderError> {
-        use wgpu::util::DeviceExt;
         if width == 0 || height == 0 || width > self.max_size || height > self.max_size {
             return Err(RenderError::Size(width, height, self.max_size));
         }
-        let scene = Self::gather(world, style);
         let d = &self.device;
         let size = wgpu::Extent3d {
             width,
             height,
             depth_or_array_layers: 1,
         };
-        let target = |samples, format, usage| {
-            d.create_texture(&wgpu::TextureDescriptor {
-                label: None,
-                size,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
-        let msaa = target(SAMPLES, COLOR, wgpu::TextureUsages::RENDER_ATTACHMENT);
-        let resolved = target(
-            1,
-            COLOR,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        );
-        let depth = target(SAMPLES, DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT);
-        let uniform = FrameUniform {
-            view_proj: camera.view_proj(width, height).to_cols_array(),
-            light_dir: style.light.normalize_or(Vec3::Y).extend(0.0).to_array(),
-            ambient: [style.ambient; 4],
-        };
-        let ubuf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: None,
-            contents: bytemuck::bytes_of(&uniform),
-            usage: wgpu::BufferUsages::UNIFORM,
+        let resolved = d.create_texture(&wgpu::TextureDescriptor {
+            label: Some("frame"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: self.format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
         });
-        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &self.layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: ubuf.as_entire_binding(),
-            }],
-        });
-        let init = |bytes: &[u8], usage| {
-            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: None,
-                // wgpu refuses empty buffers: keep one zeroed element.
-                contents: if bytes.is_empty() { &[0u8; 32] } else { bytes },
-                usage,
-            })
-        };
-        let vbuf = init(
-            bytemuck::cast_slice(&scene.vertices),
-            wgpu::BufferUsages::VERTEX,
-        );
-        let ibuf = init(
-            bytemuck::cast_slice(&scene.indices),
-            wgpu::BufferUsages::INDEX,
-        );
-        let instbuf = init(
-            bytemuck::cast_slice(&scene.instances),
-            wgpu::BufferUsages::VERTEX,
-        );
         let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let readback = d.create_buffer(&wgpu::BufferDescriptor {
@@ -420,50 +491,14 @@ impl Renderer {
             mapped_at_creation: false,
         });
         let mut enc = d.create_command_encoder(&Default::default());
-        {
-            let msaa_view = msaa.create_view(&Default::default());
-            let resolved_view = resolved.create_view(&Default::default());
-            let depth_view = depth.create_view(&Default::default());
-            let [r, g, b] = style.background;
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("frame"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &msaa_view,
-                    depth_slice: None,
-                    resolve_target: Some(&resolved_view),
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }),
-                        store: wgpu::StoreOp::Discard,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.set_vertex_buffer(0, vbuf.slice(..));
-            pass.set_vertex_buffer(1, instbuf.slice(..));
-            pass.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
-            for &(first, count, inst) in &scene.draws {
-                if count > 0 {
-                    pass.draw_indexed(first..first + count, 0, inst..inst + 1);
-                }
-            }
-            let (first, count, base) = scene.sphere_range;
-            let (start, n) = scene.spheres;
-            if n > 0 {
-                pass.draw_indexed(first..first + count, base, start..start + n);
-            }
-        }
+        self.encode(
+            world,
+            camera,
+            style,
+            &resolved.create_view(&Default::default()),
+            (width, height),
+            &mut enc,
+        );
         enc.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: &resolved,
@@ -493,11 +528,360 @@ impl Renderer {
             .get_mapped_range()
             .map_err(|e| RenderError::Device(e.to_string()))?;
         let mut img = image::RgbaImage::new(width, height);
+        let bgra = matches!(
+            self.format,
+            wgpu::TextureFormat::Bgra8UnormSrgb | wgpu::TextureFormat::Bgra8Unorm
+        );
         for y in 0..height as usize {
             let src = &data[y * row as usize..y * row as usize + width as usize * 4];
-            img.as_mut()[y * width as usize * 4..(y + 1) * width as usize * 4].copy_from_slice(src);
+            let dst = &mut img.as_mut()[y * width as usize * 4..(y + 1) * width as usize * 4];
+            dst.copy_from_slice(src);
+            if bgra {
+                dst.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
+            }
         }
         Ok(img)
+    }
+
+    /// Records the frame's passes into `enc`, resolving into `target` (a single-sample
+    /// view of this renderer's format and `size`): the scene, then the overlays over it.
+    pub fn encode(
+        &self,
+        world: &mut World,
+        camera: &Camera,
+        style: &Style,
+        target: &wgpu::TextureView,
+        size: (u32, u32),
+        enc: &mut wgpu::CommandEncoder,
+    ) {
+        use wgpu::util::DeviceExt;
+        let scene = self.gather(world, style);
+        let d = &self.device;
+        let (width, height) = (size.0.max(1), size.1.max(1));
+        let texture = |format, label| {
+            d.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: SAMPLES,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default())
+        };
+        let msaa = texture(self.format, "msaa");
+        let depth = texture(DEPTH, "depth");
+        let uniform = FrameUniform {
+            view_proj: camera.view_proj(width, height).to_cols_array(),
+            light_dir: style.light.normalize_or(Vec3::Y).extend(0.0).to_array(),
+            ambient: [style.ambient; 4],
+        };
+        let init = |bytes: &[u8], usage| {
+            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: None,
+                // wgpu refuses empty buffers: keep one zeroed element.
+                contents: if bytes.is_empty() { &[0u8; 32] } else { bytes },
+                usage,
+            })
+        };
+        let ubuf = init(bytemuck::bytes_of(&uniform), wgpu::BufferUsages::UNIFORM);
+        let frame = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &self.pipelines.frame,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: ubuf.as_entire_binding(),
+            }],
+        });
+        // One sphere mesh after the scene's vertices, instanced for both passes.
+        let (sp, si) = tendon_core::shapes::uv_sphere(1.0, 6, 8);
+        let mut vertices = scene.vertices;
+        let mut indices = scene.indices;
+        let sphere_base = vertices.len() as i32;
+        let sphere_first = indices.len() as u32;
+        vertices.extend(sp.iter().map(|p| Vertex {
+            position: p.to_array(),
+            normal: p.normalize_or(Vec3::Y).to_array(),
+        }));
+        indices.extend(&si);
+        let sphere = sphere_first..sphere_first + si.len() as u32;
+        let mut instances = scene.instances;
+        let scene_spheres =
+            instances.len() as u32..(instances.len() + scene.scene.spheres.len()) as u32;
+        instances.extend(&scene.scene.spheres);
+        let over_spheres =
+            instances.len() as u32..(instances.len() + scene.over.spheres.len()) as u32;
+        instances.extend(&scene.over.spheres);
+        let skin_instances = instances.len() as u32;
+        instances.extend(scene.skinned.iter().map(|g| Instance {
+            offset: [0.0; 3],
+            scale: 1.0,
+            color: g.color,
+        }));
+        let vbuf = init(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX);
+        let ibuf = init(bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX);
+        let instbuf = init(bytemuck::cast_slice(&instances), wgpu::BufferUsages::VERTEX);
+        let mut lines = scene.lines;
+        let scene_lines = 0..lines.len() as u32;
+        lines.extend(&scene.over_lines);
+        let over_lines = scene_lines.end..lines.len() as u32;
+        let lbuf = init(bytemuck::cast_slice(&lines), wgpu::BufferUsages::VERTEX);
+        let skinned: Vec<_> = match &self.pipelines.skinned {
+            Some((_, layout)) => scene
+                .skinned
+                .iter()
+                .map(|g| {
+                    let storage = wgpu::BufferUsages::STORAGE;
+                    let buffers = [
+                        init(bytemuck::bytes_of(&g.info), wgpu::BufferUsages::UNIFORM),
+                        init(bytemuck::cast_slice(&g.pose), storage),
+                        init(bytemuck::cast_slice(&g.influences), storage),
+                        init(bytemuck::cast_slice(&g.morph), storage),
+                    ];
+                    let entries: Vec<_> = buffers
+                        .iter()
+                        .enumerate()
+                        .map(|(i, b)| wgpu::BindGroupEntry {
+                            binding: i as u32,
+                            resource: b.as_entire_binding(),
+                        })
+                        .collect();
+                    let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("skin"),
+                        layout,
+                        entries: &entries,
+                    });
+                    let v = init(
+                        bytemuck::cast_slice(&g.vertices),
+                        wgpu::BufferUsages::VERTEX,
+                    );
+                    let i = init(bytemuck::cast_slice(&g.indices), wgpu::BufferUsages::INDEX);
+                    (bind, v, i, g.indices.len() as u32)
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        for over in [false, true] {
+            if over
+                && scene.over.draws.is_empty()
+                && over_spheres.is_empty()
+                && over_lines.is_empty()
+            {
+                continue;
+            }
+            let [r, g, b] = style.background;
+            let last = over
+                || (scene.over.draws.is_empty()
+                    && over_spheres.is_empty()
+                    && over_lines.is_empty());
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(if over { "overlays" } else { "scene" }),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &msaa,
+                    depth_slice: None,
+                    resolve_target: last.then_some(target),
+                    ops: wgpu::Operations {
+                        load: if over {
+                            wgpu::LoadOp::Load
+                        } else {
+                            wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 })
+                        },
+                        store: if last {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &frame, &[]);
+            let (p, spheres, line_range) = if over {
+                (&scene.over, over_spheres.clone(), over_lines.clone())
+            } else {
+                (&scene.scene, scene_spheres.clone(), scene_lines.clone())
+            };
+            pass.set_pipeline(&self.pipelines.lit);
+            pass.set_vertex_buffer(0, vbuf.slice(..));
+            pass.set_vertex_buffer(1, instbuf.slice(..));
+            pass.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
+            for &(first, count, inst) in &p.draws {
+                pass.draw_indexed(first..first + count, 0, inst..inst + 1);
+            }
+            if !spheres.is_empty() {
+                pass.draw_indexed(sphere.clone(), sphere_base, spheres);
+            }
+            if !over && let Some((pipeline, _)) = &self.pipelines.skinned {
+                pass.set_pipeline(pipeline);
+                for (k, (bind, v, i, count)) in skinned.iter().enumerate() {
+                    if *count == 0 {
+                        continue;
+                    }
+                    pass.set_bind_group(1, bind, &[]);
+                    pass.set_vertex_buffer(0, v.slice(..));
+                    pass.set_index_buffer(i.slice(..), wgpu::IndexFormat::Uint32);
+                    let inst = skin_instances + k as u32;
+                    pass.draw_indexed(0..*count, 0, inst..inst + 1);
+                }
+            }
+            if !line_range.is_empty() {
+                pass.set_pipeline(&self.pipelines.lines);
+                pass.set_vertex_buffer(0, lbuf.slice(..));
+                pass.draw(line_range, 0..1);
+            }
+        }
+    }
+}
+
+impl Pipelines {
+    fn new(d: &wgpu::Device, format: wgpu::TextureFormat, vertex_storage: bool) -> Self {
+        let shader = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("tendon"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let frame = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[entry(0, wgpu::BufferBindingType::Uniform)],
+        });
+        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+        let instance_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32, 4 => Float32x4];
+        let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
+        let mesh_buffers = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<Vertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &vertex_attrs,
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<Instance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &instance_attrs,
+            }),
+        ];
+        let line_buffers = [Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<LineVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &line_attrs,
+        })];
+        let pipeline = |label,
+                        layouts: &[Option<&wgpu::BindGroupLayout>],
+                        vs,
+                        fs,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        topology| {
+            let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: layouts,
+                immediate_size: 0,
+            });
+            d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: wgpu::MultisampleState {
+                    count: SAMPLES,
+                    ..Default::default()
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(format.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let tri = wgpu::PrimitiveTopology::TriangleList;
+        let lit = pipeline(
+            "lit",
+            &[Some(&frame)],
+            "vs_main",
+            "fs_main",
+            &mesh_buffers,
+            tri,
+        );
+        let lines = pipeline(
+            "lines",
+            &[Some(&frame)],
+            "vs_line",
+            "fs_line",
+            &line_buffers,
+            wgpu::PrimitiveTopology::LineList,
+        );
+        let skinned = vertex_storage.then(|| {
+            let storage = wgpu::BufferBindingType::Storage { read_only: true };
+            let vertex_only = |e: wgpu::BindGroupLayoutEntry| wgpu::BindGroupLayoutEntry {
+                visibility: wgpu::ShaderStages::VERTEX,
+                ..e
+            };
+            let skin = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("skin"),
+                entries: &[
+                    vertex_only(entry(0, wgpu::BufferBindingType::Uniform)),
+                    vertex_only(entry(1, storage)),
+                    vertex_only(entry(2, storage)),
+                    vertex_only(entry(3, storage)),
+                ],
+            });
+            let p = pipeline(
+                "skinned",
+                &[Some(&frame), Some(&skin)],
+                "vs_skinned",
+                "fs_main",
+                &mesh_buffers,
+                tri,
+            );
+            (p, skin)
+        });
+        Self {
+            lit,
+            lines,
+            skinned,
+            frame,
+        }
     }
 }
 

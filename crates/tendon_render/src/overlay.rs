@@ -1,0 +1,265 @@
+//! What an animator sees on top of the scene: bones (octahedra), joints, IK handles with
+//! their links to the bone tips, spline motion paths with key dots, and a ground grid.
+//! Each is switched on or off in [`Overlays`].
+
+use glam::Vec3;
+use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
+use tendon_ecs::{
+    ActiveClip, Channel, IkHandle, JointSkin, Skeleton, SkeletonPose, SplineTrack, TrackTarget,
+};
+
+use crate::bevy_ecs_reexport::*;
+use crate::{LineVertex, Scene};
+
+/// Which overlays are drawn, and their colours (linear RGB).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Overlays {
+    /// Bones as octahedra from joint to tip, drawn over the meshes.
+    pub bones: bool,
+    /// Joints as small spheres, over the meshes.
+    pub joints: bool,
+    /// IK handles as spheres (dim when disabled), each with a line to its bone's tip.
+    pub ik: bool,
+    /// The paths of animated translations over their key range, with a dot per key.
+    pub paths: bool,
+    /// A grid on the ground plane (y = 0), with the x axis red and the z axis blue.
+    pub grid: bool,
+    /// Bone colour.
+    pub bone_color: [f32; 3],
+    /// Joint colour.
+    pub joint_color: [f32; 3],
+    /// IK handle colour.
+    pub ik_color: [f32; 3],
+    /// Motion path colour.
+    pub path_color: [f32; 3],
+    /// Grid colour.
+    pub grid_color: [f32; 3],
+}
+
+impl Overlays {
+    /// Nothing over the scene (headless frames of the motion alone).
+    pub const NONE: Self = Self {
+        bones: false,
+        joints: false,
+        ik: false,
+        paths: false,
+        grid: false,
+        bone_color: [0.9, 0.9, 0.3],
+        joint_color: [1.0, 1.0, 1.0],
+        ik_color: [1.0, 0.15, 0.6],
+        path_color: [0.2, 0.9, 0.4],
+        grid_color: [0.25, 0.25, 0.28],
+    };
+    /// Everything (the viewer's default).
+    pub const ALL: Self = Self {
+        bones: true,
+        joints: true,
+        ik: true,
+        paths: true,
+        grid: true,
+        ..Self::NONE
+    };
+
+    /// True when anything is switched on.
+    pub fn any(&self) -> bool {
+        self.bones || self.joints || self.ik || self.paths || self.grid
+    }
+}
+
+impl Default for Overlays {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+/// The size of joint dots, from the size of the scene.
+pub(crate) fn marker_radius(world: &mut World) -> f32 {
+    crate::bounds(world)
+        .map(|(lo, hi)| (hi - lo).length() * 0.006)
+        .unwrap_or(0.02)
+        .clamp(1e-3, 1.0)
+}
+
+fn rgba(c: [f32; 3]) -> [f32; 4] {
+    [c[0], c[1], c[2], 1.0]
+}
+
+/// Gathers the switched-on overlays into `s`.
+pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
+    if !o.any() {
+        return;
+    }
+    let r = marker_radius(world);
+    // Bones and joints: Scotty3D skeletons, then entity skins (glTF).
+    let mut bones: Vec<(Vec3, Vec3)> = Vec::new();
+    let mut joints: Vec<Vec3> = Vec::new();
+    for (sk, pose) in world.query::<(&Skeleton, &SkeletonPose)>().iter(world) {
+        for (i, b) in sk.rig.bones.iter().enumerate() {
+            let Some(m) = pose.joint_world(i) else {
+                continue;
+            };
+            let base = m.translation.into();
+            let tip = m.transform_point3(b.extent);
+            bones.push((base, tip));
+            joints.push(base);
+            if !sk.rig.bones.iter().any(|c| c.parent == Some(i as u32)) {
+                joints.push(tip);
+            }
+        }
+    }
+    let mut skins = world.query::<&JointSkin>();
+    let mut nodes = world.query::<(&GlobalTransform, Option<&ChildOf>)>();
+    for skin in skins.iter(world) {
+        for &j in &skin.joints {
+            let Ok((g, parent)) = nodes.get(world, j) else {
+                continue;
+            };
+            let p = g.translation();
+            joints.push(p);
+            if let Some(parent) = parent
+                && skin.joints.contains(&parent.parent())
+                && let Ok((pg, _)) = nodes.get(world, parent.parent())
+            {
+                bones.push((pg.translation(), p));
+            }
+        }
+    }
+    if o.bones {
+        let first = s.indices.len() as u32;
+        for &(a, b) in &bones {
+            octahedron(s, a, b);
+        }
+        s.push_draw(first, rgba(o.bone_color), true);
+    }
+    if o.joints {
+        s.push_spheres(joints.iter().map(|&p| (p, r, rgba(o.joint_color))), true);
+    }
+    if o.ik {
+        let mut handles = Vec::new();
+        let mut q = world.query::<(&IkHandle, &GlobalTransform)>();
+        let mut poses = world.query::<(&Skeleton, &SkeletonPose)>();
+        for (h, g) in q.iter(world) {
+            let target = g.translation();
+            let c = if h.enabled {
+                o.ik_color
+            } else {
+                o.ik_color.map(|x| x * 0.35)
+            };
+            handles.push((target, r * 1.8, rgba(c)));
+            if let Ok((sk, pose)) = poses.get(world, h.skeleton)
+                && let (Some(b), Some(m)) = (
+                    sk.rig.bones.get(h.bone as usize),
+                    pose.joint_world(h.bone as usize),
+                )
+            {
+                let tip = m.transform_point3(b.extent);
+                s.over_lines.push(LineVertex::new(tip, rgba(c)));
+                s.over_lines.push(LineVertex::new(target, rgba(c)));
+            }
+        }
+        s.push_spheres(handles.into_iter(), true);
+    }
+    if o.paths {
+        motion_paths(world, o, r, s);
+    }
+    if o.grid {
+        grid(world, o, s);
+    }
+}
+
+/// An octahedral bone from `a` (joint) to `b` (tip), its widest at a fifth of its length.
+fn octahedron(s: &mut Scene, a: Vec3, b: Vec3) {
+    let d = b - a;
+    let len = d.length();
+    if !(len.is_finite() && len > 1e-6) {
+        return;
+    }
+    let axis = d / len;
+    let u = axis.any_orthonormal_vector() * len * 0.1;
+    let v = axis.cross(u);
+    let mid = a + d * 0.2;
+    let ring = [mid + u, mid + v, mid - u, mid - v];
+    for k in 0..4 {
+        let (p, q) = (ring[k], ring[(k + 1) % 4]);
+        for (x, y, z) in [(a, q, p), (b, p, q)] {
+            let n = (y - x).cross(z - x).normalize_or(axis);
+            s.push_triangle([x, y, z], n);
+        }
+    }
+}
+
+/// Paths of the active translation tracks, sampled over each track's key range.
+fn motion_paths(world: &mut World, o: &Overlays, r: f32, s: &mut Scene) {
+    let active = world
+        .get_resource::<ActiveClip>()
+        .cloned()
+        .unwrap_or_default();
+    let mut tracks = world.query::<(Entity, &SplineTrack)>();
+    let mut parents = world.query::<&ChildOf>();
+    let mut globals = world.query::<&GlobalTransform>();
+    let c = rgba(o.path_color);
+    let mut dots = Vec::new();
+    for (e, t) in tracks.iter(world) {
+        let (TrackTarget::Translation, Channel::Vector(spline)) = (&t.target, &t.channel) else {
+            continue;
+        };
+        if let (Some(want), Some(clip)) = (&active.0, &t.clip)
+            && want != clip
+        {
+            continue;
+        }
+        let keys = spline.keys();
+        let (Some(&t0), Some(&t1)) = (keys.first(), keys.last()) else {
+            continue;
+        };
+        let target = t.entity.unwrap_or(e);
+        let parent = parents
+            .get(world, target)
+            .ok()
+            .and_then(|p| globals.get(world, p.parent()).ok())
+            .map(|g| g.affine())
+            .unwrap_or_default();
+        let samples = ((keys.len() - 1) * 16).clamp(1, 1024);
+        let at = |k: usize| {
+            let time = t0 + (t1 - t0) * k as f32 / samples as f32;
+            parent.transform_point3(spline.at(time))
+        };
+        for k in 0..samples {
+            s.lines.push(LineVertex::new(at(k), c));
+            s.lines.push(LineVertex::new(at(k + 1), c));
+        }
+        dots.extend(
+            keys.iter()
+                .map(|&k| (parent.transform_point3(spline.at(k)), r * 1.2, c)),
+        );
+    }
+    s.push_spheres(dots.into_iter(), false);
+}
+
+/// Lines on y = 0 covering the scene, spaced at a power of ten (10 to 100 cells across).
+fn grid(world: &mut World, o: &Overlays, s: &mut Scene) {
+    let (lo, hi) = crate::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+    let extent = (hi - lo).max_element().max(1.0) * 1.5;
+    let step = 10f32.powf((extent / 10.0).log10().floor());
+    let center = ((lo + hi) * 0.5 / step).round() * step;
+    let n = (extent / step / 2.0).ceil() as i32;
+    let half = n as f32 * step;
+    let grey = rgba(o.grid_color);
+    const X_AXIS: [f32; 4] = [0.8, 0.15, 0.15, 1.0];
+    const Z_AXIS: [f32; 4] = [0.15, 0.3, 0.9, 1.0];
+    for i in -n..=n {
+        let x = center.x + i as f32 * step;
+        let z = center.z + i as f32 * step;
+        // A line of constant x runs along z: it is the z axis where x = 0.
+        let along_z = if x.abs() < step * 0.5 { Z_AXIS } else { grey };
+        let along_x = if z.abs() < step * 0.5 { X_AXIS } else { grey };
+        s.lines
+            .push(LineVertex::new(Vec3::new(x, 0.0, center.z - half), along_z));
+        s.lines
+            .push(LineVertex::new(Vec3::new(x, 0.0, center.z + half), along_z));
+        s.lines
+            .push(LineVertex::new(Vec3::new(center.x - half, 0.0, z), along_x));
+        s.lines
+            .push(LineVertex::new(Vec3::new(center.x + half, 0.0, z), along_x));
+    }
+}
