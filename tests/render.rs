@@ -381,7 +381,10 @@ fn overlays_show_joints_ik_handles_paths_and_the_grid_where_they_are() {
             tinted += ok as usize;
             if !ok {
                 let (x, y) = camera.project(p, w, h).unwrap();
-                println!("missed {p} at ({x:.0}, {y:.0}): {:?}", img.get_pixel(x as u32, y as u32).0);
+                println!(
+                    "missed {p} at ({x:.0}, {y:.0}): {:?}",
+                    img.get_pixel(x as u32, y as u32).0
+                );
             }
         }
     }

@@ -170,6 +170,30 @@ pub enum KeyUnit {
     Frames,
 }
 
+impl KeyUnit {
+    /// The clock's time in this unit.
+    pub fn now(self, clock: &crate::Clock) -> f32 {
+        self.from_seconds(clock.time, clock.frame_rate)
+    }
+
+    /// `seconds` in this unit, at `frame_rate` frames per second.
+    pub fn from_seconds(self, seconds: f32, frame_rate: f32) -> f32 {
+        match self {
+            KeyUnit::Seconds => seconds,
+            KeyUnit::Frames => seconds * frame_rate,
+        }
+    }
+
+    /// A time in this unit, in seconds at `frame_rate` frames per second.
+    pub fn to_seconds(self, time: f32, frame_rate: f32) -> f32 {
+        match self {
+            KeyUnit::Seconds => time,
+            KeyUnit::Frames if frame_rate > 0.0 => time / frame_rate,
+            KeyUnit::Frames => 0.0,
+        }
+    }
+}
+
 /// A keyframed channel driving one property of an entity, sampled every tick by the
 /// Animate set.
 #[derive(Component, Debug, Clone)]

@@ -71,7 +71,8 @@ impl Plugin for TendonPlugin {
             .configure_sets(Update, (Animate, Fk, Ik, Skin, Simulate).chain())
             .add_systems(
                 Update,
-                (animate_tracks, animate_setters, animate_skeleton_clips)
+                // Clips first, so a track on a bone (an edit keyed over a clip) wins.
+                (animate_skeleton_clips, animate_tracks, animate_setters)
                     .chain()
                     .in_set(Animate),
             )

@@ -20,7 +20,8 @@ use crate::components::*;
 pub struct ActiveClip(pub Option<String>);
 
 impl ActiveClip {
-    fn plays(&self, clip: &Option<String>) -> bool {
+    /// True when something tagged with `clip` plays (untagged things always do).
+    pub fn plays(&self, clip: &Option<String>) -> bool {
         match (&self.0, clip) {
             (_, None) | (None, Some(_)) => true,
             (Some(a), Some(c)) => a == c,
@@ -47,10 +48,7 @@ impl Warnings {
 }
 
 fn track_time(clock: &Clock, keys: KeyUnit) -> f32 {
-    match keys {
-        KeyUnit::Seconds => clock.time,
-        KeyUnit::Frames => clock.frame(),
-    }
+    keys.now(clock)
 }
 
 /// Animate: samples every [`SplineTrack`] (except setters) into its property.

@@ -188,7 +188,10 @@ mod tests {
                     if k & 4 == 0 { lo.z } else { hi.z },
                 );
                 let (x, y) = cam.project(c, 640, 480).unwrap();
-                assert!((0.0..640.0).contains(&x) && (0.0..480.0).contains(&y), "{c} -> {x},{y}");
+                assert!(
+                    (0.0..640.0).contains(&x) && (0.0..480.0).contains(&y),
+                    "{c} -> {x},{y}"
+                );
             }
         }
     }
@@ -229,7 +232,10 @@ mod tests {
         // to the left (the view slid right).
         assert!(close(after.eye - after.target, before.eye - before.target));
         let (x, y) = after.project(before.target, w, h).unwrap();
-        assert!((centre.0 - x - 0.25 * h as f32).abs() < 0.5, "{centre:?} -> {x}");
+        assert!(
+            (centre.0 - x - 0.25 * h as f32).abs() < 0.5,
+            "{centre:?} -> {x}"
+        );
         assert!((y - centre.1).abs() < 0.5);
         o.pan(0.0, 0.5);
         let (_, y) = o.camera().project(before.target, w, h).unwrap();

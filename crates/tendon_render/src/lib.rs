@@ -17,6 +17,7 @@ use glam::Vec3;
 use tendon_ecs::{Emitter, Mesh, MorphTargets, MorphWeights, SkinnedMesh};
 
 mod camera;
+pub mod editor;
 mod overlay;
 
 pub use camera::{Camera, Orbit};

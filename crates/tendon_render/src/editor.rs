@@ -1,0 +1,1256 @@
+//! The egui editor, in the spirit of Scotty3D's animate, rig and simulate modes: a
+//! timeline (play, loop, rate, frame, keyframe markers, set/clear/move key), an outliner
+//! and an inspector (transforms, bone pose, extent, roll and radius, recomputed weights,
+//! IK handles and solver, emitter parameters), with undo and redo for every edit.
+//!
+//! Edits are [`Edit`]s: the value before and after, applied to the world and kept in a
+//! [`History`]. A drag of one widget is one edit. A property that a track animates is
+//! keyed at the current time instead of set (its track would overwrite it at the next
+//! tick); a bone that only a clip animates gets a new bone track, layered over the clip.
+
+use egui::{Id, Ui};
+use glam::{EulerRot, Quat, Vec3};
+use tendon_core::particles::EmitterParams;
+use tendon_core::skeleton::Bone;
+use tendon_core::skin::{PackedInfluences, assign_bone_weights};
+use tendon_core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline, StepSpline};
+use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
+use tendon_ecs::bevy_ecs::name::Name;
+use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::bevy_transform::components::Transform;
+use tendon_ecs::{
+    ActiveClip, Channel, Clock, Emitter, Headless, IkHandle, IkMethod, IkSolver, Skeleton,
+    SkeletonClips, SkinWeights, SkinnedMesh, SplineTrack, TrackTarget, TrackValue,
+};
+
+use crate::Style;
+
+/// One undoable change: a component's value before and after.
+#[derive(Debug, Clone)]
+pub enum Edit {
+    /// An entity's `Transform`.
+    Transform {
+        /// The entity.
+        entity: Entity,
+        /// Before.
+        before: Transform,
+        /// After.
+        after: Transform,
+    },
+    /// An entity's [`SplineTrack`] (`None`: the entity has none).
+    Track {
+        /// The entity holding the track.
+        entity: Entity,
+        /// Before.
+        before: Option<Box<SplineTrack>>,
+        /// After.
+        after: Option<Box<SplineTrack>>,
+    },
+    /// A skeleton's bones (pose, extent, roll, radius).
+    Bones {
+        /// The skeleton entity.
+        entity: Entity,
+        /// Before.
+        before: Vec<Bone>,
+        /// After.
+        after: Vec<Bone>,
+    },
+    /// A skinned mesh's weights.
+    Weights {
+        /// The mesh entity.
+        entity: Entity,
+        /// Before.
+        before: SkinWeights,
+        /// After.
+        after: SkinWeights,
+    },
+    /// An IK handle's bone and `enabled`.
+    Handle {
+        /// The handle entity.
+        entity: Entity,
+        /// Before.
+        before: IkHandle,
+        /// After.
+        after: IkHandle,
+    },
+    /// A skeleton's IK solver.
+    Solver {
+        /// The skeleton entity.
+        entity: Entity,
+        /// Before.
+        before: IkMethod,
+        /// After.
+        after: IkMethod,
+    },
+    /// An emitter's parameters.
+    Emitter {
+        /// The emitter entity.
+        entity: Entity,
+        /// Before.
+        before: EmitterParams,
+        /// After.
+        after: EmitterParams,
+    },
+    /// Several edits made as one (a key set on several channels).
+    Group(Vec<Edit>),
+}
+
+impl Edit {
+    fn apply(&self, world: &mut World, forward: bool) {
+        fn pick<T>(forward: bool, before: T, after: T) -> T {
+            if forward { after } else { before }
+        }
+        match self {
+            Edit::Transform {
+                entity,
+                before,
+                after,
+            } => {
+                if let Some(mut t) = world.get_mut::<Transform>(*entity) {
+                    *t = *pick(forward, before, after);
+                }
+            }
+            Edit::Track {
+                entity,
+                before,
+                after,
+            } => {
+                let Ok(mut e) = world.get_entity_mut(*entity) else {
+                    return;
+                };
+                match pick(forward, before, after) {
+                    Some(t) => {
+                        e.insert((**t).clone());
+                    }
+                    None => {
+                        e.remove::<SplineTrack>();
+                    }
+                }
+            }
+            Edit::Bones {
+                entity,
+                before,
+                after,
+            } => {
+                if let Some(mut s) = world.get_mut::<Skeleton>(*entity) {
+                    s.rig.bones.clone_from(pick(forward, before, after));
+                }
+            }
+            Edit::Weights {
+                entity,
+                before,
+                after,
+            } => {
+                if let Some(mut m) = world.get_mut::<SkinnedMesh>(*entity) {
+                    m.weights.clone_from(pick(forward, before, after));
+                }
+            }
+            Edit::Handle {
+                entity,
+                before,
+                after,
+            } => {
+                if let Some(mut h) = world.get_mut::<IkHandle>(*entity) {
+                    *h = *pick(forward, before, after);
+                }
+            }
+            Edit::Solver {
+                entity,
+                before,
+                after,
+            } => {
+                if let Some(mut s) = world.get_mut::<IkSolver>(*entity) {
+                    s.method = *pick(forward, before, after);
+                }
+            }
+            Edit::Emitter {
+                entity,
+                before,
+                after,
+            } => {
+                if let Some(mut e) = world.get_mut::<Emitter>(*entity) {
+                    // Both were valid parameters when recorded.
+                    let _ = e.system.set_params(*pick(forward, before, after));
+                }
+            }
+            Edit::Group(edits) => {
+                if forward {
+                    edits.iter().for_each(|e| e.apply(world, true));
+                } else {
+                    edits.iter().rev().for_each(|e| e.apply(world, false));
+                }
+            }
+        }
+    }
+
+    /// The component an edit changes, to merge the frames of one drag.
+    fn key(&self) -> Option<(u8, Entity)> {
+        Some(match self {
+            Edit::Transform { entity, .. } => (0, *entity),
+            Edit::Track { entity, .. } => (1, *entity),
+            Edit::Bones { entity, .. } => (2, *entity),
+            Edit::Weights { entity, .. } => (3, *entity),
+            Edit::Handle { entity, .. } => (4, *entity),
+            Edit::Solver { entity, .. } => (5, *entity),
+            Edit::Emitter { entity, .. } => (6, *entity),
+            Edit::Group(_) => return None,
+        })
+    }
+
+    /// Takes `later`'s result as this edit's result (both change the same component).
+    fn merge(&mut self, later: Edit) {
+        match (self, later) {
+            (Edit::Transform { after, .. }, Edit::Transform { after: a, .. }) => *after = a,
+            (Edit::Track { after, .. }, Edit::Track { after: a, .. }) => *after = a,
+            (Edit::Bones { after, .. }, Edit::Bones { after: a, .. }) => *after = a,
+            (Edit::Weights { after, .. }, Edit::Weights { after: a, .. }) => *after = a,
+            (Edit::Handle { after, .. }, Edit::Handle { after: a, .. }) => *after = a,
+            (Edit::Solver { after, .. }, Edit::Solver { after: a, .. }) => *after = a,
+            (Edit::Emitter { after, .. }, Edit::Emitter { after: a, .. }) => *after = a,
+            _ => {}
+        }
+    }
+}
+
+/// Undo and redo stacks. Edits from one widget while it stays active (a slider drag)
+/// merge into one.
+#[derive(Debug, Default)]
+pub struct History {
+    undo: Vec<Edit>,
+    redo: Vec<Edit>,
+    open: Option<Id>,
+}
+
+impl History {
+    /// Applies `edit` and records it. `widget` is the widget that made it: further
+    /// edits of the same component by the same widget, until [`close`](Self::close),
+    /// merge into this one.
+    pub fn record(&mut self, world: &mut World, edit: Edit, widget: Option<Id>) {
+        edit.apply(world, true);
+        self.redo.clear();
+        if let (Some(w), Some(last)) = (widget, self.undo.last_mut())
+            && self.open == Some(w)
+            && last.key().is_some()
+            && last.key() == edit.key()
+        {
+            last.merge(edit);
+            return;
+        }
+        self.undo.push(edit);
+        self.open = widget;
+    }
+
+    /// Ends the merging of the current widget's edits.
+    pub fn close(&mut self) {
+        self.open = None;
+    }
+
+    /// Reverts the last edit; false when there is none.
+    pub fn undo(&mut self, world: &mut World) -> bool {
+        self.open = None;
+        match self.undo.pop() {
+            Some(e) => {
+                e.apply(world, false);
+                self.redo.push(e);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Re-applies the last undone edit; false when there is none.
+    pub fn redo(&mut self, world: &mut World) -> bool {
+        self.open = None;
+        match self.redo.pop() {
+            Some(e) => {
+                e.apply(world, true);
+                self.undo.push(e);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Edits that can be undone.
+    pub fn undo_len(&self) -> usize {
+        self.undo.len()
+    }
+
+    /// Edits that can be redone.
+    pub fn redo_len(&self) -> usize {
+        self.redo.len()
+    }
+}
+
+/// A property that can be keyed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Prop {
+    Translation,
+    Rotation,
+    Scale,
+    BonePose(u32),
+    IkEnabled,
+    EmitterRate,
+}
+
+impl Prop {
+    fn matches(self, t: &TrackTarget) -> bool {
+        matches!(
+            (self, t),
+            (Prop::Translation, TrackTarget::Translation)
+                | (Prop::Rotation, TrackTarget::Rotation)
+                | (Prop::Scale, TrackTarget::Scale)
+                | (Prop::IkEnabled, TrackTarget::IkEnabled)
+                | (Prop::EmitterRate, TrackTarget::EmitterRate)
+        ) || matches!((self, t), (Prop::BonePose(a), TrackTarget::BonePose(b)) if a == *b)
+    }
+
+    fn target(self) -> TrackTarget {
+        match self {
+            Prop::Translation => TrackTarget::Translation,
+            Prop::Rotation => TrackTarget::Rotation,
+            Prop::Scale => TrackTarget::Scale,
+            Prop::BonePose(b) => TrackTarget::BonePose(b),
+            Prop::IkEnabled => TrackTarget::IkEnabled,
+            Prop::EmitterRate => TrackTarget::EmitterRate,
+        }
+    }
+
+    fn empty_channel(self) -> Channel {
+        match self {
+            Prop::Translation | Prop::Scale | Prop::BonePose(_) => {
+                Channel::Vector(Spline::new(Interpolation::CatmullRom))
+            }
+            Prop::Rotation => Channel::Rotation(QuatSpline::new(QuatInterpolation::Slerp)),
+            Prop::IkEnabled => Channel::Flag(StepSpline::default()),
+            Prop::EmitterRate => Channel::Scalar(Spline::new(Interpolation::CatmullRom)),
+        }
+    }
+
+    /// The property's value on `e` now.
+    fn value(self, world: &World, e: Entity) -> Option<TrackValue> {
+        Some(match self {
+            Prop::Translation => TrackValue::Vector(world.get::<Transform>(e)?.translation),
+            Prop::Rotation => TrackValue::Rotation(world.get::<Transform>(e)?.rotation),
+            Prop::Scale => TrackValue::Vector(world.get::<Transform>(e)?.scale),
+            Prop::BonePose(b) => {
+                TrackValue::Vector(world.get::<Skeleton>(e)?.rig.bones.get(b as usize)?.pose)
+            }
+            Prop::IkEnabled => TrackValue::Flag(world.get::<IkHandle>(e)?.enabled),
+            Prop::EmitterRate => TrackValue::Scalar(world.get::<Emitter>(e)?.system.params().rate),
+        })
+    }
+}
+
+/// The playing track (per [`ActiveClip`]) that drives `prop` of `target`.
+fn driving_track(world: &mut World, target: Entity, prop: Prop) -> Option<Entity> {
+    let active = world
+        .get_resource::<ActiveClip>()
+        .cloned()
+        .unwrap_or_default();
+    let mut q = world.query::<(Entity, &SplineTrack)>();
+    q.iter(world)
+        .filter(|(e, t)| {
+            t.entity.unwrap_or(*e) == target && prop.matches(&t.target) && active.plays(&t.clip)
+        })
+        .map(|(e, _)| e)
+        .min()
+}
+
+/// True when a playing skeleton clip of `skeleton` poses bone `bone`.
+fn clip_poses(world: &World, skeleton: Entity, bone: u32) -> bool {
+    let active = world
+        .get_resource::<ActiveClip>()
+        .cloned()
+        .unwrap_or_default();
+    world.get::<SkeletonClips>(skeleton).is_some_and(|c| {
+        c.0.iter()
+            .any(|clip| active.plays(&clip.clip) && clip.bones.contains(&bone))
+    })
+}
+
+/// Entities driven by tracks, with every key time in seconds (for the timeline).
+pub fn keyed_entities(world: &mut World) -> Vec<(Entity, Vec<f32>)> {
+    let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
+    let active = world
+        .get_resource::<ActiveClip>()
+        .cloned()
+        .unwrap_or_default();
+    let mut rows: Vec<(Entity, Vec<f32>)> = Vec::new();
+    let mut q = world.query::<(Entity, &SplineTrack)>();
+    for (e, t) in q.iter(world) {
+        if !active.plays(&t.clip) {
+            continue;
+        }
+        let target = t.entity.unwrap_or(e);
+        let times = t
+            .channel
+            .key_times()
+            .iter()
+            .map(|&k| t.keys.to_seconds(k, clock.frame_rate));
+        match rows.iter_mut().find(|(r, _)| *r == target) {
+            Some((_, v)) => v.extend(times),
+            None => rows.push((target, times.collect())),
+        }
+    }
+    for (_, v) in &mut rows {
+        v.sort_by(f32::total_cmp);
+        v.dedup();
+    }
+    rows.sort_by_key(|(e, _)| *e);
+    rows
+}
+
+/// The end of the animation: the last key or clip end, in seconds (at least 1).
+pub fn animation_end(world: &mut World) -> f32 {
+    let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
+    let keys = keyed_entities(world)
+        .into_iter()
+        .flat_map(|(_, v)| v.last().copied())
+        .fold(0.0f32, f32::max);
+    let mut q = world.query::<&SkeletonClips>();
+    let clips = q
+        .iter(world)
+        .flat_map(|c| c.0.iter())
+        .map(|c| c.keys.to_seconds(c.start + c.length, clock.frame_rate))
+        .fold(0.0f32, f32::max);
+    keys.max(clips).max(1.0)
+}
+
+/// Saves the edited world to a path; returns a line for the status bar.
+pub type SaveFn = Box<dyn FnMut(&mut Headless, &std::path::Path) -> Result<String, String>>;
+
+/// The editor's state: selection, history, what the viewport shows.
+pub struct Editor {
+    /// The selected entity.
+    pub selected: Option<Entity>,
+    /// The selected bone of a selected skeleton.
+    pub bone: u32,
+    /// Undo and redo.
+    pub history: History,
+    /// What the viewport draws.
+    pub style: Style,
+    /// Seconds of simulation per tick (the fixed step under real-time playback).
+    pub tick: f32,
+    /// Where "Save" writes.
+    pub save_path: String,
+    /// Writes the scene (the program supplies glTF export); `None` hides "Save".
+    pub save: Option<SaveFn>,
+    /// The last message (saved, refused edit, …).
+    pub status: String,
+    /// Frame that "Move key" moves the current keys to.
+    pub move_to_frame: f32,
+    /// Real time not yet simulated.
+    pending: f32,
+}
+
+impl Default for Editor {
+    fn default() -> Self {
+        Self {
+            selected: None,
+            bone: 0,
+            history: History::default(),
+            style: Style {
+                overlays: crate::Overlays::ALL,
+                ..Style::default()
+            },
+            tick: 1.0 / 60.0,
+            save_path: "edited.glb".into(),
+            save: None,
+            status: String::new(),
+            move_to_frame: 0.0,
+            pending: 0.0,
+        }
+    }
+}
+
+fn name_of(world: &World, e: Entity) -> String {
+    world
+        .get::<Name>(e)
+        .map(|n| n.as_str().to_owned())
+        .unwrap_or_else(|| format!("entity {}", e.index()))
+}
+
+impl Editor {
+    /// Real-time playback: simulates `real_dt` seconds in fixed ticks of `self.tick`
+    /// (at most 8 per call, dropping the rest so a slow frame cannot snowball). Paused,
+    /// one zero tick shows the edits.
+    pub fn step(&mut self, app: &mut Headless, real_dt: f32) {
+        let clock = app.clock();
+        if clock.paused || !(real_dt.is_finite() && real_dt > 0.0) {
+            app.tick(0.0);
+            return;
+        }
+        let tick = if self.tick > 0.0 {
+            self.tick
+        } else {
+            1.0 / 60.0
+        };
+        self.pending += real_dt;
+        let mut ran = 0;
+        while self.pending >= tick && ran < 8 {
+            app.tick(tick);
+            self.pending -= tick;
+            ran += 1;
+        }
+        if ran == 8 {
+            self.pending = 0.0;
+        }
+        if ran == 0 {
+            app.tick(0.0);
+        }
+    }
+
+    /// Sets `prop` of `e` to `value`: keyed at the current time where a track (or, for
+    /// a bone, a clip) animates it, set directly otherwise.
+    fn set_prop(
+        &mut self,
+        world: &mut World,
+        e: Entity,
+        prop: Prop,
+        value: TrackValue,
+        widget: Option<Id>,
+    ) {
+        if let Some(edit) = self.key_edit(world, e, prop, value, false) {
+            self.history.record(world, edit, widget);
+            return;
+        }
+        let edit = match (prop, value) {
+            (Prop::Translation | Prop::Rotation | Prop::Scale, _) => {
+                let Some(&before) = world.get::<Transform>(e) else {
+                    return;
+                };
+                let mut after = before;
+                match (prop, value) {
+                    (Prop::Translation, TrackValue::Vector(v)) => after.translation = v,
+                    (Prop::Rotation, TrackValue::Rotation(q)) => after.rotation = q,
+                    (Prop::Scale, TrackValue::Vector(v)) => after.scale = v,
+                    _ => return,
+                }
+                Edit::Transform {
+                    entity: e,
+                    before,
+                    after,
+                }
+            }
+            (Prop::BonePose(b), TrackValue::Vector(v)) => {
+                let Some(s) = world.get::<Skeleton>(e) else {
+                    return;
+                };
+                let before = s.rig.bones.clone();
+                let mut after = before.clone();
+                let Some(bone) = after.get_mut(b as usize) else {
+                    return;
+                };
+                bone.pose = v;
+                Edit::Bones {
+                    entity: e,
+                    before,
+                    after,
+                }
+            }
+            (Prop::IkEnabled, TrackValue::Flag(on)) => {
+                let Some(&before) = world.get::<IkHandle>(e) else {
+                    return;
+                };
+                Edit::Handle {
+                    entity: e,
+                    before,
+                    after: IkHandle {
+                        enabled: on,
+                        ..before
+                    },
+                }
+            }
+            (Prop::EmitterRate, TrackValue::Scalar(rate)) => {
+                let Some(em) = world.get::<Emitter>(e) else {
+                    return;
+                };
+                let before = *em.system.params();
+                let after = EmitterParams { rate, ..before };
+                if after.validate().is_err() {
+                    return;
+                }
+                Edit::Emitter {
+                    entity: e,
+                    before,
+                    after,
+                }
+            }
+            _ => return,
+        };
+        self.history.record(world, edit, widget);
+    }
+
+    /// The edit that keys `prop` of `e` to `value` at the current time: on the track
+    /// that drives it, or (with `create`, or for a bone that a clip poses) on a new track.
+    fn key_edit(
+        &mut self,
+        world: &mut World,
+        e: Entity,
+        prop: Prop,
+        value: TrackValue,
+        create: bool,
+    ) -> Option<Edit> {
+        let clock = *world.get_resource::<Clock>()?;
+        let (holder, before) = match driving_track(world, e, prop) {
+            Some(t) => (t, world.get::<SplineTrack>(t).cloned()),
+            None => {
+                let clip_bone = matches!(prop, Prop::BonePose(b) if clip_poses(world, e, b));
+                if !(create || clip_bone) {
+                    return None;
+                }
+                let name = format!("{} {:?} keys", name_of(world, e), prop);
+                (world.spawn(Name::new(name)).id(), None)
+            }
+        };
+        let mut track = before.clone().unwrap_or_else(|| {
+            let mut t = SplineTrack::new(prop.empty_channel(), prop.target()).on(e);
+            t.clip = world.get_resource::<ActiveClip>().and_then(|a| a.0.clone());
+            t
+        });
+        let time = track.keys.now(&clock);
+        if let Err(err) = track.channel.set_key(time, value) {
+            self.status = format!("key refused: {err}");
+            return None;
+        }
+        Some(Edit::Track {
+            entity: holder,
+            before: before.map(Box::new),
+            after: Some(Box::new(track)),
+        })
+    }
+
+    /// The properties "Set key" keys for the selection.
+    fn selection_props(&self, world: &World) -> Vec<(Entity, Prop)> {
+        let Some(e) = self.selected else {
+            return Vec::new();
+        };
+        if world.get::<Skeleton>(e).is_some() {
+            vec![(e, Prop::BonePose(self.bone))]
+        } else if world.get::<IkHandle>(e).is_some() {
+            vec![(e, Prop::Translation)]
+        } else if world.get::<Emitter>(e).is_some() {
+            vec![(e, Prop::EmitterRate)]
+        } else if world.get::<Transform>(e).is_some() {
+            vec![
+                (e, Prop::Translation),
+                (e, Prop::Rotation),
+                (e, Prop::Scale),
+            ]
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// Keys the selection's properties at the current time with their current values.
+    pub fn set_key(&mut self, world: &mut World) {
+        let mut edits = Vec::new();
+        for (e, prop) in self.selection_props(world) {
+            if let Some(v) = prop.value(world, e)
+                && let Some(edit) = self.key_edit(world, e, prop, v, true)
+            {
+                edits.push(edit);
+            }
+        }
+        if !edits.is_empty() {
+            self.history.record(world, Edit::Group(edits), None);
+            self.history.close();
+        }
+    }
+
+    /// Edits of the tracks driving the selection's properties, each changed by `change`
+    /// (which returns false to leave a track alone).
+    fn edit_selection_tracks(
+        &mut self,
+        world: &mut World,
+        mut change: impl FnMut(&mut SplineTrack, f32) -> bool,
+    ) -> usize {
+        let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
+        let mut edits = Vec::new();
+        for (e, prop) in self.selection_props(world) {
+            let Some(holder) = driving_track(world, e, prop) else {
+                continue;
+            };
+            let Some(before) = world.get::<SplineTrack>(holder).cloned() else {
+                continue;
+            };
+            let mut after = before.clone();
+            let now = after.keys.now(&clock);
+            if change(&mut after, now) {
+                edits.push(Edit::Track {
+                    entity: holder,
+                    before: Some(Box::new(before)),
+                    after: Some(Box::new(after)),
+                });
+            }
+        }
+        let n = edits.len();
+        if n > 0 {
+            self.history.record(world, Edit::Group(edits), None);
+            self.history.close();
+        }
+        n
+    }
+
+    /// Removes the selection's keys at the current time; returns how many tracks lost one.
+    pub fn clear_key(&mut self, world: &mut World) -> usize {
+        self.edit_selection_tracks(world, |t, now| t.channel.erase_key(now))
+    }
+
+    /// Moves the selection's keys at the current time to frame `frame`.
+    pub fn move_key(&mut self, world: &mut World, frame: f32) -> usize {
+        let rate = world.get_resource::<Clock>().map_or(24.0, |c| c.frame_rate);
+        self.edit_selection_tracks(world, |t, now| {
+            let to = t.keys.from_seconds(frame / rate.max(1e-6), rate);
+            to != now && matches!(t.channel.move_key(now, to), Ok(true))
+        })
+    }
+
+    /// Draws the editor's panels around the viewport (the space left over) and applies
+    /// what the user does to `app`.
+    pub fn ui(&mut self, ui: &mut Ui, app: &mut Headless) {
+        let world = app.world_mut();
+        let (undo, redo) = ui.input_mut(|i| {
+            let redo = i.consume_key(
+                egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                egui::Key::Z,
+            ) || i.consume_key(egui::Modifiers::COMMAND, egui::Key::Y);
+            (i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z), redo)
+        });
+        if undo {
+            self.history.undo(world);
+        }
+        if redo {
+            self.history.redo(world);
+        }
+        egui::Panel::top("tendon toolbar").show(ui, |ui| self.toolbar(ui, app));
+        egui::Panel::bottom("tendon timeline").show(ui, |ui| self.timeline(ui, app.world_mut()));
+        egui::Panel::left("tendon outliner")
+            .default_size(200.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.outliner(ui, app.world_mut()))
+            });
+        egui::Panel::right("tendon inspector")
+            .default_size(280.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.inspector(ui, app.world_mut()))
+            });
+        // A drag ends with the pointer's release (its last change still merges above).
+        if !ui.input(|i| i.pointer.any_down()) && ui.memory(|m| m.focused().is_none()) {
+            self.history.close();
+        }
+    }
+
+    fn toolbar(&mut self, ui: &mut Ui, app: &mut Headless) {
+        ui.horizontal(|ui| {
+            let world = app.world_mut();
+            if ui
+                .add_enabled(self.history.undo_len() > 0, egui::Button::new("Undo"))
+                .clicked()
+            {
+                self.history.undo(world);
+            }
+            if ui
+                .add_enabled(self.history.redo_len() > 0, egui::Button::new("Redo"))
+                .clicked()
+            {
+                self.history.redo(world);
+            }
+            ui.separator();
+            let o = &mut self.style.overlays;
+            ui.checkbox(&mut o.bones, "Bones");
+            ui.checkbox(&mut o.joints, "Joints");
+            ui.checkbox(&mut o.ik, "IK handles");
+            ui.checkbox(&mut o.paths, "Paths");
+            ui.checkbox(&mut o.grid, "Grid");
+            ui.checkbox(&mut self.style.gpu_skinning, "GPU skinning");
+            if self.save.is_some() {
+                ui.separator();
+                ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(140.0))
+                    .labelled_by(ui.label("path").id);
+                if ui.button("Save").clicked()
+                    && let Some(save) = self.save.as_mut()
+                {
+                    let path = std::path::PathBuf::from(&self.save_path);
+                    self.status = match save(app, &path) {
+                        Ok(s) => s,
+                        Err(e) => format!("not saved: {e}"),
+                    };
+                }
+            }
+            ui.separator();
+            ui.label(&self.status);
+        });
+    }
+
+    fn timeline(&mut self, ui: &mut Ui, world: &mut World) {
+        let end = animation_end(world);
+        let Some(mut clock) = world.get_resource::<Clock>().copied() else {
+            return;
+        };
+        let before = clock;
+        ui.horizontal(|ui| {
+            let label = if clock.paused { "Play" } else { "Pause" };
+            if ui.button(label).clicked() {
+                clock.paused = !clock.paused;
+            }
+            let mut looping = clock.loop_range.is_some();
+            if ui.checkbox(&mut looping, "Loop").changed() {
+                clock.loop_range = looping.then_some((0.0, end));
+            }
+            let rate = ui.label("rate");
+            ui.add(
+                egui::DragValue::new(&mut clock.speed)
+                    .speed(0.01)
+                    .range(-4.0..=4.0),
+            )
+            .labelled_by(rate.id);
+            let fps = clock.frame_rate.max(1.0);
+            let mut frame = (clock.time * fps).round();
+            let slider = ui.add(
+                egui::Slider::new(&mut frame, 0.0..=(end * fps).ceil())
+                    .step_by(1.0)
+                    .text("frame"),
+            );
+            if slider.changed() {
+                clock.seek(frame / fps);
+            }
+            ui.label(format!("{:.2} s", clock.time));
+        });
+        ui.horizontal(|ui| {
+            if ui.button("Set key").clicked() {
+                self.set_key(world);
+            }
+            if ui.button("Clear key").clicked() && self.clear_key(world) == 0 {
+                self.status = "no key at this time".into();
+            }
+            if ui.button("Move key").clicked() && self.move_key(world, self.move_to_frame) == 0 {
+                self.status = "no key at this time".into();
+            }
+            let to = ui.label("to frame");
+            ui.add(egui::DragValue::new(&mut self.move_to_frame).speed(1.0))
+                .labelled_by(to.id);
+        });
+        // One row of keyframe markers per animated object; a click on a marker seeks.
+        let rows = keyed_entities(world);
+        let width = ui.available_width().max(50.0);
+        for (e, keys) in rows {
+            let name = name_of(world, e);
+            ui.horizontal(|ui| {
+                let chosen = self.selected == Some(e);
+                if ui
+                    .selectable_label(chosen, egui::RichText::new(&name).small())
+                    .clicked()
+                {
+                    self.selected = Some(e);
+                }
+                let (rect, response) = ui.allocate_exact_size(
+                    egui::vec2((width - 120.0).max(40.0), 12.0),
+                    egui::Sense::click(),
+                );
+                let painter = ui.painter_at(rect);
+                painter.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
+                let x = |t: f32| rect.left() + rect.width() * (t / end).clamp(0.0, 1.0);
+                for &k in &keys {
+                    painter.circle_filled(
+                        egui::pos2(x(k), rect.center().y),
+                        3.0,
+                        egui::Color32::YELLOW,
+                    );
+                }
+                painter.line_segment(
+                    [
+                        egui::pos2(x(clock.time), rect.top()),
+                        egui::pos2(x(clock.time), rect.bottom()),
+                    ],
+                    egui::Stroke::new(1.5, egui::Color32::LIGHT_RED),
+                );
+                if response.clicked()
+                    && let Some(p) = response.interact_pointer_pos()
+                    && let Some(&k) = keys
+                        .iter()
+                        .min_by(|a, b| (x(**a) - p.x).abs().total_cmp(&(x(**b) - p.x).abs()))
+                    && (x(k) - p.x).abs() < 6.0
+                {
+                    clock.seek(k);
+                }
+            });
+        }
+        if clock != before
+            && let Some(mut c) = world.get_resource_mut::<Clock>()
+        {
+            *c = clock;
+        }
+    }
+
+    fn outliner(&mut self, ui: &mut Ui, world: &mut World) {
+        ui.heading("Scene");
+        let mut q = world.query::<(Entity, Option<&ChildOf>)>();
+        let all: Vec<(Entity, Option<Entity>)> = q
+            .iter(world)
+            .map(|(e, p)| (e, p.map(|p| p.parent())))
+            .collect();
+        // Track holders that drive another entity are listed under it in the inspector.
+        let shown = |e: Entity| {
+            let track_only = world
+                .get::<SplineTrack>(e)
+                .is_some_and(|t| t.entity.is_some_and(|t| t != e))
+                && world.get::<Transform>(e).is_none();
+            !track_only
+        };
+        let mut stack: Vec<(Entity, usize)> = all
+            .iter()
+            .filter(|(e, p)| p.is_none() && shown(*e))
+            .map(|(e, _)| (*e, 0))
+            .collect();
+        stack.sort_by_key(|(e, _)| std::cmp::Reverse(*e));
+        while let Some((e, depth)) = stack.pop() {
+            let mut tags = Vec::new();
+            if world.get::<Skeleton>(e).is_some() {
+                tags.push("skeleton");
+            }
+            if world.get::<SkinnedMesh>(e).is_some() {
+                tags.push("skin");
+            }
+            if world.get::<tendon_ecs::Mesh>(e).is_some() {
+                tags.push("mesh");
+            }
+            if world.get::<IkHandle>(e).is_some() {
+                tags.push("IK handle");
+            }
+            if world.get::<Emitter>(e).is_some() {
+                tags.push("emitter");
+            }
+            let label = if tags.is_empty() {
+                name_of(world, e)
+            } else {
+                format!("{} ({})", name_of(world, e), tags.join(", "))
+            };
+            ui.horizontal(|ui| {
+                ui.add_space(12.0 * depth as f32);
+                if ui
+                    .selectable_label(self.selected == Some(e), label)
+                    .clicked()
+                {
+                    self.selected = Some(e);
+                    self.bone = 0;
+                }
+            });
+            let mut children: Vec<Entity> = all
+                .iter()
+                .filter(|(c, p)| *p == Some(e) && shown(*c))
+                .map(|(c, _)| *c)
+                .collect();
+            children.sort_by_key(|c| std::cmp::Reverse(*c));
+            stack.extend(children.into_iter().map(|c| (c, depth + 1)));
+        }
+    }
+
+    fn inspector(&mut self, ui: &mut Ui, world: &mut World) {
+        let Some(e) = self.selected.filter(|&e| world.get_entity(e).is_ok()) else {
+            ui.label("Select something in the outliner.");
+            return;
+        };
+        ui.heading(name_of(world, e));
+        if let Some(&t) = world.get::<Transform>(e) {
+            egui::CollapsingHeader::new("Transform")
+                .default_open(true)
+                .show(ui, |ui| self.transform_ui(ui, world, e, t))
+                .header_response
+                .on_hover_text("Keyed where animated");
+        }
+        if world.get::<Skeleton>(e).is_some() {
+            egui::CollapsingHeader::new("Skeleton")
+                .default_open(true)
+                .show(ui, |ui| self.skeleton_ui(ui, world, e));
+        }
+        if let Some(&h) = world.get::<IkHandle>(e) {
+            egui::CollapsingHeader::new("IK handle")
+                .default_open(true)
+                .show(ui, |ui| {
+                    let mut on = h.enabled;
+                    let r = ui.checkbox(&mut on, "enabled");
+                    if r.changed() {
+                        self.set_prop(world, e, Prop::IkEnabled, TrackValue::Flag(on), Some(r.id));
+                    }
+                    ui.label(format!("bone {} of {}", h.bone, name_of(world, h.skeleton)));
+                    ui.label("Drag the handle in the viewport, or edit its translation.");
+                });
+        }
+        if let Some(params) = world.get::<Emitter>(e).map(|em| *em.system.params()) {
+            egui::CollapsingHeader::new("Emitter")
+                .default_open(true)
+                .show(ui, |ui| self.emitter_ui(ui, world, e, params));
+        }
+        let tracks: Vec<(Entity, String, usize)> = {
+            let mut q = world.query::<(Entity, &SplineTrack)>();
+            q.iter(world)
+                .filter(|(h, t)| t.entity.unwrap_or(*h) == e)
+                .map(|(h, t)| (h, format!("{:?}", t.target), t.channel.key_times().len()))
+                .collect()
+        };
+        if !tracks.is_empty() {
+            egui::CollapsingHeader::new("Tracks")
+                .default_open(true)
+                .show(ui, |ui| {
+                    for (_, target, keys) in tracks {
+                        ui.label(format!("{target}: {keys} keys"));
+                    }
+                });
+        }
+    }
+
+    fn vec3_ui(ui: &mut Ui, label: &str, v: &mut Vec3, speed: f32) -> Option<Id> {
+        let mut changed = None;
+        ui.horizontal(|ui| {
+            ui.label(label);
+            for (axis, c) in ["x", "y", "z"].iter().zip([&mut v.x, &mut v.y, &mut v.z]) {
+                let r = ui
+                    .add(
+                        egui::DragValue::new(c)
+                            .speed(speed)
+                            .prefix(format!("{axis} ")),
+                    )
+                    .on_hover_text(format!("{label} {axis}"));
+                if r.changed() {
+                    changed = Some(r.id);
+                }
+            }
+        });
+        changed
+    }
+
+    fn transform_ui(&mut self, ui: &mut Ui, world: &mut World, e: Entity, t: Transform) {
+        let mut p = t.translation;
+        if let Some(id) = Self::vec3_ui(ui, "translation", &mut p, 0.01) {
+            self.set_prop(world, e, Prop::Translation, TrackValue::Vector(p), Some(id));
+        }
+        let (x, y, z) = t.rotation.to_euler(EulerRot::XYZ);
+        let mut deg = Vec3::new(x, y, z) * (180.0 / std::f32::consts::PI);
+        if let Some(id) = Self::vec3_ui(ui, "rotation (degrees)", &mut deg, 0.5) {
+            let r = deg * (std::f32::consts::PI / 180.0);
+            let q = Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z);
+            self.set_prop(world, e, Prop::Rotation, TrackValue::Rotation(q), Some(id));
+        }
+        let mut s = t.scale;
+        if let Some(id) = Self::vec3_ui(ui, "scale", &mut s, 0.01) {
+            self.set_prop(world, e, Prop::Scale, TrackValue::Vector(s), Some(id));
+        }
+    }
+
+    fn skeleton_ui(&mut self, ui: &mut Ui, world: &mut World, e: Entity) {
+        let Some(skeleton) = world.get::<Skeleton>(e).cloned() else {
+            return;
+        };
+        let n = skeleton.rig.bones.len();
+        if n == 0 {
+            ui.label("no bones");
+            return;
+        }
+        self.bone = self.bone.min(n as u32 - 1);
+        let bone_name = |i: usize| {
+            skeleton
+                .names
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("bone{i}"))
+        };
+        egui::ComboBox::from_label("bone")
+            .selected_text(bone_name(self.bone as usize))
+            .show_ui(ui, |ui| {
+                for i in 0..n {
+                    ui.selectable_value(&mut self.bone, i as u32, bone_name(i));
+                }
+            });
+        let b = self.bone as usize;
+        let bone = skeleton.rig.bones[b];
+        ui.label("pose (degrees)");
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            let mut v = bone.pose[k];
+            let r = ui.add(egui::Slider::new(&mut v, -180.0..=180.0).text(format!("pose {axis}")));
+            if r.changed() {
+                let mut pose = bone.pose;
+                pose[k] = v;
+                self.set_prop(
+                    world,
+                    e,
+                    Prop::BonePose(b as u32),
+                    TrackValue::Vector(pose),
+                    Some(r.id),
+                );
+            }
+        }
+        // Rig edits (not animated): extent, roll, radius.
+        let mut rig = bone;
+        let mut changed = Self::vec3_ui(ui, "extent", &mut rig.extent, 0.005);
+        ui.horizontal(|ui| {
+            let r = ui.add(egui::Slider::new(&mut rig.roll, -180.0..=180.0).text("roll"));
+            if r.changed() {
+                changed = Some(r.id);
+            }
+        });
+        ui.horizontal(|ui| {
+            let label = ui.label("radius");
+            let r = ui
+                .add(
+                    egui::DragValue::new(&mut rig.radius)
+                        .speed(0.005)
+                        .range(0.0..=100.0),
+                )
+                .labelled_by(label.id);
+            if r.changed() {
+                changed = Some(r.id);
+            }
+        });
+        if let Some(id) = changed
+            && rig.extent.is_finite()
+        {
+            let before = skeleton.rig.bones.clone();
+            let mut after = before.clone();
+            after[b] = rig;
+            self.history.record(
+                world,
+                Edit::Bones {
+                    entity: e,
+                    before,
+                    after,
+                },
+                Some(id),
+            );
+        }
+        if ui.button("Recompute weights").clicked() {
+            self.recompute_weights(world, e);
+        }
+        if let Some(solver) = world.get::<IkSolver>(e).map(|s| s.method) {
+            let mut method = solver;
+            let lm = IkMethod::LevenbergMarquardt(Default::default());
+            let gd = IkMethod::GradientDescent(match solver {
+                IkMethod::GradientDescent(n) => n,
+                _ => 100,
+            });
+            egui::ComboBox::from_label("IK solver")
+                .selected_text(match solver {
+                    IkMethod::LevenbergMarquardt(_) => "Levenberg-Marquardt",
+                    IkMethod::GradientDescent(_) => "gradient descent",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut method, lm, "Levenberg-Marquardt");
+                    ui.selectable_value(&mut method, gd, "gradient descent");
+                });
+            if let IkMethod::GradientDescent(steps) = &mut method {
+                ui.add(
+                    egui::DragValue::new(steps)
+                        .range(1..=10_000)
+                        .prefix("steps "),
+                );
+            }
+            if method != solver {
+                self.history.record(
+                    world,
+                    Edit::Solver {
+                        entity: e,
+                        before: solver,
+                        after: method,
+                    },
+                    None,
+                );
+            }
+        }
+    }
+
+    /// Scotty3D's automatic weights from the bones' current extents and radii, for every
+    /// mesh skinned to skeleton `e`, as one edit.
+    pub fn recompute_weights(&mut self, world: &mut World, e: Entity) {
+        let Some(rig) = world.get::<Skeleton>(e).map(|s| s.rig.clone()) else {
+            return;
+        };
+        let mut q = world.query::<(Entity, &SkinnedMesh)>();
+        let mut edits = Vec::new();
+        for (m, mesh) in q.iter(world) {
+            if mesh.skeleton != e {
+                continue;
+            }
+            let k = mesh.weights.influences().clamp(1, 8);
+            let sparse = assign_bone_weights(&rig, &mesh.bind_positions);
+            match PackedInfluences::from_sparse(&sparse, k) {
+                Ok(after) => edits.push(Edit::Weights {
+                    entity: m,
+                    before: mesh.weights.clone(),
+                    after,
+                }),
+                Err(err) => self.status = format!("weights not recomputed: {err}"),
+            }
+        }
+        let n = edits.len();
+        if n > 0 {
+            self.history.record(world, Edit::Group(edits), None);
+            self.history.close();
+            self.status = format!("recomputed the weights of {n} mesh(es)");
+        }
+    }
+
+    fn emitter_ui(&mut self, ui: &mut Ui, world: &mut World, e: Entity, params: EmitterParams) {
+        let mut p = params;
+        let mut changed = None;
+        let mut field =
+            |ui: &mut Ui, v: &mut f32, label: &str, range: std::ops::RangeInclusive<f32>| {
+                let r = ui.add(egui::Slider::new(v, range).text(label));
+                if r.changed() {
+                    changed = Some(r.id);
+                }
+            };
+        let mut rate = p.rate;
+        field(ui, &mut rate, "rate (per second)", 0.0..=5000.0);
+        field(ui, &mut p.initial_velocity, "speed", 0.0..=50.0);
+        field(ui, &mut p.spread_angle, "spread (degrees)", 0.0..=180.0);
+        field(ui, &mut p.lifetime, "lifetime (s)", 0.01..=60.0);
+        field(ui, &mut p.radius, "radius", 0.001..=1.0);
+        field(ui, &mut p.gravity.y, "gravity y", -50.0..=50.0);
+        let Some(id) = changed else {
+            return;
+        };
+        if rate != params.rate {
+            self.set_prop(
+                world,
+                e,
+                Prop::EmitterRate,
+                TrackValue::Scalar(rate),
+                Some(id),
+            );
+        } else if p.validate().is_ok() {
+            self.history.record(
+                world,
+                Edit::Emitter {
+                    entity: e,
+                    before: params,
+                    after: p,
+                },
+                Some(id),
+            );
+        }
+    }
+
+    /// Moves IK handle `e`'s target to world point `to` (a viewport drag): the handle's
+    /// translation, keyed where animated. `widget` merges one drag into one edit.
+    pub fn drag_handle(&mut self, world: &mut World, e: Entity, to: Vec3, widget: Id) {
+        if !to.is_finite() {
+            return;
+        }
+        let parent = world
+            .get::<ChildOf>(e)
+            .and_then(|p| {
+                world.get::<tendon_ecs::bevy_transform::components::GlobalTransform>(p.parent())
+            })
+            .map(|g| g.affine())
+            .unwrap_or_default();
+        let local = parent.inverse().transform_point3(to);
+        self.set_prop(
+            world,
+            e,
+            Prop::Translation,
+            TrackValue::Vector(local),
+            Some(widget),
+        );
+    }
+}

@@ -1,0 +1,323 @@
+//! The egui editor driven as a user would (egui_kittest): controls found by their labels,
+//! clicked and dragged; the world checked after each step. No GPU is needed.
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::{Clock, Headless, IkHandle, Skeleton, SplineTrack, TrackTarget, scenes};
+use tendon_render::editor::Editor;
+
+struct State {
+    editor: Editor,
+    app: Headless,
+}
+
+fn harness(scene: &str, clip: Option<&str>) -> Harness<'static, State> {
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), scene, clip).unwrap();
+    app.world_mut().resource_mut::<Clock>().paused = true;
+    app.tick(0.0);
+    Harness::builder()
+        .with_size([1600.0, 1000.0])
+        .build_ui_state(
+            |ui, s: &mut State| s.editor.ui(ui, &mut s.app),
+            State {
+                editor: Editor::default(),
+                app,
+            },
+        )
+}
+
+fn entity_with<C: Component>(app: &mut Headless) -> Entity {
+    let world = app.world_mut();
+    world
+        .query_filtered::<Entity, With<C>>()
+        .iter(world)
+        .next()
+        .unwrap()
+}
+
+/// Tracks driving `target` with `pred`, and their key times.
+fn keys_on(app: &mut Headless, target: Entity, pred: impl Fn(&TrackTarget) -> bool) -> Vec<f32> {
+    let world = app.world_mut();
+    world
+        .query::<(Entity, &SplineTrack)>()
+        .iter(world)
+        .filter(|(e, t)| t.entity.unwrap_or(*e) == target && pred(&t.target))
+        .flat_map(|(_, t)| t.channel.key_times().to_vec())
+        .collect()
+}
+
+#[test]
+fn play_runs_the_clock_in_fixed_ticks_and_pause_stops_it() {
+    let mut h = harness("human", Some("walk"));
+    h.get_by_label("Play").click();
+    h.run();
+    assert!(!h.state().app.clock().paused);
+    for _ in 0..30 {
+        let s = h.state_mut();
+        s.editor.step(&mut s.app, 1.0 / 60.0);
+    }
+    let t = h.state().app.clock().time;
+    assert!((t - 0.5).abs() < 1e-4, "{t}");
+    h.run();
+    h.get_by_label("Pause").click();
+    h.run();
+    assert!(h.state().app.clock().paused);
+    let s = h.state_mut();
+    s.editor.step(&mut s.app, 1.0);
+    assert_eq!(s.app.clock().time, t, "paused: no time passes");
+}
+
+#[test]
+fn dragging_a_pose_slider_keys_the_bone_over_its_clip_and_undo_takes_it_back() {
+    let mut h = harness("human", Some("walk"));
+    let skeleton = entity_with::<Skeleton>(&mut h.state_mut().app);
+    // A bone that the walk clip poses, chosen in the bone list.
+    let (bone, name) = {
+        let world = h.state().app.world();
+        let clips = world.get::<tendon_ecs::SkeletonClips>(skeleton).unwrap();
+        let walk = clips
+            .0
+            .iter()
+            .find(|c| c.clip.as_deref() == Some("walk"))
+            .unwrap();
+        let names = &world.get::<Skeleton>(skeleton).unwrap().names;
+        let b = walk.bones[0] as usize;
+        (b, names[b].clone())
+    };
+    let clip_pose = h
+        .state()
+        .app
+        .world()
+        .get::<Skeleton>(skeleton)
+        .unwrap()
+        .rig
+        .bones[bone]
+        .pose;
+    h.get_by_label_contains("human (skeleton").click();
+    h.run();
+    assert_eq!(h.state().editor.selected, Some(skeleton));
+    h.get_by_label("bone").click();
+    h.run();
+    h.get_by_label(&name).click_accesskit();
+    h.run();
+    h.key_press(egui::Key::Escape);
+    h.run();
+    assert_eq!(h.state().editor.bone, bone as u32);
+    // A real pointer drag along the slider, from its middle to three quarters (90°).
+    let rect = h.get_by_role_and_label(Role::Slider, "pose x").rect();
+    h.drag_at(rect.center());
+    h.run();
+    for k in 1..=8 {
+        h.hover_at(rect.center() + egui::vec2(rect.width() * 0.25 * k as f32 / 8.0, 0.0));
+        h.run();
+    }
+    h.drop_at(rect.center() + egui::vec2(rect.width() * 0.25, 0.0));
+    h.run();
+    let s = h.state_mut();
+    s.editor.step(&mut s.app, 0.0);
+    let pose = s.app.world().get::<Skeleton>(skeleton).unwrap().rig.bones[bone].pose;
+    println!("clip pose {clip_pose}, dragged to {pose}");
+    assert!(
+        pose.x > 45.0 && pose.x < 135.0,
+        "dragged to about 90°: {pose}"
+    );
+    assert_eq!((pose.y, pose.z), (clip_pose.y, clip_pose.z));
+    // The bone is keyed at frame 0 on a new track that wins over the clip, in one edit.
+    let keys = keys_on(
+        &mut s.app,
+        skeleton,
+        |t| matches!(t, TrackTarget::BonePose(b) if *b as usize == bone),
+    );
+    assert_eq!(keys, vec![0.0]);
+    assert_eq!(s.editor.history.undo_len(), 1, "one drag is one edit");
+    h.get_by_label("Undo").click();
+    h.run();
+    let s = h.state_mut();
+    s.editor.step(&mut s.app, 0.0);
+    let pose = s.app.world().get::<Skeleton>(skeleton).unwrap().rig.bones[bone].pose;
+    assert_eq!(pose, clip_pose, "undo gives the clip back its bone");
+    assert!(
+        keys_on(&mut s.app, skeleton, |t| matches!(
+            t,
+            TrackTarget::BonePose(b) if *b as usize == bone
+        ))
+        .is_empty()
+    );
+    h.get_by_label("Redo").click();
+    h.run();
+    let s = h.state_mut();
+    s.editor.step(&mut s.app, 0.0);
+    let pose = s.app.world().get::<Skeleton>(skeleton).unwrap().rig.bones[bone].pose;
+    assert!(pose.x > clip_pose.x + 20.0, "redo: {pose}");
+}
+
+#[test]
+fn set_clear_and_move_keys_from_the_timeline() {
+    let mut h = harness("human", Some("walk"));
+    let handle = entity_with::<IkHandle>(&mut h.state_mut().app);
+    let translation = |t: &TrackTarget| matches!(t, TrackTarget::Translation);
+    let before = keys_on(&mut h.state_mut().app, handle, translation);
+    assert_eq!(before.len(), 9, "the circling target has 9 keys");
+    h.get_by_label("hand target (IK handle)").click();
+    h.run();
+    // Frame 18 (0.75 s at 24 fps) has no key: the slider seeks there, and Set key adds one.
+    h.get_by_role_and_label(Role::Slider, "frame")
+        .set_value_accesskit(18.0);
+    h.run();
+    assert!((h.state().app.clock().time - 0.75).abs() < 1e-6);
+    {
+        let s = h.state_mut();
+        s.editor.step(&mut s.app, 0.0);
+    }
+    let at = h
+        .state()
+        .app
+        .world()
+        .get::<tendon_ecs::bevy_transform::components::Transform>(handle)
+        .unwrap()
+        .translation;
+    h.get_by_label("Set key").click();
+    h.run();
+    let keys = keys_on(&mut h.state_mut().app, handle, translation);
+    assert_eq!(keys.len(), 10);
+    assert!(keys.contains(&0.75));
+    // Moving it to frame 30 (1.25 s) keeps its value there.
+    h.get_by_role_and_label(Role::SpinButton, "to frame")
+        .set_value_accesskit(30.0);
+    h.run();
+    h.get_by_label("Move key").click();
+    h.run();
+    let keys = keys_on(&mut h.state_mut().app, handle, translation);
+    assert!(!keys.contains(&0.75) && keys.contains(&1.25), "{keys:?}");
+    {
+        let world = h.state_mut().app.world_mut();
+        let mut q = world.query::<(Entity, &SplineTrack)>();
+        let (_, t) = q.iter(world).find(|(e, _)| *e == handle).unwrap();
+        let tendon_ecs::TrackValue::Vector(v) = t.channel.at(1.25) else {
+            panic!()
+        };
+        assert!((v - at).length() < 1e-6, "{v} vs {at}");
+    }
+    // Clear key at 1.25 s, then undo it all: back to the nine keys.
+    h.get_by_role_and_label(Role::Slider, "frame")
+        .set_value_accesskit(30.0);
+    h.run();
+    h.get_by_label("Clear key").click();
+    h.run();
+    assert_eq!(
+        keys_on(&mut h.state_mut().app, handle, translation).len(),
+        9
+    );
+    for _ in 0..3 {
+        h.get_by_label("Undo").click();
+        h.run();
+    }
+    let mut after = keys_on(&mut h.state_mut().app, handle, translation);
+    after.sort_by(f32::total_cmp);
+    let mut want = before.clone();
+    want.sort_by(f32::total_cmp);
+    assert_eq!(after, want);
+}
+
+#[test]
+fn inspector_edits_emitters_solvers_and_weights_with_undo() {
+    let mut h = harness("waterfall", None);
+    let emitter = entity_with::<tendon_ecs::Emitter>(&mut h.state_mut().app);
+    let rate = |h: &Harness<State>| {
+        h.state()
+            .app
+            .world()
+            .get::<tendon_ecs::Emitter>(emitter)
+            .unwrap()
+            .system
+            .params()
+            .rate
+    };
+    let before = rate(&h);
+    h.get_by_label_contains("emitter (emitter").click();
+    h.run();
+    h.get_by_role_and_label(Role::Slider, "rate (per second)")
+        .set_value_accesskit(250.0);
+    h.run();
+    assert_eq!(rate(&h), 250.0);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    assert_eq!(rate(&h), before, "ctrl+z undoes");
+
+    // Recompute weights after widening a bone: the body's weights change, undo restores.
+    let mut h = harness("human", None);
+    let skeleton = entity_with::<Skeleton>(&mut h.state_mut().app);
+    let weights = |h: &Harness<State>| {
+        h.state()
+            .app
+            .world()
+            .get::<tendon_ecs::SkinnedMesh>(skeleton)
+            .unwrap()
+            .weights
+            .clone()
+    };
+    let original = weights(&h);
+    h.get_by_label_contains("human (skeleton").click();
+    h.run();
+    let radius = |h: &Harness<State>| {
+        h.state()
+            .app
+            .world()
+            .get::<Skeleton>(skeleton)
+            .unwrap()
+            .rig
+            .bones[0]
+            .radius
+    };
+    let r0 = radius(&h);
+    h.get_by_role_and_label(Role::SpinButton, "radius")
+        .set_value_accesskit((r0 * 3.0) as f64);
+    h.run();
+    assert!((radius(&h) - r0 * 3.0).abs() < 1e-6);
+    h.get_by_label("Recompute weights").click();
+    h.run();
+    assert_ne!(
+        weights(&h),
+        original,
+        "a wider root bone takes more vertices"
+    );
+    assert_eq!(h.state().editor.history.undo_len(), 2);
+    h.get_by_label("Undo").click();
+    h.run();
+    assert_eq!(weights(&h), original);
+    h.get_by_label("Undo").click();
+    h.run();
+    assert_eq!(radius(&h), r0);
+    // The IK solver choice is an edit too.
+    let method = |h: &Harness<State>| {
+        h.state()
+            .app
+            .world()
+            .get::<tendon_ecs::IkSolver>(skeleton)
+            .unwrap()
+            .method
+    };
+    assert!(matches!(
+        method(&h),
+        tendon_ecs::IkMethod::LevenbergMarquardt(_)
+    ));
+    h.get_by_label("IK solver").click();
+    h.run();
+    h.get_by_label("gradient descent").click_accesskit();
+    h.run();
+    assert!(matches!(
+        method(&h),
+        tendon_ecs::IkMethod::GradientDescent(100)
+    ));
+    h.key_press(egui::Key::Escape);
+    h.run();
+    h.get_by_label("Undo").click();
+    h.run();
+    assert!(matches!(
+        method(&h),
+        tendon_ecs::IkMethod::LevenbergMarquardt(_)
+    ));
+}
