@@ -185,3 +185,44 @@ pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
         particles,
     }
 }
+
+/// The editor's Save: bakes what `app` shows from time 0 over `seconds` at `fps` into a
+/// glTF binary at `path` (tracks, edits, IK and skinning baked in). The clock is put
+/// back afterwards (time, pause and speed); particles stay where the bake left them.
+/// Returns a line saying what was written.
+pub fn save_glb(
+    app: &mut Headless,
+    path: &std::path::Path,
+    seconds: f32,
+    fps: f32,
+) -> Result<String, String> {
+    if !path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+    {
+        return Err(format!("{}: saving writes .glb files", path.display()));
+    }
+    let before = app.clock();
+    {
+        let mut clock = app.world_mut().resource_mut::<tendon_ecs::Clock>();
+        clock.paused = false;
+        clock.speed = 1.0;
+        clock.seek(0.0);
+    }
+    let baked = bake(app, seconds, fps);
+    {
+        let mut clock = app.world_mut().resource_mut::<tendon_ecs::Clock>();
+        clock.paused = before.paused;
+        clock.speed = before.speed;
+        clock.seek(before.time);
+    }
+    app.tick(0.0);
+    let bytes = tendon_io::export::to_glb(&baked);
+    std::fs::write(path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(format!(
+        "saved {}: {} frames, {} bytes",
+        path.display(),
+        baked.frames,
+        bytes.len()
+    ))
+}

@@ -1,4 +1,5 @@
-//! The `tendon` program: runs, samples, simulates and benchmarks scenes headless.
+//! The `tendon` program: plays scenes in a window with the editor, and runs, samples,
+//! simulates, bakes, renders and benchmarks them headless.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -123,6 +124,25 @@ enum Command {
         #[arg(long)]
         gif: Option<std::path::PathBuf>,
     },
+    /// Opens the viewer and editor: real-time playback in a window, with the timeline,
+    /// outliner and inspector.
+    #[cfg(feature = "render")]
+    Play {
+        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb/.js3d file.
+        scene: String,
+        /// Clip to play (the scene's default when omitted).
+        #[arg(long)]
+        clip: Option<String>,
+        /// Hold a file's clip at its ends instead of looping it.
+        #[arg(long)]
+        clamp: bool,
+        /// Window size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1280x800")]
+        size: String,
+        /// Close after this many seconds and print the frame time.
+        #[arg(long)]
+        exit_after: Option<f32>,
+    },
     /// Runs the headline benchmarks against same-run baselines.
     Bench {
         /// Smaller sizes, fewer repetitions: seconds instead of a minute.
@@ -215,8 +235,10 @@ fn print_json(value: &impl serde::Serialize) -> Result<(), String> {
 
 fn main_inner(cli: Cli) -> Result<(), String> {
     match cli.command {
+        #[cfg(feature = "render")]
+        None if has_display() => play("default", None, false, "1280x800", None)?,
         None => {
-            // No renderer yet: the default scene runs headless.
+            // No display (or not interactive): the default scene runs headless.
             let mut app = load("default", None, None, false)?;
             let stats = run_with_progress(&mut app, 5.0, 1.0 / 60.0);
             println!("{}", summary("default", &stats));
@@ -329,6 +351,14 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             &out,
             gif.as_deref(),
         )?,
+        #[cfg(feature = "render")]
+        Some(Command::Play {
+            scene,
+            clip,
+            clamp,
+            size,
+            exit_after,
+        }) => play(&scene, clip.as_deref(), clamp, &size, exit_after)?,
         Some(Command::Bench { quick, json }) => {
             let rows = bench::run(quick, |w| {
                 if !json {
@@ -358,6 +388,68 @@ fn main_inner(cli: Cli) -> Result<(), String> {
     Ok(())
 }
 
+/// True for an interactive run with a display to open a window on.
+#[cfg(feature = "render")]
+fn has_display() -> bool {
+    use std::io::IsTerminal;
+    let set = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
+    (set("DISPLAY") || set("WAYLAND_DISPLAY")) && std::io::stdin().is_terminal()
+}
+
+fn parse_size(size: &str) -> Result<(u32, u32), String> {
+    size.split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+        .filter(|&(w, h)| w > 0 && h > 0)
+        .ok_or_else(|| format!("--size must be WIDTHxHEIGHT, not `{size}`"))
+}
+
+/// `tendon play`: the window, the editor, and Save through glTF export.
+#[cfg(feature = "render")]
+fn play(
+    scene: &str,
+    clip: Option<&str>,
+    clamp: bool,
+    size: &str,
+    exit_after: Option<f32>,
+) -> Result<(), String> {
+    use tendon::render::editor::{Editor, animation_end};
+    use tendon::render::viewer::{ViewerOptions, run};
+    let (w, h) = parse_size(size)?;
+    if let Some(t) = exit_after {
+        check_time("--exit-after", t)?;
+    }
+    let app = load(scene, clip, None, clamp)?;
+    let mut editor = Editor::default();
+    editor.save = Some(Box::new(|app: &mut Headless, path: &std::path::Path| {
+        let end = animation_end(app.world_mut());
+        let fps = app.clock().frame_rate;
+        tendon::bake::save_glb(app, path, end, fps)
+    }));
+    editor.save_path = format!(
+        "{}-edited.glb",
+        std::path::Path::new(scene)
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy())
+    );
+    let stats = run(
+        app,
+        editor,
+        ViewerOptions {
+            title: format!("Tendon: {scene}"),
+            size: [w, h],
+            exit_after,
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    println!(
+        "{scene}: {} frames in {:.1} s, {:.1} ms per frame",
+        stats.frames,
+        stats.seconds,
+        stats.frame_ms()
+    );
+    Ok(())
+}
+
 /// `tendon render`: a fixed camera framing the scene's first frame, then one PNG per frame.
 #[cfg(feature = "render")]
 fn render(
@@ -374,10 +466,7 @@ fn render(
     if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
         return Err(format!("--fps must be in (0, 1000], not {fps}"));
     }
-    let (w, h) = size
-        .split_once('x')
-        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
-        .ok_or_else(|| format!("--size must be WIDTHxHEIGHT, not `{size}`"))?;
+    let (w, h) = parse_size(size)?;
     let renderer = Renderer::new().map_err(|e| e.to_string())?;
     let mut app = load(scene, clip, None, false)?;
     app.tick(0.0);

@@ -891,13 +891,17 @@ impl Editor {
             .iter(world)
             .map(|(e, p)| (e, p.map(|p| p.parent())))
             .collect();
-        // Track holders that drive another entity are listed under it in the inspector.
+        // Scene objects: entities with a transform or a name (not the world's own
+        // entities, such as resources). Track holders that drive another entity are
+        // listed under it in the inspector.
         let shown = |e: Entity| {
+            let placed = world.get::<Transform>(e).is_some();
+            let named = world.get::<Name>(e).is_some();
             let track_only = world
                 .get::<SplineTrack>(e)
                 .is_some_and(|t| t.entity.is_some_and(|t| t != e))
-                && world.get::<Transform>(e).is_none();
-            !track_only
+                && !placed;
+            (placed || named) && !track_only
         };
         let mut stack: Vec<(Entity, usize)> = all
             .iter()

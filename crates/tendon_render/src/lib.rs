@@ -19,6 +19,7 @@ use tendon_ecs::{Emitter, Mesh, MorphTargets, MorphWeights, SkinnedMesh};
 mod camera;
 pub mod editor;
 mod overlay;
+pub mod viewer;
 
 pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
@@ -39,6 +40,9 @@ pub enum RenderError {
     /// The adapter refused a device.
     #[error("the graphics device could not be created: {0}")]
     Device(String),
+    /// No window could be opened (no display, or the adapter cannot present to it).
+    #[error("no window: {0}")]
+    Window(String),
     /// A size of zero or over the adapter's limit.
     #[error("frame size {0}x{1} is not supported (1 to {2} pixels a side)")]
     Size(u32, u32, u32),

@@ -1,0 +1,120 @@
+//! End to end: `tendon play` opens a real window under Xvfb, an ImageMagick screenshot
+//! of the screen shows the editor's panels around the rendered character, and the
+//! program closes by itself and reports its frame time.
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Kills Xvfb when the test ends, however it ends.
+struct Server(std::process::Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
+    let missing: Vec<&str> = ["Xvfb", "import", "xwininfo"]
+        .into_iter()
+        .filter(|t| !have(t))
+        .collect();
+    if !missing.is_empty() {
+        assert!(
+            std::env::var("TENDON_REQUIRE_DISPLAY").as_deref() != Ok("1"),
+            "missing {missing:?} (packages xvfb imagemagick x11-utils)"
+        );
+        println!("skipped: no {missing:?} (install xvfb imagemagick x11-utils)");
+        return;
+    }
+    let display = format!(":{}", 200 + std::process::id() % 500);
+    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
+    let _server = Server(
+        Command::new("Xvfb")
+            .args([&display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let start = Instant::now();
+    while !std::path::Path::new(&socket).exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "Xvfb did not start"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let runtime = std::env::temp_dir().join(format!("tendon-xdg-{}", std::process::id()));
+    std::fs::create_dir_all(&runtime).unwrap();
+    let play = Command::new(env!("CARGO_BIN_EXE_tendon"))
+        .args(["play", "human", "--clip", "idle", "--size", "1024x768"])
+        .args(["--exit-after", "8"])
+        .env("DISPLAY", &display)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the window, then for a few frames to be drawn.
+    let start = Instant::now();
+    loop {
+        let tree = Command::new("xwininfo")
+            .args(["-root", "-tree", "-display", &display])
+            .output()
+            .unwrap();
+        if String::from_utf8_lossy(&tree.stdout).contains("Tendon: human") {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no window appeared"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    std::thread::sleep(Duration::from_secs(3));
+    let shot = std::env::temp_dir().join(format!("tendon-window-{}.png", std::process::id()));
+    let status = Command::new("import")
+        .args(["-display", &display, "-window", "root"])
+        .arg(&shot)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = play.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success());
+    assert!(stdout.contains("frames in") && stdout.contains("ms per frame"));
+
+    let img = tendon::render::image::open(&shot).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (1024, 768));
+    let count = |x0: u32, y0: u32, x1: u32, y1: u32, want: &dyn Fn([u8; 4]) -> bool| {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| want(img.get_pixel(x, y).0))
+            .count()
+    };
+    let skin = |c: [u8; 4]| c[0] as i32 > c[2] as i32 + 40 && c[0] > 120;
+    let text = |c: [u8; 4]| c.iter().take(3).all(|&v| v > 150);
+    // The character, lit and skin-coloured, fills part of the viewport between the panels.
+    let body = count(250, 60, 800, 650, &skin);
+    // The panels carry text: the toolbar at the top and the timeline at the bottom.
+    let toolbar = count(0, 0, 1024, 24, &text);
+    let timeline = count(0, 690, 1024, 768, &text);
+    println!("skin pixels {body}, toolbar text {toolbar}, timeline text {timeline}");
+    assert!(body > 5000, "the character is drawn");
+    assert!(
+        toolbar > 100 && timeline > 100,
+        "the editor's panels are drawn"
+    );
+}
