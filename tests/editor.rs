@@ -321,3 +321,42 @@ fn inspector_edits_emitters_solvers_and_weights_with_undo() {
         tendon_ecs::IkMethod::LevenbergMarquardt(_)
     ));
 }
+
+#[test]
+fn dragging_an_ik_target_in_the_viewport_keys_it_and_is_one_undo_step() {
+    use tendon_ecs::bevy_transform::components::GlobalTransform;
+    let mut h = harness("human", Some("idle"));
+    let handle = entity_with::<IkHandle>(&mut h.state_mut().app);
+    let s = h.state_mut();
+    let world = s.app.world_mut();
+    let start = world.get::<GlobalTransform>(handle).unwrap().translation();
+    let id = egui::Id::unique("drag");
+    for k in 1..=5 {
+        let to = start + tendon_core::glam::Vec3::new(0.0, 0.02 * k as f32, 0.0);
+        s.editor.drag_handle(world, handle, to, id);
+    }
+    s.editor.history.close();
+    assert_eq!(s.editor.history.undo_len(), 1);
+    s.editor.step(&mut s.app, 0.0);
+    let world = s.app.world_mut();
+    let now = world.get::<GlobalTransform>(handle).unwrap().translation();
+    assert!(
+        (now - start - tendon_core::glam::Vec3::new(0.0, 0.1, 0.0)).length() < 1e-5,
+        "{start} -> {now}"
+    );
+    // The circling target is animated: the drag became a key at time 0.
+    let translation = |t: &TrackTarget| matches!(t, TrackTarget::Translation);
+    assert!(keys_on(&mut s.app, handle, translation).contains(&0.0));
+    // And the IK pulls the hand to it.
+    let residual = s.app.stats(0, Default::default()).ik_residual;
+    assert!(residual < 1e-3, "{residual}");
+    s.editor.history.undo(s.app.world_mut());
+    s.editor.step(&mut s.app, 0.0);
+    let back = s
+        .app
+        .world()
+        .get::<GlobalTransform>(handle)
+        .unwrap()
+        .translation();
+    assert!((back - start).length() < 1e-6);
+}

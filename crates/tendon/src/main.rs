@@ -123,6 +123,13 @@ enum Command {
         /// Also write the frames as an animated GIF.
         #[arg(long)]
         gif: Option<std::path::PathBuf>,
+        /// Draw bones, joints, IK handles, motion paths and the ground grid.
+        #[arg(long)]
+        overlays: bool,
+        /// Where meshes are skinned: `gpu` (the vertex shader), `cpu` (the Skin set), or
+        /// `auto` (the vertex shader on a real GPU, the CPU on a software rasteriser).
+        #[arg(long, default_value = "auto")]
+        skinning: String,
     },
     /// Opens the viewer and editor: real-time playback in a window, with the timeline,
     /// outliner and inspector.
@@ -342,14 +349,23 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             clip,
             out,
             gif,
+            overlays,
+            skinning,
         }) => render(
             &scene,
-            seconds,
-            fps,
+            (seconds, fps),
             &size,
             clip.as_deref(),
-            &out,
-            gif.as_deref(),
+            (&out, gif.as_deref()),
+            &skinning,
+            tendon::render::Style {
+                overlays: if overlays {
+                    tendon::render::Overlays::ALL
+                } else {
+                    tendon::render::Overlays::NONE
+                },
+                ..Default::default()
+            },
         )?,
         #[cfg(feature = "render")]
         Some(Command::Play {
@@ -454,14 +470,14 @@ fn play(
 #[cfg(feature = "render")]
 fn render(
     scene: &str,
-    seconds: f32,
-    fps: f32,
+    (seconds, fps): (f32, f32),
     size: &str,
     clip: Option<&str>,
-    out: &std::path::Path,
-    gif: Option<&std::path::Path>,
+    (out, gif): (&std::path::Path, Option<&std::path::Path>),
+    skinning: &str,
+    mut style: tendon::render::Style,
 ) -> Result<(), String> {
-    use tendon::render::{Camera, Renderer, Style, bounds};
+    use tendon::render::{Camera, Renderer, bounds};
     check_time("--seconds", seconds)?;
     if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
         return Err(format!("--fps must be in (0, 1000], not {fps}"));
@@ -472,7 +488,21 @@ fn render(
     app.tick(0.0);
     let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
     let camera = Camera::framing(lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
-    let style = Style::default();
+    style.gpu_skinning = match skinning {
+        "auto" => renderer.prefers_gpu_skinning(),
+        "gpu" => renderer.gpu_skinning(),
+        "cpu" => false,
+        other => {
+            return Err(format!(
+                "--skinning must be auto, gpu or cpu, not `{other}`"
+            ));
+        }
+    };
+    if style.gpu_skinning {
+        // The vertex shader skins; the CPU keeps only what colliders need.
+        app.world_mut()
+            .insert_resource(tendon::ecs::SkinTarget::Gpu);
+    }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let frames = (seconds * fps).floor() as u64 + 1;
     let bar = ProgressBar::new(frames);
@@ -511,9 +541,10 @@ fn render(
     bar.finish_and_clear();
     let ms = start.elapsed().as_secs_f64() * 1e3 / frames as f64;
     println!(
-        "{}: {frames} frames of {w}x{h} on {}, {ms:.1} ms per frame (simulation included)",
+        "{}: {frames} frames of {w}x{h} on {}, {} skinning, {ms:.1} ms per frame (simulation included)",
         out.display(),
-        renderer.adapter
+        renderer.adapter,
+        if style.gpu_skinning { "GPU" } else { "CPU" }
     );
     Ok(())
 }

@@ -764,7 +764,17 @@ impl Editor {
             ui.checkbox(&mut o.ik, "IK handles");
             ui.checkbox(&mut o.paths, "Paths");
             ui.checkbox(&mut o.grid, "Grid");
-            ui.checkbox(&mut self.style.gpu_skinning, "GPU skinning");
+            if ui
+                .checkbox(&mut self.style.gpu_skinning, "GPU skinning")
+                .changed()
+            {
+                // Without the CPU's positions, a CPU-skinned frame would show bind poses.
+                app.world_mut().insert_resource(if self.style.gpu_skinning {
+                    tendon_ecs::SkinTarget::Gpu
+                } else {
+                    tendon_ecs::SkinTarget::Cpu
+                });
+            }
             if self.save.is_some() {
                 ui.separator();
                 ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(140.0))

@@ -335,6 +335,8 @@ pub struct Renderer {
     /// The adapter, for logs (`name (backend)`).
     pub adapter: String,
     max_size: u32,
+    /// A software rasteriser (lavapipe): its vertex shaders run on the CPU.
+    software: bool,
 }
 
 const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -395,7 +397,16 @@ impl Renderer {
             queue,
             format,
             adapter: format!("{} ({:?})", info.name, info.backend),
+            software: info.device_type == wgpu::DeviceType::Cpu,
         }
+    }
+
+    /// True when skinning in the vertex shader beats the CPU kernel: a real GPU that can
+    /// do it. On a software rasteriser the vertex shader runs on the CPU, slower than
+    /// `tendon_core`'s SIMD kernel (`crowd` at 960x540 on lavapipe: about 550 ms per frame
+    /// against 170 ms).
+    pub fn prefers_gpu_skinning(&self) -> bool {
+        self.gpu_skinning() && !self.software
     }
 
     /// True when skinned meshes can be skinned in the vertex shader.

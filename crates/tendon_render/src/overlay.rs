@@ -92,8 +92,16 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
     let r = marker_radius(world);
     // Bones and joints: Scotty3D skeletons, then entity skins (glTF).
     let mut bones: Vec<(Vec3, Vec3)> = Vec::new();
-    let mut joints: Vec<Vec3> = Vec::new();
+    // Joint dots scale with their own skeleton (a crowd's dots stay small).
+    let mut joints: Vec<(Vec3, f32)> = Vec::new();
+    let dot = |bones: &[(Vec3, Vec3)]| {
+        let n = bones.len().max(1) as f32;
+        let mean = bones.iter().map(|(a, b)| (*b - *a).length()).sum::<f32>() / n;
+        if mean > 0.0 { r.min(0.12 * mean) } else { r }
+    };
     for (sk, pose) in world.query::<(&Skeleton, &SkeletonPose)>().iter(world) {
+        let first = bones.len();
+        let mut points = Vec::new();
         for (i, b) in sk.rig.bones.iter().enumerate() {
             let Some(m) = pose.joint_world(i) else {
                 continue;
@@ -101,21 +109,25 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
             let base = m.translation.into();
             let tip = m.transform_point3(b.extent);
             bones.push((base, tip));
-            joints.push(base);
+            points.push(base);
             if !sk.rig.bones.iter().any(|c| c.parent == Some(i as u32)) {
-                joints.push(tip);
+                points.push(tip);
             }
         }
+        let size = dot(&bones[first..]);
+        joints.extend(points.into_iter().map(|p| (p, size)));
     }
     let mut skins = world.query::<&JointSkin>();
     let mut nodes = world.query::<(&GlobalTransform, Option<&ChildOf>)>();
     for skin in skins.iter(world) {
+        let first = bones.len();
+        let mut points = Vec::new();
         for &j in &skin.joints {
             let Ok((g, parent)) = nodes.get(world, j) else {
                 continue;
             };
             let p = g.translation();
-            joints.push(p);
+            points.push(p);
             if let Some(parent) = parent
                 && skin.joints.contains(&parent.parent())
                 && let Ok((pg, _)) = nodes.get(world, parent.parent())
@@ -123,6 +135,8 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
                 bones.push((pg.translation(), p));
             }
         }
+        let size = dot(&bones[first..]);
+        joints.extend(points.into_iter().map(|p| (p, size)));
     }
     if o.bones {
         let first = s.indices.len() as u32;
@@ -132,7 +146,12 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
         s.push_draw(first, rgba(o.bone_color), true);
     }
     if o.joints {
-        s.push_spheres(joints.iter().map(|&p| (p, r, rgba(o.joint_color))), true);
+        s.push_spheres(
+            joints
+                .iter()
+                .map(|&(p, size)| (p, size, rgba(o.joint_color))),
+            true,
+        );
     }
     if o.ik {
         let mut handles = Vec::new();

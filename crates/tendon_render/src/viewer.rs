@@ -168,11 +168,13 @@ impl Viewer {
         let egui_renderer = egui_wgpu::Renderer::new(&device, config.format, Default::default());
         let renderer = Renderer::with_device(&adapter, device, queue, config.format);
         tracing::info!("viewer on {}", renderer.adapter);
-        if renderer.gpu_skinning() {
+        if renderer.prefers_gpu_skinning() {
             // The vertex shader skins; the CPU keeps only what colliders need.
             self.app
                 .world_mut()
                 .insert_resource(tendon_ecs::SkinTarget::Gpu);
+        } else {
+            self.editor.style.gpu_skinning = false;
         }
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
