@@ -72,13 +72,6 @@ impl Default for Overlays {
     }
 }
 
-/// The size of joint dots, from the size of the scene.
-pub(crate) fn marker_radius(world: &mut World) -> f32 {
-    crate::bounds(world)
-        .map(|(lo, hi)| (hi - lo).length() * 0.006)
-        .unwrap_or(0.02)
-        .clamp(1e-3, 1.0)
-}
 
 fn rgba(c: [f32; 3]) -> [f32; 4] {
     [c[0], c[1], c[2], 1.0]
@@ -89,7 +82,9 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
     if !o.any() {
         return;
     }
-    let r = marker_radius(world);
+    let (lo, hi) = crate::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+    // Dots and handles are sized from the scene (joint dots also from their skeleton).
+    let r = ((hi - lo).length() * 0.006).clamp(1e-3, 1.0);
     // Bones and joints: Scotty3D skeletons, then entity skins (glTF).
     let mut bones: Vec<(Vec3, Vec3)> = Vec::new();
     // Joint dots scale with their own skeleton (a crowd's dots stay small).
@@ -182,7 +177,7 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
         motion_paths(world, o, r, s);
     }
     if o.grid {
-        grid(world, o, s);
+        grid(lo, hi, o, s);
     }
 }
 
@@ -255,9 +250,8 @@ fn motion_paths(world: &mut World, o: &Overlays, r: f32, s: &mut Scene) {
     s.push_spheres(dots.into_iter(), false);
 }
 
-/// Lines on y = 0 covering the scene, spaced at a power of ten (10 to 100 cells across).
-fn grid(world: &mut World, o: &Overlays, s: &mut Scene) {
-    let (lo, hi) = crate::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+/// Lines on y = 0 covering the scene's bounds `lo..hi`, spaced at a power of ten (10 to 100 cells across).
+fn grid(lo: Vec3, hi: Vec3, o: &Overlays, s: &mut Scene) {
     let extent = (hi - lo).max_element().max(1.0) * 1.5;
     let step = 10f32.powf((extent / 10.0).log10().floor());
     let center = ((lo + hi) * 0.5 / step).round() * step;
