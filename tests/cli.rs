@@ -104,6 +104,19 @@ fn bad_input_is_one_line_and_a_failure() {
         ],
         &["sample", "/nonexistent/scene.glb", "--time", "1"],
         &["sample", "scene.fbx", "--time", "1"],
+        &["play", "nowhere"],
+        &["play", "human", "--size", "0x5"],
+        &["play", "human", "--exit-after=-1"],
+        &[
+            "render",
+            "human",
+            "--seconds",
+            "0",
+            "--out",
+            "/tmp/tendon-never",
+            "--skinning",
+            "fast",
+        ],
     ] {
         let o = tendon(args);
         assert!(!o.status.success(), "{args:?} succeeded");
@@ -116,7 +129,9 @@ fn bad_input_is_one_line_and_a_failure() {
 
 #[test]
 fn every_command_has_help() {
-    for cmd in ["run", "sample", "simulate", "bake", "bench"] {
+    for cmd in [
+        "run", "sample", "simulate", "bake", "render", "play", "bench",
+    ] {
         let o = tendon(&[cmd, "--help"]);
         assert!(o.status.success());
         assert!(stdout(&o).contains("Usage"), "{cmd}");

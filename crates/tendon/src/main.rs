@@ -483,6 +483,11 @@ fn render(
         return Err(format!("--fps must be in (0, 1000], not {fps}"));
     }
     let (w, h) = parse_size(size)?;
+    if !matches!(skinning, "auto" | "gpu" | "cpu") {
+        return Err(format!(
+            "--skinning must be auto, gpu or cpu, not `{skinning}`"
+        ));
+    }
     let renderer = Renderer::new().map_err(|e| e.to_string())?;
     let mut app = load(scene, clip, None, false)?;
     app.tick(0.0);
@@ -491,12 +496,7 @@ fn render(
     style.gpu_skinning = match skinning {
         "auto" => renderer.prefers_gpu_skinning(),
         "gpu" => renderer.gpu_skinning(),
-        "cpu" => false,
-        other => {
-            return Err(format!(
-                "--skinning must be auto, gpu or cpu, not `{other}`"
-            ));
-        }
+        _ => false,
     };
     if style.gpu_skinning {
         // The vertex shader skins; the CPU keeps only what colliders need.

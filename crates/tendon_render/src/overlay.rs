@@ -72,7 +72,6 @@ impl Default for Overlays {
     }
 }
 
-
 fn rgba(c: [f32; 3]) -> [f32; 4] {
     [c[0], c[1], c[2], 1.0]
 }
