@@ -845,48 +845,53 @@ impl Editor {
         // One row of keyframe markers per animated object; a click on a marker seeks.
         let rows = keyed_entities(world);
         let width = ui.available_width().max(50.0);
-        for (e, keys) in rows {
-            let name = name_of(world, e);
-            ui.horizontal(|ui| {
-                let chosen = self.selected == Some(e);
-                if ui
-                    .selectable_label(chosen, egui::RichText::new(&name).small())
-                    .clicked()
-                {
-                    self.selected = Some(e);
-                }
-                let (rect, response) = ui.allocate_exact_size(
-                    egui::vec2((width - 120.0).max(40.0), 12.0),
-                    egui::Sense::click(),
-                );
-                let painter = ui.painter_at(rect);
-                painter.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
-                let x = |t: f32| rect.left() + rect.width() * (t / end).clamp(0.0, 1.0);
-                for &k in &keys {
-                    painter.circle_filled(
-                        egui::pos2(x(k), rect.center().y),
-                        3.0,
-                        egui::Color32::YELLOW,
-                    );
-                }
-                painter.line_segment(
-                    [
-                        egui::pos2(x(clock.time), rect.top()),
-                        egui::pos2(x(clock.time), rect.bottom()),
-                    ],
-                    egui::Stroke::new(1.5, egui::Color32::LIGHT_RED),
-                );
-                if response.clicked()
-                    && let Some(p) = response.interact_pointer_pos()
-                    && let Some(&k) = keys
-                        .iter()
-                        .min_by(|a, b| (x(**a) - p.x).abs().total_cmp(&(x(**b) - p.x).abs()))
-                    && (x(k) - p.x).abs() < 6.0
-                {
-                    clock.seek(k);
+        // Many animated objects (a glTF rig) scroll inside a few rows' height.
+        egui::ScrollArea::vertical()
+            .max_height(120.0)
+            .show(ui, |ui| {
+                for (e, keys) in rows {
+                    let name = name_of(world, e);
+                    ui.horizontal(|ui| {
+                        let chosen = self.selected == Some(e);
+                        if ui
+                            .selectable_label(chosen, egui::RichText::new(&name).small())
+                            .clicked()
+                        {
+                            self.selected = Some(e);
+                        }
+                        let (rect, response) = ui.allocate_exact_size(
+                            egui::vec2((width - 120.0).max(40.0), 12.0),
+                            egui::Sense::click(),
+                        );
+                        let painter = ui.painter_at(rect);
+                        painter.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
+                        let x = |t: f32| rect.left() + rect.width() * (t / end).clamp(0.0, 1.0);
+                        for &k in &keys {
+                            painter.circle_filled(
+                                egui::pos2(x(k), rect.center().y),
+                                3.0,
+                                egui::Color32::YELLOW,
+                            );
+                        }
+                        painter.line_segment(
+                            [
+                                egui::pos2(x(clock.time), rect.top()),
+                                egui::pos2(x(clock.time), rect.bottom()),
+                            ],
+                            egui::Stroke::new(1.5, egui::Color32::LIGHT_RED),
+                        );
+                        if response.clicked()
+                            && let Some(p) = response.interact_pointer_pos()
+                            && let Some(&k) = keys.iter().min_by(|a, b| {
+                                (x(**a) - p.x).abs().total_cmp(&(x(**b) - p.x).abs())
+                            })
+                            && (x(k) - p.x).abs() < 6.0
+                        {
+                            clock.seek(k);
+                        }
+                    });
                 }
             });
-        }
         if clock != before
             && let Some(mut c) = world.get_resource_mut::<Clock>()
         {
