@@ -78,6 +78,61 @@ fn a_gltf_scene_round_trips() {
 }
 
 #[test]
+fn morph_weight_animation_round_trips() {
+    // AnimatedMorphCube animates two targets' weights and nothing else: the baked file
+    // must carry the targets and the weights frame by frame, or it would stand still.
+    let Some(dir) = shared::dir("gltf") else {
+        return;
+    };
+    let cube = dir.join("AnimatedMorphCube.glb");
+    let name = cube.to_str().unwrap();
+    let fps = 20.0;
+    let baked = tendon::bake::bake(&mut scene(name, None), 1.5, fps);
+    let skin = &baked.skins[0];
+    assert_eq!(skin.morph_targets(), 2);
+    assert_eq!(skin.morph_weights.len(), baked.frames);
+    let glb = tendon_io::export::to_glb(&baked);
+    let asset = tendon_io::gltf::from_slice(&glb, std::path::Path::new("bake.glb"), None).unwrap();
+    let node = (0..asset.nodes.len())
+        .find(|&n| asset.nodes[n].mesh.is_some())
+        .unwrap();
+    let mut original = scene(name, None);
+    original.tick(0.0);
+    let (mut checked, mut moved) = (0, 0f32);
+    let mut first: Option<Vec<Vec3>> = None;
+    for f in 0..baked.frames {
+        let t = f as f32 / fps;
+        original.run_to(t, 1.0 / 60.0);
+        let snap = snapshot(original.world_mut());
+        let pose = asset.pose(Some(0), t, false);
+        let world = asset.world(&pose);
+        let (p, _) = &asset.deform(node, &pose, &world)[0];
+        let m = snap
+            .meshes
+            .iter()
+            .find(|m| m.name == asset.nodes[node].name)
+            .unwrap();
+        assert_eq!(p.len(), m.positions.len());
+        for (got, want) in p.iter().zip(&m.positions) {
+            assert!(
+                (*got - Vec3::from(*want)).length() < 1e-4,
+                "frame {f}: {got} vs {want:?}"
+            );
+            checked += 1;
+        }
+        let start = first.get_or_insert_with(|| p.clone());
+        for (a, b) in p.iter().zip(start.iter()) {
+            moved = moved.max((*a - *b).length());
+        }
+    }
+    println!(
+        "{} frames, {checked} morphed positions agree; vertices move up to {moved:.3}",
+        baked.frames
+    );
+    assert!(moved > 0.05, "the weights animate the cube");
+}
+
+#[test]
 fn particles_bake_as_one_point_cloud_per_frame() {
     let baked = tendon::bake::bake(&mut scene("waterfall", None), 1.0, 10.0);
     assert_eq!(baked.frames, 11);

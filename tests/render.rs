@@ -197,6 +197,63 @@ fn gpu_skinning_draws_what_cpu_skinning_draws() {
 }
 
 #[test]
+fn the_shaders_kept_buffers_follow_the_pose_and_the_weights_from_frame_to_frame() {
+    // The renderer keeps each mesh's bind vertices and influences on the GPU between
+    // frames: a new pose and new weights must still show, as the CPU draws them.
+    let Some(r) = renderer() else { return };
+    let cpu_style = Style {
+        gpu_skinning: false,
+        ..Style::default()
+    };
+    let mut cpu = human_at(tendon_ecs::SkinTarget::Cpu);
+    let mut gpu = human_at(tendon_ecs::SkinTarget::Gpu);
+    let (lo, hi) = bounds(cpu.world_mut()).unwrap();
+    let camera = Camera::framing(lo, hi, Vec3::new(1.0, 0.4, 0.8));
+    let frames = |cpu: &mut Headless, gpu: &mut Headless| {
+        let reference = r
+            .render(cpu.world_mut(), &camera, &cpu_style, W, H)
+            .unwrap();
+        let shaded = r
+            .render(gpu.world_mut(), &camera, &Style::default(), W, H)
+            .unwrap();
+        (reference, shaded)
+    };
+    let (_, first) = frames(&mut cpu, &mut gpu);
+    cpu.run_to(1.0, 1.0 / 60.0);
+    gpu.run_to(1.0, 1.0 / 60.0);
+    let (reference, posed) = frames(&mut cpu, &mut gpu);
+    let walked = differing(&first, &posed, 24);
+    let same = differing(&reference, &posed, 24);
+    println!(
+        "0.6 s -> 1.0 s: {:.2}% of pixels changed; gpu vs cpu at 1.0 s: {:.3}%",
+        walked * 100.0,
+        same * 100.0
+    );
+    assert!(walked > 0.01, "the second frame shows the new pose");
+    assert!(same < 0.003, "and it is the pose the CPU skins");
+    // New weights (every vertex on joint 0, as a rigid body) replace the kept ones.
+    for app in [&mut cpu, &mut gpu] {
+        let world = app.world_mut();
+        let mut q = world.query::<&mut tendon_ecs::SkinnedMesh>();
+        for mut m in q.iter_mut(world) {
+            let n = m.bind_positions.len();
+            m.weights = tendon_ecs::SkinWeights::from_raw(1, vec![0; n], vec![1.0; n]).unwrap();
+        }
+        app.tick(0.0);
+    }
+    let (reference, rigid) = frames(&mut cpu, &mut gpu);
+    let reweighted = differing(&posed, &rigid, 24);
+    let same = differing(&reference, &rigid, 24);
+    println!(
+        "new weights: {:.2}% of pixels changed; gpu vs cpu: {:.3}%",
+        reweighted * 100.0,
+        same * 100.0
+    );
+    assert!(reweighted > 0.01, "the new weights show");
+    assert!(same < 0.003, "as the CPU skins them");
+}
+
+#[test]
 fn morph_targets_are_blended_on_the_gpu() {
     use tendon_ecs::{MorphTargets, MorphWeights, SkinTarget, SkinWeights, SkinnedMesh};
     let Some(r) = renderer() else { return };
@@ -207,13 +264,14 @@ fn morph_targets_are_blended_on_the_gpu() {
         .iter()
         .map(|v| Vec3::new(if v.x > 0.0 { 1.5 } else { 0.0 }, 0.0, 0.0))
         .collect();
-    let frame = |target: SkinTarget, weight: f32, style: &Style| {
+    // Frames of one world at each weight in turn (the renderer keeps its buffers).
+    let frames = |target: SkinTarget, weights: &[f32], style: &Style| {
         let mut app = Headless::new();
         app.world_mut().insert_resource(target);
         let w = app
             .world_mut()
             .spawn((
-                MorphWeights(vec![weight]),
+                MorphWeights(vec![weights[0]]),
                 tendon_ecs::bevy_transform::components::Transform::default(),
             ))
             .id();
@@ -228,15 +286,26 @@ fn morph_targets_are_blended_on_the_gpu() {
             target: Vec3::new(0.75, 0.0, 0.0),
             fov_y: 40f32.to_radians(),
         };
-        r.render(app.world_mut(), &camera, style, W, H).unwrap()
+        let mut images = Vec::new();
+        for &weight in weights {
+            app.world_mut().get_mut::<MorphWeights>(w).unwrap().0[0] = weight;
+            app.tick(0.0);
+            images.push(r.render(app.world_mut(), &camera, style, W, H).unwrap());
+        }
+        images
     };
     let cpu_style = Style {
         gpu_skinning: false,
         ..Style::default()
     };
-    let reference = frame(SkinTarget::Cpu, 0.8, &cpu_style);
-    let shaded = frame(SkinTarget::Gpu, 0.8, &Style::default());
-    let unmorphed = frame(SkinTarget::Gpu, 0.0, &Style::default());
+    let reference = frames(SkinTarget::Cpu, &[0.8], &cpu_style).remove(0);
+    let [shaded, unmorphed, again] = frames(SkinTarget::Gpu, &[0.8, 0.0, 0.8], &Style::default())
+        .try_into()
+        .unwrap();
+    assert!(
+        differing(&shaded, &again, 0) == 0.0,
+        "the same weight draws the same frame"
+    );
     let bg = Style::default().background.map(srgb);
     let (a, _) = silhouette(&reference, bg);
     let (b, _) = silhouette(&shaded, bg);

@@ -1,12 +1,15 @@
-//! `tendon bake`: a scene's evaluated animation (tracks, IK, skinning, particles)
-//! sampled frame by frame into a glTF that other tools open.
+//! `tendon bake`: a scene's evaluated animation (tracks, IK, skinning, morph weights,
+//! particles) sampled frame by frame into a glTF that other tools open.
 
 use glam::{Affine3A, Mat4};
 use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
 use tendon_ecs::bevy_ecs::name::Name;
 use tendon_ecs::bevy_ecs::prelude::*;
 use tendon_ecs::bevy_transform::components::GlobalTransform;
-use tendon_ecs::{Emitter, Headless, JointSkin, Mesh, Skeleton, SkeletonPose, SkinnedMesh};
+use tendon_ecs::{
+    Emitter, Headless, JointSkin, Mesh, MorphTargets, MorphWeights, Skeleton, SkeletonPose,
+    SkinnedMesh,
+};
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
 
 /// Where a skinned mesh's joints come from.
@@ -122,6 +125,15 @@ pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
                 indices: m.indices.clone(),
                 joints,
                 weights,
+                morph_positions: world
+                    .get::<MorphTargets>(e)
+                    .map(|t| t.positions.clone())
+                    .unwrap_or_default(),
+                morph_normals: world
+                    .get::<MorphTargets>(e)
+                    .map(|t| t.normals.clone())
+                    .unwrap_or_default(),
+                morph_weights: Vec::new(),
             },
             source,
         ));
@@ -143,7 +155,7 @@ pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
             app.run_to(start + f as f32 / fps, 1.0 / 60.0);
         }
         let world = app.world_mut();
-        for (_, skin, source) in &mut list {
+        for (e, skin, source) in &mut list {
             let frame: Vec<Mat4> = match source {
                 Source::Bones(s) => {
                     let pose = world.get::<SkeletonPose>(*s);
@@ -166,6 +178,13 @@ pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
                     .collect(),
             };
             skin.frames.push(frame);
+            if skin.morph_targets() > 0 {
+                let weights = world
+                    .get::<MorphTargets>(*e)
+                    .and_then(|t| world.get::<MorphWeights>(t.weights))
+                    .map_or_else(Vec::new, |w| w.0.clone());
+                skin.morph_weights.push(weights);
+            }
         }
         let points: Vec<glam::Vec3> = world
             .query::<&Emitter>()

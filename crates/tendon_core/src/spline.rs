@@ -411,6 +411,23 @@ impl<T: Interpolant> Spline<T> {
         }
     }
 
+    /// Moves the knot at exactly `from` to `to` with its value and handles (a knot
+    /// already at `to` is replaced). Returns whether there was a knot at `from`; a
+    /// non-finite `to` is refused and leaves the spline as it was.
+    pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, SplineError> {
+        let Some(i) = self.knots.find(from) else {
+            return Ok(false);
+        };
+        if !to.is_finite() {
+            return Err(SplineError::NonFiniteTime { index: 0, time: to });
+        }
+        let (value, handles) = (self.knots.values[i], self.handles[i]);
+        self.knots.remove(i);
+        self.handles.remove(i);
+        self.set_with_handles(to, value, handles)?;
+        Ok(true)
+    }
+
     /// True when a knot sits at exactly `time`.
     pub fn has(&self, time: f32) -> bool {
         self.knots.find(time).is_some()

@@ -175,6 +175,40 @@ fn editing_api() {
 }
 
 #[test]
+fn moving_a_key_keeps_its_value_and_handles() {
+    // Hermite tangents and Bezier control points belong to the key and move with it;
+    // segments that do not touch the key are unchanged.
+    for kind in [Interpolation::Hermite, Interpolation::Bezier] {
+        let knots = [
+            (0.0, 0.0, [0.0, 0.0]),
+            (1.0, 2.0, [-3.0, 5.0]),
+            (4.0, 1.0, [0.5, 0.5]),
+            (5.0, -1.0, [0.0, 0.0]),
+        ];
+        let mut s = Spline::from_knots_with_handles(kind, &knots).unwrap();
+        let before = s.clone();
+        assert_eq!(s.move_key(1.0, 1.5), Ok(true));
+        assert_eq!(s.keys(), &[0.0, 1.5, 4.0, 5.0]);
+        assert_eq!(s.handles()[1], [-3.0, 5.0], "{kind:?}");
+        assert_eq!(s.at(1.5), 2.0);
+        // Far from the moved key (the last segment) nothing changed.
+        assert_eq!(s.at(4.5), before.at(4.5), "{kind:?}");
+        // Moving onto another key replaces it; moving a missing key is a no-op.
+        assert_eq!(s.move_key(1.5, 4.0), Ok(true));
+        assert_eq!(s.keys(), &[0.0, 4.0, 5.0]);
+        assert_eq!((s.at(4.0), s.handles()[1]), (2.0, [-3.0, 5.0]));
+        assert_eq!(s.move_key(2.0, 3.0), Ok(false));
+        // A non-finite destination is refused and loses nothing.
+        let kept = s.clone();
+        assert!(matches!(
+            s.move_key(4.0, f32::NAN),
+            Err(SplineError::NonFiniteTime { .. })
+        ));
+        assert_eq!(s, kept);
+    }
+}
+
+#[test]
 fn bad_input_gets_typed_errors_and_no_nan_out() {
     let mut s: Spline<f32> = Spline::default();
     assert!(matches!(

@@ -98,21 +98,34 @@ impl Channel {
         }
     }
 
-    /// Moves the key at exactly `from` to `to`, keeping its value (a key already at `to`
-    /// is replaced). Returns whether there was a key at `from`.
+    /// Moves the key at exactly `from` to `to`, keeping its value and its Hermite
+    /// tangents or Bezier handles (a key already at `to` is replaced). Returns whether
+    /// there was a key at `from`; a non-finite `to` is refused and changes nothing.
     pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, KeyError> {
-        if !self.key_times().contains(&from) {
+        let Some(i) = self.key_times().iter().position(|&t| t == from) else {
             return Ok(false);
-        }
+        };
         if !to.is_finite() {
             return Err(KeyError::Spline(
                 tendon_core::spline::SplineError::NonFiniteTime { index: 0, time: to },
             ));
         }
-        let value = self.at(from);
-        self.erase_key(from);
-        self.set_key(to, value)?;
-        Ok(true)
+        let moved = match self {
+            Channel::Scalar(s) => s.move_key(from, to),
+            Channel::Vector(s) => s.move_key(from, to),
+            Channel::CubicRotation(s) => s.move_key(from, to),
+            Channel::Rotation(s) => {
+                let q = s.knots().values()[i];
+                s.erase(from);
+                s.set(to, q).map(|()| true)
+            }
+            Channel::Flag(s) => {
+                let b = s.knots().values()[i];
+                s.erase(from);
+                s.set(to, b).map(|()| true)
+            }
+        };
+        moved.map_err(KeyError::Spline)
     }
 }
 
@@ -450,7 +463,8 @@ pub struct JointSkin {
     pub inverse_bind: Vec<Affine3A>,
 }
 
-/// A node's morph weights (animated by [`TrackTarget::MorphWeight`] tracks).
+/// A node's morph weights (animated by [`TrackTarget::MorphWeight`] tracks). A non-finite
+/// weight counts as zero.
 #[derive(Component, Debug, Clone, Default, PartialEq)]
 pub struct MorphWeights(pub Vec<f32>);
 

@@ -356,7 +356,9 @@ pub fn skin_meshes(
                     sp.clone_from(&mesh.bind_positions);
                     sn.clone_from(&mesh.bind_normals);
                     for (t, &wt) in w.iter().enumerate() {
-                        if wt == 0.0 {
+                        // A non-finite weight counts as zero rather than poisoning
+                        // every vertex.
+                        if wt == 0.0 || !wt.is_finite() {
                             continue;
                         }
                         for (a, d) in sp.iter_mut().zip(m.positions.get(t).into_iter().flatten()) {

@@ -1,6 +1,6 @@
-//! glTF export of an evaluated animation: skinned meshes with their joints animated
-//! frame by frame (LINEAR keys at every frame, so players reproduce the frames
-//! exactly), rigid meshes where they stand, and particles as one point cloud per
+//! glTF export of an evaluated animation: skinned meshes with their joints (and morph
+//! weights) animated frame by frame (LINEAR keys at every frame, so players reproduce the
+//! frames exactly), rigid meshes where they stand, and particles as one point cloud per
 //! frame, shown only at its frame.
 
 use glam::{Mat4, Vec3};
@@ -29,6 +29,20 @@ pub struct BakedSkin {
     pub joints: Vec<[u16; 4]>,
     /// Four weights per vertex, summing to 1.
     pub weights: Vec<[f32; 4]>,
+    /// Morph targets' position deltas, one list per target (empty for a target without
+    /// them; padded with zeros or cut to the vertex count when written).
+    pub morph_positions: Vec<Vec<Vec3>>,
+    /// Morph targets' normal deltas, one list per target (empty for none).
+    pub morph_normals: Vec<Vec<Vec3>>,
+    /// Per frame, one morph weight per target (missing weights are written as 0).
+    pub morph_weights: Vec<Vec<f32>>,
+}
+
+impl BakedSkin {
+    /// How many morph targets the mesh has.
+    pub fn morph_targets(&self) -> usize {
+        self.morph_positions.len().max(self.morph_normals.len())
+    }
 }
 
 /// A rigid mesh placed once.
@@ -215,12 +229,49 @@ pub fn to_glb(bake: &Bake) -> Vec<u8> {
         let wf: Vec<f32> = skin.weights.iter().flat_map(|x| *x).collect();
         let weights = w.floats(&wf, "VEC4", 4, false);
         let idx = w.indices(&skin.indices);
-        meshes.push(json!({"name": skin.name, "primitives": [{
+        let mut mesh = json!({"name": skin.name, "primitives": [{
             "attributes": {"POSITION": pos, "NORMAL": nrm, "JOINTS_0": joints, "WEIGHTS_0": weights},
             "indices": idx,
-        }]}));
+        }]});
+        let targets = skin.morph_targets();
+        // Per frame, one weight per target.
+        let weights_at = |frame: usize| -> Vec<f32> {
+            let w = skin.morph_weights.get(frame).map_or(&[][..], |w| &w[..]);
+            (0..targets)
+                .map(|t| w.get(t).copied().filter(|w| w.is_finite()).unwrap_or(0.0))
+                .collect()
+        };
+        if targets > 0 {
+            let n = skin.positions.len();
+            // Every attribute of a target has one element per vertex.
+            let fit = |d: Option<&Vec<Vec3>>| -> Vec<Vec3> {
+                let d = d.map_or(&[][..], |d| &d[..]);
+                let mut v: Vec<Vec3> = d.iter().take(n).copied().collect();
+                v.resize(n, Vec3::ZERO);
+                v
+            };
+            let list: Vec<Value> = (0..targets)
+                .map(|t| {
+                    let p = w.vec3s(&fit(skin.morph_positions.get(t)), true);
+                    let nr = w.vec3s(&fit(skin.morph_normals.get(t)), false);
+                    json!({"POSITION": p, "NORMAL": nr})
+                })
+                .collect();
+            mesh["primitives"][0]["targets"] = json!(list);
+            mesh["weights"] = json!(weights_at(0));
+        }
+        meshes.push(mesh);
         nodes.push(json!({"name": skin.name, "mesh": meshes.len() - 1, "skin": skins.len() - 1}));
-        roots.push(nodes.len() - 1);
+        let node = nodes.len() - 1;
+        roots.push(node);
+        if let (true, Some(input)) = (targets > 0, time_acc) {
+            let data: Vec<f32> = (0..bake.frames).flat_map(weights_at).collect();
+            let output = w.floats(&data, "SCALAR", 1, false);
+            samplers.push(json!({"input": input, "output": output, "interpolation": "LINEAR"}));
+            channels.push(
+                json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": "weights"}}),
+            );
+        }
     }
     for m in &bake.meshes {
         let pos = w.vec3s(&m.positions, true);

@@ -18,11 +18,14 @@ use tendon_ecs::{Emitter, Mesh, MorphTargets, MorphWeights, SkinnedMesh};
 
 mod camera;
 pub mod editor;
+mod gpu_skin;
 mod overlay;
 pub mod viewer;
 
 pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
+
+use gpu_skin::{GpuSkins, SkinKey};
 
 mod bevy_ecs_reexport {
     pub use tendon_ecs::bevy_ecs::prelude::*;
@@ -124,18 +127,6 @@ struct FrameUniform {
     ambient: [f32; 4],
 }
 
-/// One mesh skinned in the vertex shader: its bind vertices and what the shader reads.
-struct GpuSkin {
-    vertices: Vec<Vertex>,
-    indices: Vec<u32>,
-    /// `[influences, active targets, vertices, joints]`.
-    info: [u32; 4],
-    pose: Vec<[f32; 4]>,
-    influences: Vec<u32>,
-    morph: Vec<[f32; 4]>,
-    color: [f32; 4],
-}
-
 /// Draws of one pass: `(first index, index count, instance)` per mesh, a run of sphere
 /// instances, and a run of line vertices.
 #[derive(Default)]
@@ -153,7 +144,8 @@ pub(crate) struct Scene {
     instances: Vec<Instance>,
     scene: Pass,
     over: Pass,
-    skinned: Vec<GpuSkin>,
+    /// Meshes skinned by the shader (their buffers are in [`GpuSkins`]), and colours.
+    skinned: Vec<(SkinKey, [f32; 4])>,
     pub(crate) lines: Vec<LineVertex>,
     pub(crate) over_lines: Vec<LineVertex>,
 }
@@ -227,97 +219,6 @@ impl Scene {
     }
 }
 
-/// The shader's inputs for skinning `m` (with morph targets `morph` at `weights`), or
-/// `None` when its data do not fit together (the CPU result is drawn instead).
-fn gpu_skin(
-    m: &SkinnedMesh,
-    morph: Option<(&MorphTargets, &[f32])>,
-    color: [f32; 3],
-) -> Option<GpuSkin> {
-    let n = m.bind_positions.len();
-    let palette = m.palette();
-    let w = &m.weights;
-    let k = w.influences();
-    if n == 0 || w.vertex_count() != n || palette.is_empty() {
-        return None;
-    }
-    if w.max_joint().is_some_and(|j| j as usize >= palette.len()) {
-        return None;
-    }
-    let mut pose = Vec::with_capacity(palette.len() * 3 + 2);
-    for a in palette {
-        let (x, y, z, t) = (
-            a.matrix3.x_axis,
-            a.matrix3.y_axis,
-            a.matrix3.z_axis,
-            a.translation,
-        );
-        pose.push([x.x, y.x, z.x, t.x]);
-        pose.push([x.y, y.y, z.y, t.y]);
-        pose.push([x.z, y.z, z.z, t.z]);
-    }
-    let mut morph_data = Vec::new();
-    let mut active = Vec::new();
-    if let Some((targets, weights)) = morph {
-        for (t, &wt) in weights.iter().enumerate() {
-            if wt == 0.0 || !wt.is_finite() {
-                continue;
-            }
-            let dp = targets.positions.get(t).map_or(&[][..], |v| &v[..]);
-            let dn = targets.normals.get(t).map_or(&[][..], |v| &v[..]);
-            if !(dp.is_empty() || dp.len() == n) || !(dn.is_empty() || dn.len() == n) {
-                return None;
-            }
-            active.push(wt);
-            for d in [dp, dn] {
-                if d.is_empty() {
-                    morph_data.extend(std::iter::repeat_n([0.0; 4], n));
-                } else {
-                    morph_data.extend(d.iter().map(|v| v.extend(0.0).to_array()));
-                }
-            }
-        }
-    }
-    pose.extend(active.chunks(4).map(|c| {
-        let mut v = [0.0; 4];
-        v[..c.len()].copy_from_slice(c);
-        v
-    }));
-    let mut influences = Vec::with_capacity(n * 2 * k);
-    for (j, wt) in w.joints().chunks_exact(k).zip(w.weights().chunks_exact(k)) {
-        influences.extend(j.iter().map(|&j| j as u32));
-        influences.extend(wt.iter().map(|w| w.to_bits()));
-    }
-    let vertices = m
-        .bind_positions
-        .iter()
-        .zip(m.bind_normals.iter().chain(std::iter::repeat(&Vec3::Y)))
-        .map(|(p, n)| Vertex {
-            position: p.to_array(),
-            normal: n.to_array(),
-        })
-        .collect();
-    Some(GpuSkin {
-        vertices,
-        indices: m
-            .indices
-            .iter()
-            .copied()
-            .filter(|&i| (i as usize) < n)
-            .collect(),
-        info: [
-            k as u32,
-            active.len() as u32,
-            n as u32,
-            palette.len() as u32,
-        ],
-        pose,
-        influences,
-        morph: morph_data,
-        color: [color[0], color[1], color[2], 1.0],
-    })
-}
-
 struct Pipelines {
     lit: wgpu::RenderPipeline,
     lines: wgpu::RenderPipeline,
@@ -337,6 +238,8 @@ pub struct Renderer {
     max_size: u32,
     /// A software rasteriser (lavapipe): its vertex shaders run on the CPU.
     software: bool,
+    /// Buffers of the meshes skinned by the shader, kept between frames.
+    skins: std::sync::Mutex<GpuSkins>,
 }
 
 const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -398,6 +301,7 @@ impl Renderer {
             format,
             adapter: format!("{} ({:?})", info.name, info.backend),
             software: info.device_type == wgpu::DeviceType::Cpu,
+            skins: Default::default(),
         }
     }
 
@@ -424,23 +328,28 @@ impl Renderer {
         &self.queue
     }
 
-    fn gather(&self, world: &mut World, style: &Style) -> Scene {
+    fn gather(&self, world: &mut World, style: &Style, skins: &mut GpuSkins) -> Scene {
         let mut s = Scene::default();
-        let on_gpu = style.gpu_skinning && self.gpu_skinning();
-        let mut q = world.query::<(&SkinnedMesh, Option<&MorphTargets>)>();
-        for (m, targets) in q.iter(world) {
-            let gpu = on_gpu
-                .then(|| {
-                    let morph = targets.map(|t| {
-                        let w = world.get::<MorphWeights>(t.weights);
-                        (t, w.map_or(&[][..], |w| &w.0[..]))
-                    });
-                    gpu_skin(m, morph, style.skin)
-                })
-                .flatten();
-            match gpu {
-                Some(g) => s.skinned.push(g),
-                None => s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin),
+        let shader = match &self.pipelines.skinned {
+            Some((_, layout)) if style.gpu_skinning => Some(layout),
+            _ => None,
+        };
+        let color = [style.skin[0], style.skin[1], style.skin[2], 1.0];
+        let world_id = world.id();
+        let mut q = world.query::<(Entity, &SkinnedMesh, Option<&MorphTargets>)>();
+        for (e, m, targets) in q.iter(world) {
+            let on_gpu = shader.is_some_and(|layout| {
+                let morph = targets.map(|t| {
+                    let w = world.get::<MorphWeights>(t.weights);
+                    (t, w.map_or(&[][..], |w| &w.0[..]))
+                });
+                let key = (world_id, e);
+                skins.prepare(&self.device, &self.queue, layout, key, m, morph)
+            });
+            if on_gpu {
+                s.skinned.push(((world_id, e), color));
+            } else {
+                s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin);
             }
         }
         for (m, g) in world.query::<(&Mesh, &GlobalTransform)>().iter(world) {
@@ -561,6 +470,8 @@ impl Renderer {
 
     /// Records the frame's passes into `enc`, resolving into `target` (a single-sample
     /// view of this renderer's format and `size`): the scene, then the overlays over it.
+    /// Skinned meshes' palettes are queued with `Queue::write_buffer`, so submit `enc`
+    /// before encoding the same world again at another pose.
     pub fn encode(
         &self,
         world: &mut World,
@@ -571,7 +482,10 @@ impl Renderer {
         enc: &mut wgpu::CommandEncoder,
     ) {
         use wgpu::util::DeviceExt;
-        let scene = self.gather(world, style);
+        // A poisoned lock only means an earlier frame panicked; the buffers are whole.
+        let mut skins = self.skins.lock().unwrap_or_else(|e| e.into_inner());
+        skins.begin_frame();
+        let scene = self.gather(world, style, &mut skins);
         let d = &self.device;
         let (width, height) = (size.0.max(1), size.1.max(1));
         let texture = |format, label| {
@@ -635,10 +549,10 @@ impl Renderer {
             instances.len() as u32..(instances.len() + scene.over.spheres.len()) as u32;
         instances.extend(&scene.over.spheres);
         let skin_instances = instances.len() as u32;
-        instances.extend(scene.skinned.iter().map(|g| Instance {
+        instances.extend(scene.skinned.iter().map(|&(_, color)| Instance {
             offset: [0.0; 3],
             scale: 1.0,
-            color: g.color,
+            color,
         }));
         let vbuf = init(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX);
         let ibuf = init(bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX);
@@ -648,41 +562,6 @@ impl Renderer {
         lines.extend(&scene.over_lines);
         let over_lines = scene_lines.end..lines.len() as u32;
         let lbuf = init(bytemuck::cast_slice(&lines), wgpu::BufferUsages::VERTEX);
-        let skinned: Vec<_> = match &self.pipelines.skinned {
-            Some((_, layout)) => scene
-                .skinned
-                .iter()
-                .map(|g| {
-                    let storage = wgpu::BufferUsages::STORAGE;
-                    let buffers = [
-                        init(bytemuck::bytes_of(&g.info), wgpu::BufferUsages::UNIFORM),
-                        init(bytemuck::cast_slice(&g.pose), storage),
-                        init(bytemuck::cast_slice(&g.influences), storage),
-                        init(bytemuck::cast_slice(&g.morph), storage),
-                    ];
-                    let entries: Vec<_> = buffers
-                        .iter()
-                        .enumerate()
-                        .map(|(i, b)| wgpu::BindGroupEntry {
-                            binding: i as u32,
-                            resource: b.as_entire_binding(),
-                        })
-                        .collect();
-                    let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("skin"),
-                        layout,
-                        entries: &entries,
-                    });
-                    let v = init(
-                        bytemuck::cast_slice(&g.vertices),
-                        wgpu::BufferUsages::VERTEX,
-                    );
-                    let i = init(bytemuck::cast_slice(&g.indices), wgpu::BufferUsages::INDEX);
-                    (bind, v, i, g.indices.len() as u32)
-                })
-                .collect(),
-            None => Vec::new(),
-        };
         for over in [false, true] {
             if over
                 && scene.over.draws.is_empty()
@@ -745,15 +624,15 @@ impl Renderer {
             }
             if !over && let Some((pipeline, _)) = &self.pipelines.skinned {
                 pass.set_pipeline(pipeline);
-                for (k, (bind, v, i, count)) in skinned.iter().enumerate() {
-                    if *count == 0 {
+                for (k, (key, _)) in scene.skinned.iter().enumerate() {
+                    let Some(b) = skins.get(key).filter(|b| b.index_count > 0) else {
                         continue;
-                    }
-                    pass.set_bind_group(1, bind, &[]);
-                    pass.set_vertex_buffer(0, v.slice(..));
-                    pass.set_index_buffer(i.slice(..), wgpu::IndexFormat::Uint32);
+                    };
+                    pass.set_bind_group(1, &b.bind, &[]);
+                    pass.set_vertex_buffer(0, b.vertices.slice(..));
+                    pass.set_index_buffer(b.indices.slice(..), wgpu::IndexFormat::Uint32);
                     let inst = skin_instances + k as u32;
-                    pass.draw_indexed(0..*count, 0, inst..inst + 1);
+                    pass.draw_indexed(0..b.index_count, 0, inst..inst + 1);
                 }
             }
             if !line_range.is_empty() {

@@ -50,18 +50,18 @@ fn fs_main(f: VertexOut) -> @location(0) vec4<f32> {
 // are all zero keeps its bind position and normal.
 struct Skin {
     influences: u32,   // slots per vertex
-    targets: u32,      // active morph targets
+    targets: u32,      // morph targets
     vertices: u32,
     joints: u32,
 };
 
 @group(1) @binding(0) var<uniform> skin: Skin;
-// Three rows per joint (world · P_j · B_j^-1, row-major 3x4), then the active morph
-// weights, four per vec4.
+// Three rows per joint (world · P_j · B_j^-1, row-major 3x4), then the morph weights,
+// four per vec4.
 @group(1) @binding(1) var<storage, read> pose: array<vec4<f32>>;
 // Per vertex: `influences` joint indices, then as many weights as f32 bits.
 @group(1) @binding(2) var<storage, read> influences: array<u32>;
-// Per active target: position deltas of every vertex, then normal deltas.
+// Per target: position deltas of every vertex, then normal deltas.
 @group(1) @binding(3) var<storage, read> morph: array<vec4<f32>>;
 
 @vertex
@@ -71,8 +71,10 @@ fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
     let weights_at = skin.joints * 3u;
     for (var t = 0u; t < skin.targets; t++) {
         let w = pose[weights_at + t / 4u][t % 4u];
-        p += morph[(2u * t) * skin.vertices + vi].xyz * w;
-        n += morph[(2u * t + 1u) * skin.vertices + vi].xyz * w;
+        if (w != 0.0) {
+            p += morph[(2u * t) * skin.vertices + vi].xyz * w;
+            n += morph[(2u * t + 1u) * skin.vertices + vi].xyz * w;
+        }
     }
     let k = skin.influences;
     let base = vi * 2u * k;

@@ -1,0 +1,343 @@
+//! Skinned meshes drawn by the vertex shader. What does not change between frames (bind
+//! vertices, indices, influences, morph deltas) lives in GPU buffers kept per mesh and is
+//! uploaded again only when the mesh's data change; each frame writes only its joint
+//! palette and morph weights.
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+use tendon_ecs::bevy_ecs::prelude::Entity;
+use tendon_ecs::bevy_ecs::world::WorldId;
+use tendon_ecs::{MorphTargets, SkinnedMesh};
+use wgpu::util::DeviceExt;
+
+use crate::Vertex;
+
+/// A mesh of one world.
+pub(crate) type SkinKey = (WorldId, Entity);
+
+/// Meshes not drawn for this many frames lose their buffers (a world that is no longer
+/// rendered, or a despawned mesh).
+const KEEP_FRAMES: u64 = 120;
+
+/// The per-mesh buffers, by mesh.
+#[derive(Default)]
+pub(crate) struct GpuSkins {
+    meshes: HashMap<SkinKey, MeshBuffers>,
+    frame: u64,
+}
+
+/// One mesh's buffers and the data they were made from.
+pub(crate) struct MeshBuffers {
+    source: Source,
+    pub(crate) vertices: wgpu::Buffer,
+    pub(crate) indices: wgpu::Buffer,
+    pub(crate) index_count: u32,
+    /// The palette (three rows per joint) then the morph weights (four per row).
+    pose: wgpu::Buffer,
+    pub(crate) bind: wgpu::BindGroup,
+    /// Reused each frame for the rows written into `pose`.
+    rows: Vec<[f32; 4]>,
+    last_drawn: u64,
+}
+
+/// The mesh data its buffers hold, compared byte for byte each frame: a change (new
+/// weights from "Recompute weights", an edited mesh) rebuilds the buffers.
+struct Source {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    indices: Vec<u32>,
+    influences: usize,
+    joints: Vec<u16>,
+    weights: Vec<f32>,
+    joint_count: usize,
+    morph_positions: Vec<Vec<Vec3>>,
+    morph_normals: Vec<Vec<Vec3>>,
+}
+
+fn same<T: bytemuck::Pod>(a: &[T], b: &[T]) -> bool {
+    bytemuck::cast_slice::<T, u8>(a) == bytemuck::cast_slice::<T, u8>(b)
+}
+
+fn same_targets(a: &[Vec<Vec3>], b: &[Vec<Vec3>]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(a, b)| same(a, b))
+}
+
+impl Source {
+    fn new(m: &SkinnedMesh, morph: Option<&MorphTargets>) -> Self {
+        Self {
+            positions: m.bind_positions.clone(),
+            normals: m.bind_normals.clone(),
+            indices: m.indices.clone(),
+            influences: m.weights.influences(),
+            joints: m.weights.joints().to_vec(),
+            weights: m.weights.weights().to_vec(),
+            joint_count: m.palette().len(),
+            morph_positions: morph.map(|t| t.positions.clone()).unwrap_or_default(),
+            morph_normals: morph.map(|t| t.normals.clone()).unwrap_or_default(),
+        }
+    }
+
+    fn matches(&self, m: &SkinnedMesh, morph: Option<&MorphTargets>) -> bool {
+        let empty: &[Vec<Vec3>] = &[];
+        self.joint_count == m.palette().len()
+            && self.influences == m.weights.influences()
+            && same(&self.positions, &m.bind_positions)
+            && same(&self.normals, &m.bind_normals)
+            && same(&self.indices, &m.indices)
+            && same(&self.joints, m.weights.joints())
+            && same(&self.weights, m.weights.weights())
+            && same_targets(&self.morph_positions, morph.map_or(empty, |t| &t.positions))
+            && same_targets(&self.morph_normals, morph.map_or(empty, |t| &t.normals))
+    }
+
+    fn targets(&self) -> usize {
+        self.morph_positions.len().max(self.morph_normals.len())
+    }
+}
+
+/// What the shader reads for one mesh, or `None` when its data do not fit together or
+/// exceed the device's storage limit (the CPU-skinned result is drawn instead).
+fn build(
+    d: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    m: &SkinnedMesh,
+    morph: Option<&MorphTargets>,
+) -> Option<MeshBuffers> {
+    let n = m.bind_positions.len();
+    let joints = m.palette().len();
+    let w = &m.weights;
+    let k = w.influences();
+    if n == 0 || w.vertex_count() != n || joints == 0 {
+        return None;
+    }
+    if w.max_joint().is_some_and(|j| j as usize >= joints) {
+        return None;
+    }
+    let source = Source::new(m, morph);
+    let targets = source.targets();
+    // Deltas of every target, each padded with zeros (or cut) to the vertex count: the
+    // CPU blend applies a short delta list to the first vertices only, and so does this.
+    let mut morph_rows: Vec<[f32; 4]> = Vec::with_capacity(targets * 2 * n);
+    for t in 0..targets {
+        for deltas in [&source.morph_positions, &source.morph_normals] {
+            let d = deltas.get(t).map_or(&[][..], |v| &v[..]);
+            morph_rows.extend(d.iter().take(n).map(|v| v.extend(0.0).to_array()));
+            morph_rows.extend(std::iter::repeat_n([0.0; 4], n - d.len().min(n)));
+        }
+    }
+    let mut influences = Vec::with_capacity(n * 2 * k);
+    for (j, wt) in w.joints().chunks_exact(k).zip(w.weights().chunks_exact(k)) {
+        influences.extend(j.iter().map(|&j| j as u32));
+        influences.extend(wt.iter().map(|w| w.to_bits()));
+    }
+    let pose_rows = joints * 3 + targets.div_ceil(4);
+    let limit = d.limits().max_storage_buffer_binding_size as usize;
+    if [pose_rows * 16, influences.len() * 4, morph_rows.len() * 16]
+        .iter()
+        .any(|&bytes| bytes > limit)
+    {
+        return None;
+    }
+    let vertices: Vec<Vertex> = m
+        .bind_positions
+        .iter()
+        .zip(m.bind_normals.iter().chain(std::iter::repeat(&Vec3::Y)))
+        .map(|(p, n)| Vertex {
+            position: p.to_array(),
+            normal: n.to_array(),
+        })
+        .collect();
+    let indices: Vec<u32> = m
+        .indices
+        .iter()
+        .copied()
+        .filter(|&i| (i as usize) < n)
+        .collect();
+    let init = |bytes: &[u8], usage| {
+        d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("skin"),
+            // wgpu refuses empty buffers: keep one zeroed element.
+            contents: if bytes.is_empty() { &[0u8; 32] } else { bytes },
+            usage,
+        })
+    };
+    let storage = wgpu::BufferUsages::STORAGE;
+    let info = [k as u32, targets as u32, n as u32, joints as u32];
+    let pose = d.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("skin pose"),
+        size: (pose_rows * 16) as u64,
+        usage: storage | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let buffers = [
+        init(bytemuck::bytes_of(&info), wgpu::BufferUsages::UNIFORM),
+        pose.clone(),
+        init(bytemuck::cast_slice(&influences), storage),
+        init(bytemuck::cast_slice(&morph_rows), storage),
+    ];
+    let entries: Vec<_> = buffers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("skin"),
+        layout,
+        entries: &entries,
+    });
+    Some(MeshBuffers {
+        source,
+        vertices: init(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),
+        index_count: indices.len() as u32,
+        indices: init(bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX),
+        pose,
+        bind,
+        rows: Vec::with_capacity(pose_rows),
+        last_drawn: 0,
+    })
+}
+
+impl GpuSkins {
+    /// Starts a frame: meshes not drawn for a while give their buffers back.
+    pub(crate) fn begin_frame(&mut self) {
+        self.frame += 1;
+        let frame = self.frame;
+        self.meshes
+            .retain(|_, b| frame - b.last_drawn <= KEEP_FRAMES);
+    }
+
+    /// Brings mesh `key`'s buffers up to date and queues this frame's palette and morph
+    /// `weights`; false when the mesh cannot be skinned by the shader.
+    pub(crate) fn prepare(
+        &mut self,
+        d: &wgpu::Device,
+        q: &wgpu::Queue,
+        layout: &wgpu::BindGroupLayout,
+        key: SkinKey,
+        m: &SkinnedMesh,
+        morph: Option<(&MorphTargets, &[f32])>,
+    ) -> bool {
+        let targets = morph.map(|(t, _)| t);
+        let fresh = self
+            .meshes
+            .get(&key)
+            .is_some_and(|b| b.source.matches(m, targets));
+        if !fresh {
+            match build(d, layout, m, targets) {
+                Some(b) => self.meshes.insert(key, b),
+                None => {
+                    self.meshes.remove(&key);
+                    return false;
+                }
+            };
+        }
+        let Some(b) = self.meshes.get_mut(&key) else {
+            return false;
+        };
+        b.last_drawn = self.frame;
+        b.rows.clear();
+        for a in m.palette() {
+            let (x, y, z, t) = (
+                a.matrix3.x_axis,
+                a.matrix3.y_axis,
+                a.matrix3.z_axis,
+                a.translation,
+            );
+            b.rows.push([x.x, y.x, z.x, t.x]);
+            b.rows.push([x.y, y.y, z.y, t.y]);
+            b.rows.push([x.z, y.z, z.z, t.z]);
+        }
+        let weights = morph.map_or(&[][..], |(_, w)| w);
+        for t in (0..b.source.targets()).step_by(4) {
+            let mut row = [0.0; 4];
+            for (i, r) in row.iter_mut().enumerate() {
+                // Missing and non-finite weights count as zero, as in the CPU blend.
+                *r = weights
+                    .get(t + i)
+                    .copied()
+                    .filter(|w| w.is_finite())
+                    .unwrap_or(0.0);
+            }
+            b.rows.push(row);
+        }
+        q.write_buffer(&b.pose, 0, bytemuck::cast_slice(&b.rows));
+        true
+    }
+
+    /// The buffers of a mesh prepared this frame.
+    pub(crate) fn get(&self, key: &SkinKey) -> Option<&MeshBuffers> {
+        self.meshes.get(key).filter(|b| b.last_drawn == self.frame)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Camera, Renderer, Style};
+    use tendon_ecs::bevy_ecs::prelude::*;
+    use tendon_ecs::{Headless, SkinTarget, SkinWeights, SkinnedMesh, scenes};
+
+    /// The vertex buffer of every mesh that holds buffers.
+    fn held(r: &Renderer) -> Vec<wgpu::Buffer> {
+        let skins = r.skins.lock().unwrap();
+        skins.meshes.values().map(|b| b.vertices.clone()).collect()
+    }
+
+    #[test]
+    fn buffers_are_kept_while_the_mesh_is_unchanged_and_dropped_when_it_is_gone() {
+        let r = match Renderer::new() {
+            Ok(r) => r,
+            Err(e) => {
+                assert!(
+                    std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
+                    "{e}"
+                );
+                println!("skipped: {e}");
+                return;
+            }
+        };
+        if !r.gpu_skinning() {
+            println!("skipped: {} cannot skin in the vertex shader", r.adapter);
+            return;
+        }
+        let mut app = Headless::new();
+        app.world_mut().insert_resource(SkinTarget::Gpu);
+        scenes::spawn(app.world_mut(), "human", Some("idle")).unwrap();
+        app.tick(0.0);
+        let camera = Camera {
+            eye: glam::Vec3::new(0.0, 1.0, 4.0),
+            target: glam::Vec3::new(0.0, 1.0, 0.0),
+            fov_y: 0.8,
+        };
+        let style = Style::default();
+        let frame = |app: &mut Headless| {
+            app.run_to(app.clock().elapsed + 0.1, 1.0 / 60.0);
+            r.render(app.world_mut(), &camera, &style, 16, 16).unwrap();
+        };
+        frame(&mut app);
+        let first = held(&r);
+        assert_eq!(first.len(), 1, "one buffer set for the body");
+        frame(&mut app);
+        assert_eq!(held(&r), first, "a new pose reuses the bind vertices");
+        let world = app.world_mut();
+        let body = world
+            .query_filtered::<Entity, With<SkinnedMesh>>()
+            .single(world)
+            .unwrap();
+        let mut mesh = world.get_mut::<SkinnedMesh>(body).unwrap();
+        let n = mesh.bind_positions.len();
+        mesh.weights = SkinWeights::from_raw(1, vec![0; n], vec![1.0; n]).unwrap();
+        frame(&mut app);
+        let rebuilt = held(&r);
+        assert_eq!(rebuilt.len(), 1);
+        assert_ne!(rebuilt, first, "new weights rebuild the buffers");
+        app.world_mut().despawn(body);
+        for _ in 0..=super::KEEP_FRAMES {
+            frame(&mut app);
+        }
+        assert!(held(&r).is_empty(), "a despawned mesh's buffers are freed");
+    }
+}
