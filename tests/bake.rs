@@ -5,7 +5,8 @@
 mod shared;
 
 use tendon::ecs::{Headless, snapshot};
-use tendon_core::glam::{Mat4, Vec3};
+use tendon_core::glam::{Affine3A, Mat4, Vec3};
+use tendon_io::gltf::Asset;
 
 fn scene(name: &str, clip: Option<&str>) -> Headless {
     let mut app = Headless::new();
@@ -13,20 +14,42 @@ fn scene(name: &str, clip: Option<&str>) -> Headless {
     app
 }
 
-fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
+/// Bakes `name` over `seconds` at `fps`, imports the file back, and calls `check` at
+/// every frame with the frame, the original run's snapshot at its time, the reimported
+/// asset, and that asset's pose and world transforms at the same time.
+fn against_reimport(
+    name: &str,
+    clip: Option<&str>,
+    seconds: f32,
+    fps: f32,
+    mut check: impl FnMut(
+        usize,
+        &tendon::ecs::Snapshot,
+        &Asset,
+        &[tendon_io::gltf::NodePose],
+        &[Affine3A],
+    ),
+) -> tendon_io::export::Bake {
     let baked = tendon::bake::bake(&mut scene(name, clip), seconds, fps);
     let glb = tendon_io::export::to_glb(&baked);
     let asset = tendon_io::gltf::from_slice(&glb, std::path::Path::new("bake.glb"), None).unwrap();
     assert_eq!(asset.clips.len(), 1);
     let mut original = scene(name, clip);
     original.tick(0.0);
-    let mut checked = 0;
     for f in 0..baked.frames {
         let t = f as f32 / fps;
         original.run_to(t, 1.0 / 60.0);
         let snap = snapshot(original.world_mut());
         let pose = asset.pose(Some(0), t, false);
         let world = asset.world(&pose);
+        check(f, &snap, &asset, &pose, &world);
+    }
+    baked
+}
+
+fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
+    let mut checked = 0;
+    let baked = against_reimport(name, clip, seconds, fps, |f, snap, asset, pose, world| {
         let skinned: Vec<usize> = (0..asset.nodes.len())
             .filter(|&n| asset.nodes[n].skin.is_some())
             .collect();
@@ -41,7 +64,7 @@ fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
                     );
                 }
             }
-            let (p, _) = &asset.deform(node, &pose, &world)[0];
+            let (p, _) = &asset.deform(node, pose, world)[0];
             let m = snap
                 .meshes
                 .iter()
@@ -55,7 +78,7 @@ fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
                 checked += 1;
             }
         }
-    }
+    });
     println!(
         "{name}: {} frames, {checked} skinned positions agree",
         baked.frames
@@ -86,27 +109,13 @@ fn morph_weight_animation_round_trips() {
     };
     let cube = dir.join("AnimatedMorphCube.glb");
     let name = cube.to_str().unwrap();
-    let fps = 20.0;
-    let baked = tendon::bake::bake(&mut scene(name, None), 1.5, fps);
-    let skin = &baked.skins[0];
-    assert_eq!(skin.morph_targets(), 2);
-    assert_eq!(skin.morph_weights.len(), baked.frames);
-    let glb = tendon_io::export::to_glb(&baked);
-    let asset = tendon_io::gltf::from_slice(&glb, std::path::Path::new("bake.glb"), None).unwrap();
-    let node = (0..asset.nodes.len())
-        .find(|&n| asset.nodes[n].mesh.is_some())
-        .unwrap();
-    let mut original = scene(name, None);
-    original.tick(0.0);
     let (mut checked, mut moved) = (0, 0f32);
     let mut first: Option<Vec<Vec3>> = None;
-    for f in 0..baked.frames {
-        let t = f as f32 / fps;
-        original.run_to(t, 1.0 / 60.0);
-        let snap = snapshot(original.world_mut());
-        let pose = asset.pose(Some(0), t, false);
-        let world = asset.world(&pose);
-        let (p, _) = &asset.deform(node, &pose, &world)[0];
+    let baked = against_reimport(name, None, 1.5, 20.0, |f, snap, asset, pose, world| {
+        let node = (0..asset.nodes.len())
+            .find(|&n| asset.nodes[n].mesh.is_some())
+            .unwrap();
+        let (p, _) = &asset.deform(node, pose, world)[0];
         let m = snap
             .meshes
             .iter()
@@ -124,7 +133,10 @@ fn morph_weight_animation_round_trips() {
         for (a, b) in p.iter().zip(start.iter()) {
             moved = moved.max((*a - *b).length());
         }
-    }
+    });
+    let skin = &baked.skins[0];
+    assert_eq!(skin.morph_targets(), 2);
+    assert_eq!(skin.morph_weights.len(), baked.frames);
     println!(
         "{} frames, {checked} morphed positions agree; vertices move up to {moved:.3}",
         baked.frames

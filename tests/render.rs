@@ -218,19 +218,23 @@ fn the_shaders_kept_buffers_follow_the_pose_and_the_weights_from_frame_to_frame(
             .unwrap();
         (reference, shaded)
     };
+    // The change from `before` shows in `after`, and `after` is what the CPU draws.
+    let changed_as_on_the_cpu = |what: &str, before, after, reference| {
+        let changed = differing(before, after, 24);
+        let same = differing(reference, after, 24);
+        println!(
+            "{what}: {:.2}% of pixels changed; gpu vs cpu: {:.3}%",
+            changed * 100.0,
+            same * 100.0
+        );
+        assert!(changed > 0.01, "{what} shows");
+        assert!(same < 0.003, "{what} is drawn as the CPU skins it");
+    };
     let (_, first) = frames(&mut cpu, &mut gpu);
     cpu.run_to(1.0, 1.0 / 60.0);
     gpu.run_to(1.0, 1.0 / 60.0);
     let (reference, posed) = frames(&mut cpu, &mut gpu);
-    let walked = differing(&first, &posed, 24);
-    let same = differing(&reference, &posed, 24);
-    println!(
-        "0.6 s -> 1.0 s: {:.2}% of pixels changed; gpu vs cpu at 1.0 s: {:.3}%",
-        walked * 100.0,
-        same * 100.0
-    );
-    assert!(walked > 0.01, "the second frame shows the new pose");
-    assert!(same < 0.003, "and it is the pose the CPU skins");
+    changed_as_on_the_cpu("the pose at 1.0 s", &first, &posed, &reference);
     // New weights (every vertex on joint 0, as a rigid body) replace the kept ones.
     for app in [&mut cpu, &mut gpu] {
         let world = app.world_mut();
@@ -242,15 +246,7 @@ fn the_shaders_kept_buffers_follow_the_pose_and_the_weights_from_frame_to_frame(
         app.tick(0.0);
     }
     let (reference, rigid) = frames(&mut cpu, &mut gpu);
-    let reweighted = differing(&posed, &rigid, 24);
-    let same = differing(&reference, &rigid, 24);
-    println!(
-        "new weights: {:.2}% of pixels changed; gpu vs cpu: {:.3}%",
-        reweighted * 100.0,
-        same * 100.0
-    );
-    assert!(reweighted > 0.01, "the new weights show");
-    assert!(same < 0.003, "as the CPU skins them");
+    changed_as_on_the_cpu("new weights", &posed, &rigid, &reference);
 }
 
 #[test]
