@@ -10,7 +10,7 @@ use tendon_io::gltf::Asset;
 
 fn scene(name: &str, clip: Option<&str>) -> Headless {
     let mut app = Headless::new();
-    tendon::scene::spawn(app.world_mut(), name, clip).unwrap();
+    tendon::load::spawn(app.world_mut(), name, clip).unwrap();
     app
 }
 

@@ -142,6 +142,65 @@ fn gltf_samples() -> Option<std::path::PathBuf> {
     shared::dir("gltf")
 }
 
+/// Samples `file` at `time` through the program and checks every joint and vertex
+/// against the importer's own evaluation of the glTF spec.
+fn sample_agrees_with_the_importer(dir: &std::path::Path, file: &str, clip: &str, time: f32) {
+    let path = dir.join(file);
+    let ts = time.to_string();
+    let o = tendon(&[
+        "sample",
+        path.to_str().unwrap(),
+        "--time",
+        &ts,
+        "--clip",
+        clip,
+        "--json",
+    ]);
+    assert!(o.status.success(), "{file}: {}", stderr(&o));
+    let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(snap.time, time);
+
+    let asset = tendon_io::gltf::load(&path).unwrap();
+    let c = asset.clip(clip).unwrap();
+    let pose = asset.pose(Some(c), time, true);
+    let world = asset.world(&pose);
+    assert_eq!(snap.skeletons.len(), asset.skins.len(), "{file} at {time}");
+    for (s, skin) in snap.skeletons.iter().zip(&asset.skins) {
+        assert_eq!(s.joints.len(), skin.joints.len(), "{file} at {time}");
+        for (j, &node) in s.joints.iter().zip(&skin.joints) {
+            let expect = tendon_core::glam::Mat4::from(world[node]).to_cols_array();
+            for (a, b) in j.world.iter().zip(expect) {
+                assert!((a - b).abs() < 1e-4, "{file} {}: {a} vs {b}", j.name);
+            }
+        }
+    }
+    let mut meshes = snap.meshes.iter();
+    let mut compared = 0;
+    for (n, node) in asset.nodes.iter().enumerate() {
+        if node.mesh.is_none() {
+            continue;
+        }
+        for (p, nrm) in asset.deform(n, &pose, &world) {
+            let m = meshes.next().unwrap();
+            assert_eq!(m.positions.len(), p.len());
+            for v in 0..p.len() {
+                let got = tendon_core::glam::Vec3::from(m.positions[v]);
+                let scale = 1.0 + p[v].abs().max_element();
+                assert!(
+                    (got - p[v]).length() < 1e-4 * scale,
+                    "{file} {} v{v}: {got} vs {}",
+                    m.name,
+                    p[v]
+                );
+                assert!((tendon_core::glam::Vec3::from(m.normals[v]) - nrm[v]).length() < 1e-3);
+                compared += 1;
+            }
+        }
+    }
+    println!("{file} {clip} at {time}: {compared} vertices agree");
+    assert!(compared > 0 && meshes.next().is_none(), "{file}");
+}
+
 #[test]
 fn gltf_files_sample_through_the_ecs_as_the_importer_evaluates_them() {
     let Some(dir) = gltf_samples() else { return };
@@ -153,58 +212,24 @@ fn gltf_files_sample_through_the_ecs_as_the_importer_evaluates_them() {
         ("AnimatedMorphCube.glb", "Square", 0.6),
         ("BoxAnimated.glb", "0", 2.2),
     ] {
-        let path = dir.join(file);
-        let ts = time.to_string();
-        let o = tendon(&[
-            "sample",
-            path.to_str().unwrap(),
-            "--time",
-            &ts,
-            "--clip",
-            clip,
-            "--json",
-        ]);
-        assert!(o.status.success(), "{file}: {}", stderr(&o));
-        let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
-        assert_eq!(snap.time, time);
+        sample_agrees_with_the_importer(&dir, file, clip, time);
+    }
+}
 
-        let asset = tendon_io::gltf::load(&path).unwrap();
-        let c = asset.clip(clip).unwrap();
-        let pose = asset.pose(Some(c), time, true);
-        let world = asset.world(&pose);
-        for (s, skin) in snap.skeletons.iter().zip(&asset.skins) {
-            for (j, &node) in s.joints.iter().zip(&skin.joints) {
-                let expect = tendon_core::glam::Mat4::from(world[node]).to_cols_array();
-                for (a, b) in j.world.iter().zip(expect) {
-                    assert!((a - b).abs() < 1e-4, "{file} {}: {a} vs {b}", j.name);
-                }
-            }
-        }
-        let mut meshes = snap.meshes.iter();
-        let mut compared = 0;
-        for (n, node) in asset.nodes.iter().enumerate() {
-            if node.mesh.is_none() {
-                continue;
-            }
-            for (p, nrm) in asset.deform(n, &pose, &world) {
-                let m = meshes.next().unwrap();
-                assert_eq!(m.positions.len(), p.len());
-                for v in 0..p.len() {
-                    let got = tendon_core::glam::Vec3::from(m.positions[v]);
-                    let scale = 1.0 + p[v].abs().max_element();
-                    assert!(
-                        (got - p[v]).length() < 1e-4 * scale,
-                        "{file} {} v{v}: {got} vs {}",
-                        m.name,
-                        p[v]
-                    );
-                    assert!((tendon_core::glam::Vec3::from(m.normals[v]) - nrm[v]).length() < 1e-3);
-                    compared += 1;
-                }
-            }
-        }
-        println!("{file} {clip} at {time}: {compared} vertices agree");
-        assert!(compared > 0 && meshes.next().is_none(), "{file}");
+#[test]
+fn time_zero_is_evaluated_like_any_other_time() {
+    // Joints, node transforms and default morph weights all hold at t = 0: nothing is
+    // printed before it is evaluated.
+    let Some(dir) = gltf_samples() else { return };
+    for (file, clip) in [
+        ("Fox.glb", "Walk"),
+        ("CesiumMan.glb", "0"),
+        ("RiggedFigure.glb", "0"),
+        ("AnimatedMorphCube.glb", "Square"),
+        ("BoxAnimated.glb", "0"),
+        ("SimpleMorph.gltf", "0"),
+    ] {
+        sample_agrees_with_the_importer(&dir, file, clip, 0.0);
     }
 }
 
@@ -307,4 +332,320 @@ fn render_writes_png_frames_and_a_gif() {
         dir.to_str().unwrap(),
     ]);
     assert!(!o.status.success() && stderr(&o).contains("--size must be WIDTHxHEIGHT"));
+}
+
+/// Runs the program with `env` removed, returning (success, stdout, stderr).
+fn tendon_without(env: &[&str], args: &[&str]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tendon"));
+    for v in env {
+        c.env_remove(v);
+    }
+    c.args(args).output().expect("the tendon binary runs")
+}
+
+/// Asserts a one-line failure whose line is exactly `line`.
+fn fails_with(o: &Output, line: &str) {
+    assert!(!o.status.success(), "succeeded: {}", stdout(o));
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(stderr(o), format!("error: {line}\n"));
+    assert!(stdout(o).is_empty(), "{}", stdout(o));
+}
+
+#[test]
+fn numeric_flags_take_negative_numbers_and_get_range_messages() {
+    let cases: [(&[&str], &str); 8] = [
+        (
+            &["run", "human", "--tick", "-0.1"],
+            "--tick must be a positive number of seconds, not -0.1",
+        ),
+        (
+            &["run", "human", "--seconds", "-2"],
+            "--seconds must be a finite number of seconds >= 0, not -2",
+        ),
+        (
+            &[
+                "bake",
+                "human",
+                "--seconds",
+                "1",
+                "--fps",
+                "-5",
+                "--out",
+                "x.glb",
+            ],
+            "--fps must be in (0, 1000], not -5",
+        ),
+        (
+            &["sample", "human", "--time", "-1"],
+            "--time must be a finite number of seconds >= 0, not -1",
+        ),
+        (
+            &[
+                "render",
+                "human",
+                "--seconds",
+                "1",
+                "--fps",
+                "-5",
+                "--out",
+                "x",
+            ],
+            "--fps must be in (0, 1000], not -5",
+        ),
+        (
+            &["play", "human", "--exit-after", "-3"],
+            "--exit-after must be a finite number of seconds >= 0, not -3",
+        ),
+        (
+            &["run", "human", "--tick", "1/0"],
+            "--tick must be a positive number of seconds, not inf",
+        ),
+        (
+            &["run", "human", "--tick", "fast"],
+            "invalid value 'fast' for '--tick <TICK>': `fast` is not a number of seconds (see --help)",
+        ),
+    ];
+    for (args, line) in cases {
+        fails_with(&tendon(args), line);
+    }
+}
+
+#[test]
+fn sizes_say_what_is_wrong_with_them() {
+    for (size, line) in [
+        ("0x0", "--size 0x0: each side must be 1 to 8192 pixels"),
+        (
+            "99999x10",
+            "--size 99999x10: each side must be 1 to 8192 pixels",
+        ),
+        (
+            "wide",
+            "--size must be WIDTHxHEIGHT (for example 960x540), not `wide`",
+        ),
+    ] {
+        fails_with(
+            &tendon(&[
+                "render",
+                "human",
+                "--seconds",
+                "1",
+                "--size",
+                size,
+                "--out",
+                "x",
+            ]),
+            line,
+        );
+        fails_with(&tendon(&["play", "human", "--size", size]), line);
+    }
+}
+
+#[test]
+fn threads_are_capped_and_zero_means_all_cores() {
+    let cores = std::thread::available_parallelism().unwrap().get();
+    for n in ["100000", "-1", &(4 * cores + 1).to_string()] {
+        fails_with(
+            &tendon(&["run", "human", "--seconds", "0.1", "--threads", n]),
+            &format!(
+                "--threads must be 0 (one per core) to {} (4 per core on {cores} cores), not {n}",
+                4 * cores
+            ),
+        );
+    }
+    for n in ["0", "1", &(4 * cores).to_string()] {
+        let o = tendon(&["run", "human", "--seconds", "0.1", "--threads", n]);
+        assert!(o.status.success(), "{n}: {}", stderr(&o));
+        assert!(stdout(&o).starts_with("human: 6 ticks"), "{}", stdout(&o));
+    }
+}
+
+#[test]
+fn runs_past_the_tick_limit_are_refused_at_once() {
+    let start = std::time::Instant::now();
+    fails_with(
+        &tendon(&["run", "human", "--seconds", "1e9"]),
+        "1000000000 s in ticks of 1/60 s is 59999996871 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
+    );
+    fails_with(
+        &tendon(&[
+            "simulate",
+            "waterfall",
+            "--seconds",
+            "100",
+            "--max-ticks",
+            "600",
+        ]),
+        "100 s in ticks of 1/60 s is 6000 ticks, over the limit of 600 (raise it with --max-ticks, or use a longer --tick)",
+    );
+    fails_with(
+        &tendon(&["sample", "waterfall", "--time", "1e7"]),
+        "10000000 s in ticks of 1/60 s is 600000004 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
+    );
+    // A fraction is a tick length too.
+    let o = tendon(&["run", "human", "--seconds", "1", "--tick", "1/120"]);
+    assert!(stdout(&o).starts_with("human: 120 ticks"), "{}", stdout(&o));
+    assert!(start.elapsed().as_secs() < 60, "refusals are immediate");
+}
+
+#[test]
+fn sampling_a_scene_without_particles_evaluates_the_time_directly() {
+    // A pose depends on the time alone: 1e12 s is one evaluation, not 6e13 ticks.
+    let o = tendon(&["sample", "human", "--time", "1e12", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(snap.time, 1e12);
+    assert!(
+        snap.skeletons[0]
+            .joints
+            .iter()
+            .all(|j| j.world.iter().all(|x| x.is_finite()))
+    );
+    // And it is what ticking there shows.
+    let o = tendon(&["sample", "human", "--time", "2.5", "--json"]);
+    let printed: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", None).unwrap();
+    app.run_to(2.5, 1.0 / 60.0);
+    assert_eq!(printed, snapshot(app.world_mut()));
+}
+
+#[test]
+fn play_without_a_display_says_so_in_one_line() {
+    fails_with(
+        &tendon_without(&["DISPLAY", "WAYLAND_DISPLAY"], &["play", "human"]),
+        "no display (DISPLAY / WAYLAND_DISPLAY unset): try `tendon render human --seconds 5 --out frames` for images",
+    );
+}
+
+#[test]
+fn tendon_alone_without_a_display_runs_headless_and_says_what_next() {
+    let o = tendon_without(&["DISPLAY", "WAYLAND_DISPLAY"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    assert!(lines[0].starts_with("default: 300 ticks, "), "{out}");
+    assert_eq!(
+        lines[1],
+        "ran headless (no display, or not a terminal): `tendon render default --seconds 5 --out frames --gif default.gif` draws it, `tendon play default` opens the viewer on a display"
+    );
+}
+
+#[test]
+fn a_closed_pipe_ends_the_program_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tendon"))
+        .args(["sample", "crowd", "--time", "0.5", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // `| head -c 0`: the reader is gone before the program writes.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+}
+
+#[test]
+fn scene_paths_that_are_not_scenes_say_what_they_are() {
+    let dir = std::env::temp_dir().join(format!("tendon-cli-paths-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = dir.to_str().unwrap();
+    fails_with(
+        &tendon(&["sample", d, "--time", "1"]),
+        &format!("{d} is a folder, not a scene: name a .gltf, .glb or .js3d file in it"),
+    );
+    let obj = dir.join("teapot.obj");
+    std::fs::write(&obj, "v 0 0 0\n").unwrap();
+    let o = obj.to_str().unwrap();
+    fails_with(
+        &tendon(&["run", o]),
+        &format!(
+            "{o}: unsupported file type `.obj` (Tendon reads .gltf, .glb or .js3d files, or a built-in scene: default, human, waterfall, crowd)"
+        ),
+    );
+    fails_with(
+        &tendon(&["run", "dancer"]),
+        "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd; or a .gltf, .glb or .js3d file)",
+    );
+    let empty = dir.join("empty.js3d");
+    std::fs::write(&empty, br#"{"scene": {}}"#).unwrap();
+    let e = empty.to_str().unwrap();
+    let out = tendon(&["run", e, "--seconds", "0.5"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        stderr(&out),
+        format!("warning: {e} holds nothing to animate or draw\n")
+    );
+    assert!(stdout(&out).starts_with(&format!("{e}: 30 ticks")));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_refused_render_leaves_no_output_folder() {
+    let dir = std::env::temp_dir().join(format!("tendon-cli-refused-{}", std::process::id()));
+    for args in [
+        &["--skinning", "fast"][..],
+        &["--size", "0x1"],
+        &["--fps", "0"],
+    ] {
+        let mut all = vec![
+            "render",
+            "human",
+            "--seconds",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        all.extend_from_slice(args);
+        let o = tendon(&all);
+        assert!(!o.status.success());
+        assert!(!dir.exists(), "{args:?} left {}", dir.display());
+    }
+}
+
+#[test]
+fn help_names_every_accepted_file_type_and_the_tick_default() {
+    for cmd in ["run", "sample", "simulate", "bake", "render", "play"] {
+        let o = tendon(&[cmd, "--help"]);
+        let text = stdout(&o);
+        assert!(text.contains(".gltf, .glb or .js3d"), "{cmd}: {text}");
+    }
+    for cmd in ["run", "sample", "simulate"] {
+        let text = stdout(&tendon(&[cmd, "--help"]));
+        assert!(text.contains("[default: 1/60]"), "{cmd}: {text}");
+    }
+}
+
+#[test]
+fn a_successful_render_prints_nothing_on_stderr() {
+    // Mesa complains about a missing XDG_RUNTIME_DIR; the program gives it a private one.
+    let dir = std::env::temp_dir().join(format!("tendon-cli-quiet-{}", std::process::id()));
+    let o = tendon_without(
+        &["XDG_RUNTIME_DIR"],
+        &[
+            "render",
+            "human",
+            "--seconds",
+            "0",
+            "--size",
+            "32x24",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    if !o.status.success() && stderr(&o).contains("no graphics adapter") {
+        assert!(
+            std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
+            "{}",
+            stderr(&o)
+        );
+        println!("skipped: {}", stderr(&o));
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "");
+    assert!(stdout(&o).starts_with(&format!("{}: 1 frames of 32x24", dir.display())));
+    let _ = std::fs::remove_dir_all(&dir);
 }

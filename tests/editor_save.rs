@@ -1,5 +1,5 @@
 //! The editor's Save: a bone posed through the UI (egui_kittest), saved as glTF by the
-//! program's save function, and imported again: the file's joints are the edited pose.
+//! editor's Save button (the scene baked over its animation), and imported again: the file's joints are the edited pose.
 
 use egui::accesskit::Role;
 use egui_kittest::Harness;
@@ -16,7 +16,7 @@ struct State {
 
 fn human() -> Headless {
     let mut app = Headless::new();
-    tendon::scene::spawn(app.world_mut(), "human", Some("idle")).unwrap();
+    tendon::load::spawn(app.world_mut(), "human", Some("idle")).unwrap();
     app.world_mut().resource_mut::<Clock>().paused = true;
     app.tick(0.0);
     app
@@ -35,9 +35,6 @@ fn joints(app: &mut Headless) -> Vec<(String, [f32; 16])> {
 fn a_pose_edited_in_the_ui_is_what_the_saved_gltf_holds() {
     let path = std::env::temp_dir().join(format!("tendon-edited-{}.glb", std::process::id()));
     let mut editor = Editor::default();
-    editor.save = Some(Box::new(|app: &mut Headless, p: &std::path::Path| {
-        tendon::bake::save_glb(app, p, 1.0, 24.0)
-    }));
     editor.save_path = path.to_string_lossy().into_owned();
     let mut h = Harness::builder()
         .with_size([1600.0, 1000.0])

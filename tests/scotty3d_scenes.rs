@@ -15,7 +15,7 @@ fn scene_dir() -> Option<PathBuf> {
 
 fn open(path: &std::path::Path) -> Headless {
     let mut app = Headless::new();
-    tendon::scene::spawn(app.world_mut(), path.to_str().unwrap(), None).unwrap();
+    tendon::load::spawn(app.world_mut(), path.to_str().unwrap(), None).unwrap();
     app
 }
 

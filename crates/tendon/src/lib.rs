@@ -2,17 +2,16 @@
 //!
 //! The facade over [`core`] (the algorithms as plain data and functions) and [`ecs`]
 //! (components, the five chained system sets, the clock, the headless runner and the
-//! example scenes), plus [`scene`] (built-in scenes and files by name) and the
+//! example scenes, files spawned into a world and baked back out), plus the
 //! [`bench`](mod@bench) behind `tendon bench`.
 
 #![warn(missing_docs)]
 
-pub mod bake;
 pub mod bench;
-pub mod scene;
 
 pub use tendon_core as core;
 pub use tendon_ecs as ecs;
+pub use tendon_ecs::{bake, load};
 pub use tendon_io as io;
 #[cfg(feature = "render")]
 pub use tendon_render as render;

@@ -1,15 +1,32 @@
 //! The `tendon` program: plays scenes in a window with the editor, and runs, samples,
 //! simulates, bakes, renders and benchmarks them headless.
+//!
+//! Every failure is one line on stderr (`error: ...`) and exit code 1; success prints
+//! nothing on stderr except `warning: ...` lines about the input.
 
+use std::fmt::Display;
 use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon::bench;
-use tendon::ecs::{Headless, ParticleState, TickStats, snapshot};
+use tendon::ecs::{Emitter, Headless, ParticleState, TickStats, snapshot};
 use tendon::io as tendon_io;
+
+/// What a scene argument accepts.
+const SCENE_HELP: &str =
+    "A built-in scene (default, human, waterfall, crowd) or a .gltf, .glb or .js3d file";
+
+/// Ticks one command may run unless `--max-ticks` says otherwise: 4.6 hours of
+/// simulated time at 60 ticks a second. It bounds the wait a mistyped number can cause,
+/// and keeps the clock inside the range where an `f32` tick still moves it.
+const DEFAULT_MAX_TICKS: u64 = 1_000_000;
+
+/// Frame sizes the program accepts, a side.
+const MAX_SIDE: u32 = 8192;
 
 #[derive(Parser)]
 #[command(
@@ -20,16 +37,19 @@ use tendon::io as tendon_io;
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Most ticks one command may run (a longer run is refused before it starts).
+    #[arg(long, global = true, default_value_t = DEFAULT_MAX_TICKS)]
+    max_ticks: u64,
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Runs a scene headless for a while and prints a summary.
     Run {
-        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb file.
+        #[arg(help = SCENE_HELP)]
         scene: String,
         /// Simulated seconds.
-        #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
+        #[arg(long, default_value = "5", value_parser = seconds, allow_negative_numbers = true)]
         seconds: f32,
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
@@ -37,19 +57,20 @@ enum Command {
         /// Hold a file's clip at its ends instead of looping it.
         #[arg(long)]
         clamp: bool,
-        /// Seconds per tick.
-        #[arg(long, default_value_t = 1.0 / 60.0)]
+        /// Seconds per tick (a number or a fraction such as 1/120).
+        #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
         tick: f32,
-        /// Worker threads (all cores when omitted).
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Worker threads: 0 (the default) for one per core, at most 4 per core.
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+        threads: i64,
     },
     /// Prints the state at a time: joints, skinned meshes and particles, world space.
     Sample {
-        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb file.
+        #[arg(help = SCENE_HELP)]
         scene: String,
-        /// Time in seconds (the scene is run from 0 to it).
-        #[arg(long, allow_hyphen_values = true)]
+        /// Time in seconds. A scene without particles is evaluated at it directly (a
+        /// pose depends on the time alone); particles are simulated from 0 to it.
+        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         time: f32,
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
@@ -60,34 +81,34 @@ enum Command {
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
-        /// Seconds per tick.
-        #[arg(long, default_value_t = 1.0 / 60.0)]
+        /// Seconds per tick of the particle simulation (a number or a fraction).
+        #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
         tick: f32,
     },
     /// Prints the particles after simulating for a while.
     Simulate {
-        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb file.
+        #[arg(help = SCENE_HELP)]
         scene: String,
         /// Simulated seconds.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f32,
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
-        /// Seconds per tick.
-        #[arg(long, default_value_t = 1.0 / 60.0)]
+        /// Seconds per tick (a number or a fraction such as 1/120).
+        #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
         tick: f32,
     },
     /// Samples a scene's evaluated animation (tracks, IK, skinning, particles) into a
     /// glTF binary (.glb) that other tools open.
     Bake {
-        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb/.js3d file.
+        #[arg(help = SCENE_HELP)]
         scene: String,
         /// Seconds to bake.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f32,
         /// Frames per second.
-        #[arg(long, default_value_t = 24.0)]
+        #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
         fps: f32,
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
@@ -95,23 +116,23 @@ enum Command {
         /// Hold a file's clip at its ends instead of looping it.
         #[arg(long)]
         clamp: bool,
-        /// Output file.
+        /// Output file (.glb).
         #[arg(long)]
-        out: std::path::PathBuf,
+        out: PathBuf,
     },
     /// Renders a scene headless into a PNG sequence (works without a GPU through Mesa's
     /// software Vulkan driver).
     #[cfg(feature = "render")]
     Render {
-        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb/.js3d file.
+        #[arg(help = SCENE_HELP)]
         scene: String,
         /// Seconds to render.
-        #[arg(long, allow_hyphen_values = true)]
+        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f32,
         /// Frames per second.
-        #[arg(long, default_value_t = 24.0)]
+        #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
         fps: f32,
-        /// Image size, WIDTHxHEIGHT.
+        /// Image size, WIDTHxHEIGHT (1 to 8192 pixels a side).
         #[arg(long, default_value = "960x540")]
         size: String,
         /// Clip to play (the scene's default when omitted).
@@ -119,10 +140,10 @@ enum Command {
         clip: Option<String>,
         /// Output folder (created; frames are frame_00000.png, ...).
         #[arg(long)]
-        out: std::path::PathBuf,
+        out: PathBuf,
         /// Also write the frames as an animated GIF.
         #[arg(long)]
-        gif: Option<std::path::PathBuf>,
+        gif: Option<PathBuf>,
         /// Draw bones, joints, IK handles, motion paths and the ground grid.
         #[arg(long)]
         overlays: bool,
@@ -135,7 +156,7 @@ enum Command {
     /// outliner and inspector.
     #[cfg(feature = "render")]
     Play {
-        /// A built-in scene (default, human, waterfall, crowd) or a .gltf/.glb/.js3d file.
+        #[arg(help = SCENE_HELP)]
         scene: String,
         /// Clip to play (the scene's default when omitted).
         #[arg(long)]
@@ -143,16 +164,17 @@ enum Command {
         /// Hold a file's clip at its ends instead of looping it.
         #[arg(long)]
         clamp: bool,
-        /// Window size, WIDTHxHEIGHT.
+        /// Window size, WIDTHxHEIGHT (1 to 8192 pixels a side).
         #[arg(long, default_value = "1280x800")]
         size: String,
         /// Close after this many seconds and print the frame time.
-        #[arg(long)]
+        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         exit_after: Option<f32>,
     },
     /// Runs the headline benchmarks against same-run baselines.
     Bench {
-        /// Smaller sizes, fewer repetitions: seconds instead of a minute.
+        /// A tenth of the sizes and a third of the repetitions, for a first look: the
+        /// ratios are noisier and small sizes favour neither side.
         #[arg(long)]
         quick: bool,
         /// Print JSON instead of a table.
@@ -161,43 +183,207 @@ enum Command {
     },
 }
 
-fn check_time(what: &str, t: f32) -> Result<(), String> {
+/// Everything that stops the program; `Display` is the one line the user sees.
+#[derive(Debug, thiserror::Error)]
+enum CliError {
+    /// A command-line argument clap refused.
+    #[error("{0}")]
+    Usage(String),
+    /// A number outside its range.
+    #[error("{flag} must be {range}, not {value}")]
+    Range {
+        flag: &'static str,
+        range: String,
+        value: String,
+    },
+    /// A size that is not WIDTHxHEIGHT.
+    #[error("--size must be WIDTHxHEIGHT (for example 960x540), not `{0}`")]
+    SizeFormat(String),
+    /// A size with a side out of range.
+    #[error("--size {0}: each side must be 1 to {MAX_SIDE} pixels")]
+    SizeRange(String),
+    /// A run over the tick limit.
+    #[error(
+        "{seconds} s in ticks of {tick} s is {ticks:.0} ticks, over the limit of {limit} (raise it with --max-ticks, or use a longer --tick)",
+        tick = fraction(*tick)
+    )]
+    TooManyTicks {
+        seconds: f32,
+        tick: f32,
+        ticks: f64,
+        limit: u64,
+    },
+    /// No display for a window.
+    #[error(
+        "no display (DISPLAY / WAYLAND_DISPLAY unset): try `tendon render {0} --seconds 5 --out frames` for images"
+    )]
+    NoDisplay(String),
+    /// The scene could not be loaded.
+    #[error(transparent)]
+    Load(#[from] tendon::load::LoadError),
+    /// The worker threads could not be started.
+    #[error("could not start the worker threads: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+    /// A file or folder could not be written.
+    #[error("{}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// Output could not be encoded.
+    #[error("{0}")]
+    Encode(String),
+    /// The renderer failed.
+    #[cfg(feature = "render")]
+    #[error(transparent)]
+    Render(#[from] tendon::render::RenderError),
+    /// Stdout was closed by its reader (`| head`): not a failure.
+    #[error("broken pipe")]
+    BrokenPipe,
+}
+
+type Result<T, E = CliError> = std::result::Result<T, E>;
+
+/// Seconds as a number or a fraction (`1/60`); ranges are checked by each command.
+fn seconds(text: &str) -> std::result::Result<f32, String> {
+    let parse = |s: &str| {
+        s.trim()
+            .parse::<f32>()
+            .map_err(|_| format!("`{text}` is not a number of seconds"))
+    };
+    match text.split_once('/') {
+        Some((a, b)) => Ok(parse(a)? / parse(b)?),
+        None => parse(text),
+    }
+}
+
+/// `tick` as the user probably wrote it: `1/60` rather than `0.016666668`.
+fn fraction(tick: f32) -> String {
+    let per_second = 1.0 / f64::from(tick);
+    let whole = per_second.round();
+    if whole >= 2.0 && (per_second - whole).abs() < 1e-3 {
+        format!("1/{whole}")
+    } else {
+        tick.to_string()
+    }
+}
+
+fn check_time(flag: &'static str, t: f32) -> Result<()> {
     if t.is_finite() && t >= 0.0 {
         Ok(())
     } else {
-        Err(format!(
-            "{what} must be a finite number of seconds >= 0, not {t}"
-        ))
+        Err(CliError::Range {
+            flag,
+            range: "a finite number of seconds >= 0".into(),
+            value: t.to_string(),
+        })
     }
 }
 
-fn check_tick(t: f32) -> Result<(), String> {
+fn check_tick(t: f32) -> Result<()> {
     if t.is_finite() && t > 0.0 {
         Ok(())
     } else {
-        Err(format!(
-            "--tick must be a positive number of seconds, not {t}"
-        ))
+        Err(CliError::Range {
+            flag: "--tick",
+            range: "a positive number of seconds".into(),
+            value: t.to_string(),
+        })
     }
 }
 
-fn load(
-    scene: &str,
-    clip: Option<&str>,
-    threads: Option<usize>,
-    clamp: bool,
-) -> Result<Headless, String> {
+fn check_fps(fps: f32) -> Result<()> {
+    if fps.is_finite() && fps > 0.0 && fps <= 1000.0 {
+        Ok(())
+    } else {
+        Err(CliError::Range {
+            flag: "--fps",
+            range: "in (0, 1000]".into(),
+            value: fps.to_string(),
+        })
+    }
+}
+
+/// Refuses a run of `seconds` in ticks of `tick` past `limit` ticks.
+fn check_ticks(seconds: f32, tick: f32, limit: u64) -> Result<()> {
+    let ticks = (f64::from(seconds) / f64::from(tick)).ceil();
+    if ticks <= limit as f64 {
+        Ok(())
+    } else {
+        Err(CliError::TooManyTicks {
+            seconds,
+            tick,
+            ticks,
+            limit,
+        })
+    }
+}
+
+/// `--threads`: 0 is one per core; more than four per core is refused.
+fn check_threads(threads: i64) -> Result<Option<usize>> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let most = 4 * cores;
+    match usize::try_from(threads) {
+        Ok(0) => Ok(None),
+        Ok(n) if n <= most => Ok(Some(n)),
+        _ => Err(CliError::Range {
+            flag: "--threads",
+            range: format!("0 (one per core) to {most} (4 per core on {cores} cores)"),
+            value: threads.to_string(),
+        }),
+    }
+}
+
+fn parse_size(size: &str) -> Result<(u32, u32)> {
+    let (w, h) = size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.trim().parse::<u64>().ok()?, h.trim().parse::<u64>().ok()?)))
+        .ok_or_else(|| CliError::SizeFormat(size.to_owned()))?;
+    let side = 1..=u64::from(MAX_SIDE);
+    if side.contains(&w) && side.contains(&h) {
+        Ok((w as u32, h as u32))
+    } else {
+        Err(CliError::SizeRange(size.to_owned()))
+    }
+}
+
+/// Writes a line to stdout; a closed pipe ends the program quietly.
+fn say(line: impl Display) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{line}").map_err(|e| match e.kind() {
+        std::io::ErrorKind::BrokenPipe => CliError::BrokenPipe,
+        _ => CliError::Write {
+            path: "stdout".into(),
+            source: e,
+        },
+    })
+}
+
+fn print_json(value: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string(value).map_err(|e| CliError::Encode(e.to_string()))?;
+    say(text)
+}
+
+fn load(scene: &str, clip: Option<&str>, threads: Option<usize>, clamp: bool) -> Result<Headless> {
     let mut app = match threads {
-        Some(n) => Headless::with_threads(n).map_err(|e| e.to_string())?,
+        Some(n) => Headless::with_threads(n)?,
         None => Headless::new(),
     };
-    tendon::scene::spawn(app.world_mut(), scene, clip).map_err(|e| e.to_string())?;
+    let loaded = tendon::load::spawn(app.world_mut(), scene, clip)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
     if clamp {
         app.world_mut()
             .resource_mut::<tendon::ecs::Clock>()
             .loop_range = None;
     }
     Ok(app)
+}
+
+fn has_particles(app: &mut Headless) -> bool {
+    let world = app.world_mut();
+    world.query::<&Emitter>().iter(world).next().is_some()
 }
 
 fn summary(scene: &str, s: &TickStats) -> String {
@@ -208,47 +394,82 @@ fn summary(scene: &str, s: &TickStats) -> String {
     )
 }
 
-/// Runs to `seconds` with a progress bar when it takes a while.
+/// A bar on stderr for `len` steps of `unit`; drawn only on a terminal.
+fn progress_bar(len: u64, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if let Ok(style) =
+        ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} {{eta}}"))
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// Runs to `seconds` in ticks of `tick`, with a progress bar on a terminal.
 fn run_with_progress(app: &mut Headless, seconds: f32, tick: f32) -> TickStats {
-    let ticks = (seconds / tick).ceil() as u64;
-    let bar = (ticks > 600).then(|| {
-        let b = ProgressBar::new(ticks);
-        if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} ticks {eta}") {
-            b.set_style(style);
-        }
-        b
-    });
+    let bar = progress_bar(
+        (f64::from(seconds) / f64::from(tick)).ceil() as u64,
+        "ticks",
+    );
     let start = Instant::now();
     let mut done = 0;
     let chunk = 60.0 * tick;
     while app.clock().elapsed < seconds {
         let to = (app.clock().elapsed + chunk).min(seconds);
-        done += app.run_to(to, tick).ticks;
-        if let Some(b) = &bar {
-            b.set_position(done);
+        let ran = app.run_to(to, tick).ticks;
+        if ran == 0 {
+            // A paused or stopped clock: nothing more will move.
+            break;
         }
+        done += ran;
+        bar.set_position(done);
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    bar.finish_and_clear();
     app.stats(done, start.elapsed())
 }
 
-fn print_json(value: &impl serde::Serialize) -> Result<(), String> {
-    let text = serde_json::to_string(value).map_err(|e| e.to_string())?;
-    let mut out = std::io::stdout().lock();
-    writeln!(out, "{text}").map_err(|e| e.to_string())
+/// Points the graphics stack at a private runtime folder when the session has none,
+/// so Mesa does not warn about it on every run.
+fn ensure_runtime_dir() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(PathBuf::from)
+        .is_some_and(|p| p.is_dir());
+    if usable {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("tendon-runtime-{}", std::process::id()));
+    #[cfg(unix)]
+    let made = {
+        use std::os::unix::fs::DirBuilderExt;
+        std::fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o700)
+            .create(&dir)
+            .is_ok()
+    };
+    #[cfg(not(unix))]
+    let made = std::fs::create_dir_all(&dir).is_ok();
+    if made {
+        // SAFETY: called first thing in `main`, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
 }
 
-fn main_inner(cli: Cli) -> Result<(), String> {
+fn main_inner(cli: Cli) -> Result<()> {
+    let max_ticks = cli.max_ticks;
     match cli.command {
         #[cfg(feature = "render")]
-        None if has_display() => play("default", None, false, "1280x800", None)?,
+        None if has_display() && std::io::IsTerminal::is_terminal(&std::io::stdin()) => {
+            play("default", None, false, "1280x800", None)?
+        }
         None => {
             // No display (or not interactive): the default scene runs headless.
             let mut app = load("default", None, None, false)?;
             let stats = run_with_progress(&mut app, 5.0, 1.0 / 60.0);
-            println!("{}", summary("default", &stats));
+            say(summary("default", &stats))?;
+            say(
+                "ran headless (no display, or not a terminal): `tendon render default --seconds 5 --out frames --gif default.gif` draws it, `tendon play default` opens the viewer on a display",
+            )?;
         }
         Some(Command::Run {
             scene,
@@ -260,9 +481,11 @@ fn main_inner(cli: Cli) -> Result<(), String> {
         }) => {
             check_time("--seconds", seconds)?;
             check_tick(tick)?;
+            check_ticks(seconds, tick, max_ticks)?;
+            let threads = check_threads(threads)?;
             let mut app = load(&scene, clip.as_deref(), threads, clamp)?;
             let stats = run_with_progress(&mut app, seconds, tick);
-            println!("{}", summary(&scene, &stats));
+            say(summary(&scene, &stats))?;
         }
         Some(Command::Sample {
             scene,
@@ -275,19 +498,27 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             check_time("--time", time)?;
             check_tick(tick)?;
             let mut app = load(&scene, clip.as_deref(), None, clamp)?;
-            app.run_to(time, tick);
+            if has_particles(&mut app) {
+                check_ticks(time, tick, max_ticks)?;
+                if run_with_progress(&mut app, time, tick).ticks == 0 {
+                    // Time 0 runs no tick: evaluate it, as every other time is.
+                    app.evaluate_at(time);
+                }
+            } else {
+                app.evaluate_at(time);
+            }
             let snap = snapshot(app.world_mut());
             if json {
                 print_json(&snap)?;
             } else {
                 let joints: usize = snap.skeletons.iter().map(|s| s.joints.len()).sum();
                 let verts: usize = snap.meshes.iter().map(|m| m.positions.len()).sum();
-                println!(
+                say(format_args!(
                     "{scene} at {time} s: {} skeletons ({joints} joints), {} meshes ({verts} vertices), {} particles",
                     snap.skeletons.len(),
                     snap.meshes.len(),
                     snap.particles.len()
-                );
+                ))?;
             }
         }
         Some(Command::Simulate {
@@ -298,6 +529,7 @@ fn main_inner(cli: Cli) -> Result<(), String> {
         }) => {
             check_time("--seconds", seconds)?;
             check_tick(tick)?;
+            check_ticks(seconds, tick, max_ticks)?;
             let mut app = load(&scene, None, None, false)?;
             let stats = run_with_progress(&mut app, seconds, tick);
             let snap = snapshot(app.world_mut());
@@ -312,7 +544,7 @@ fn main_inner(cli: Cli) -> Result<(), String> {
                     particles: snap.particles,
                 })?;
             } else {
-                println!("{}", summary(&scene, &stats));
+                say(summary(&scene, &stats))?;
             }
         }
         Some(Command::Bake {
@@ -324,21 +556,27 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             out,
         }) => {
             check_time("--seconds", seconds)?;
-            if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-                return Err(format!("--fps must be in (0, 1000], not {fps}"));
-            }
+            check_fps(fps)?;
+            check_ticks(seconds, 1.0 / 60.0_f32.max(fps), max_ticks)?;
             let mut app = load(&scene, clip.as_deref(), None, clamp)?;
-            let baked = tendon::bake::bake(&mut app, seconds, fps);
+            let bar = progress_bar((seconds * fps).floor() as u64 + 1, "frames");
+            let baked = tendon::bake::bake_with_progress(&mut app, seconds, fps, |done, _| {
+                bar.set_position(done as u64)
+            });
+            bar.finish_and_clear();
             let bytes = tendon_io::export::to_glb(&baked);
-            std::fs::write(&out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
-            println!(
+            std::fs::write(&out, &bytes).map_err(|source| CliError::Write {
+                path: out.clone(),
+                source,
+            })?;
+            say(format_args!(
                 "{}: {} frames at {fps} fps, {} skinned meshes, {} rigid meshes, {} bytes",
                 out.display(),
                 baked.frames,
                 baked.skins.len(),
                 baked.meshes.len(),
                 bytes.len()
-            );
+            ))?;
         }
         #[cfg(feature = "render")]
         Some(Command::Render {
@@ -353,7 +591,7 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             skinning,
         }) => render(
             &scene,
-            (seconds, fps),
+            (seconds, fps, max_ticks),
             &size,
             clip.as_deref(),
             (&out, gif.as_deref()),
@@ -384,19 +622,19 @@ fn main_inner(cli: Cli) -> Result<(), String> {
             if json {
                 print_json(&rows)?;
             } else {
-                println!(
-                    "threads: {}\n{:<100} {:>12} {:>12} {:>8}  baseline",
+                say(format_args!(
+                    "threads: {}; ratio = tendon ms / base ms (below 1: Tendon is faster)\n{:<100} {:>12} {:>12} {:>8}  baseline",
                     rayon::current_num_threads(),
                     "work",
                     "tendon ms",
                     "base ms",
                     "ratio"
-                );
+                ))?;
                 for r in rows {
-                    println!(
+                    say(format_args!(
                         "{:<100} {:>12.3} {:>12.3} {:>8.2}  {}",
                         r.work, r.tendon_ms, r.baseline_ms, r.ratio, r.baseline
-                    );
+                    ))?;
                 }
             }
         }
@@ -404,22 +642,14 @@ fn main_inner(cli: Cli) -> Result<(), String> {
     Ok(())
 }
 
-/// True for an interactive run with a display to open a window on.
+/// True when there is a display to open a window on.
 #[cfg(feature = "render")]
 fn has_display() -> bool {
-    use std::io::IsTerminal;
     let set = |v: &str| std::env::var_os(v).is_some_and(|s| !s.is_empty());
-    (set("DISPLAY") || set("WAYLAND_DISPLAY")) && std::io::stdin().is_terminal()
+    set("DISPLAY") || set("WAYLAND_DISPLAY")
 }
 
-fn parse_size(size: &str) -> Result<(u32, u32), String> {
-    size.split_once('x')
-        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
-        .filter(|&(w, h)| w > 0 && h > 0)
-        .ok_or_else(|| format!("--size must be WIDTHxHEIGHT, not `{size}`"))
-}
-
-/// `tendon play`: the window, the editor, and Save through glTF export.
+/// `tendon play`: the window and the editor (whose Save bakes to glTF).
 #[cfg(feature = "render")]
 fn play(
     scene: &str,
@@ -427,23 +657,21 @@ fn play(
     clamp: bool,
     size: &str,
     exit_after: Option<f32>,
-) -> Result<(), String> {
-    use tendon::render::editor::{Editor, animation_end};
+) -> Result<()> {
+    use tendon::render::editor::Editor;
     use tendon::render::viewer::{ViewerOptions, run};
     let (w, h) = parse_size(size)?;
     if let Some(t) = exit_after {
         check_time("--exit-after", t)?;
     }
     let app = load(scene, clip, None, clamp)?;
+    if !has_display() {
+        return Err(CliError::NoDisplay(scene.to_owned()));
+    }
     let mut editor = Editor::default();
-    editor.save = Some(Box::new(|app: &mut Headless, path: &std::path::Path| {
-        let end = animation_end(app.world_mut());
-        let fps = app.clock().frame_rate;
-        tendon::bake::save_glb(app, path, end, fps)
-    }));
     editor.save_path = format!(
         "{}-edited.glb",
-        std::path::Path::new(scene)
+        Path::new(scene)
             .file_stem()
             .map_or("scene".into(), |s| s.to_string_lossy())
     );
@@ -455,41 +683,44 @@ fn play(
             size: [w, h],
             exit_after,
         },
-    )
-    .map_err(|e| e.to_string())?;
-    println!(
+    )?;
+    say(format_args!(
         "{scene}: {} frames in {:.1} s, {:.1} ms per frame",
         stats.frames,
         stats.seconds,
         stats.frame_ms()
-    );
-    Ok(())
+    ))
 }
 
 /// `tendon render`: a fixed camera framing the scene's first frame, then one PNG per frame.
 #[cfg(feature = "render")]
 fn render(
     scene: &str,
-    (seconds, fps): (f32, f32),
+    (seconds, fps, max_ticks): (f32, f32, u64),
     size: &str,
     clip: Option<&str>,
-    (out, gif): (&std::path::Path, Option<&std::path::Path>),
+    (out, gif): (&Path, Option<&Path>),
     skinning: &str,
     mut style: tendon::render::Style,
-) -> Result<(), String> {
+) -> Result<()> {
+    use tendon::render::image::codecs::gif::{GifEncoder, Repeat};
     use tendon::render::{Camera, Renderer, bounds};
     check_time("--seconds", seconds)?;
-    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        return Err(format!("--fps must be in (0, 1000], not {fps}"));
-    }
+    check_fps(fps)?;
+    check_ticks(seconds, 1.0 / 60.0_f32.max(fps), max_ticks)?;
     let (w, h) = parse_size(size)?;
     if !matches!(skinning, "auto" | "gpu" | "cpu") {
-        return Err(format!(
-            "--skinning must be auto, gpu or cpu, not `{skinning}`"
-        ));
+        return Err(CliError::Range {
+            flag: "--skinning",
+            range: "auto, gpu or cpu".into(),
+            value: format!("`{skinning}`"),
+        });
     }
-    let renderer = Renderer::new().map_err(|e| e.to_string())?;
     let mut app = load(scene, clip, None, false)?;
+    let renderer = Renderer::new()?;
+    if w > renderer.max_size() || h > renderer.max_size() {
+        return Err(tendon::render::RenderError::Size(w, h, renderer.max_size()).into());
+    }
     app.tick(0.0);
     let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
     let camera = Camera::framing(lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
@@ -503,19 +734,20 @@ fn render(
         app.world_mut()
             .insert_resource(tendon::ecs::SkinTarget::Gpu);
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let write_err = |path: &Path| {
+        let path = path.to_owned();
+        move |source| CliError::Write { path, source }
+    };
+    std::fs::create_dir_all(out).map_err(write_err(out))?;
     let frames = (seconds * fps).floor() as u64 + 1;
-    let bar = ProgressBar::new(frames);
-    if let Ok(s) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames {eta}") {
-        bar.set_style(s);
-    }
+    let bar = progress_bar(frames, "frames");
     let start = Instant::now();
+    let encode = |e: tendon::render::image::ImageError| CliError::Encode(e.to_string());
     let mut encoder = match gif {
         Some(p) => {
-            let file = std::fs::File::create(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            let mut e = tendon::render::image::codecs::gif::GifEncoder::new(file);
-            e.set_repeat(tendon::render::image::codecs::gif::Repeat::Infinite)
-                .map_err(|e| e.to_string())?;
+            let file = std::fs::File::create(p).map_err(write_err(p))?;
+            let mut e = GifEncoder::new(file);
+            e.set_repeat(Repeat::Infinite).map_err(encode)?;
             Some(e)
         }
         None => None,
@@ -526,32 +758,46 @@ fn render(
         if f > 0 {
             app.run_to(f as f32 / fps, 1.0 / 60.0);
         }
-        let img = renderer
-            .render(app.world_mut(), &camera, &style, w, h)
-            .map_err(|e| e.to_string())?;
+        let img = renderer.render(app.world_mut(), &camera, &style, w, h)?;
         let path = out.join(format!("frame_{f:05}.png"));
-        img.save(&path)
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        img.save(&path).map_err(encode)?;
         if let Some(e) = &mut encoder {
             e.encode_frame(tendon::render::image::Frame::from_parts(img, 0, 0, delay))
-                .map_err(|e| e.to_string())?;
+                .map_err(encode)?;
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
     let ms = start.elapsed().as_secs_f64() * 1e3 / frames as f64;
-    println!(
+    say(format_args!(
         "{}: {frames} frames of {w}x{h} on {}, {} skinning, {ms:.1} ms per frame (simulation included)",
         out.display(),
         renderer.adapter,
         if style.gpu_skinning { "GPU" } else { "CPU" }
-    );
-    Ok(())
+    ))
 }
 
 fn main() -> ExitCode {
-    match main_inner(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+    ensure_runtime_dir();
+    let result = match Cli::try_parse() {
+        Ok(cli) => main_inner(cli),
+        Err(e) if !e.use_stderr() => {
+            // --help and --version.
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            // clap's first line, without its prefix: one line, like every other error.
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("bad arguments");
+            Err(CliError::Usage(format!(
+                "{} (see --help)",
+                first.trim_start_matches("error: ")
+            )))
+        }
+    };
+    match result {
+        Ok(()) | Err(CliError::BrokenPipe) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

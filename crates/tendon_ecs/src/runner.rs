@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use bevy_app::{App, Update};
+use bevy_app::{App, PostUpdate};
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::SingleThreadedExecutor;
 
@@ -42,7 +42,7 @@ impl Headless {
     pub fn new() -> Self {
         let mut app = App::new();
         app.add_plugins(TendonPlugin);
-        app.edit_schedule(Update, |s| {
+        app.edit_schedule(PostUpdate, |s| {
             s.set_executor(SingleThreadedExecutor::new());
         });
         Self { app, pool: None }
@@ -88,6 +88,36 @@ impl Headless {
             Some(pool) => pool.install(|| main.update()),
             None => main.update(),
         }
+    }
+
+    /// Evaluates the world at elapsed time `time` in one update, without ticking
+    /// through the time before it: what `run_to(time, ..)` at speed 1 shows for
+    /// everything that depends on the time alone (tracks, clips, FK, IK, which starts
+    /// from the animated pose, and skinning). Particles do not move (the clock's delta
+    /// is zero). A non-finite `time` evaluates the current time again.
+    ///
+    /// ```
+    /// use tendon_ecs::{Headless, scenes, snapshot};
+    ///
+    /// let mut ticked = Headless::new();
+    /// scenes::spawn(ticked.world_mut(), "human", None).unwrap();
+    /// ticked.run_to(0.75, 1.0 / 60.0);
+    ///
+    /// let mut direct = Headless::new();
+    /// scenes::spawn(direct.world_mut(), "human", None).unwrap();
+    /// direct.evaluate_at(0.75);
+    /// assert_eq!(snapshot(direct.world_mut()), snapshot(ticked.world_mut()));
+    /// ```
+    pub fn evaluate_at(&mut self, time: f32) {
+        if time.is_finite() {
+            let mut clock = self.world_mut().resource_mut::<Clock>();
+            clock.elapsed = time;
+            clock.time = clock.wrap(time);
+            clock.delta = 0.0;
+        } else {
+            self.world_mut().resource_mut::<Clock>().delta = 0.0;
+        }
+        self.update();
     }
 
     /// Runs ticks of at most `max_dt` until the clock's elapsed time is exactly `time`

@@ -56,7 +56,8 @@ pub struct ParticleState {
     pub position: [f32; 3],
     /// World velocity.
     pub velocity: [f32; 3],
-    /// Seconds left to live.
+    /// Seconds left to live: it counts down from the emitter's lifetime and the
+    /// particle dies at 0 (Scotty3D's name and rule for `age`).
     pub age: f32,
 }
 

@@ -417,9 +417,6 @@ pub fn animation_end(world: &mut World) -> f32 {
     keys.max(clips).max(1.0)
 }
 
-/// Saves the edited world to a path; returns a line for the status bar.
-pub type SaveFn = Box<dyn FnMut(&mut Headless, &std::path::Path) -> Result<String, String>>;
-
 /// The editor's state: selection, history, what the viewport shows.
 pub struct Editor {
     /// The selected entity.
@@ -432,10 +429,8 @@ pub struct Editor {
     pub style: Style,
     /// Seconds of simulation per tick (the fixed step under real-time playback).
     pub tick: f32,
-    /// Where "Save" writes.
+    /// Where "Save" writes (a `.glb`: the scene baked over its animation range).
     pub save_path: String,
-    /// Writes the scene (the program supplies glTF export); `None` hides "Save".
-    pub save: Option<SaveFn>,
     /// The last message (saved, refused edit, …).
     pub status: String,
     /// Frame that "Move key" moves the current keys to.
@@ -456,7 +451,6 @@ impl Default for Editor {
             },
             tick: 1.0 / 60.0,
             save_path: "edited.glb".into(),
-            save: None,
             status: String::new(),
             move_to_frame: 0.0,
             pending: 0.0,
@@ -775,19 +769,17 @@ impl Editor {
                     tendon_ecs::SkinTarget::Cpu
                 });
             }
-            if self.save.is_some() {
-                ui.separator();
-                ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(140.0))
-                    .labelled_by(ui.label("path").id);
-                if ui.button("Save").clicked()
-                    && let Some(save) = self.save.as_mut()
-                {
-                    let path = std::path::PathBuf::from(&self.save_path);
-                    self.status = match save(app, &path) {
-                        Ok(s) => s,
-                        Err(e) => format!("not saved: {e}"),
-                    };
-                }
+            ui.separator();
+            ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(140.0))
+                .labelled_by(ui.label("path").id);
+            if ui.button("Save").clicked() {
+                let path = std::path::PathBuf::from(&self.save_path);
+                let end = animation_end(app.world_mut());
+                let fps = app.clock().frame_rate;
+                self.status = match tendon_ecs::bake::save_glb(app, &path, end, fps) {
+                    Ok(saved) => saved.to_string(),
+                    Err(e) => format!("not saved: {e}"),
+                };
             }
             ui.separator();
             ui.label(&self.status);

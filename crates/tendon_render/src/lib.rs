@@ -279,6 +279,11 @@ impl Renderer {
         Ok(Self::with_device(&adapter, device, queue, COLOR))
     }
 
+    /// The largest frame side this device draws, in pixels.
+    pub fn max_size(&self) -> u32 {
+        self.max_size
+    }
+
     /// A renderer on a device made from `adapter` (with [`device_limits`]), drawing
     /// into textures of `format` (a window's surface format).
     pub fn with_device(

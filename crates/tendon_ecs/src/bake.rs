@@ -1,13 +1,15 @@
 //! `tendon bake`: a scene's evaluated animation (tracks, IK, skinning, morph weights,
 //! particles) sampled frame by frame into a glTF that other tools open.
 
+use bevy_ecs::hierarchy::ChildOf;
+use bevy_ecs::name::Name;
+use bevy_ecs::prelude::*;
+use bevy_transform::components::GlobalTransform;
 use glam::{Affine3A, Mat4};
-use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
-use tendon_ecs::bevy_ecs::name::Name;
-use tendon_ecs::bevy_ecs::prelude::*;
-use tendon_ecs::bevy_transform::components::GlobalTransform;
-use tendon_ecs::{
-    Emitter, Headless, JointSkin, Mesh, MorphTargets, MorphWeights, Skeleton, SkeletonPose,
+use std::path::{Path, PathBuf};
+
+use crate::{
+    Clock, Emitter, Headless, JointSkin, Mesh, MorphTargets, MorphWeights, Skeleton, SkeletonPose,
     SkinnedMesh,
 };
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
@@ -23,6 +25,16 @@ enum Source {
 /// Runs `app` from its current state to `seconds`, sampling `fps` frames per second
 /// (frame 0 at the current time), and returns what [`tendon_io::export::to_glb`] writes.
 pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
+    bake_with_progress(app, seconds, fps, |_, _| {})
+}
+
+/// [`bake`], calling `progress(done, frames)` after each frame (for a progress bar).
+pub fn bake_with_progress(
+    app: &mut Headless,
+    seconds: f32,
+    fps: f32,
+    mut progress: impl FnMut(usize, usize),
+) -> Bake {
     let fps = if fps.is_finite() && fps > 0.0 {
         fps
     } else {
@@ -192,6 +204,7 @@ pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
             .flat_map(|e| e.system.particles.iter().map(|p| p.position))
             .collect();
         particles.push(points);
+        progress(f + 1, frames);
     }
     if particles.iter().all(Vec::is_empty) {
         particles.clear();
@@ -205,43 +218,83 @@ pub fn bake(app: &mut Headless, seconds: f32, fps: f32) -> Bake {
     }
 }
 
+/// Why [`save_glb`] wrote nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum SaveError {
+    /// Saving writes glTF binaries only.
+    #[error("{}: saving writes .glb files", .0.display())]
+    NotGlb(PathBuf),
+    /// The file could not be written.
+    #[error("{}: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+}
+
+/// What [`save_glb`] wrote; its `Display` is the line the editor's status bar shows.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Saved {
+    /// The file written.
+    pub path: PathBuf,
+    /// Frames baked.
+    pub frames: usize,
+    /// Bytes written.
+    pub bytes: usize,
+}
+
+impl std::fmt::Display for Saved {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "saved {}: {} frames, {} bytes",
+            self.path.display(),
+            self.frames,
+            self.bytes
+        )
+    }
+}
+
 /// The editor's Save: bakes what `app` shows from time 0 over `seconds` at `fps` into a
 /// glTF binary at `path` (tracks, edits, IK and skinning baked in). The clock is put
 /// back afterwards (time, pause and speed); particles stay where the bake left them.
-/// Returns a line saying what was written.
 pub fn save_glb(
     app: &mut Headless,
-    path: &std::path::Path,
+    path: &Path,
     seconds: f32,
     fps: f32,
-) -> Result<String, String> {
+) -> Result<Saved, SaveError> {
     if !path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
     {
-        return Err(format!("{}: saving writes .glb files", path.display()));
+        return Err(SaveError::NotGlb(path.to_owned()));
     }
     let before = app.clock();
     {
-        let mut clock = app.world_mut().resource_mut::<tendon_ecs::Clock>();
+        let mut clock = app.world_mut().resource_mut::<Clock>();
         clock.paused = false;
         clock.speed = 1.0;
         clock.seek(0.0);
     }
     let baked = bake(app, seconds, fps);
     {
-        let mut clock = app.world_mut().resource_mut::<tendon_ecs::Clock>();
+        let mut clock = app.world_mut().resource_mut::<Clock>();
         clock.paused = before.paused;
         clock.speed = before.speed;
         clock.seek(before.time);
     }
     app.tick(0.0);
     let bytes = tendon_io::export::to_glb(&baked);
-    std::fs::write(path, &bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-    Ok(format!(
-        "saved {}: {} frames, {} bytes",
-        path.display(),
-        baked.frames,
-        bytes.len()
-    ))
+    std::fs::write(path, &bytes).map_err(|source| SaveError::Write {
+        path: path.to_owned(),
+        source,
+    })?;
+    Ok(Saved {
+        path: path.to_owned(),
+        frames: baked.frames,
+        bytes: bytes.len(),
+    })
 }

@@ -1,0 +1,115 @@
+//! Scenes by name or file: the built-in scenes, and glTF (`.gltf`, `.glb`) and
+//! Scotty3D (`.js3d`) files spawned into the ECS (nodes as entities with transforms,
+//! animations as tracks, skins and morph targets as skinned meshes).
+
+use std::path::Path;
+
+use bevy_ecs::prelude::*;
+
+use crate::scenes;
+
+mod gltf;
+mod js3d;
+
+pub use gltf::spawn_gltf;
+pub use js3d::spawn_js3d;
+
+/// The file types [`spawn`] reads, as the user sees them in messages.
+pub const FILE_TYPES: &str = ".gltf, .glb or .js3d";
+
+/// Why a scene by name or file could not be spawned.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// A built-in scene problem (unknown name or clip).
+    #[error(transparent)]
+    BuiltIn(#[from] scenes::SceneError),
+    /// The file could not be imported.
+    #[error(transparent)]
+    Import(#[from] tendon_io::IoError),
+    /// The file has no such clip.
+    #[error("{file}: no clip `{clip}` (clips: {known})")]
+    UnknownClip {
+        /// The file.
+        file: String,
+        /// The clip asked for.
+        clip: String,
+        /// The clips it has.
+        known: String,
+    },
+    /// The path is a folder, not a scene file.
+    #[error("{0} is a folder, not a scene: name a {FILE_TYPES} file in it")]
+    Folder(String),
+    /// A file of a type Tendon does not read.
+    #[error(
+        "{path}: unsupported file type `{ext}` (Tendon reads {FILE_TYPES} files, or a built-in scene: {builtin})",
+        builtin = scenes::NAMES.join(", ")
+    )]
+    Unsupported {
+        /// The file.
+        path: String,
+        /// Its extension as written (empty when it has none).
+        ext: String,
+    },
+    /// Neither a built-in scene nor a path to a file.
+    #[error(
+        "unknown scene `{0}` (built-in scenes: {builtin}; or a {FILE_TYPES} file)",
+        builtin = scenes::NAMES.join(", ")
+    )]
+    Unknown(String),
+}
+
+/// What [`spawn`] found worth telling the user, besides errors.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Loaded {
+    /// One line each: things that loaded but will not show (an empty file, say).
+    pub warnings: Vec<String>,
+}
+
+/// Spawns `scene` (a built-in name, or a `.gltf`/`.glb`/`.js3d` path) into `world`,
+/// playing `clip` (a name, or an index for files; the first when omitted). File clips
+/// loop.
+///
+/// ```
+/// use tendon_ecs::{Headless, load};
+///
+/// let mut app = Headless::new();
+/// load::spawn(app.world_mut(), "human", None).unwrap();
+/// app.run_to(0.5, 1.0 / 60.0);
+/// assert_eq!(app.clock().elapsed, 0.5);
+/// ```
+pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loaded, LoadError> {
+    if scenes::NAMES.contains(&scene) {
+        scenes::spawn(world, scene, clip)?;
+        return Ok(Loaded::default());
+    }
+    let path = Path::new(scene);
+    if path.is_dir() {
+        return Err(LoadError::Folder(scene.to_owned()));
+    }
+    let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
+    let before = world.entity_count();
+    match ext.as_deref().map(str::to_ascii_lowercase).as_deref() {
+        Some("gltf" | "glb") => {
+            let asset = tendon_io::gltf::load(path)?;
+            spawn_gltf(world, &asset, scene, clip)?;
+        }
+        Some("js3d") => {
+            let s = tendon_io::js3d::load(path)?;
+            spawn_js3d(world, &s);
+        }
+        _ if path.exists() || ext.is_some() => {
+            return Err(LoadError::Unsupported {
+                path: scene.to_owned(),
+                ext: ext.map_or_else(String::new, |e| format!(".{e}")),
+            });
+        }
+        _ => return Err(LoadError::Unknown(scene.to_owned())),
+    }
+    let mut loaded = Loaded::default();
+    if world.entity_count() == before {
+        loaded
+            .warnings
+            .push(format!("{scene} holds nothing to animate or draw"));
+    }
+    Ok(loaded)
+}
