@@ -479,7 +479,7 @@ fn runs_past_the_tick_limit_are_refused_at_once() {
     );
     fails_with(
         &tendon(&["sample", "waterfall", "--time", "1e7"]),
-        "10000000 s in ticks of 1/60 s is 600000004 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
+        "10000000 s in ticks of 1/60 s is 599999969 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
     );
     // A fraction is a tick length too.
     let o = tendon(&["run", "human", "--seconds", "1", "--tick", "1/120"]);
