@@ -109,3 +109,47 @@ fn the_human_rests_in_its_bind_pose_and_poses_under_its_skeleton() {
     println!("{moved} of {} corners moved", bind.positions.len());
     assert!(moved > 50 && moved < bind.positions.len());
 }
+
+#[test]
+fn time_zero_shows_the_pose_keyed_at_frame_zero() {
+    // `tendon sample --time 0` evaluates the scene there: joints exist, the keyed pose
+    // holds and the skin follows it (nothing is printed before it is evaluated).
+    let Some(dir) = scene_dir() else { return };
+    let path = dir.join("A4-human.js3d");
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    json["animator"]["splines"] = serde_json::json!({
+        "Human_skinned_mesh": {"bone.2.pose": {"type": "Vec3", "knots": [0, [30, 0, 90], 24, [0, 0, 0]]}}
+    });
+    let edited = std::env::temp_dir().join(format!("tendon-human-t0-{}.js3d", std::process::id()));
+    std::fs::write(&edited, serde_json::to_vec(&json).unwrap()).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tendon"))
+        .args(["sample", edited.to_str().unwrap(), "--time", "0", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let snap: tendon::ecs::Snapshot = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(snap.time, 0.0);
+
+    let scene = tendon_io::js3d::load(&edited).unwrap();
+    let mut rig = scene.skinned_meshes[0].1.skeleton.clone();
+    let bone = rig.bones.iter().position(|b| b.channel_id == 2).unwrap();
+    rig.bones[bone].pose = Vec3::new(30.0, 0.0, 90.0);
+    let mut current = vec![Affine3A::IDENTITY; rig.bones.len()];
+    rig.current_pose_into(&mut current);
+    assert_eq!(snap.skeletons[0].joints.len(), rig.bones.len());
+    for (j, c) in snap.skeletons[0].joints.iter().zip(&current) {
+        for (a, b) in j.world.iter().zip(Mat4::from(*c).to_cols_array()) {
+            assert!((a - b).abs() < 1e-5, "{}: {a} vs {b}", j.name);
+        }
+    }
+    let bind = &scene.skinned_meshes[0].1.mesh;
+    let moved = snap.meshes[0]
+        .positions
+        .iter()
+        .zip(&bind.positions)
+        .filter(|(g, w)| (Vec3::from(**g) - **w).length() > 1e-3)
+        .count();
+    assert!(moved > 50, "the skin follows the pose at t = 0 ({moved} corners moved)");
+    let _ = std::fs::remove_file(&edited);
+}
