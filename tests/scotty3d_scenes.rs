@@ -150,6 +150,9 @@ fn time_zero_shows_the_pose_keyed_at_frame_zero() {
         .zip(&bind.positions)
         .filter(|(g, w)| (Vec3::from(**g) - **w).length() > 1e-3)
         .count();
-    assert!(moved > 50, "the skin follows the pose at t = 0 ({moved} corners moved)");
+    assert!(
+        moved > 50,
+        "the skin follows the pose at t = 0 ({moved} corners moved)"
+    );
     let _ = std::fs::remove_file(&edited);
 }
