@@ -23,7 +23,7 @@ pub mod scenes;
 mod snapshot;
 mod systems;
 
-use bevy_app::{App, Plugin, PostUpdate};
+use bevy_app::{App, Plugin, PostUpdate, PreUpdate};
 use bevy_ecs::prelude::*;
 use bevy_time::Time;
 use bevy_transform::TransformPlugin;
@@ -55,8 +55,7 @@ pub use tendon_io;
 /// is seen by the same frame, and game code can order itself against either set.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TendonSet {
-    /// Advance the [`Clock`] from bevy_time's `Time` (when the app has it), then sample
-    /// tracks and clips at the clock's time.
+    /// Sample tracks and clips at the clock's time.
     Animate,
     /// Pose every skeleton (after transform propagation).
     Fk,
@@ -74,9 +73,10 @@ pub enum TendonSet {
 ///
 /// In a Bevy app with `TransformPlugin`, Bevy's propagation is the one that runs: Tendon
 /// adds none of its own. Without it (Tendon's [`Headless`] runner) Tendon adds the same
-/// propagation systems in that set. With bevy_time's `TimePlugin`, the [`Clock`]
-/// advances by `Time`'s delta each frame; without it, whoever runs the app advances the
-/// clock (the [`Headless`] runner does).
+/// propagation systems in that set ([`OwnPropagation`] says which). With bevy_time's
+/// `TimePlugin`, the [`Clock`] advances by `Time`'s delta in `PreUpdate`, so game code
+/// in `Update` sees this frame's time; without it, whoever runs the app advances the
+/// clock (the [`Headless`] runner does, before each update).
 ///
 /// ```
 /// use tendon_ecs::bevy_app::App;
@@ -92,11 +92,13 @@ pub enum TendonSet {
 #[derive(Debug, Default, Clone, Copy)]
 pub struct TendonPlugin;
 
-/// Whether Tendon runs transform propagation itself (no `TransformPlugin` in the app).
-#[derive(Resource)]
-struct OwnPropagation(bool);
+/// True while Tendon runs bevy_transform's propagation itself: an app without
+/// `TransformPlugin`. Set by [`TendonPlugin`]; with `TransformPlugin`, Bevy's
+/// propagation is the only one.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OwnPropagation(pub bool);
 
-/// Animate (first): the clock follows bevy_time's `Time` (virtual time: paused and
+/// `PreUpdate`: the clock follows bevy_time's `Time` (virtual time: paused and
 /// scaled as the app says), on top of the clock's own speed and pause.
 pub fn advance_clock_from_time(time: Res<Time>, mut clock: ResMut<Clock>) {
     clock.advance(time.delta_secs());
@@ -105,42 +107,47 @@ pub fn advance_clock_from_time(time: Res<Time>, mut clock: ResMut<Clock>) {
 impl Plugin for TendonPlugin {
     fn build(&self, app: &mut App) {
         use TendonSet::*;
-        app.init_resource::<Clock>()
-            .init_resource::<ActiveClip>()
-            .init_resource::<Warnings>()
-            .init_resource::<StaticTransformOptimizations>()
-            .configure_sets(
-                PostUpdate,
-                (
-                    Animate.before(TransformSystems::Propagate),
-                    (Fk, Ik, Skin, Simulate)
-                        .chain()
-                        .after(TransformSystems::Propagate)
-                        .after(Animate),
-                ),
-            )
-            .add_systems(
-                PostUpdate,
-                (
-                    advance_clock_from_time.run_if(resource_exists::<Time>),
-                    // Clips first, so a track on a bone (an edit keyed over a clip) wins.
-                    animate_skeleton_clips,
-                    animate_tracks,
-                    animate_setters,
-                )
+        app.add_systems(
+            PreUpdate,
+            advance_clock_from_time.run_if(resource_exists::<Time>),
+        )
+        .init_resource::<Clock>()
+        .init_resource::<ActiveClip>()
+        .init_resource::<Warnings>()
+        .init_resource::<StaticTransformOptimizations>()
+        .configure_sets(
+            PostUpdate,
+            (
+                Animate.before(TransformSystems::Propagate),
+                (Fk, Ik, Skin, Simulate)
                     .chain()
-                    .in_set(Animate),
+                    .after(TransformSystems::Propagate)
+                    .after(Animate),
+            ),
+        )
+        .add_systems(
+            PostUpdate,
+            (
+                // Clips first, so a track on a bone (an edit keyed over a clip) wins.
+                animate_skeleton_clips,
+                animate_tracks,
+                animate_setters,
             )
-            .add_systems(PostUpdate, forward_kinematics.in_set(Fk))
-            .add_systems(PostUpdate, inverse_kinematics.in_set(Ik))
-            .add_systems(
-                PostUpdate,
-                (follow_joints, skin_meshes, move_colliders)
-                    .chain()
-                    .in_set(Skin),
-            )
-            .add_systems(PostUpdate, simulate_particles.in_set(Simulate));
-        if !app.is_plugin_added::<TransformPlugin>() {
+                .chain()
+                .in_set(Animate),
+        )
+        .add_systems(PostUpdate, forward_kinematics.in_set(Fk))
+        .add_systems(PostUpdate, inverse_kinematics.in_set(Ik))
+        .add_systems(
+            PostUpdate,
+            (follow_joints, skin_meshes, move_colliders)
+                .chain()
+                .in_set(Skin),
+        )
+        .add_systems(PostUpdate, simulate_particles.in_set(Simulate));
+        if app.is_plugin_added::<TransformPlugin>() {
+            app.insert_resource(OwnPropagation(false));
+        } else {
             app.insert_resource(OwnPropagation(true)).add_systems(
                 PostUpdate,
                 (

@@ -42,6 +42,8 @@ impl Headless {
     pub fn new() -> Self {
         let mut app = App::new();
         app.add_plugins(TendonPlugin);
+        app.finish();
+        app.cleanup();
         app.edit_schedule(PostUpdate, |s| {
             s.set_executor(SingleThreadedExecutor::new());
         });
