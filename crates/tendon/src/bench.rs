@@ -5,14 +5,14 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use glam::{Affine3A, Quat, Vec3, Vec3A};
+use glam::{Affine3A, Vec3, Vec3A};
 use rayon::prelude::*;
 use serde::Serialize;
 use tendon_core::collide::{RayCast, StaticCollider};
 use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
 use tendon_core::shapes::uv_sphere;
-use tendon_core::skeleton::{LocalToModelJob, NO_PARENT};
-use tendon_core::skin::{BoneWeights, PackedInfluences, Palette, SkinningJob};
+use tendon_core::skeleton::LocalToModelJob;
+use tendon_core::skin::{Palette, SkinningJob};
 use tendon_core::spline::{BakedTracks, Cursor, Interpolation, Spline};
 use tendon_ecs::{Headless, SkeletonClips, SkeletonPose, SkinnedMesh, scenes};
 
@@ -75,24 +75,9 @@ fn row(work: String, tendon_ms: f64, baseline: &str, baseline_ms: f64) -> Row {
     }
 }
 
-/// A deterministic generator for workloads.
-struct Lcg(u64);
-
-impl Lcg {
-    fn unit(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn signed(&mut self) -> f32 {
-        self.unit() * 2.0 - 1.0
-    }
-    fn vec(&mut self) -> Vec3 {
-        Vec3::new(self.signed(), self.signed(), self.signed())
-    }
-}
+#[path = "../../tendon_core/benches/support/workloads.rs"]
+mod workloads;
+use workloads::{FK_JOINTS, Lcg, fk_rigs, naive_fk, skin_workload};
 
 fn splines(tracks: usize, reps: usize) -> Row {
     let mut rng = Lcg(1);
@@ -128,27 +113,8 @@ fn splines(tracks: usize, reps: usize) -> Row {
 }
 
 fn fk(skeletons: usize, reps: usize) -> Row {
-    const JOINTS: usize = 64;
-    let mut rng = Lcg(2);
-    let parents: Vec<u32> = (0..JOINTS)
-        .map(|i| match i {
-            0 => NO_PARENT,
-            i if i % 8 == 1 => (i / 8 * 8) as u32,
-            i => (i - 1) as u32,
-        })
-        .collect();
-    let locals: Vec<Vec<Affine3A>> = (0..skeletons)
-        .map(|_| {
-            (0..JOINTS)
-                .map(|_| {
-                    Affine3A::from_rotation_translation(
-                        Quat::from_scaled_axis(rng.vec()),
-                        Vec3::new(0.0, 0.2, 0.05),
-                    )
-                })
-                .collect()
-        })
-        .collect();
+    const JOINTS: usize = FK_JOINTS;
+    let (parents, locals) = fk_rigs(skeletons, &mut Lcg(2));
     let mut models = vec![vec![Affine3A::IDENTITY; JOINTS]; skeletons];
     let (tendon, baseline) = paired(reps, |tendon| {
         if tendon {
@@ -169,16 +135,7 @@ fn fk(skeletons: usize, reps: usize) -> Row {
                 .par_iter()
                 .zip(models.par_iter_mut())
                 .for_each(|(l, m)| {
-                    for (j, out) in m.iter_mut().enumerate() {
-                        // Naive: walk to the root for every joint.
-                        let mut acc = l[j];
-                        let mut p = parents[j];
-                        while p != NO_PARENT {
-                            acc = l[p as usize] * acc;
-                            p = parents[p as usize];
-                        }
-                        *out = acc;
-                    }
+                    naive_fk(&parents, l, m);
                     black_box(m);
                 });
         }
@@ -193,25 +150,12 @@ fn fk(skeletons: usize, reps: usize) -> Row {
 
 fn skinning(vertices: usize, reps: usize) -> Row {
     const JOINTS: usize = 64;
-    let mut rng = Lcg(3);
-    let positions: Vec<Vec3> = (0..vertices).map(|_| rng.vec()).collect();
-    let normals: Vec<Vec3> = (0..vertices)
-        .map(|_| rng.vec().normalize_or(Vec3::Y))
-        .collect();
-    let rows: Vec<Vec<(u32, f32)>> = (0..vertices)
-        .map(|v| {
-            let base = (v * JOINTS / vertices) as u32;
-            (0..4)
-                .map(|k| ((base + k * 3) % JOINTS as u32, 0.1 + rng.unit()))
-                .collect()
-        })
-        .collect();
-    let packed = BoneWeights::from_rows(&rows)
-        .and_then(|w| PackedInfluences::from_sparse(&w, 4))
-        .unwrap_or_default();
-    let palette: Vec<Affine3A> = (0..JOINTS)
-        .map(|_| Affine3A::from_rotation_translation(Quat::from_scaled_axis(rng.vec()), rng.vec()))
-        .collect();
+    let workloads::SkinWorkload {
+        positions,
+        normals,
+        influences: packed,
+        palette,
+    } = skin_workload(vertices, JOINTS, &mut Lcg(3));
     let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
     // The skinning job's own chunk size.
     let chunk = 16 * 1024;

@@ -8,29 +8,18 @@ use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Duration;
 use tendon_core::collide::StaticCollider;
-use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
+use tendon_core::glam::{Affine3A, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
 use tendon_core::shapes::uv_sphere;
-use tendon_core::skeleton::{IkWorkspace, LmOptions, LocalToModelJob, NO_PARENT, Skeleton};
-use tendon_core::skin::{BoneWeights, PackedInfluences, Palette, SkinningJob};
+use tendon_core::skeleton::{IkWorkspace, LmOptions, LocalToModelJob, Skeleton};
+use tendon_core::skin::{Palette, SkinningJob};
 use tendon_core::spline::{
     BakedTracks, Cursor, Interpolation, Spline, cubic_unit_spline, sample_tracks,
 };
 
-/// Small deterministic generator for bench data.
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn signed(&mut self) -> f32 {
-        self.next() * 2.0 - 1.0
-    }
-}
+#[path = "support/workloads.rs"]
+mod workloads;
+use workloads::{FK_JOINTS, Lcg, fk_rigs, naive_fk, skin_workload};
 
 fn one_thread() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
@@ -136,7 +125,7 @@ fn bench_splines(c: &mut Criterion) {
         let mut t = 0.0;
         let times: Vec<f32> = (0..KEYS)
             .map(|_| {
-                t += 0.05 + rng.next() * 0.2;
+                t += 0.05 + rng.unit() * 0.2;
                 t
             })
             .collect();
@@ -223,37 +212,8 @@ fn bench_splines(c: &mut Criterion) {
 
 fn bench_fk(c: &mut Criterion) {
     const SKELETONS: usize = 1000;
-    const JOINTS: usize = 64;
-    let mut rng = Lcg(2);
-    // A humanoid-like tree: a spine with limbs branching off.
-    let parents: Vec<u32> = (0..JOINTS)
-        .map(|i| {
-            if i == 0 {
-                NO_PARENT
-            } else if i % 8 == 1 {
-                ((i / 8) * 8) as u32
-            } else {
-                (i - 1) as u32
-            }
-        })
-        .collect();
-    let locals: Vec<Vec<Affine3A>> = (0..SKELETONS)
-        .map(|_| {
-            (0..JOINTS)
-                .map(|_| {
-                    Affine3A::from_rotation_translation(
-                        Quat::from_euler(
-                            tendon_core::glam::EulerRot::XYZ,
-                            rng.signed(),
-                            rng.signed(),
-                            rng.signed(),
-                        ),
-                        Vec3::new(0.0, 0.2, 0.05),
-                    )
-                })
-                .collect()
-        })
-        .collect();
+    const JOINTS: usize = FK_JOINTS;
+    let (parents, locals) = fk_rigs(SKELETONS, &mut Lcg(2));
     let mut models = vec![vec![Affine3A::IDENTITY; JOINTS]; SKELETONS];
     let mut g = c.benchmark_group("fk_1000_skeletons_64_joints");
     g.throughput(Throughput::Elements((SKELETONS * JOINTS) as u64));
@@ -295,15 +255,7 @@ fn bench_fk(c: &mut Criterion) {
         b.iter(|| {
             pool.install(|| {
                 for (l, m) in locals.iter().zip(models.iter_mut()) {
-                    for j in 0..JOINTS {
-                        let mut acc = l[j];
-                        let mut p = parents[j];
-                        while p != NO_PARENT {
-                            acc = l[p as usize] * acc;
-                            p = parents[p as usize];
-                        }
-                        m[j] = acc;
-                    }
+                    naive_fk(&parents, l, m);
                 }
             });
             black_box(&models);
@@ -482,36 +434,12 @@ fn bench_ik(c: &mut Criterion) {
 fn bench_skinning(c: &mut Criterion) {
     const VERTICES: usize = 1_000_000;
     const JOINTS: usize = 64;
-    let mut rng = Lcg(3);
-    let positions: Vec<Vec3> = (0..VERTICES)
-        .map(|_| Vec3::new(rng.signed(), rng.signed(), rng.signed()))
-        .collect();
-    let normals: Vec<Vec3> = (0..VERTICES)
-        .map(|_| Vec3::new(rng.signed(), rng.signed(), rng.signed()).normalize_or(Vec3::Y))
-        .collect();
-    let rows: Vec<Vec<(u32, f32)>> = (0..VERTICES)
-        .map(|v| {
-            let base = (v * JOINTS / VERTICES) as u32;
-            (0..4)
-                .map(|k| ((base + k * 3) % JOINTS as u32, 0.1 + rng.next()))
-                .collect()
-        })
-        .collect();
-    let packed = PackedInfluences::from_sparse(&BoneWeights::from_rows(&rows).unwrap(), 4).unwrap();
-    drop(rows);
-    let palette: Vec<Affine3A> = (0..JOINTS)
-        .map(|_| {
-            Affine3A::from_rotation_translation(
-                Quat::from_euler(
-                    tendon_core::glam::EulerRot::XYZ,
-                    rng.signed(),
-                    rng.signed(),
-                    rng.signed(),
-                ),
-                Vec3::new(rng.signed(), rng.signed(), rng.signed()),
-            )
-        })
-        .collect();
+    let workloads::SkinWorkload {
+        positions,
+        normals,
+        influences: packed,
+        palette,
+    } = skin_workload(VERTICES, JOINTS, &mut Lcg(3));
     let mut out_p = vec![Vec3::ZERO; VERTICES];
     let mut out_n = vec![Vec3::ZERO; VERTICES];
     let mut g = c.benchmark_group("skinning_1m_vertices_4_influences");

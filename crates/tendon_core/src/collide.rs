@@ -209,23 +209,54 @@ impl StaticCollider {
 impl RayCast for StaticCollider {
     #[inline]
     fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
-        if self.tris.is_empty() {
-            return None;
-        }
-        let ray = Ray::new(origin, dir, 0.0, t_max);
-        let mut hit = RayHit::none();
-        let tris = &self.tris;
-        if self.bvh.ray_traverse(ray, &mut hit, |r, id| {
-            tris[id].intersect(r.origin, r.direction, r.tmax)
-        }) {
-            Some(Hit {
-                distance: hit.t,
-                normal: tris[hit.primitive_id as usize].normal,
-            })
-        } else {
-            None
-        }
+        nearest_hit(
+            &self.bvh,
+            &self.tris,
+            |id| id,
+            Ray::new(origin, dir, 0.0, t_max),
+        )
     }
+}
+
+/// The two obvhs trees the colliders use, traversed alike.
+trait Traverse {
+    fn traverse<F: FnMut(&Ray, usize) -> f32>(&self, ray: Ray, hit: &mut RayHit, f: F) -> bool;
+}
+
+impl Traverse for CwBvh {
+    #[inline]
+    fn traverse<F: FnMut(&Ray, usize) -> f32>(&self, ray: Ray, hit: &mut RayHit, f: F) -> bool {
+        self.ray_traverse(ray, hit, f)
+    }
+}
+
+impl Traverse for Bvh2 {
+    #[inline]
+    fn traverse<F: FnMut(&Ray, usize) -> f32>(&self, ray: Ray, hit: &mut RayHit, f: F) -> bool {
+        self.ray_traverse(ray, hit, f)
+    }
+}
+
+/// The nearest of `tris` along `ray`, through `bvh` whose primitive `id` is triangle
+/// `slot(id)`.
+#[inline]
+fn nearest_hit(
+    bvh: &impl Traverse,
+    tris: &[RtTri],
+    slot: impl Fn(usize) -> usize,
+    ray: Ray,
+) -> Option<Hit> {
+    if tris.is_empty() {
+        return None;
+    }
+    let mut hit = RayHit::none();
+    bvh.traverse(ray, &mut hit, |r, id| {
+        tris[slot(id)].intersect(r.origin, r.direction, r.tmax)
+    })
+    .then(|| Hit {
+        distance: hit.t,
+        normal: tris[slot(hit.primitive_id as usize)].normal,
+    })
 }
 
 /// A mesh whose vertices move: a binary BVH refitted by [`DeformableCollider::refit`].
@@ -303,22 +334,13 @@ impl DeformableCollider {
 impl RayCast for DeformableCollider {
     #[inline]
     fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
-        if self.tris.is_empty() {
-            return None;
-        }
-        let ray = Ray::new(origin, dir, 0.0, t_max);
-        let mut hit = RayHit::none();
-        let (tris, prim) = (&self.tris, &self.bvh.primitive_indices);
-        if self.bvh.ray_traverse(ray, &mut hit, |r, id| {
-            tris[prim[id] as usize].intersect(r.origin, r.direction, r.tmax)
-        }) {
-            Some(Hit {
-                distance: hit.t,
-                normal: tris[prim[hit.primitive_id as usize] as usize].normal,
-            })
-        } else {
-            None
-        }
+        let prim = &self.bvh.primitive_indices;
+        nearest_hit(
+            &self.bvh,
+            &self.tris,
+            |id| prim[id] as usize,
+            Ray::new(origin, dir, 0.0, t_max),
+        )
     }
 }
 

@@ -21,3 +21,29 @@ pub mod skin;
 pub mod spline;
 
 pub use glam;
+
+/// Two slices that must match in length do not: what each job's `validate` checks
+/// first. Each module's error type takes it through `From`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct LengthMismatch {
+    what: &'static str,
+    expected: usize,
+    got: usize,
+}
+
+/// `Err` unless `got == expected`, naming the slice `what`.
+pub(crate) fn check_len(
+    what: &'static str,
+    expected: usize,
+    got: usize,
+) -> Result<(), LengthMismatch> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(LengthMismatch {
+            what,
+            expected,
+            got,
+        })
+    }
+}

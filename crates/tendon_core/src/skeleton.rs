@@ -4,6 +4,7 @@
 //! Both models reduce to the same thing for FK: a parents-first list of parent
 //! indices and one local transform per joint, composed by [`LocalToModelJob`].
 
+use crate::check_len;
 use glam::{Affine3A, Mat4, Quat, Vec3, Vec3A};
 
 /// Marks a joint without a parent in parent-index slices.
@@ -111,15 +112,14 @@ impl LocalToModelJob<'_> {
     }
 }
 
-fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), SkeletonError> {
-    if expected != got {
-        return Err(SkeletonError::LengthMismatch {
-            what,
-            expected,
-            got,
-        });
+impl From<crate::LengthMismatch> for SkeletonError {
+    fn from(m: crate::LengthMismatch) -> Self {
+        Self::LengthMismatch {
+            what: m.what,
+            expected: m.expected,
+            got: m.got,
+        }
     }
-    Ok(())
 }
 
 /// Checks that each parent index is `NO_PARENT` or an earlier joint.

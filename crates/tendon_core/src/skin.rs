@@ -6,6 +6,7 @@
 //! ([`SkinningJob`]) does the same over packed, fixed-width influences
 //! ([`PackedInfluences`]) in parallel chunks.
 
+use crate::check_len;
 use crate::skeleton::Skeleton;
 use glam::{Affine3A, Mat3A, Quat, Vec3, Vec3A};
 use rayon::prelude::*;
@@ -62,6 +63,19 @@ pub fn closest_point_on_line_segment(a: Vec3, b: Vec3, p: Vec3) -> Vec3 {
     a + ab * t
 }
 
+/// The sum of vertex `vertex`'s weights, each checked finite and non-negative (what
+/// renormalising divides by).
+fn weight_sum(vertex: usize, weights: impl Iterator<Item = f32>) -> Result<f32, SkinError> {
+    let mut sum = 0.0;
+    for weight in weights {
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(SkinError::BadWeight { vertex, weight });
+        }
+        sum += weight;
+    }
+    Ok(sum)
+}
+
 /// Sparse per-vertex weights (compressed rows): only non-zero weights are stored.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct BoneWeights {
@@ -82,16 +96,7 @@ impl BoneWeights {
         out.offsets.push(0);
         for (v, row) in rows.iter().enumerate() {
             let row = row.as_ref();
-            let mut sum = 0.0;
-            for &(_, w) in row {
-                if !(w.is_finite() && w >= 0.0) {
-                    return Err(SkinError::BadWeight {
-                        vertex: v,
-                        weight: w,
-                    });
-                }
-                sum += w;
-            }
+            let sum = weight_sum(v, row.iter().map(|r| r.1))?;
             if sum > 0.0 {
                 for &(j, w) in row.iter().filter(|(_, w)| *w > 0.0) {
                     out.joints.push(j);
@@ -190,15 +195,14 @@ pub fn skinning_palette(
     Ok(())
 }
 
-fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), SkinError> {
-    if expected != got {
-        return Err(SkinError::LengthMismatch {
-            what,
-            expected,
-            got,
-        });
+impl From<crate::LengthMismatch> for SkinError {
+    fn from(m: crate::LengthMismatch) -> Self {
+        Self::LengthMismatch {
+            what: m.what,
+            expected: m.expected,
+            got: m.got,
+        }
     }
-    Ok(())
 }
 
 /// The normal `n` transformed by the cofactor matrix of the linear part `[x y z]`
@@ -327,16 +331,7 @@ impl PackedInfluences {
             });
         }
         for (v, w) in weights.chunks_exact_mut(influences).enumerate() {
-            let mut sum = 0.0;
-            for &x in w.iter() {
-                if !(x.is_finite() && x >= 0.0) {
-                    return Err(SkinError::BadWeight {
-                        vertex: v,
-                        weight: x,
-                    });
-                }
-                sum += x;
-            }
+            let sum = weight_sum(v, w.iter().copied())?;
             if sum > 0.0 {
                 w.iter_mut().for_each(|x| *x /= sum);
             }

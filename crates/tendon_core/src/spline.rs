@@ -192,6 +192,30 @@ impl<V: Copy> Knots<V> {
     pub fn find(&self, time: f32) -> Option<usize> {
         self.times.binary_search_by(|t| t.total_cmp(&time)).ok()
     }
+    /// True when a knot sits at exactly `time`.
+    #[inline]
+    pub fn has(&self, time: f32) -> bool {
+        self.find(time).is_some()
+    }
+    /// Removes the knot at exactly `time`: the index it had and its value.
+    fn take(&mut self, time: f32) -> Option<(usize, V)> {
+        let i = self.find(time)?;
+        let v = self.values[i];
+        self.remove(i);
+        Some((i, v))
+    }
+    /// Moves the knot at exactly `from` to `to` (replacing a knot there). Returns
+    /// whether there was a knot at `from`; a non-finite `to` changes nothing.
+    fn move_knot(&mut self, from: f32, to: f32) -> Result<bool, SplineError> {
+        if !self.has(from) {
+            return Ok(false);
+        }
+        finite_time(to)?;
+        if let Some((_, v)) = self.take(from) {
+            self.insert(to, v);
+        }
+        Ok(true)
+    }
     /// Inserts or replaces the knot at `time`; returns its index.
     fn insert(&mut self, time: f32, value: V) -> usize {
         match self.times.binary_search_by(|t| t.total_cmp(&time)) {
@@ -400,37 +424,34 @@ impl<T: Interpolant> Spline<T> {
 
     /// Removes the knot at exactly `time`; returns whether there was one.
     pub fn erase(&mut self, time: f32) -> bool {
-        match self.knots.find(time) {
-            Some(i) => {
-                self.knots.remove(i);
-                self.handles.remove(i);
-                self.rebuild();
-                true
-            }
-            None => false,
-        }
+        self.take(time).is_some()
+    }
+
+    /// Removes the knot at exactly `time`: its value and handles.
+    fn take(&mut self, time: f32) -> Option<(T, [T; 2])> {
+        let (i, value) = self.knots.take(time)?;
+        let handles = self.handles.remove(i);
+        self.rebuild();
+        Some((value, handles))
     }
 
     /// Moves the knot at exactly `from` to `to` with its value and handles (a knot
     /// already at `to` is replaced). Returns whether there was a knot at `from`; a
     /// non-finite `to` is refused and leaves the spline as it was.
     pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, SplineError> {
-        let Some(i) = self.knots.find(from) else {
+        if !self.has(from) {
             return Ok(false);
-        };
-        if !to.is_finite() {
-            return Err(SplineError::NonFiniteTime { index: 0, time: to });
         }
-        let (value, handles) = (self.knots.values[i], self.handles[i]);
-        self.knots.remove(i);
-        self.handles.remove(i);
-        self.set_with_handles(to, value, handles)?;
-        Ok(true)
+        finite_time(to)?;
+        match self.take(from) {
+            Some((value, handles)) => self.set_with_handles(to, value, handles).map(|()| true),
+            None => Ok(false),
+        }
     }
 
     /// True when a knot sits at exactly `time`.
     pub fn has(&self, time: f32) -> bool {
-        self.knots.find(time).is_some()
+        self.knots.has(time)
     }
 
     /// True when the spline has at least one knot.
@@ -593,6 +614,15 @@ impl<T: Interpolant> Spline<T> {
 }
 
 /// Input indices in ascending time order; two equal times are an error naming both.
+/// A time that can be a key.
+fn finite_time(time: f32) -> Result<(), SplineError> {
+    if time.is_finite() {
+        Ok(())
+    } else {
+        Err(SplineError::NonFiniteTime { index: 0, time })
+    }
+}
+
 fn time_order(times: impl Iterator<Item = f32>) -> Result<Vec<usize>, SplineError> {
     let times: Vec<f32> = times.collect();
     let mut order: Vec<usize> = (0..times.len()).collect();
@@ -740,18 +770,18 @@ impl QuatSpline {
 
     /// Removes the knot at exactly `time`; returns whether there was one.
     pub fn erase(&mut self, time: f32) -> bool {
-        match self.knots.find(time) {
-            Some(i) => {
-                self.knots.remove(i);
-                true
-            }
-            None => false,
-        }
+        self.knots.take(time).is_some()
+    }
+
+    /// Moves the knot at exactly `from` to `to` (a knot already at `to` is replaced).
+    /// Returns whether there was a knot at `from`; a non-finite `to` changes nothing.
+    pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, SplineError> {
+        self.knots.move_knot(from, to)
     }
 
     /// True when a knot sits at exactly `time`.
     pub fn has(&self, time: f32) -> bool {
-        self.knots.find(time).is_some()
+        self.knots.has(time)
     }
 
     /// Knot times, ascending.
@@ -855,9 +885,7 @@ pub struct StepSpline<V> {
 impl<V: Copy + Default> StepSpline<V> {
     /// Sets the value at `time`.
     pub fn set(&mut self, time: f32, value: V) -> Result<(), SplineError> {
-        if !time.is_finite() {
-            return Err(SplineError::NonFiniteTime { index: 0, time });
-        }
+        finite_time(time)?;
         self.knots.insert(time, value);
         Ok(())
     }
@@ -867,13 +895,12 @@ impl<V: Copy + Default> StepSpline<V> {
     }
     /// Removes the knot at exactly `time`; returns whether there was one.
     pub fn erase(&mut self, time: f32) -> bool {
-        match self.knots.find(time) {
-            Some(i) => {
-                self.knots.remove(i);
-                true
-            }
-            None => false,
-        }
+        self.knots.take(time).is_some()
+    }
+    /// Moves the knot at exactly `from` to `to` (a knot already at `to` is replaced).
+    /// Returns whether there was a knot at `from`; a non-finite `to` changes nothing.
+    pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, SplineError> {
+        self.knots.move_knot(from, to)
     }
     /// The value of the last knot at or before `time` (the first before it; default when empty).
     pub fn at(&self, time: f32) -> V {

@@ -102,28 +102,12 @@ impl Channel {
     /// tangents or Bezier handles (a key already at `to` is replaced). Returns whether
     /// there was a key at `from`; a non-finite `to` is refused and changes nothing.
     pub fn move_key(&mut self, from: f32, to: f32) -> Result<bool, KeyError> {
-        let Some(i) = self.key_times().iter().position(|&t| t == from) else {
-            return Ok(false);
-        };
-        if !to.is_finite() {
-            return Err(KeyError::Spline(
-                tendon_core::spline::SplineError::NonFiniteTime { index: 0, time: to },
-            ));
-        }
         let moved = match self {
             Channel::Scalar(s) => s.move_key(from, to),
             Channel::Vector(s) => s.move_key(from, to),
             Channel::CubicRotation(s) => s.move_key(from, to),
-            Channel::Rotation(s) => {
-                let q = s.knots().values()[i];
-                s.erase(from);
-                s.set(to, q).map(|()| true)
-            }
-            Channel::Flag(s) => {
-                let b = s.knots().values()[i];
-                s.erase(from);
-                s.set(to, b).map(|()| true)
-            }
+            Channel::Rotation(s) => s.move_key(from, to),
+            Channel::Flag(s) => s.move_key(from, to),
         };
         moved.map_err(KeyError::Spline)
     }

@@ -9,7 +9,7 @@ use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Vec3};
 use rayon::prelude::*;
 use tendon_core::collide::{Colliders, DeformableCollider, RayCast};
-use tendon_core::skin::{Palette, SkinningJob};
+use tendon_core::skin::{Palette, SkinningJob, skinning_palette};
 
 use crate::Clock;
 use crate::components::*;
@@ -195,10 +195,9 @@ fn pose_skeleton(
     pose.skin.resize(n, Affine3A::IDENTITY);
     rig.bind_pose_into(&mut pose.bind);
     rig.current_pose_into(&mut pose.current);
-    // Bind transforms are translations (Scotty3D's model), so always invertible.
-    for ((s, c), b) in pose.skin.iter_mut().zip(&pose.current).zip(&pose.bind) {
-        *s = *c * b.inverse();
-    }
+    // Bind transforms are translations (Scotty3D's model), so always invertible, and
+    // the three buffers were just sized alike: the palette cannot fail.
+    let _ = skinning_palette(&pose.bind, &pose.current, &mut pose.skin);
     pose.world = world.affine();
 }
 
