@@ -9,7 +9,7 @@ use tendon_core::collide::{CollisionWorld, DeformableCollider, StaticCollider};
 use tendon_core::glam::{Affine3A, Vec3};
 use tendon_core::particles::{EmitterParams, ParticleSystem};
 use tendon_core::shapes::tube;
-use tendon_core::skeleton::{IkWorkspace, LmOptions, Skeleton};
+use tendon_core::skeleton::{BoneRig, IkWorkspace, LmOptions};
 use tendon_core::skin::{
     PackedInfluences, Palette, SkinningJob, assign_bone_weights, skinning_palette,
 };
@@ -21,7 +21,7 @@ fn quad(corners: [Vec3; 4]) -> (Vec<Vec3>, Vec<u32>) {
 
 fn main() {
     // Arm: four bones up +y, weights from bone radii.
-    let mut arm = Skeleton {
+    let mut arm = BoneRig {
         base: Vec3::new(0.0, 0.0, -1.5),
         ..Default::default()
     };

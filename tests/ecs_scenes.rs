@@ -1,7 +1,7 @@
 //! The example scenes run headless through tendon_ecs's public API.
 
 use tendon_core::glam::{Affine3A, Vec3};
-use tendon_core::skeleton::IkHandle as CoreHandle;
+use tendon_core::skeleton::IkGoal as CoreHandle;
 use tendon_core::skin::{Palette, SkinningJob};
 use tendon_core::spline::Cursor;
 use tendon_ecs::bevy_ecs::name::Name;

@@ -6,12 +6,12 @@
 use proptest::prelude::*;
 use tendon_core::glam::{Affine3A, Quat, Vec3};
 use tendon_core::skeleton::{
-    IkWorkspace, JointLimits, JointRig, LmOptions, LocalToModelJob, NO_PARENT, Skeleton,
+    BoneRig, IkWorkspace, JointLimits, JointRig, LmOptions, LocalToModelJob, NO_PARENT,
     SkeletonError, Transform,
 };
 
 /// A deterministic random skeleton: each bone's parent is an earlier bone.
-fn random_skeleton(seed: u64, bones: usize, handles: usize) -> Skeleton {
+fn random_skeleton(seed: u64, bones: usize, handles: usize) -> BoneRig {
     let mut state = seed
         .wrapping_mul(6364136223846793005)
         .wrapping_add(1442695040888963407);
@@ -21,7 +21,7 @@ fn random_skeleton(seed: u64, bones: usize, handles: usize) -> Skeleton {
             .wrapping_add(1442695040888963407);
         ((state >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
     };
-    let mut s = Skeleton {
+    let mut s = BoneRig {
         base: Vec3::new(rnd(), rnd(), rnd()),
         base_offset: Vec3::new(rnd(), rnd(), rnd()) * 0.3,
         ..Default::default()
@@ -123,7 +123,7 @@ fn joint_rig_fk_composes_trs() {
     );
 }
 
-fn max_residual(s: &Skeleton) -> f32 {
+fn max_residual(s: &BoneRig) -> f32 {
     s.handles
         .iter()
         .map(|h| (s.tip_in_current_pose(h.bone as usize).unwrap() - h.target).length())
@@ -132,7 +132,7 @@ fn max_residual(s: &Skeleton) -> f32 {
 
 #[test]
 fn lm_solves_three_handles_on_a_30_bone_chain() {
-    let mut s = Skeleton::chain(30, 3.0);
+    let mut s = BoneRig::chain(30, 3.0);
     s.add_handle(9, Vec3::new(0.6, 0.7, 0.2)).unwrap();
     s.add_handle(19, Vec3::new(0.9, 1.4, -0.4)).unwrap();
     s.add_handle(29, Vec3::new(0.6, 2.0, 0.1)).unwrap();
@@ -146,7 +146,7 @@ fn lm_solves_three_handles_on_a_30_bone_chain() {
 
 #[test]
 fn gradient_descent_solves_the_same_problem_more_slowly() {
-    let mut s = Skeleton::chain(8, 2.0);
+    let mut s = BoneRig::chain(8, 2.0);
     s.add_handle(7, Vec3::new(1.0, 1.2, 0.3)).unwrap();
     let before = s.ik_energy();
     let mut done = false;
@@ -167,7 +167,7 @@ fn gradient_descent_solves_the_same_problem_more_slowly() {
 
 #[test]
 fn unreachable_target_stretches_toward_it_without_nan_or_oscillation() {
-    let mut s = Skeleton::chain(5, 1.0);
+    let mut s = BoneRig::chain(5, 1.0);
     let target = Vec3::new(3.0, 3.0, 0.0);
     s.add_handle(4, target).unwrap();
     let mut ws = IkWorkspace::default();
@@ -192,7 +192,7 @@ fn unreachable_target_stretches_toward_it_without_nan_or_oscillation() {
         assert!((s.tip_in_current_pose(4).unwrap() - tip).length() < 1e-3);
     }
     // Gradient descent also stays finite and ends at a minimum.
-    let mut g = Skeleton::chain(5, 1.0);
+    let mut g = BoneRig::chain(5, 1.0);
     g.add_handle(4, target).unwrap();
     for _ in 0..20 {
         g.solve_ik(100);
@@ -214,7 +214,7 @@ fn joint_limits_are_honoured_by_both_solvers() {
         max: Vec3::new(20.0, 180.0, 180.0),
     };
     for solver in ["gd", "lm"] {
-        let mut s = Skeleton::default();
+        let mut s = BoneRig::default();
         let b = s.add_bone(None, Vec3::new(0.0, 1.0, 0.0)).unwrap();
         s.bones[0].limits = Some(JointLimits {
             min: limits.min,
@@ -254,7 +254,7 @@ fn base_offset_never_changes_under_ik() {
 
 #[test]
 fn bad_skeletons_are_reported_and_never_panic() {
-    let mut s = Skeleton::default();
+    let mut s = BoneRig::default();
     assert!(matches!(
         s.add_bone(Some(0), Vec3::Y),
         Err(SkeletonError::ParentOutOfOrder { bone: 0, parent: 0 })
@@ -281,7 +281,7 @@ fn bad_skeletons_are_reported_and_never_panic() {
     );
     assert!(!s.solve_ik(10), "an invalid skeleton is not solved");
     s.bones[0].parent = None;
-    s.handles.push(tendon_core::skeleton::IkHandle {
+    s.handles.push(tendon_core::skeleton::IkGoal {
         bone: 9,
         target: Vec3::ONE,
         enabled: true,

@@ -4,7 +4,7 @@
 use tendon_core::collide::{NoCollision, StaticCollider};
 use tendon_core::glam::{Affine3A, Mat4, Quat, Vec3};
 use tendon_core::particles::{EmitterParams, Mt19937, Particle, ParticleSystem};
-use tendon_core::skeleton::Skeleton;
+use tendon_core::skeleton::BoneRig;
 use tendon_core::skin::{BoneWeights, assign_bone_weights, closest_point_on_line_segment, skin};
 use tendon_core::spline::{
     Interpolation, QuatInterpolation, QuatSpline, Spline, cubic_unit_spline,
@@ -105,8 +105,8 @@ fn quaternion_channels_slerp_piecewise() {
     );
 }
 
-fn example_skeleton(pose: bool) -> (Skeleton, u32, u32) {
-    let mut s = Skeleton {
+fn example_skeleton(pose: bool) -> (BoneRig, u32, u32) {
+    let mut s = BoneRig {
         base: Vec3::new(0.0, 0.0, 1.0),
         ..Default::default()
     };
@@ -187,7 +187,7 @@ fn gradient_examples() {
 
 #[test]
 fn ik_converges_to_45_degrees_and_keeps_base() {
-    let mut s = Skeleton::default();
+    let mut s = BoneRig::default();
     let b = s.add_bone(None, Vec3::new(0.0, 1.0, 0.0)).unwrap();
     s.add_handle(b, Vec3::new(0.0, 1.0, 1.0)).unwrap();
     let mut last = Vec3::splat(f32::NAN);
@@ -226,7 +226,7 @@ fn closest_point_clamps_to_ends() {
 
 #[test]
 fn automatic_weights_follow_the_radius_rule() {
-    let mut s = Skeleton::default();
+    let mut s = BoneRig::default();
     let r = s.add_bone(None, Vec3::new(0.0, 1.0, 0.0)).unwrap();
     let c = s.add_bone(Some(r), Vec3::new(0.0, 1.0, 0.0)).unwrap();
     s.bones[r as usize].radius = 0.6;

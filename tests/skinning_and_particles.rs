@@ -8,14 +8,14 @@ use tendon_core::collide::{
 use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleError, ParticleSystem};
 use tendon_core::shapes::{box_mesh, tube, uv_sphere};
-use tendon_core::skeleton::Skeleton;
+use tendon_core::skeleton::BoneRig;
 use tendon_core::skin::{
     BoneWeights, DualQuat, PackedInfluences, Palette, SkinError, SkinningJob, assign_bone_weights,
     dual_quat_palette, skin, skinning_palette,
 };
 
-fn arm() -> Skeleton {
-    let mut s = Skeleton::default();
+fn arm() -> BoneRig {
+    let mut s = BoneRig::default();
     let a = s.add_bone(None, Vec3::new(0.0, 1.0, 0.0)).unwrap();
     let b = s.add_bone(Some(a), Vec3::new(0.0, 1.0, 0.0)).unwrap();
     let c = s.add_bone(Some(b), Vec3::new(0.0, 1.0, 0.0)).unwrap();
@@ -27,7 +27,7 @@ fn arm() -> Skeleton {
     s
 }
 
-fn palette_of(s: &Skeleton) -> Vec<Affine3A> {
+fn palette_of(s: &BoneRig) -> Vec<Affine3A> {
     let n = s.bones.len();
     let (mut bind, mut cur, mut pal) = (
         vec![Affine3A::IDENTITY; n],

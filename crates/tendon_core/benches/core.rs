@@ -11,7 +11,7 @@ use tendon_core::collide::StaticCollider;
 use tendon_core::glam::{Affine3A, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
 use tendon_core::shapes::uv_sphere;
-use tendon_core::skeleton::{IkWorkspace, LmOptions, LocalToModelJob, Skeleton};
+use tendon_core::skeleton::{BoneRig, IkWorkspace, LmOptions, LocalToModelJob};
 use tendon_core::skin::{Palette, SkinningJob};
 use tendon_core::spline::{
     BakedTracks, Cursor, Interpolation, Spline, cubic_unit_spline, sample_tracks,
@@ -303,7 +303,7 @@ fn k_chain(n: usize, length: f32) -> (k::SerialChain<f32>, Vec<k::Node<f32>>) {
 }
 
 fn bench_ik(c: &mut Criterion) {
-    let mut three = Skeleton::chain(30, 3.0);
+    let mut three = BoneRig::chain(30, 3.0);
     three.add_handle(9, Vec3::new(0.6, 0.7, 0.2)).unwrap();
     three.add_handle(19, Vec3::new(0.9, 1.4, -0.4)).unwrap();
     three.add_handle(29, Vec3::new(0.6, 2.0, 0.1)).unwrap();
@@ -363,7 +363,7 @@ fn bench_ik(c: &mut Criterion) {
 
     // Single target: tendon LM vs k's Jacobian solver, both to 1e-4 in position.
     let target = Vec3::new(0.8, 2.3, 0.5);
-    let mut single = Skeleton::chain(30, 3.0);
+    let mut single = BoneRig::chain(30, 3.0);
     for (i, b) in single.bones.iter_mut().enumerate() {
         b.pose = Vec3::new(2.0, 0.0, if i % 2 == 0 { 3.0 } else { -1.0 });
     }

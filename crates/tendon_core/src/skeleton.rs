@@ -325,7 +325,7 @@ impl Bone {
 
 /// An IK handle: pulls the tip of `bone` toward `target` (skeleton-local) while enabled.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IkHandle {
+pub struct IkGoal {
     /// The bone whose tip is pulled.
     pub bone: u32,
     /// Target position, skeleton-local.
@@ -338,11 +338,11 @@ pub struct IkHandle {
 
 /// The Scotty3D skeleton: bones stored parents-first, a base, and IK handles.
 ///
-/// Fields are public for editing; [`Skeleton::validate`] checks them. Methods never
+/// Fields are public for editing; [`BoneRig::validate`] checks them. Methods never
 /// panic on an invalid skeleton: a bone whose parent is not an earlier bone is treated
 /// as a root, and handles on missing bones are ignored.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Skeleton {
+pub struct BoneRig {
     /// Root position in the bind pose.
     pub base: Vec3,
     /// Added to `base` in the current pose; never changed by IK.
@@ -350,7 +350,7 @@ pub struct Skeleton {
     /// Bones, parents first.
     pub bones: Vec<Bone>,
     /// IK handles.
-    pub handles: Vec<IkHandle>,
+    pub handles: Vec<IkGoal>,
 }
 
 /// A bone's frame in the current pose, as IK needs it: its base point and its three
@@ -364,7 +364,7 @@ pub struct BoneFrame {
     pub axes: [Vec3A; 3],
 }
 
-impl Skeleton {
+impl BoneRig {
     /// A straight chain of `bones` equal bones along +Y from the base, `length` long in
     /// all (an arm, a tail, a rope; the IK benchmarks' test subject). A zero count or a
     /// length that is not positive and finite gives an empty skeleton.
@@ -435,7 +435,7 @@ impl Skeleton {
             .map(|h| h.channel_id + 1)
             .max()
             .unwrap_or(0);
-        self.handles.push(IkHandle {
+        self.handles.push(IkGoal {
             bone,
             target,
             enabled: true,
@@ -535,7 +535,7 @@ impl Skeleton {
         out.iter().map(|&a| Mat4::from(a)).collect()
     }
 
-    /// [`Skeleton::bind_pose`] into a slice (one entry per bone; extra entries untouched).
+    /// [`BoneRig::bind_pose`] into a slice (one entry per bone; extra entries untouched).
     pub fn bind_pose_into(&self, out: &mut [Affine3A]) {
         for i in 0..self.bones.len().min(out.len()) {
             out[i] = match self.parent_of(i) {
@@ -556,7 +556,7 @@ impl Skeleton {
         out.iter().map(|&a| Mat4::from(a)).collect()
     }
 
-    /// [`Skeleton::current_pose`] into a slice, without allocating.
+    /// [`BoneRig::current_pose`] into a slice, without allocating.
     pub fn current_pose_into(&self, out: &mut [Affine3A]) {
         self.pose_frames_into(out, &mut []);
     }
@@ -581,7 +581,7 @@ impl Skeleton {
         self.pose_with_axes(None, models, frames);
     }
 
-    /// [`Skeleton::pose_frames_into`] with each bone's rotation axes precomputed
+    /// [`BoneRig::pose_frames_into`] with each bone's rotation axes precomputed
     /// (they depend only on extent and roll, which IK never changes).
     fn pose_with_axes(
         &self,
@@ -641,7 +641,7 @@ impl Skeleton {
 
     /// True for a handle that takes part in IK.
     #[inline]
-    fn active(&self, h: &IkHandle) -> bool {
+    fn active(&self, h: &IkGoal) -> bool {
         h.enabled && (h.bone as usize) < self.bones.len() && h.target.is_finite()
     }
 
@@ -707,7 +707,7 @@ impl Skeleton {
         self.solve_ik_with(steps, &mut IkWorkspace::default())
     }
 
-    /// [`Skeleton::solve_ik`] with reusable scratch, so solving every tick does not allocate.
+    /// [`BoneRig::solve_ik`] with reusable scratch, so solving every tick does not allocate.
     pub fn solve_ik_with(&mut self, steps: u32, ws: &mut IkWorkspace) -> bool {
         if self.validate().is_err() {
             return false;
@@ -771,7 +771,7 @@ pub fn pose_rotation(axes: &[Vec3; 3], pose_degrees: Vec3) -> Quat {
         * Quat::from_axis_angle(axes[0], p.x)
 }
 
-/// Options for [`Skeleton::solve_ik_lm`].
+/// Options for [`BoneRig::solve_ik_lm`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LmOptions {
     /// Maximum iterations (accepted or rejected steps).
@@ -804,7 +804,7 @@ pub struct IkReport {
     pub converged: bool,
 }
 
-/// Reusable scratch for [`Skeleton::solve_ik_lm`], so repeated solves do not allocate.
+/// Reusable scratch for [`BoneRig::solve_ik_lm`], so repeated solves do not allocate.
 #[derive(Debug, Clone, Default)]
 pub struct IkWorkspace {
     models: Vec<Affine3A>,
@@ -824,7 +824,7 @@ pub struct IkWorkspace {
 impl IkWorkspace {
     /// Sizes the per-bone scratch for `s` and caches its rotation axes (IK never
     /// changes extents or rolls).
-    fn prepare(&mut self, s: &Skeleton) {
+    fn prepare(&mut self, s: &BoneRig) {
         let n = s.bones.len();
         self.models.resize(n, Affine3A::IDENTITY);
         self.frames.resize(n, BoneFrame::default());
@@ -834,20 +834,20 @@ impl IkWorkspace {
         self.axes.extend(s.bones.iter().map(Bone::rotation_axes));
     }
 
-    fn save_poses(&mut self, s: &Skeleton) {
+    fn save_poses(&mut self, s: &BoneRig) {
         for (saved, b) in self.saved.iter_mut().zip(&s.bones) {
             *saved = b.pose;
         }
     }
 
-    fn restore_poses(&self, s: &mut Skeleton) {
+    fn restore_poses(&self, s: &mut BoneRig) {
         for (b, saved) in s.bones.iter_mut().zip(&self.saved) {
             b.pose = *saved;
         }
     }
 }
 
-impl Skeleton {
+impl BoneRig {
     /// Fast IK for many handles at once: Levenberg-Marquardt (damped least squares) on
     /// the same energy. Each iteration solves the small `(J Jᵀ + λ I) y = e` system
     /// (three rows per handle) and steps `Δθ = -Jᵀ y`; a step is kept only if the

@@ -7,7 +7,7 @@
 //! ([`PackedInfluences`]) in parallel chunks.
 
 use crate::check_len;
-use crate::skeleton::Skeleton;
+use crate::skeleton::BoneRig;
 use glam::{Affine3A, Mat3A, Quat, Vec3, Vec3A};
 use rayon::prelude::*;
 
@@ -141,7 +141,7 @@ impl BoneWeights {
 /// Scotty3D's automatic weights, in the bind pose: `ŵ_ij = max(0, r_j - d_ij) / r_j`
 /// with `d_ij` the distance from vertex i to bone j's segment, normalised per vertex.
 /// Bones with zero radius give no weight. Runs in parallel over vertices.
-pub fn assign_bone_weights(skeleton: &Skeleton, positions: &[Vec3]) -> BoneWeights {
+pub fn assign_bone_weights(skeleton: &BoneRig, positions: &[Vec3]) -> BoneWeights {
     let mut bind = vec![Affine3A::IDENTITY; skeleton.bones.len()];
     skeleton.bind_pose_into(&mut bind);
     let segments: Vec<(Vec3, Vec3, f32)> = skeleton

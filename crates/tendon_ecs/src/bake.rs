@@ -9,8 +9,8 @@ use glam::{Affine3A, Mat4};
 use std::path::{Path, PathBuf};
 
 use crate::{
-    Clock, Emitter, Headless, JointSkin, Mesh, MorphTargets, MorphWeights, Skeleton, SkeletonPose,
-    SkinnedMesh,
+    Clock, Emitter, Headless, JointSkin, MorphTargets, MorphWeights, RigidMesh, Skeleton,
+    SkeletonPose, SkinnedMesh,
 };
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
 
@@ -151,7 +151,7 @@ pub fn bake_with_progress(
         ));
     }
     let rigid: Vec<BakedMesh> = world
-        .query::<(Entity, &Mesh, &GlobalTransform, Option<&Name>)>()
+        .query::<(Entity, &RigidMesh, &GlobalTransform, Option<&Name>)>()
         .iter(world)
         .map(|(e, m, g, n)| BakedMesh {
             name: n.map_or_else(|| format!("mesh{}", e.index()), |n| n.as_str().to_owned()),

@@ -284,7 +284,7 @@ impl SkeletonClip {
 #[require(SkeletonPose, Transform)]
 pub struct Skeleton {
     /// The bones and base.
-    pub rig: tendon_core::skeleton::Skeleton,
+    pub rig: tendon_core::skeleton::BoneRig,
     /// One name per bone (missing names print as `bone<i>`).
     pub names: Vec<String>,
 }
@@ -342,7 +342,7 @@ pub struct IkSolver {
     /// Largest distance of an enabled handle's tip from its target after the last solve.
     pub residual: f32,
     /// The skeleton as solved this tick (bones with IK's pose, and the handles).
-    pub solved: tendon_core::skeleton::Skeleton,
+    pub solved: tendon_core::skeleton::BoneRig,
     pub(crate) workspace: IkWorkspace,
 }
 
@@ -480,7 +480,7 @@ impl MorphTargets {
 /// A rigid mesh, local to its entity's transform (floors, walls, props).
 #[derive(Component, Debug, Clone, Default)]
 #[require(Transform)]
-pub struct Mesh {
+pub struct RigidMesh {
     /// Positions.
     pub positions: Vec<Vec3>,
     /// Unit normals (may be empty).

@@ -13,7 +13,7 @@ use tendon_core::skin::{PackedInfluences, assign_bone_weights};
 use tendon_core::spline::{Interpolation, Spline};
 
 use crate::{
-    ActiveClip, Channel, Collider, Emitter, IkHandle, IkSolver, Mesh, Skeleton, SkeletonClip,
+    ActiveClip, Channel, Collider, Emitter, IkHandle, IkSolver, RigidMesh, Skeleton, SkeletonClip,
     SkeletonClips, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
@@ -143,7 +143,7 @@ pub fn character_bones(fingers_and_toes: bool) -> Vec<BoneSpec> {
 /// The skeleton (base 1 m up) and its joint names. Spine and chest are limited to ±15°
 /// so IK reaches with the arm rather than by bending the body.
 pub fn character_skeleton(fingers_and_toes: bool) -> Skeleton {
-    let mut rig = tendon_core::skeleton::Skeleton {
+    let mut rig = tendon_core::skeleton::BoneRig {
         base: Vec3::new(0.0, 1.0, 0.0),
         ..Default::default()
     };
@@ -323,7 +323,7 @@ fn slab(world: &mut World, name: &'static str, center: Vec3, half: Vec3) {
     let mut e = world.spawn((
         Name::new(name),
         Transform::from_translation(center),
-        Mesh {
+        RigidMesh {
             positions: p,
             normals: Vec::new(),
             indices: idx.clone(),

@@ -5,7 +5,7 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::GlobalTransform;
 use serde::{Deserialize, Serialize};
 
-use crate::{Clock, Emitter, JointSkin, Mesh, Skeleton, SkeletonPose, SkinnedMesh};
+use crate::{Clock, Emitter, JointSkin, RigidMesh, Skeleton, SkeletonPose, SkinnedMesh};
 
 /// Everything a scene shows at one time, world space.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -136,7 +136,7 @@ pub fn snapshot(world: &mut World) -> Snapshot {
     );
     meshes.extend(sorted(
         world
-            .query::<(Entity, &Mesh, &GlobalTransform, Option<&Name>)>()
+            .query::<(Entity, &RigidMesh, &GlobalTransform, Option<&Name>)>()
             .iter(world)
             .map(|(e, m, g, name)| {
                 let a = g.affine();

@@ -185,7 +185,7 @@ pub fn animate_skeleton_clips(
 
 /// Poses one skeleton: bind and current bone transforms, and its world transform.
 fn pose_skeleton(
-    rig: &tendon_core::skeleton::Skeleton,
+    rig: &tendon_core::skeleton::BoneRig,
     world: &GlobalTransform,
     pose: &mut SkeletonPose,
 ) {
@@ -246,7 +246,7 @@ pub fn inverse_kinematics(
             rig.clone_from(&skeleton.rig);
             rig.handles.clear();
             for (i, &(bone, target, enabled)) in list.iter().enumerate() {
-                rig.handles.push(tendon_core::skeleton::IkHandle {
+                rig.handles.push(tendon_core::skeleton::IkGoal {
                     bone,
                     target: to_local.transform_point3(target),
                     enabled,

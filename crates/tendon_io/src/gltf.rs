@@ -147,7 +147,7 @@ pub enum Curve {
 
 /// One animated property of one node.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Channel {
+pub struct ClipChannel {
     /// The node.
     pub node: usize,
     /// Its curve.
@@ -160,7 +160,7 @@ pub struct Clip {
     /// Name (`animation<i>` when unnamed).
     pub name: String,
     /// Channels.
-    pub channels: Vec<Channel>,
+    pub channels: Vec<ClipChannel>,
     /// Last key time over every channel.
     pub duration: f32,
 }
@@ -717,7 +717,7 @@ impl Loader {
                         return Err(self.invalid(&path, "output type does not fit the target path"));
                     }
                 };
-                channels.push(Channel { node, curve });
+                channels.push(ClipChannel { node, curve });
             }
             clips.push(Clip {
                 name: a

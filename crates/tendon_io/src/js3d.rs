@@ -9,7 +9,7 @@ use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
 use glam::{Quat, Vec2, Vec3, Vec4};
 use serde_json::Value;
 use tendon_core::particles::{EmitterParams, Particle};
-use tendon_core::skeleton::{Bone, IkHandle, NO_PARENT, Skeleton};
+use tendon_core::skeleton::{Bone, BoneRig, IkGoal, NO_PARENT};
 
 use crate::IoError;
 
@@ -71,11 +71,11 @@ pub struct Instance {
 
 /// A skinned mesh: mesh and skeleton.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SkinnedMesh {
+pub struct SkinnedTriMesh {
     /// The mesh, skeleton-local.
     pub mesh: TriMesh,
     /// The skeleton, with its handles.
-    pub skeleton: Skeleton,
+    pub skeleton: BoneRig,
 }
 
 /// A particle system as saved: parameters and the live particles.
@@ -123,7 +123,7 @@ pub struct Scene {
     /// Rigid meshes by name.
     pub meshes: Vec<(String, TriMesh)>,
     /// Skinned meshes by name.
-    pub skinned_meshes: Vec<(String, SkinnedMesh)>,
+    pub skinned_meshes: Vec<(String, SkinnedTriMesh)>,
     /// Particle systems by name.
     pub particles: Vec<(String, Particles)>,
     /// Instances.
@@ -286,7 +286,7 @@ impl Reader {
                     format!("bone {} of {bones}", b.0),
                 ));
             }
-            skinned_meshes.push((name.clone(), SkinnedMesh { mesh, skeleton }));
+            skinned_meshes.push((name.clone(), SkinnedTriMesh { mesh, skeleton }));
         }
         let mut particles = Vec::new();
         for (name, p) in section("particles")? {
@@ -571,8 +571,8 @@ impl Reader {
         Ok(out)
     }
 
-    fn skeleton(&self, s: &Value, path: &str) -> R<Skeleton> {
-        let mut sk = Skeleton {
+    fn skeleton(&self, s: &Value, path: &str) -> R<BoneRig> {
+        let mut sk = BoneRig {
             base: self.vec3(&s["base"], &format!("{path}.base"))?,
             base_offset: self.vec3(&s["base_offset"], &format!("{path}.base_offset"))?,
             ..Default::default()
@@ -599,7 +599,7 @@ impl Reader {
         }
         for (i, h) in list("handles")?.iter().enumerate() {
             let p = format!("{path}.handles[{i}]");
-            sk.handles.push(IkHandle {
+            sk.handles.push(IkGoal {
                 bone: self.u32(&h["bone"], &format!("{p}.bone"))?,
                 target: self.vec3(&h["target"], &format!("{p}.target"))?,
                 enabled: h["enabled"].as_bool().unwrap_or(true),

@@ -924,7 +924,7 @@ impl Editor {
             if world.get::<SkinnedMesh>(e).is_some() {
                 tags.push("skin");
             }
-            if world.get::<tendon_ecs::Mesh>(e).is_some() {
+            if world.get::<tendon_ecs::RigidMesh>(e).is_some() {
                 tags.push("mesh");
             }
             if world.get::<IkHandle>(e).is_some() {

@@ -14,7 +14,7 @@ pub use image;
 
 use bevy_ecs_reexport::*;
 use glam::Vec3;
-use tendon_ecs::{Emitter, Mesh, MorphTargets, MorphWeights, SkinnedMesh};
+use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh};
 
 mod camera;
 pub mod editor;
@@ -357,7 +357,7 @@ impl Renderer {
                 s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin);
             }
         }
-        for (m, g) in world.query::<(&Mesh, &GlobalTransform)>().iter(world) {
+        for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
             let a = g.affine();
             let p: Vec<Vec3> = m.positions.iter().map(|&v| a.transform_point3(v)).collect();
             let n: Vec<Vec3> = if m.normals.len() == m.positions.len() {
@@ -798,7 +798,7 @@ pub fn bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
     for m in world.query::<&SkinnedMesh>().iter(world) {
         m.positions.iter().for_each(|&p| grow(p));
     }
-    for (m, g) in world.query::<(&Mesh, &GlobalTransform)>().iter(world) {
+    for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
         let a = g.affine();
         m.positions
             .iter()

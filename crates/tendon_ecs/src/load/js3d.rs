@@ -10,12 +10,12 @@ use tendon_core::skin::PackedInfluences;
 use crate::{Channel, SkinnedMesh, SplineTrack, TrackTarget};
 
 /// Spawns a Scotty3D scene: transforms as entities; each instance as a child of its
-/// transform (rigid meshes as [`Mesh`](crate::Mesh) and, when they collide, colliders: fixed unless
+/// transform (rigid meshes as [`RigidMesh`](crate::RigidMesh) and, when they collide, colliders: fixed unless
 /// an animator spline moves their transform; skinned meshes with their skeleton, IK
 /// handles and stored weights; particle systems with their live particles); animator
 /// splines as frame-keyed tracks.
 pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) {
-    use crate::{Collider, Emitter, IkHandle, IkSolver, KeyUnit, Mesh, Skeleton};
+    use crate::{Collider, Emitter, IkHandle, IkSolver, KeyUnit, RigidMesh, Skeleton};
     use tendon_core::particles::ParticleSystem;
     use tendon_core::skin::BoneWeights;
     use tendon_io::js3d::{InstanceKind, Knots};
@@ -87,7 +87,7 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) {
                 let Some((_, m)) = scene.meshes.iter().find(|(n, _)| n == name) else {
                     continue;
                 };
-                world.entity_mut(id).insert(Mesh {
+                world.entity_mut(id).insert(RigidMesh {
                     positions: m.positions.clone(),
                     normals: m.normals.clone(),
                     indices: m.indices.clone(),
