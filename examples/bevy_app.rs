@@ -88,7 +88,7 @@ fn main() {
         let residual = world
             .query::<&IkSolver>()
             .iter(world)
-            .map(|s| s.residual)
+            .map(|s| s.report.max_residual)
             .fold(0.0, f32::max);
         println!(
             "t {time:.2} s: fox head at {:.1?}, human's hand {residual:.1e} m from the game's target",

@@ -25,7 +25,7 @@ fn main() {
         println!(
             "t {:.1} s: hand {:.2e} m from its target, left foot {:.3?}, right foot {:.3?}",
             half as f32 * 0.5,
-            solver.residual,
+            solver.report.max_residual,
             tip("foot_l").to_array(),
             tip("foot_r").to_array()
         );

@@ -69,7 +69,7 @@ fn the_bevy_app_matches_headless_frame_by_frame() {
         let residual = world
             .query::<&IkSolver>()
             .iter(world)
-            .map(|s| s.residual)
+            .map(|s| s.report.max_residual)
             .fold(0.0, f32::max);
         assert!(residual < 1e-3, "frame {frame}: residual {residual}");
     }

@@ -68,6 +68,25 @@ proptest! {
     }
 
     #[test]
+    fn bone_model_fk_is_bit_identical_to_the_job(seed in 0u64..1_000_000, bones in 1usize..20) {
+        // The ECS poses skeletons through the job, IK through the one-pass FK: they
+        // must agree exactly, or a pose would depend on which one ran.
+        let mut s = random_skeleton(seed, bones, 0);
+        s.base_offset = Vec3::new(0.25, -0.5, 0.125);
+        let mut direct = vec![Affine3A::IDENTITY; bones];
+        s.current_pose_into(&mut direct);
+        let mut locals = vec![Affine3A::IDENTITY; bones];
+        s.current_locals_into(&mut locals);
+        let mut parents = vec![0; bones];
+        s.parents_into(&mut parents);
+        let mut models = vec![Affine3A::IDENTITY; bones];
+        LocalToModelJob { parents: &parents, locals: &locals, root: Affine3A::IDENTITY, models: &mut models }.run().unwrap();
+        for (a, b) in direct.iter().zip(&models) {
+            prop_assert_eq!(a.to_cols_array().map(f32::to_bits), b.to_cols_array().map(f32::to_bits));
+        }
+    }
+
+    #[test]
     fn bone_model_fk_equals_local_to_model_job(seed in 0u64..1_000_000, bones in 1usize..20) {
         let s = random_skeleton(seed, bones, 0);
         let mut direct = vec![Affine3A::IDENTITY; bones];
@@ -151,7 +170,7 @@ fn gradient_descent_solves_the_same_problem_more_slowly() {
     let before = s.ik_energy();
     let mut done = false;
     for _ in 0..50 {
-        if s.solve_ik(100) {
+        if s.solve_ik(100).converged {
             done = true;
             break;
         }
@@ -279,7 +298,10 @@ fn bad_skeletons_are_reported_and_never_panic() {
         2,
         "an invalid parent is treated as a root"
     );
-    assert!(!s.solve_ik(10), "an invalid skeleton is not solved");
+    assert!(
+        !s.solve_ik(10).converged,
+        "an invalid skeleton is not solved"
+    );
     s.bones[0].parent = None;
     s.handles.push(tendon_core::skeleton::IkGoal {
         bone: 9,

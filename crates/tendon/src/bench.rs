@@ -309,10 +309,10 @@ fn crowd(characters: usize, reps: usize) -> Row {
                 for (&b, &p) in clip.bones.iter().zip(poses.iter()) {
                     skeleton.rig.bones[b as usize].pose = p;
                 }
-                skeleton.rig.bind_pose_into(&mut pose.bind);
-                skeleton.rig.current_pose_into(&mut pose.current);
-                for ((o, c), b) in palette.iter_mut().zip(&pose.current).zip(&pose.bind) {
-                    *o = pose.world * (*c * b.inverse());
+                let world = pose.world;
+                pose.update(&skeleton.rig, world);
+                for (o, s) in palette.iter_mut().zip(&pose.skin) {
+                    *o = world * *s;
                 }
                 let job = SkinningJob {
                     palette: Palette::Linear(palette),

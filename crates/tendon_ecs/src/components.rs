@@ -7,8 +7,9 @@ use bevy_transform::components::Transform;
 use glam::{Affine3A, Quat, Vec3, Vec4};
 use tendon_core::collide::{CollideError, DeformableCollider, StaticCollider};
 use tendon_core::particles::ParticleSystem;
-use tendon_core::skeleton::{IkWorkspace, LmOptions};
+use tendon_core::skeleton::{IkReport, IkWorkspace, LmOptions, LocalToModelJob, NO_PARENT};
 use tendon_core::skin::PackedInfluences;
+use tendon_core::skin::skinning_palette;
 use tendon_core::spline::{BakedTracks, Cursor, QuatSpline, Spline, StepSpline};
 
 /// Per-vertex joint influences of a skinned mesh (1 to 8 per vertex).
@@ -300,9 +301,39 @@ pub struct SkeletonPose {
     pub skin: Vec<Affine3A>,
     /// The skeleton entity's world transform this tick.
     pub world: Affine3A,
+    /// FK's scratch: parent indices and local transforms of the current pose.
+    parents: Vec<u32>,
+    locals: Vec<Affine3A>,
 }
 
 impl SkeletonPose {
+    /// Poses `rig` placed at `world`: bind and current bone transforms (FK through
+    /// [`LocalToModelJob`] over the rig's local transforms), skinning transforms, and the
+    /// world transform. What the FK and IK sets run for every skeleton.
+    pub fn update(&mut self, rig: &tendon_core::skeleton::BoneRig, world: Affine3A) {
+        let n = rig.bones.len();
+        self.bind.resize(n, Affine3A::IDENTITY);
+        self.current.resize(n, Affine3A::IDENTITY);
+        self.skin.resize(n, Affine3A::IDENTITY);
+        self.locals.resize(n, Affine3A::IDENTITY);
+        self.parents.resize(n, NO_PARENT);
+        rig.bind_pose_into(&mut self.bind);
+        rig.parents_into(&mut self.parents);
+        rig.current_locals_into(&mut self.locals);
+        // Every buffer was just sized to the rig, and `parents_into` writes parents
+        // first: FK cannot fail. Bind transforms are translations (Scotty3D's model),
+        // so always invertible: neither can the palette.
+        let _ = LocalToModelJob {
+            parents: &self.parents,
+            locals: &self.locals,
+            root: Affine3A::IDENTITY,
+            models: &mut self.current,
+        }
+        .run();
+        let _ = skinning_palette(&self.bind, &self.current, &mut self.skin);
+        self.world = world;
+    }
+
     /// Bone `i`'s world transform.
     pub fn joint_world(&self, i: usize) -> Option<Affine3A> {
         self.current.get(i).map(|c| self.world * *c)
@@ -339,8 +370,9 @@ pub enum IkMethod {
 pub struct IkSolver {
     /// The solver.
     pub method: IkMethod,
-    /// Largest distance of an enabled handle's tip from its target after the last solve.
-    pub residual: f32,
+    /// What the last solve did: why it stopped, its iterations, and the largest distance
+    /// of an enabled handle's tip from its target (`report.max_residual`).
+    pub report: IkReport,
     /// The skeleton as solved this tick (bones with IK's pose, and the handles).
     pub solved: tendon_core::skeleton::BoneRig,
     pub(crate) workspace: IkWorkspace,
@@ -350,7 +382,7 @@ impl Default for IkSolver {
     fn default() -> Self {
         Self {
             method: IkMethod::LevenbergMarquardt(LmOptions::default()),
-            residual: 0.0,
+            report: IkReport::default(),
             solved: Default::default(),
             workspace: IkWorkspace::default(),
         }

@@ -162,7 +162,7 @@ impl Headless {
         let ik_residual = world
             .query::<&IkSolver>()
             .iter(world)
-            .map(|s| s.residual)
+            .map(|s| s.report.max_residual)
             .fold(0.0, f32::max);
         TickStats {
             ticks,

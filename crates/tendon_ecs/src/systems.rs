@@ -6,10 +6,10 @@ use std::collections::{HashMap, HashSet};
 
 use bevy_ecs::prelude::*;
 use bevy_transform::components::{GlobalTransform, Transform};
-use glam::{Affine3A, Vec3};
+use glam::Vec3;
 use rayon::prelude::*;
 use tendon_core::collide::{Colliders, DeformableCollider, RayCast};
-use tendon_core::skin::{Palette, SkinningJob, skinning_palette};
+use tendon_core::skin::{Palette, SkinningJob};
 
 use crate::Clock;
 use crate::components::*;
@@ -183,30 +183,12 @@ pub fn animate_skeleton_clips(
     });
 }
 
-/// Poses one skeleton: bind and current bone transforms, and its world transform.
-fn pose_skeleton(
-    rig: &tendon_core::skeleton::BoneRig,
-    world: &GlobalTransform,
-    pose: &mut SkeletonPose,
-) {
-    let n = rig.bones.len();
-    pose.bind.resize(n, Affine3A::IDENTITY);
-    pose.current.resize(n, Affine3A::IDENTITY);
-    pose.skin.resize(n, Affine3A::IDENTITY);
-    rig.bind_pose_into(&mut pose.bind);
-    rig.current_pose_into(&mut pose.current);
-    // Bind transforms are translations (Scotty3D's model), so always invertible, and
-    // the three buffers were just sized alike: the palette cannot fail.
-    let _ = skinning_palette(&pose.bind, &pose.current, &mut pose.skin);
-    pose.world = world.affine();
-}
-
 /// FK: every skeleton's bone transforms from its pose, skeletons in parallel.
 pub fn forward_kinematics(mut q: Query<(&Skeleton, &GlobalTransform, &mut SkeletonPose)>) {
     let mut items: Vec<_> = q.iter_mut().collect();
     items
         .par_iter_mut()
-        .for_each(|(s, g, pose)| pose_skeleton(&s.rig, g, pose));
+        .for_each(|(s, g, pose)| pose.update(&s.rig, g.affine()));
 }
 
 /// IK: gathers each skeleton's [`IkHandle`]s (targets into skeleton space), solves from
@@ -253,23 +235,13 @@ pub fn inverse_kinematics(
                     channel_id: i as u32,
                 });
             }
-            solver.residual = match solver.method {
+            solver.report = match solver.method {
                 IkMethod::LevenbergMarquardt(options) => {
                     rig.solve_ik_lm(&options, &mut solver.workspace)
-                        .max_residual
                 }
-                IkMethod::GradientDescent(steps) => {
-                    rig.solve_ik_with(steps, &mut solver.workspace);
-                    rig.handles
-                        .iter()
-                        .filter(|h| h.enabled)
-                        .filter_map(|h| {
-                            Some((rig.tip_in_current_pose(h.bone as usize)? - h.target).length())
-                        })
-                        .fold(0.0, f32::max)
-                }
+                IkMethod::GradientDescent(steps) => rig.solve_ik_with(steps, &mut solver.workspace),
             };
-            pose_skeleton(rig, g, pose);
+            pose.update(rig, g.affine());
         });
 }
 
