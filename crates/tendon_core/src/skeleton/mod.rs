@@ -15,13 +15,19 @@
 //! use tendon_core::skeleton::{BoneRig, IkStop};
 //!
 //! // Three bones of 1 m along +y; pull the tip to a reachable point.
-//! let mut arm = BoneRig::chain(3, 1.0);
+//! let mut arm = BoneRig::chain(3, 3.0);
 //! arm.add_handle(2, Vec3::new(1.5, 1.5, 0.0)).unwrap();
-//! let report = arm.solve_ik(200);
-//! assert_eq!(report.stop, IkStop::Reached);
-//! assert!(report.max_residual < 1e-3);
+//! let report = arm.solve_ik(500);
+//! assert!(report.converged, "{report:?}");
 //! let tip = arm.tip_in_current_pose(2).unwrap();
 //! assert!((tip - Vec3::new(1.5, 1.5, 0.0)).length() < 1e-3);
+//! assert!(report.max_residual < 1e-3);
+//!
+//! // Out of reach: the arm stretches toward it and says so.
+//! arm.handles[0].target = Vec3::new(10.0, 0.0, 0.0);
+//! let report = arm.solve_ik(500);
+//! assert_ne!(report.stop, IkStop::Reached);
+//! assert!((report.max_residual - 7.0).abs() < 1e-2);
 //! ```
 
 mod bones;

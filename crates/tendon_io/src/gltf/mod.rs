@@ -1,0 +1,207 @@
+//! glTF 2.0 import: nodes, meshes (every triangle primitive, morph targets, sparse
+//! accessors, normalised integers), skins and animations (every channel and
+//! interpolation), evaluated by the rules of the specification.
+//!
+//! This module holds the data model ([`Asset`] and its parts) and the entry points;
+//! `loader` validates a file and builds the model, `evaluate` is the reference
+//! evaluator ([`Asset::pose`], [`Asset::world`], [`Asset::joint_matrices`],
+//! [`Asset::deform`]) that tests check the runtime against.
+
+mod evaluate;
+mod loader;
+
+pub use loader::from_slice;
+
+use std::path::Path;
+
+use glam::{Affine3A, Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
+use tendon_core::spline::{QuatSpline, Spline};
+
+use crate::IoError;
+
+/// A node's local transform as translation, rotation, scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trs {
+    /// Translation.
+    pub translation: Vec3,
+    /// Unit rotation.
+    pub rotation: Quat,
+    /// Scale.
+    pub scale: Vec3,
+}
+
+impl Default for Trs {
+    fn default() -> Self {
+        Self {
+            translation: Vec3::ZERO,
+            rotation: Quat::IDENTITY,
+            scale: Vec3::ONE,
+        }
+    }
+}
+
+impl Trs {
+    /// As a matrix (`T · R · S`).
+    pub fn matrix(&self) -> Affine3A {
+        Affine3A::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+}
+
+/// A node of the hierarchy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node {
+    /// Name (`node<i>` when unnamed).
+    pub name: String,
+    /// Parent node, `None` for a root.
+    pub parent: Option<usize>,
+    /// Children, in file order.
+    pub children: Vec<usize>,
+    /// Local transform at rest.
+    pub rest: Trs,
+    /// Mesh drawn at this node.
+    pub mesh: Option<usize>,
+    /// Skin of that mesh.
+    pub skin: Option<usize>,
+    /// Morph weights at rest (the node's, else its mesh's).
+    pub weights: Vec<f32>,
+}
+
+/// One morph target: deltas per vertex (empty when the target has none).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MorphTarget {
+    /// Position deltas.
+    pub positions: Vec<Vec3>,
+    /// Normal deltas.
+    pub normals: Vec<Vec3>,
+}
+
+/// A triangle primitive.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Primitive {
+    /// Positions.
+    pub positions: Vec<Vec3>,
+    /// Unit normals (computed from the triangles when the file has none).
+    pub normals: Vec<Vec3>,
+    /// First texture coordinates (empty when absent).
+    pub uvs: Vec<Vec2>,
+    /// Triangles (`0..n` when the file has no indices).
+    pub indices: Vec<u32>,
+    /// Influences per vertex in `joints`/`weights`: 0, 4 or 8.
+    pub influences: usize,
+    /// Joint slots (indices into the skin's joints), `influences` per vertex.
+    pub joints: Vec<u16>,
+    /// Weights, `influences` per vertex, renormalised to sum to 1.
+    pub weights: Vec<f32>,
+    /// Morph targets.
+    pub targets: Vec<MorphTarget>,
+}
+
+/// A mesh.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Name.
+    pub name: String,
+    /// Triangle primitives (points and lines are skipped).
+    pub primitives: Vec<Primitive>,
+}
+
+/// A skin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skin {
+    /// Name.
+    pub name: String,
+    /// Joint nodes.
+    pub joints: Vec<usize>,
+    /// One inverse bind matrix per joint (identity when the file has none).
+    pub inverse_bind: Vec<Mat4>,
+    /// The skeleton root node, if the file names one.
+    pub skeleton: Option<usize>,
+}
+
+/// A rotation channel's curve.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RotationCurve {
+    /// STEP or LINEAR (normalised shortest-path slerp).
+    Quat(QuatSpline),
+    /// CUBICSPLINE: Hermite on the four components, normalised after.
+    Cubic(Spline<Vec4>),
+}
+
+impl RotationCurve {
+    /// The rotation at `time`.
+    pub fn at(&self, time: f32) -> Quat {
+        match self {
+            RotationCurve::Quat(q) => q.at(time),
+            RotationCurve::Cubic(s) => Quat::from_vec4(s.at(time)).normalize(),
+        }
+    }
+}
+
+/// What a channel animates.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Curve {
+    /// Translation.
+    Translation(Spline<Vec3>),
+    /// Rotation.
+    Rotation(RotationCurve),
+    /// Scale.
+    Scale(Spline<Vec3>),
+    /// Morph weights, one curve per target.
+    Weights(Vec<Spline<f32>>),
+}
+
+/// One animated property of one node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipChannel {
+    /// The node.
+    pub node: usize,
+    /// Its curve.
+    pub curve: Curve,
+}
+
+/// An animation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    /// Name (`animation<i>` when unnamed).
+    pub name: String,
+    /// Channels.
+    pub channels: Vec<ClipChannel>,
+    /// Last key time over every channel.
+    pub duration: f32,
+}
+
+/// A node's animated state at some time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodePose {
+    /// Local transform.
+    pub local: Trs,
+    /// Morph weights.
+    pub weights: Vec<f32>,
+}
+
+/// A loaded glTF file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Asset {
+    /// Every node.
+    pub nodes: Vec<Node>,
+    /// Root nodes of the displayed scene.
+    pub roots: Vec<usize>,
+    /// Meshes.
+    pub meshes: Vec<Mesh>,
+    /// Skins.
+    pub skins: Vec<Skin>,
+    /// Animations.
+    pub clips: Vec<Clip>,
+    /// Nodes ordered parents first.
+    pub order: Vec<usize>,
+}
+
+/// Loads a `.gltf` or `.glb` file (external buffers are read from its folder).
+pub fn load(path: &Path) -> Result<Asset, IoError> {
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read {
+        file: path.to_owned(),
+        source,
+    })?;
+    let dir = path.parent().map(Path::to_owned).unwrap_or_default();
+    from_slice(&bytes, path, Some(&dir))
+}
