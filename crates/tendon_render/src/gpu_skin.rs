@@ -11,7 +11,7 @@ use tendon_ecs::bevy_ecs::world::WorldId;
 use tendon_ecs::{MorphTargets, SkinnedMesh};
 use wgpu::util::DeviceExt;
 
-use crate::Vertex;
+use crate::vertex::Vertex;
 
 /// A mesh of one world.
 pub(crate) type SkinKey = (WorldId, Entity);

@@ -14,18 +14,24 @@ pub use image;
 
 use bevy_ecs_reexport::*;
 use glam::Vec3;
-use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh};
 
 mod camera;
 pub mod editor;
 mod gpu_skin;
 mod overlay;
+mod pipelines;
+mod scene;
+mod vertex;
 pub mod viewer;
 
 pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
+pub use scene::bounds;
 
-use gpu_skin::{GpuSkins, SkinKey};
+use pipelines::{COLOR, DEPTH, Pipelines, SAMPLES};
+use vertex::{FrameUniform, Instance, Vertex};
+
+use gpu_skin::GpuSkins;
 
 mod bevy_ecs_reexport {
     pub use tendon_ecs::bevy_ecs::prelude::*;
@@ -88,145 +94,6 @@ impl Default for Style {
     }
 }
 
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Vertex {
-    position: [f32; 3],
-    normal: [f32; 3],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct Instance {
-    offset: [f32; 3],
-    scale: f32,
-    color: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub(crate) struct LineVertex {
-    position: [f32; 3],
-    color: [f32; 4],
-}
-
-impl LineVertex {
-    pub(crate) fn new(p: Vec3, color: [f32; 4]) -> Self {
-        Self {
-            position: p.to_array(),
-            color,
-        }
-    }
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct FrameUniform {
-    view_proj: [f32; 16],
-    light_dir: [f32; 4],
-    ambient: [f32; 4],
-}
-
-/// Draws of one pass: `(first index, index count, instance)` per mesh, a run of sphere
-/// instances, and a run of line vertices.
-#[derive(Default)]
-struct Pass {
-    draws: Vec<(u32, u32, u32)>,
-    spheres: Vec<Instance>,
-}
-
-/// Everything of a world that is drawn, gathered on the CPU. The first pass is the scene
-/// (and grid and paths); the second, over it with a fresh depth buffer, the overlays.
-#[derive(Default)]
-pub(crate) struct Scene {
-    vertices: Vec<Vertex>,
-    indices: Vec<u32>,
-    instances: Vec<Instance>,
-    scene: Pass,
-    over: Pass,
-    /// Meshes skinned by the shader (their buffers are in [`GpuSkins`]), and colours.
-    skinned: Vec<(SkinKey, [f32; 4])>,
-    pub(crate) lines: Vec<LineVertex>,
-    pub(crate) over_lines: Vec<LineVertex>,
-}
-
-impl Scene {
-    fn pass(&mut self, over: bool) -> &mut Pass {
-        if over {
-            &mut self.over
-        } else {
-            &mut self.scene
-        }
-    }
-
-    /// A draw of the indices from `first` to the end, in one colour.
-    pub(crate) fn push_draw(&mut self, first: u32, color: [f32; 4], over: bool) {
-        let count = self.indices.len() as u32 - first;
-        self.instances.push(Instance {
-            offset: [0.0; 3],
-            scale: 1.0,
-            color,
-        });
-        let inst = self.instances.len() as u32 - 1;
-        if count > 0 {
-            self.pass(over).draws.push((first, count, inst));
-        }
-    }
-
-    /// A flat triangle (its own three vertices).
-    pub(crate) fn push_triangle(&mut self, p: [Vec3; 3], n: Vec3) {
-        let base = self.vertices.len() as u32;
-        self.vertices.extend(p.iter().map(|p| Vertex {
-            position: p.to_array(),
-            normal: n.to_array(),
-        }));
-        self.indices.extend([base, base + 1, base + 2]);
-    }
-
-    /// Spheres `(centre, radius, colour)`.
-    pub(crate) fn push_spheres(
-        &mut self,
-        spheres: impl Iterator<Item = (Vec3, f32, [f32; 4])>,
-        over: bool,
-    ) {
-        self.pass(over)
-            .spheres
-            .extend(spheres.map(|(p, r, color)| Instance {
-                offset: p.to_array(),
-                scale: r,
-                color,
-            }));
-    }
-
-    /// A mesh with its own vertices, in one colour.
-    fn push_mesh(&mut self, p: &[Vec3], n: &[Vec3], idx: &[u32], color: [f32; 3]) {
-        let base = self.vertices.len() as u32;
-        let first = self.indices.len() as u32;
-        self.vertices.extend(
-            p.iter()
-                .zip(n.iter().chain(std::iter::repeat(&Vec3::Y)))
-                .map(|(p, n)| Vertex {
-                    position: p.to_array(),
-                    normal: n.to_array(),
-                }),
-        );
-        self.indices.extend(
-            idx.iter()
-                .filter(|&&i| (i as usize) < p.len())
-                .map(|&i| base + i),
-        );
-        self.push_draw(first, [color[0], color[1], color[2], 1.0], false);
-    }
-}
-
-struct Pipelines {
-    lit: wgpu::RenderPipeline,
-    lines: wgpu::RenderPipeline,
-    /// Absent where the vertex stage cannot read storage buffers.
-    skinned: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
-    frame: wgpu::BindGroupLayout,
-}
-
 /// A renderer: an adapter's device and the pipelines for one colour format.
 pub struct Renderer {
     device: wgpu::Device,
@@ -241,10 +108,6 @@ pub struct Renderer {
     /// Buffers of the meshes skinned by the shader, kept between frames.
     skins: std::sync::Mutex<GpuSkins>,
 }
-
-const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-const SAMPLES: u32 = 4;
 
 /// The adapter's limits that Tendon asks for: WebGL2-level defaults, with the adapter's
 /// own texture and buffer sizes.
@@ -331,57 +194,6 @@ impl Renderer {
     /// The queue.
     pub fn queue(&self) -> &wgpu::Queue {
         &self.queue
-    }
-
-    fn gather(&self, world: &mut World, style: &Style, skins: &mut GpuSkins) -> Scene {
-        let mut s = Scene::default();
-        let shader = match &self.pipelines.skinned {
-            Some((_, layout)) if style.gpu_skinning => Some(layout),
-            _ => None,
-        };
-        let color = [style.skin[0], style.skin[1], style.skin[2], 1.0];
-        let world_id = world.id();
-        let mut q = world.query::<(Entity, &SkinnedMesh, Option<&MorphTargets>)>();
-        for (e, m, targets) in q.iter(world) {
-            let on_gpu = shader.is_some_and(|layout| {
-                let morph = targets.map(|t| {
-                    let w = world.get::<MorphWeights>(t.weights);
-                    (t, w.map_or(&[][..], |w| &w.0[..]))
-                });
-                let key = (world_id, e);
-                skins.prepare(&self.device, &self.queue, layout, key, m, morph)
-            });
-            if on_gpu {
-                s.skinned.push(((world_id, e), color));
-            } else {
-                s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin);
-            }
-        }
-        for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
-            let a = g.affine();
-            let p: Vec<Vec3> = m.positions.iter().map(|&v| a.transform_point3(v)).collect();
-            let n: Vec<Vec3> = if m.normals.len() == m.positions.len() {
-                m.normals
-                    .iter()
-                    .map(|&v| a.transform_vector3(v).normalize_or(Vec3::Y))
-                    .collect()
-            } else {
-                tendon_core::shapes::vertex_normals(&p, &m.indices)
-            };
-            s.push_mesh(&p, &n, &m.indices, style.rigid);
-        }
-        let c = style.particles;
-        let color = [c[0], c[1], c[2], 1.0];
-        let mut emitters = world.query::<&Emitter>();
-        for e in emitters.iter(world) {
-            let r = e.system.params().radius;
-            s.push_spheres(
-                e.system.particles.iter().map(|p| (p.position, r, color)),
-                false,
-            );
-        }
-        overlay::gather(world, &style.overlays, &mut s);
-        s
     }
 
     /// Draws `world` as `camera` sees it into an sRGB image.
@@ -647,165 +459,4 @@ impl Renderer {
             }
         }
     }
-}
-
-impl Pipelines {
-    fn new(d: &wgpu::Device, format: wgpu::TextureFormat, vertex_storage: bool) -> Self {
-        let shader = d.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("tendon"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-        });
-        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let frame = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame"),
-            entries: &[entry(0, wgpu::BufferBindingType::Uniform)],
-        });
-        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let instance_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32, 4 => Float32x4];
-        let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
-        let mesh_buffers = [
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Vertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &vertex_attrs,
-            }),
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Instance>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &instance_attrs,
-            }),
-        ];
-        let line_buffers = [Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<LineVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &line_attrs,
-        })];
-        let pipeline = |label,
-                        layouts: &[Option<&wgpu::BindGroupLayout>],
-                        vs,
-                        fs,
-                        buffers: &[Option<wgpu::VertexBufferLayout>],
-                        topology| {
-            let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(label),
-                bind_group_layouts: layouts,
-                immediate_size: 0,
-            });
-            d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: wgpu::MultisampleState {
-                    count: SAMPLES,
-                    ..Default::default()
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[Some(format.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let tri = wgpu::PrimitiveTopology::TriangleList;
-        let lit = pipeline(
-            "lit",
-            &[Some(&frame)],
-            "vs_main",
-            "fs_main",
-            &mesh_buffers,
-            tri,
-        );
-        let lines = pipeline(
-            "lines",
-            &[Some(&frame)],
-            "vs_line",
-            "fs_line",
-            &line_buffers,
-            wgpu::PrimitiveTopology::LineList,
-        );
-        let skinned = vertex_storage.then(|| {
-            let storage = wgpu::BufferBindingType::Storage { read_only: true };
-            let vertex_only = |e: wgpu::BindGroupLayoutEntry| wgpu::BindGroupLayoutEntry {
-                visibility: wgpu::ShaderStages::VERTEX,
-                ..e
-            };
-            let skin = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("skin"),
-                entries: &[
-                    vertex_only(entry(0, wgpu::BufferBindingType::Uniform)),
-                    vertex_only(entry(1, storage)),
-                    vertex_only(entry(2, storage)),
-                    vertex_only(entry(3, storage)),
-                ],
-            });
-            let p = pipeline(
-                "skinned",
-                &[Some(&frame), Some(&skin)],
-                "vs_skinned",
-                "fs_main",
-                &mesh_buffers,
-                tri,
-            );
-            (p, skin)
-        });
-        Self {
-            lit,
-            lines,
-            skinned,
-            frame,
-        }
-    }
-}
-
-/// The bounds of everything drawn (meshes and particles), or `None` when empty.
-pub fn bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
-    let mut lo = Vec3::splat(f32::MAX);
-    let mut hi = Vec3::splat(f32::MIN);
-    let mut grow = |p: Vec3| {
-        if p.is_finite() {
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-    };
-    for m in world.query::<&SkinnedMesh>().iter(world) {
-        m.positions.iter().for_each(|&p| grow(p));
-    }
-    for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
-        let a = g.affine();
-        m.positions
-            .iter()
-            .for_each(|&p| grow(a.transform_point3(p)));
-    }
-    for e in world.query::<&Emitter>().iter(world) {
-        e.system.particles.iter().for_each(|p| grow(p.position));
-    }
-    (lo.x <= hi.x).then_some((lo, hi))
 }

@@ -9,7 +9,8 @@ use tendon_ecs::{
 };
 
 use crate::bevy_ecs_reexport::*;
-use crate::{LineVertex, Scene};
+use crate::scene::Scene;
+use crate::vertex::LineVertex;
 
 /// Which overlays are drawn, and their colours (linear RGB).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,7 +82,7 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
     if !o.any() {
         return;
     }
-    let (lo, hi) = crate::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+    let (lo, hi) = crate::scene::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
     // Dots and handles are sized from the scene (joint dots also from their skeleton).
     let r = ((hi - lo).length() * 0.006).clamp(1e-3, 1.0);
     // Bones and joints: Scotty3D skeletons, then entity skins (glTF).

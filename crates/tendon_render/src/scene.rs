@@ -1,0 +1,183 @@
+//! A world gathered for drawing: every mesh, particle and overlay as vertex, index and
+//! instance runs, and the bounds of what is drawn.
+
+use glam::Vec3;
+use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh};
+
+use crate::bevy_ecs_reexport::*;
+use crate::gpu_skin::{GpuSkins, SkinKey};
+use crate::vertex::{Instance, LineVertex, Vertex};
+use crate::{Renderer, Style, overlay};
+
+/// instances, and a run of line vertices.
+/// Draws of one pass: `(first index, index count, instance)` per mesh, a run of sphere
+/// instances, and a run of line vertices.
+#[derive(Default)]
+pub(crate) struct Pass {
+    pub(crate) draws: Vec<(u32, u32, u32)>,
+    pub(crate) spheres: Vec<Instance>,
+}
+
+/// Everything of a world that is drawn, gathered on the CPU. The first pass is the scene
+/// (and grid and paths); the second, over it with a fresh depth buffer, the overlays.
+#[derive(Default)]
+pub(crate) struct Scene {
+    pub(crate) vertices: Vec<Vertex>,
+    pub(crate) indices: Vec<u32>,
+    pub(crate) instances: Vec<Instance>,
+    pub(crate) scene: Pass,
+    pub(crate) over: Pass,
+    /// Meshes skinned by the shader (their buffers are in [`GpuSkins`]), and colours.
+    pub(crate) skinned: Vec<(SkinKey, [f32; 4])>,
+    pub(crate) lines: Vec<LineVertex>,
+    pub(crate) over_lines: Vec<LineVertex>,
+}
+
+impl Scene {
+    fn pass(&mut self, over: bool) -> &mut Pass {
+        if over {
+            &mut self.over
+        } else {
+            &mut self.scene
+        }
+    }
+
+    /// A draw of the indices from `first` to the end, in one colour.
+    pub(crate) fn push_draw(&mut self, first: u32, color: [f32; 4], over: bool) {
+        let count = self.indices.len() as u32 - first;
+        self.instances.push(Instance {
+            offset: [0.0; 3],
+            scale: 1.0,
+            color,
+        });
+        let inst = self.instances.len() as u32 - 1;
+        if count > 0 {
+            self.pass(over).draws.push((first, count, inst));
+        }
+    }
+
+    /// A flat triangle (its own three vertices).
+    pub(crate) fn push_triangle(&mut self, p: [Vec3; 3], n: Vec3) {
+        let base = self.vertices.len() as u32;
+        self.vertices.extend(p.iter().map(|p| Vertex {
+            position: p.to_array(),
+            normal: n.to_array(),
+        }));
+        self.indices.extend([base, base + 1, base + 2]);
+    }
+
+    /// Spheres `(centre, radius, colour)`.
+    pub(crate) fn push_spheres(
+        &mut self,
+        spheres: impl Iterator<Item = (Vec3, f32, [f32; 4])>,
+        over: bool,
+    ) {
+        self.pass(over)
+            .spheres
+            .extend(spheres.map(|(p, r, color)| Instance {
+                offset: p.to_array(),
+                scale: r,
+                color,
+            }));
+    }
+
+    /// A mesh with its own vertices, in one colour.
+    pub(crate) fn push_mesh(&mut self, p: &[Vec3], n: &[Vec3], idx: &[u32], color: [f32; 3]) {
+        let base = self.vertices.len() as u32;
+        let first = self.indices.len() as u32;
+        self.vertices.extend(
+            p.iter()
+                .zip(n.iter().chain(std::iter::repeat(&Vec3::Y)))
+                .map(|(p, n)| Vertex {
+                    position: p.to_array(),
+                    normal: n.to_array(),
+                }),
+        );
+        self.indices.extend(
+            idx.iter()
+                .filter(|&&i| (i as usize) < p.len())
+                .map(|&i| base + i),
+        );
+        self.push_draw(first, [color[0], color[1], color[2], 1.0], false);
+    }
+}
+
+impl Renderer {
+    /// What `world` draws in `style`; meshes the shader skins get their buffers in
+    /// `skins`.
+    pub(crate) fn gather(&self, world: &mut World, style: &Style, skins: &mut GpuSkins) -> Scene {
+        let mut s = Scene::default();
+        let shader = match &self.pipelines.skinned {
+            Some((_, layout)) if style.gpu_skinning => Some(layout),
+            _ => None,
+        };
+        let color = [style.skin[0], style.skin[1], style.skin[2], 1.0];
+        let world_id = world.id();
+        let mut q = world.query::<(Entity, &SkinnedMesh, Option<&MorphTargets>)>();
+        for (e, m, targets) in q.iter(world) {
+            let on_gpu = shader.is_some_and(|layout| {
+                let morph = targets.map(|t| {
+                    let w = world.get::<MorphWeights>(t.weights);
+                    (t, w.map_or(&[][..], |w| &w.0[..]))
+                });
+                let key = (world_id, e);
+                skins.prepare(&self.device, &self.queue, layout, key, m, morph)
+            });
+            if on_gpu {
+                s.skinned.push(((world_id, e), color));
+            } else {
+                s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin);
+            }
+        }
+        for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
+            let a = g.affine();
+            let p: Vec<Vec3> = m.positions.iter().map(|&v| a.transform_point3(v)).collect();
+            let n: Vec<Vec3> = if m.normals.len() == m.positions.len() {
+                m.normals
+                    .iter()
+                    .map(|&v| a.transform_vector3(v).normalize_or(Vec3::Y))
+                    .collect()
+            } else {
+                tendon_core::shapes::vertex_normals(&p, &m.indices)
+            };
+            s.push_mesh(&p, &n, &m.indices, style.rigid);
+        }
+        let c = style.particles;
+        let color = [c[0], c[1], c[2], 1.0];
+        let mut emitters = world.query::<&Emitter>();
+        for e in emitters.iter(world) {
+            let r = e.system.params().radius;
+            s.push_spheres(
+                e.system.particles.iter().map(|p| (p.position, r, color)),
+                false,
+            );
+        }
+        overlay::gather(world, &style.overlays, &mut s);
+        s
+    }
+}
+
+/// The bounds of everything drawn (meshes and particles), or `None` when empty.
+pub fn bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
+    let mut lo = Vec3::splat(f32::MAX);
+    let mut hi = Vec3::splat(f32::MIN);
+    let mut grow = |p: Vec3| {
+        if p.is_finite() {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    };
+    for m in world.query::<&SkinnedMesh>().iter(world) {
+        m.positions.iter().for_each(|&p| grow(p));
+    }
+    for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
+        let a = g.affine();
+        m.positions
+            .iter()
+            .for_each(|&p| grow(a.transform_point3(p)));
+    }
+    for e in world.query::<&Emitter>().iter(world) {
+        e.system.particles.iter().for_each(|p| grow(p.position));
+    }
+    (lo.x <= hi.x).then_some((lo, hi))
+}
