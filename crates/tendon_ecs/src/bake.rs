@@ -9,8 +9,8 @@ use glam::{Affine3A, Mat4};
 use std::path::{Path, PathBuf};
 
 use crate::{
-    Clock, Emitter, Headless, JointSkin, MorphTargets, MorphWeights, RigidMesh, Skeleton,
-    SkeletonPose, SkinnedMesh,
+    Emitter, Headless, JointSkin, MorphTargets, MorphWeights, RigidMesh, Skeleton, SkeletonPose,
+    SkinnedMesh,
 };
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
 
@@ -272,21 +272,7 @@ pub fn save_glb(
     {
         return Err(SaveError::NotGlb(path.to_owned()));
     }
-    let before = app.clock();
-    {
-        let mut clock = app.world_mut().resource_mut::<Clock>();
-        clock.paused = false;
-        clock.speed = 1.0;
-        clock.seek(0.0);
-    }
-    let baked = bake(app, seconds, fps);
-    {
-        let mut clock = app.world_mut().resource_mut::<Clock>();
-        clock.paused = before.paused;
-        clock.speed = before.speed;
-        clock.seek(before.time);
-    }
-    app.tick(0.0);
+    let baked = app.from_the_start(|app| bake(app, seconds, fps));
     let bytes = tendon_io::export::to_glb(&baked);
     std::fs::write(path, &bytes).map_err(|source| SaveError::Write {
         path: path.to_owned(),

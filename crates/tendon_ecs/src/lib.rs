@@ -17,6 +17,7 @@
 pub mod bake;
 mod clock;
 mod components;
+pub mod edit;
 pub mod load;
 mod runner;
 pub mod scenes;
@@ -35,7 +36,7 @@ use bevy_transform::systems::{
 pub use bevy_transform::TransformSystems;
 pub use clock::Clock;
 pub use components::*;
-pub use runner::{Headless, TickStats};
+pub use runner::{Headless, RealTime, TickStats};
 pub use snapshot::{JointState, MeshState, ParticleState, SkeletonState, Snapshot, snapshot};
 pub use systems::{
     ActiveClip, Warnings, animate_setters, animate_skeleton_clips, animate_tracks, follow_joints,

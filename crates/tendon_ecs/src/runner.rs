@@ -31,6 +31,29 @@ pub struct TickStats {
     pub ik_residual: f32,
 }
 
+/// Real-time playback over fixed ticks (what a viewer runs each frame): real seconds
+/// accumulate, and each whole `tick` of them runs one tick of the world.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RealTime {
+    /// Seconds of simulation per tick.
+    pub tick: f32,
+    /// Most ticks one frame runs; the rest of a slow frame is dropped, so that it cannot
+    /// snowball into slower and slower frames.
+    pub max_ticks: u32,
+    /// Real time not yet simulated.
+    pending: f32,
+}
+
+impl Default for RealTime {
+    fn default() -> Self {
+        Self {
+            tick: 1.0 / 60.0,
+            max_ticks: 8,
+            pending: 0.0,
+        }
+    }
+}
+
 impl Default for Headless {
     fn default() -> Self {
         Self::new()
@@ -90,6 +113,57 @@ impl Headless {
             Some(pool) => pool.install(|| main.update()),
             None => main.update(),
         }
+    }
+
+    /// Plays `real_dt` seconds of real time in ticks of `rt.tick` (at most
+    /// `rt.max_ticks`); returns the ticks run. Paused, or with less than a tick pending,
+    /// one zero tick shows the latest edits.
+    pub fn play_real_time(&mut self, real_dt: f32, rt: &mut RealTime) -> u32 {
+        if self.clock().paused || !(real_dt.is_finite() && real_dt > 0.0) {
+            self.tick(0.0);
+            return 0;
+        }
+        let tick = if rt.tick > 0.0 && rt.tick.is_finite() {
+            rt.tick
+        } else {
+            1.0 / 60.0
+        };
+        rt.pending += real_dt;
+        let mut ran = 0;
+        while rt.pending >= tick && ran < rt.max_ticks.max(1) {
+            self.tick(tick);
+            rt.pending -= tick;
+            ran += 1;
+        }
+        if ran == rt.max_ticks.max(1) {
+            rt.pending = 0.0;
+        }
+        if ran == 0 {
+            self.tick(0.0);
+        }
+        ran
+    }
+
+    /// Runs `f` with the clock playing from time 0 at speed 1 (unpaused), then puts the
+    /// clock's time, pause and speed back and shows that time again (one zero tick).
+    /// Particles stay where `f` left them. What baking a whole animation uses.
+    pub fn from_the_start<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        let before = self.clock();
+        {
+            let mut clock = self.world_mut().resource_mut::<Clock>();
+            clock.paused = false;
+            clock.speed = 1.0;
+            clock.seek(0.0);
+        }
+        let out = f(self);
+        {
+            let mut clock = self.world_mut().resource_mut::<Clock>();
+            clock.paused = before.paused;
+            clock.speed = before.speed;
+            clock.seek(before.time);
+        }
+        self.tick(0.0);
+        out
     }
 
     /// Evaluates the world at elapsed time `time` in one update, without ticking

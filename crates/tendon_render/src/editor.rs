@@ -3,419 +3,26 @@
 //! and an inspector (transforms, bone pose, extent, roll and radius, recomputed weights,
 //! IK handles and solver, emitter parameters), with undo and redo for every edit.
 //!
-//! Edits are [`Edit`]s: the value before and after, applied to the world and kept in a
-//! [`History`]. A drag of one widget is one edit. A property that a track animates is
+//! Edits are [`Edit`]s of the egui-free editing model in [`tendon_ecs::edit`]: the value
+//! before and after, applied to the world and kept in a [`History`]. A drag of one widget is one edit. A property that a track animates is
 //! keyed at the current time instead of set (its track would overwrite it at the next
 //! tick); a bone that only a clip animates gets a new bone track, layered over the clip.
 
 use egui::{Id, Ui};
 use glam::{EulerRot, Quat, Vec3};
 use tendon_core::particles::EmitterParams;
-use tendon_core::skeleton::Bone;
-use tendon_core::skin::{PackedInfluences, assign_bone_weights};
-use tendon_core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline, StepSpline};
 use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
 use tendon_ecs::bevy_ecs::name::Name;
 use tendon_ecs::bevy_ecs::prelude::*;
 use tendon_ecs::bevy_transform::components::Transform;
 use tendon_ecs::{
-    ActiveClip, Channel, Clock, Emitter, Headless, IkHandle, IkMethod, IkSolver, Skeleton,
-    SkeletonClips, SkinWeights, SkinnedMesh, SplineTrack, TrackTarget, TrackValue,
+    Clock, Emitter, Headless, IkHandle, IkMethod, IkSolver, RealTime, Skeleton, SkinnedMesh,
+    SplineTrack, TrackValue,
 };
 
+use tendon_ecs::edit::{self, Edit, History, Prop, animation_end, keyed_entities, name_of};
+
 use crate::Style;
-
-/// One undoable change: a component's value before and after.
-#[derive(Debug, Clone)]
-pub enum Edit {
-    /// An entity's `Transform`.
-    Transform {
-        /// The entity.
-        entity: Entity,
-        /// Before.
-        before: Transform,
-        /// After.
-        after: Transform,
-    },
-    /// An entity's [`SplineTrack`] (`None`: the entity has none).
-    Track {
-        /// The entity holding the track.
-        entity: Entity,
-        /// Before.
-        before: Option<Box<SplineTrack>>,
-        /// After.
-        after: Option<Box<SplineTrack>>,
-    },
-    /// A skeleton's bones (pose, extent, roll, radius).
-    Bones {
-        /// The skeleton entity.
-        entity: Entity,
-        /// Before.
-        before: Vec<Bone>,
-        /// After.
-        after: Vec<Bone>,
-    },
-    /// A skinned mesh's weights.
-    Weights {
-        /// The mesh entity.
-        entity: Entity,
-        /// Before.
-        before: SkinWeights,
-        /// After.
-        after: SkinWeights,
-    },
-    /// An IK handle's bone and `enabled`.
-    Handle {
-        /// The handle entity.
-        entity: Entity,
-        /// Before.
-        before: IkHandle,
-        /// After.
-        after: IkHandle,
-    },
-    /// A skeleton's IK solver.
-    Solver {
-        /// The skeleton entity.
-        entity: Entity,
-        /// Before.
-        before: IkMethod,
-        /// After.
-        after: IkMethod,
-    },
-    /// An emitter's parameters.
-    Emitter {
-        /// The emitter entity.
-        entity: Entity,
-        /// Before.
-        before: EmitterParams,
-        /// After.
-        after: EmitterParams,
-    },
-    /// Several edits made as one (a key set on several channels).
-    Group(Vec<Edit>),
-}
-
-impl Edit {
-    fn apply(&self, world: &mut World, forward: bool) {
-        fn pick<T>(forward: bool, before: T, after: T) -> T {
-            if forward { after } else { before }
-        }
-        match self {
-            Edit::Transform {
-                entity,
-                before,
-                after,
-            } => {
-                if let Some(mut t) = world.get_mut::<Transform>(*entity) {
-                    *t = *pick(forward, before, after);
-                }
-            }
-            Edit::Track {
-                entity,
-                before,
-                after,
-            } => {
-                let Ok(mut e) = world.get_entity_mut(*entity) else {
-                    return;
-                };
-                match pick(forward, before, after) {
-                    Some(t) => {
-                        e.insert((**t).clone());
-                    }
-                    None => {
-                        e.remove::<SplineTrack>();
-                    }
-                }
-            }
-            Edit::Bones {
-                entity,
-                before,
-                after,
-            } => {
-                if let Some(mut s) = world.get_mut::<Skeleton>(*entity) {
-                    s.rig.bones.clone_from(pick(forward, before, after));
-                }
-            }
-            Edit::Weights {
-                entity,
-                before,
-                after,
-            } => {
-                if let Some(mut m) = world.get_mut::<SkinnedMesh>(*entity) {
-                    m.weights.clone_from(pick(forward, before, after));
-                }
-            }
-            Edit::Handle {
-                entity,
-                before,
-                after,
-            } => {
-                if let Some(mut h) = world.get_mut::<IkHandle>(*entity) {
-                    *h = *pick(forward, before, after);
-                }
-            }
-            Edit::Solver {
-                entity,
-                before,
-                after,
-            } => {
-                if let Some(mut s) = world.get_mut::<IkSolver>(*entity) {
-                    s.method = *pick(forward, before, after);
-                }
-            }
-            Edit::Emitter {
-                entity,
-                before,
-                after,
-            } => {
-                if let Some(mut e) = world.get_mut::<Emitter>(*entity) {
-                    // Both were valid parameters when recorded.
-                    let _ = e.system.set_params(*pick(forward, before, after));
-                }
-            }
-            Edit::Group(edits) => {
-                if forward {
-                    edits.iter().for_each(|e| e.apply(world, true));
-                } else {
-                    edits.iter().rev().for_each(|e| e.apply(world, false));
-                }
-            }
-        }
-    }
-
-    /// The component an edit changes, to merge the frames of one drag.
-    fn key(&self) -> Option<(u8, Entity)> {
-        Some(match self {
-            Edit::Transform { entity, .. } => (0, *entity),
-            Edit::Track { entity, .. } => (1, *entity),
-            Edit::Bones { entity, .. } => (2, *entity),
-            Edit::Weights { entity, .. } => (3, *entity),
-            Edit::Handle { entity, .. } => (4, *entity),
-            Edit::Solver { entity, .. } => (5, *entity),
-            Edit::Emitter { entity, .. } => (6, *entity),
-            Edit::Group(_) => return None,
-        })
-    }
-
-    /// Takes `later`'s result as this edit's result (both change the same component).
-    fn merge(&mut self, later: Edit) {
-        match (self, later) {
-            (Edit::Transform { after, .. }, Edit::Transform { after: a, .. }) => *after = a,
-            (Edit::Track { after, .. }, Edit::Track { after: a, .. }) => *after = a,
-            (Edit::Bones { after, .. }, Edit::Bones { after: a, .. }) => *after = a,
-            (Edit::Weights { after, .. }, Edit::Weights { after: a, .. }) => *after = a,
-            (Edit::Handle { after, .. }, Edit::Handle { after: a, .. }) => *after = a,
-            (Edit::Solver { after, .. }, Edit::Solver { after: a, .. }) => *after = a,
-            (Edit::Emitter { after, .. }, Edit::Emitter { after: a, .. }) => *after = a,
-            _ => {}
-        }
-    }
-}
-
-/// Undo and redo stacks. Edits from one widget while it stays active (a slider drag)
-/// merge into one.
-#[derive(Debug, Default)]
-pub struct History {
-    undo: Vec<Edit>,
-    redo: Vec<Edit>,
-    open: Option<Id>,
-}
-
-impl History {
-    /// Applies `edit` and records it. `widget` is the widget that made it: further
-    /// edits of the same component by the same widget, until [`close`](Self::close),
-    /// merge into this one.
-    pub fn record(&mut self, world: &mut World, edit: Edit, widget: Option<Id>) {
-        edit.apply(world, true);
-        self.redo.clear();
-        if let (Some(w), Some(last)) = (widget, self.undo.last_mut())
-            && self.open == Some(w)
-            && last.key().is_some()
-            && last.key() == edit.key()
-        {
-            last.merge(edit);
-            return;
-        }
-        self.undo.push(edit);
-        self.open = widget;
-    }
-
-    /// Ends the merging of the current widget's edits.
-    pub fn close(&mut self) {
-        self.open = None;
-    }
-
-    /// Reverts the last edit; false when there is none.
-    pub fn undo(&mut self, world: &mut World) -> bool {
-        self.open = None;
-        match self.undo.pop() {
-            Some(e) => {
-                e.apply(world, false);
-                self.redo.push(e);
-                true
-            }
-            None => false,
-        }
-    }
-
-    /// Re-applies the last undone edit; false when there is none.
-    pub fn redo(&mut self, world: &mut World) -> bool {
-        self.open = None;
-        match self.redo.pop() {
-            Some(e) => {
-                e.apply(world, true);
-                self.undo.push(e);
-                true
-            }
-            None => false,
-        }
-    }
-
-    /// Edits that can be undone.
-    pub fn undo_len(&self) -> usize {
-        self.undo.len()
-    }
-
-    /// Edits that can be redone.
-    pub fn redo_len(&self) -> usize {
-        self.redo.len()
-    }
-}
-
-/// A property that can be keyed.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Prop {
-    Translation,
-    Rotation,
-    Scale,
-    BonePose(u32),
-    IkEnabled,
-    EmitterRate,
-}
-
-impl Prop {
-    fn matches(self, t: &TrackTarget) -> bool {
-        matches!(
-            (self, t),
-            (Prop::Translation, TrackTarget::Translation)
-                | (Prop::Rotation, TrackTarget::Rotation)
-                | (Prop::Scale, TrackTarget::Scale)
-                | (Prop::IkEnabled, TrackTarget::IkEnabled)
-                | (Prop::EmitterRate, TrackTarget::EmitterRate)
-        ) || matches!((self, t), (Prop::BonePose(a), TrackTarget::BonePose(b)) if a == *b)
-    }
-
-    fn target(self) -> TrackTarget {
-        match self {
-            Prop::Translation => TrackTarget::Translation,
-            Prop::Rotation => TrackTarget::Rotation,
-            Prop::Scale => TrackTarget::Scale,
-            Prop::BonePose(b) => TrackTarget::BonePose(b),
-            Prop::IkEnabled => TrackTarget::IkEnabled,
-            Prop::EmitterRate => TrackTarget::EmitterRate,
-        }
-    }
-
-    fn empty_channel(self) -> Channel {
-        match self {
-            Prop::Translation | Prop::Scale | Prop::BonePose(_) => {
-                Channel::Vector(Spline::new(Interpolation::CatmullRom))
-            }
-            Prop::Rotation => Channel::Rotation(QuatSpline::new(QuatInterpolation::Slerp)),
-            Prop::IkEnabled => Channel::Flag(StepSpline::default()),
-            Prop::EmitterRate => Channel::Scalar(Spline::new(Interpolation::CatmullRom)),
-        }
-    }
-
-    /// The property's value on `e` now.
-    fn value(self, world: &World, e: Entity) -> Option<TrackValue> {
-        Some(match self {
-            Prop::Translation => TrackValue::Vector(world.get::<Transform>(e)?.translation),
-            Prop::Rotation => TrackValue::Rotation(world.get::<Transform>(e)?.rotation),
-            Prop::Scale => TrackValue::Vector(world.get::<Transform>(e)?.scale),
-            Prop::BonePose(b) => {
-                TrackValue::Vector(world.get::<Skeleton>(e)?.rig.bones.get(b as usize)?.pose)
-            }
-            Prop::IkEnabled => TrackValue::Flag(world.get::<IkHandle>(e)?.enabled),
-            Prop::EmitterRate => TrackValue::Scalar(world.get::<Emitter>(e)?.system.params().rate),
-        })
-    }
-}
-
-/// The playing track (per [`ActiveClip`]) that drives `prop` of `target`.
-fn driving_track(world: &mut World, target: Entity, prop: Prop) -> Option<Entity> {
-    let active = world
-        .get_resource::<ActiveClip>()
-        .cloned()
-        .unwrap_or_default();
-    let mut q = world.query::<(Entity, &SplineTrack)>();
-    q.iter(world)
-        .filter(|(e, t)| {
-            t.entity.unwrap_or(*e) == target && prop.matches(&t.target) && active.plays(&t.clip)
-        })
-        .map(|(e, _)| e)
-        .min()
-}
-
-/// True when a playing skeleton clip of `skeleton` poses bone `bone`.
-fn clip_poses(world: &World, skeleton: Entity, bone: u32) -> bool {
-    let active = world
-        .get_resource::<ActiveClip>()
-        .cloned()
-        .unwrap_or_default();
-    world.get::<SkeletonClips>(skeleton).is_some_and(|c| {
-        c.0.iter()
-            .any(|clip| active.plays(&clip.clip) && clip.bones.contains(&bone))
-    })
-}
-
-/// Entities driven by tracks, with every key time in seconds (for the timeline).
-pub fn keyed_entities(world: &mut World) -> Vec<(Entity, Vec<f32>)> {
-    let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
-    let active = world
-        .get_resource::<ActiveClip>()
-        .cloned()
-        .unwrap_or_default();
-    let mut rows: Vec<(Entity, Vec<f32>)> = Vec::new();
-    let mut q = world.query::<(Entity, &SplineTrack)>();
-    for (e, t) in q.iter(world) {
-        if !active.plays(&t.clip) {
-            continue;
-        }
-        let target = t.entity.unwrap_or(e);
-        let times = t
-            .channel
-            .key_times()
-            .iter()
-            .map(|&k| t.keys.to_seconds(k, clock.frame_rate));
-        match rows.iter_mut().find(|(r, _)| *r == target) {
-            Some((_, v)) => v.extend(times),
-            None => rows.push((target, times.collect())),
-        }
-    }
-    for (_, v) in &mut rows {
-        v.sort_by(f32::total_cmp);
-        v.dedup();
-    }
-    rows.sort_by_key(|(e, _)| *e);
-    rows
-}
-
-/// The end of the animation: the last key or clip end, in seconds (at least 1).
-pub fn animation_end(world: &mut World) -> f32 {
-    let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
-    let keys = keyed_entities(world)
-        .into_iter()
-        .flat_map(|(_, v)| v.last().copied())
-        .fold(0.0f32, f32::max);
-    let mut q = world.query::<&SkeletonClips>();
-    let clips = q
-        .iter(world)
-        .flat_map(|c| c.0.iter())
-        .map(|c| c.keys.to_seconds(c.start + c.length, clock.frame_rate))
-        .fold(0.0f32, f32::max);
-    keys.max(clips).max(1.0)
-}
 
 /// The editor's state: selection, history, what the viewport shows.
 pub struct Editor {
@@ -427,16 +34,14 @@ pub struct Editor {
     pub history: History,
     /// What the viewport draws.
     pub style: Style,
-    /// Seconds of simulation per tick (the fixed step under real-time playback).
-    pub tick: f32,
+    /// Real-time playback's fixed ticks.
+    pub playback: RealTime,
     /// Where "Save" writes (a `.glb`: the scene baked over its animation range).
     pub save_path: String,
     /// The last message (saved, refused edit, …).
     pub status: String,
     /// Frame that "Move key" moves the current keys to.
     pub move_to_frame: f32,
-    /// Real time not yet simulated.
-    pending: f32,
 }
 
 impl Default for Editor {
@@ -449,54 +54,21 @@ impl Default for Editor {
                 overlays: crate::Overlays::ALL,
                 ..Style::default()
             },
-            tick: 1.0 / 60.0,
+            playback: RealTime::default(),
             save_path: "edited.glb".into(),
             status: String::new(),
             move_to_frame: 0.0,
-            pending: 0.0,
         }
     }
-}
-
-fn name_of(world: &World, e: Entity) -> String {
-    world
-        .get::<Name>(e)
-        .map(|n| n.as_str().to_owned())
-        .unwrap_or_else(|| format!("entity {}", e.index()))
 }
 
 impl Editor {
-    /// Real-time playback: simulates `real_dt` seconds in fixed ticks of `self.tick`
-    /// (at most 8 per call, dropping the rest so a slow frame cannot snowball). Paused,
-    /// one zero tick shows the edits.
+    /// Real-time playback: `real_dt` seconds in fixed ticks ([`Headless::play_real_time`]).
     pub fn step(&mut self, app: &mut Headless, real_dt: f32) {
-        let clock = app.clock();
-        if clock.paused || !(real_dt.is_finite() && real_dt > 0.0) {
-            app.tick(0.0);
-            return;
-        }
-        let tick = if self.tick > 0.0 {
-            self.tick
-        } else {
-            1.0 / 60.0
-        };
-        self.pending += real_dt;
-        let mut ran = 0;
-        while self.pending >= tick && ran < 8 {
-            app.tick(tick);
-            self.pending -= tick;
-            ran += 1;
-        }
-        if ran == 8 {
-            self.pending = 0.0;
-        }
-        if ran == 0 {
-            app.tick(0.0);
-        }
+        app.play_real_time(real_dt, &mut self.playback);
     }
 
-    /// Sets `prop` of `e` to `value`: keyed at the current time where a track (or, for
-    /// a bone, a clip) animates it, set directly otherwise.
+    /// Sets `prop` of `e` to `value` through [`edit::prop_edit`] and records it.
     fn set_prop(
         &mut self,
         world: &mut World,
@@ -505,79 +77,14 @@ impl Editor {
         value: TrackValue,
         widget: Option<Id>,
     ) {
-        if let Some(edit) = self.key_edit(world, e, prop, value, false) {
-            self.history.record(world, edit, widget);
-            return;
+        match edit::prop_edit(world, e, prop, value) {
+            Ok(Some(edit)) => self.history.record(world, edit, widget.map(|w| w.value())),
+            Ok(None) => {}
+            Err(err) => self.status = format!("key refused: {err}"),
         }
-        let edit = match (prop, value) {
-            (Prop::Translation | Prop::Rotation | Prop::Scale, _) => {
-                let Some(&before) = world.get::<Transform>(e) else {
-                    return;
-                };
-                let mut after = before;
-                match (prop, value) {
-                    (Prop::Translation, TrackValue::Vector(v)) => after.translation = v,
-                    (Prop::Rotation, TrackValue::Rotation(q)) => after.rotation = q,
-                    (Prop::Scale, TrackValue::Vector(v)) => after.scale = v,
-                    _ => return,
-                }
-                Edit::Transform {
-                    entity: e,
-                    before,
-                    after,
-                }
-            }
-            (Prop::BonePose(b), TrackValue::Vector(v)) => {
-                let Some(s) = world.get::<Skeleton>(e) else {
-                    return;
-                };
-                let before = s.rig.bones.clone();
-                let mut after = before.clone();
-                let Some(bone) = after.get_mut(b as usize) else {
-                    return;
-                };
-                bone.pose = v;
-                Edit::Bones {
-                    entity: e,
-                    before,
-                    after,
-                }
-            }
-            (Prop::IkEnabled, TrackValue::Flag(on)) => {
-                let Some(&before) = world.get::<IkHandle>(e) else {
-                    return;
-                };
-                Edit::Handle {
-                    entity: e,
-                    before,
-                    after: IkHandle {
-                        enabled: on,
-                        ..before
-                    },
-                }
-            }
-            (Prop::EmitterRate, TrackValue::Scalar(rate)) => {
-                let Some(em) = world.get::<Emitter>(e) else {
-                    return;
-                };
-                let before = *em.system.params();
-                let after = EmitterParams { rate, ..before };
-                if after.validate().is_err() {
-                    return;
-                }
-                Edit::Emitter {
-                    entity: e,
-                    before,
-                    after,
-                }
-            }
-            _ => return,
-        };
-        self.history.record(world, edit, widget);
     }
 
-    /// The edit that keys `prop` of `e` to `value` at the current time: on the track
-    /// that drives it, or (with `create`, or for a bone that a clip poses) on a new track.
+    /// [`edit::key_edit`], with a refused key shown in the status bar.
     fn key_edit(
         &mut self,
         world: &mut World,
@@ -586,32 +93,9 @@ impl Editor {
         value: TrackValue,
         create: bool,
     ) -> Option<Edit> {
-        let clock = *world.get_resource::<Clock>()?;
-        let (holder, before) = match driving_track(world, e, prop) {
-            Some(t) => (t, world.get::<SplineTrack>(t).cloned()),
-            None => {
-                let clip_bone = matches!(prop, Prop::BonePose(b) if clip_poses(world, e, b));
-                if !(create || clip_bone) {
-                    return None;
-                }
-                let name = format!("{} {:?} keys", name_of(world, e), prop);
-                (world.spawn(Name::new(name)).id(), None)
-            }
-        };
-        let mut track = before.clone().unwrap_or_else(|| {
-            let mut t = SplineTrack::new(prop.empty_channel(), prop.target()).on(e);
-            t.clip = world.get_resource::<ActiveClip>().and_then(|a| a.0.clone());
-            t
-        });
-        let time = track.keys.now(&clock);
-        if let Err(err) = track.channel.set_key(time, value) {
+        edit::key_edit(world, e, prop, value, create).unwrap_or_else(|err| {
             self.status = format!("key refused: {err}");
-            return None;
-        }
-        Some(Edit::Track {
-            entity: holder,
-            before: before.map(Box::new),
-            after: Some(Box::new(track)),
+            None
         })
     }
 
@@ -663,7 +147,7 @@ impl Editor {
         let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
         let mut edits = Vec::new();
         for (e, prop) in self.selection_props(world) {
-            let Some(holder) = driving_track(world, e, prop) else {
+            let Some(holder) = edit::driving_track(world, e, prop) else {
                 continue;
             };
             let Some(before) = world.get::<SplineTrack>(holder).cloned() else {
@@ -1127,7 +611,7 @@ impl Editor {
                     before,
                     after,
                 },
-                Some(id),
+                Some(id.value()),
             );
         }
         if ui.button("Recompute weights").clicked() {
@@ -1170,34 +654,20 @@ impl Editor {
         }
     }
 
-    /// Scotty3D's automatic weights from the bones' current extents and radii, for every
-    /// mesh skinned to skeleton `e`, as one edit.
+    /// [`edit::recompute_weights`] for skeleton `e`, recorded as one edit.
     pub fn recompute_weights(&mut self, world: &mut World, e: Entity) {
-        let Some(rig) = world.get::<Skeleton>(e).map(|s| s.rig.clone()) else {
-            return;
-        };
-        let mut q = world.query::<(Entity, &SkinnedMesh)>();
-        let mut edits = Vec::new();
-        for (m, mesh) in q.iter(world) {
-            if mesh.skeleton != e {
-                continue;
+        match edit::recompute_weights(world, e) {
+            Ok(Some(edit)) => {
+                let n = match &edit {
+                    Edit::Group(edits) => edits.len(),
+                    _ => 1,
+                };
+                self.history.record(world, edit, None);
+                self.history.close();
+                self.status = format!("recomputed the weights of {n} mesh(es)");
             }
-            let k = mesh.weights.influences().clamp(1, 8);
-            let sparse = assign_bone_weights(&rig, &mesh.bind_positions);
-            match PackedInfluences::from_sparse(&sparse, k) {
-                Ok(after) => edits.push(Edit::Weights {
-                    entity: m,
-                    before: mesh.weights.clone(),
-                    after,
-                }),
-                Err(err) => self.status = format!("weights not recomputed: {err}"),
-            }
-        }
-        let n = edits.len();
-        if n > 0 {
-            self.history.record(world, Edit::Group(edits), None);
-            self.history.close();
-            self.status = format!("recomputed the weights of {n} mesh(es)");
+            Ok(None) => {}
+            Err(err) => self.status = format!("weights not recomputed: {err}"),
         }
     }
 
@@ -1237,7 +707,7 @@ impl Editor {
                     before: params,
                     after: p,
                 },
-                Some(id),
+                Some(id.value()),
             );
         }
     }

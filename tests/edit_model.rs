@@ -1,0 +1,116 @@
+//! The editing model without a UI (`tendon_ecs::edit`): keys where animated, sets
+//! elsewhere, merges a widget's edits, undoes and redoes, recomputes weights.
+
+use tendon_core::glam::Vec3;
+use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::bevy_transform::components::Transform;
+use tendon_ecs::edit::{Edit, History, Prop, animation_end, prop_edit, recompute_weights};
+use tendon_ecs::{Headless, IkHandle, Skeleton, SplineTrack, TrackValue, scenes};
+
+fn human() -> Headless {
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", Some("walk")).unwrap();
+    app.tick(0.0);
+    app
+}
+
+#[test]
+fn an_animated_property_is_keyed_and_a_still_one_is_set() {
+    let mut app = human();
+    let world = app.world_mut();
+    let handle = world
+        .query_filtered::<Entity, With<IkHandle>>()
+        .single(world)
+        .unwrap();
+    let body = world
+        .query_filtered::<Entity, With<Skeleton>>()
+        .single(world)
+        .unwrap();
+    // The hand target has a track: the edit keys it.
+    let to = Vec3::new(-0.2, 1.3, 0.4);
+    let edit = prop_edit(world, handle, Prop::Translation, TrackValue::Vector(to))
+        .unwrap()
+        .unwrap();
+    assert!(matches!(edit, Edit::Track { .. }), "{edit:?}");
+    let mut history = History::default();
+    history.record(world, edit, None);
+    app.tick(0.0);
+    let at = app.world().get::<Transform>(handle).unwrap().translation;
+    assert!((at - to).length() < 1e-6, "{at}");
+
+    // The body's scale has no track: the edit sets it.
+    let world = app.world_mut();
+    let edit = prop_edit(
+        world,
+        body,
+        Prop::Scale,
+        TrackValue::Vector(Vec3::splat(2.0)),
+    )
+    .unwrap()
+    .unwrap();
+    assert!(matches!(edit, Edit::Transform { .. }), "{edit:?}");
+    history.record(world, edit, None);
+    assert_eq!(
+        world.get::<Transform>(body).unwrap().scale,
+        Vec3::splat(2.0)
+    );
+
+    assert!(history.undo(world));
+    assert_eq!(world.get::<Transform>(body).unwrap().scale, Vec3::ONE);
+    assert!(history.undo(world));
+    app.tick(0.0);
+    let back = app.world().get::<Transform>(handle).unwrap().translation;
+    assert!((back - to).length() > 1e-3, "the key is gone: {back}");
+    let world = app.world_mut();
+    assert!(history.redo(world));
+    assert_eq!(history.undo_len(), 1);
+}
+
+#[test]
+fn one_widget_makes_one_undo_step_until_closed() {
+    let mut app = human();
+    let world = app.world_mut();
+    let body = world
+        .query_filtered::<Entity, With<Skeleton>>()
+        .single(world)
+        .unwrap();
+    let mut history = History::default();
+    for x in [1.0, 2.0, 3.0] {
+        let edit = prop_edit(world, body, Prop::Scale, TrackValue::Vector(Vec3::splat(x)))
+            .unwrap()
+            .unwrap();
+        history.record(world, edit, Some(7));
+    }
+    assert_eq!(history.undo_len(), 1);
+    history.close();
+    let edit = prop_edit(world, body, Prop::Scale, TrackValue::Vector(Vec3::ONE))
+        .unwrap()
+        .unwrap();
+    history.record(world, edit, Some(7));
+    assert_eq!(history.undo_len(), 2);
+    history.undo(world);
+    assert_eq!(
+        world.get::<Transform>(body).unwrap().scale,
+        Vec3::splat(3.0)
+    );
+    history.undo(world);
+    assert_eq!(world.get::<Transform>(body).unwrap().scale, Vec3::ONE);
+}
+
+#[test]
+fn weights_recompute_as_one_edit_and_the_range_covers_the_clips() {
+    let mut app = human();
+    let world = app.world_mut();
+    let body = world
+        .query_filtered::<Entity, With<Skeleton>>()
+        .single(world)
+        .unwrap();
+    let Some(Edit::Group(edits)) = recompute_weights(world, body).unwrap() else {
+        panic!("one group");
+    };
+    assert_eq!(edits.len(), 1);
+    assert!(matches!(edits[0], Edit::Weights { .. }));
+    let end = animation_end(world);
+    let tracks = world.query::<&SplineTrack>().iter(world).count();
+    assert!(end >= 1.0 && end.is_finite(), "{end} over {tracks} tracks");
+}
