@@ -34,8 +34,10 @@ fn joints(app: &mut Headless) -> Vec<(String, [f32; 16])> {
 #[test]
 fn a_pose_edited_in_the_ui_is_what_the_saved_gltf_holds() {
     let path = std::env::temp_dir().join(format!("tendon-edited-{}.glb", std::process::id()));
-    let mut editor = Editor::default();
-    editor.save_path = path.to_string_lossy().into_owned();
+    let editor = Editor {
+        save_path: path.to_string_lossy().into_owned(),
+        ..Editor::default()
+    };
     let mut h = Harness::builder()
         .with_size([1600.0, 1000.0])
         .build_ui_state(

@@ -668,13 +668,15 @@ fn play(
     if !has_display() {
         return Err(CliError::NoDisplay(scene.to_owned()));
     }
-    let mut editor = Editor::default();
-    editor.save_path = format!(
-        "{}-edited.glb",
-        Path::new(scene)
-            .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy())
-    );
+    let editor = Editor {
+        save_path: format!(
+            "{}-edited.glb",
+            Path::new(scene)
+                .file_stem()
+                .map_or("scene".into(), |s| s.to_string_lossy())
+        ),
+        ..Editor::default()
+    };
     let stats = run(
         app,
         editor,
