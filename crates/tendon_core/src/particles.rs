@@ -1,5 +1,26 @@
 //! Spherical particles under gravity that bounce elastically off the scene
 //! (Scotty3D's rules), and emitters that spawn them deterministically from a seed.
+//!
+//! ```
+//! use tendon_core::collide::StaticCollider;
+//! use tendon_core::glam::{Affine3A, Vec3};
+//! use tendon_core::particles::{EmitterParams, ParticleSystem};
+//! use tendon_core::shapes::box_mesh;
+//!
+//! // A floor whose top is at y = 0, and an emitter 1 m above it pouring straight down.
+//! let (p, idx) = box_mesh(Vec3::new(2.0, 0.1, 2.0));
+//! let floor: Vec<Vec3> = p.iter().map(|&v| v - Vec3::new(0.0, 0.1, 0.0)).collect();
+//! let floor = StaticCollider::new(&floor, &idx).unwrap();
+//! let params = EmitterParams { rate: 100.0, radius: 0.05, initial_velocity: 0.0, ..Default::default() };
+//! let mut water = ParticleSystem::new(params).unwrap();
+//! let above = Affine3A::from_translation(Vec3::new(0.0, 1.0, 0.0));
+//! for _ in 0..120 {
+//!     water.advance(&floor, &above, 1.0 / 60.0);
+//! }
+//! assert!(water.particles.len() > 150);
+//! // Elastic bounces: nothing has fallen through.
+//! assert!(water.particles.iter().all(|q| q.position.y > -1e-3));
+//! ```
 
 use crate::collide::RayCast;
 use glam::{Affine3A, Vec3, Vec3A};

@@ -5,6 +5,30 @@
 //! the normal by the inverse transpose of the blend, normalised. The fast path
 //! ([`SkinningJob`]) does the same over packed, fixed-width influences
 //! ([`PackedInfluences`]) in parallel chunks.
+//!
+//! ```
+//! use tendon_core::glam::{Affine3A, Vec3};
+//! use tendon_core::skin::{BoneWeights, PackedInfluences, Palette, SkinningJob};
+//!
+//! // Two vertices: one on joint 0, one half on each joint; joint 1 moves up 2 m.
+//! let weights = BoneWeights::from_rows(&[vec![(0, 1.0)], vec![(0, 1.0), (1, 1.0)]]).unwrap();
+//! let influences = PackedInfluences::from_sparse(&weights, 2).unwrap();
+//! let palette = [Affine3A::IDENTITY, Affine3A::from_translation(Vec3::new(0.0, 2.0, 0.0))];
+//! let (positions, normals) = ([Vec3::X, Vec3::Z], [Vec3::Y, Vec3::Y]);
+//! let (mut out_p, mut out_n) = ([Vec3::ZERO; 2], [Vec3::ZERO; 2]);
+//! SkinningJob {
+//!     palette: Palette::Linear(&palette),
+//!     influences: &influences,
+//!     positions: &positions,
+//!     normals: &normals,
+//!     out_positions: &mut out_p,
+//!     out_normals: &mut out_n,
+//! }
+//! .run()
+//! .unwrap();
+//! assert_eq!(out_p, [Vec3::X, Vec3::new(0.0, 1.0, 1.0)]);
+//! assert_eq!(out_n, [Vec3::Y, Vec3::Y]);
+//! ```
 
 use crate::check_len;
 use crate::skeleton::BoneRig;

@@ -9,6 +9,22 @@
 //! For playback, [`Cursor`] remembers the last segment so that sampling at
 //! monotonically increasing times costs no search; [`sample_tracks`] samples many
 //! tracks at one time with one cursor per track.
+//!
+//! ```
+//! use tendon_core::glam::Vec3;
+//! use tendon_core::spline::{Cursor, Interpolation, Spline};
+//!
+//! let keys = [(0.0, Vec3::ZERO), (1.0, Vec3::X), (2.0, Vec3::new(1.0, 1.0, 0.0))];
+//! let s = Spline::from_knots(Interpolation::CatmullRom, &keys).unwrap();
+//! assert_eq!(s.at(1.0), Vec3::X); // through every knot
+//! assert_eq!(s.at(-5.0), Vec3::ZERO); // held before the first
+//! // Playback: a cursor makes monotonic sampling search-free, with the same values.
+//! let mut cursor = Cursor::default();
+//! for k in 0..=20 {
+//!     let t = k as f32 * 0.1;
+//!     assert_eq!(s.at_with(t, &mut cursor), s.at(t));
+//! }
+//! ```
 
 use glam::{Quat, Vec2, Vec3, Vec3A, Vec4};
 use std::ops::{Add, Mul, Sub};

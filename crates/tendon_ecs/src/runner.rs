@@ -12,6 +12,22 @@ use crate::{Clock, Emitter, IkSolver, TendonPlugin};
 /// Tendon's own runner. Systems run one after another on the calling thread (the sets
 /// are a chain anyway); each parallelises inside on its rayon pool, which
 /// [`Headless::with_threads`] sizes.
+///
+/// ```
+/// use tendon_ecs::{Headless, scenes, snapshot};
+///
+/// // The waterfall on two threads, in fixed ticks of 1/60 s for two seconds.
+/// let mut app = Headless::with_threads(2).unwrap();
+/// scenes::spawn(app.world_mut(), "waterfall", None).unwrap();
+/// let stats = app.run_to(2.0, 1.0 / 60.0);
+/// assert_eq!(stats.ticks, 120);
+/// assert!(stats.particles > 500);
+/// // The same scene and seed give the same bits on any number of threads.
+/// let mut one = Headless::with_threads(1).unwrap();
+/// scenes::spawn(one.world_mut(), "waterfall", None).unwrap();
+/// one.run_to(2.0, 1.0 / 60.0);
+/// assert_eq!(snapshot(one.world_mut()), snapshot(app.world_mut()));
+/// ```
 pub struct Headless {
     /// The app; spawn a scene into `app.world_mut()`.
     pub app: App,

@@ -8,6 +8,27 @@ use crate::check_len;
 
 /// Forward kinematics: composes local transforms down a parents-first hierarchy into
 /// model space (`models[i] = root · … · locals[parent] · locals[i]`).
+///
+/// ```
+/// use tendon_core::glam::{Affine3A, Quat, Vec3};
+/// use tendon_core::skeleton::{LocalToModelJob, NO_PARENT};
+///
+/// // A root, and a child 1 m above it; the root turns a quarter about z.
+/// let parents = [NO_PARENT, 0];
+/// let locals = [
+///     Affine3A::from_quat(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2)),
+///     Affine3A::from_translation(Vec3::Y),
+/// ];
+/// let mut models = [Affine3A::IDENTITY; 2];
+/// LocalToModelJob { parents: &parents, locals: &locals, root: Affine3A::IDENTITY, models: &mut models }
+///     .run()
+///     .unwrap();
+/// assert!(models[1].translation.abs_diff_eq(Vec3::new(-1.0, 0.0, 0.0).into(), 1e-6));
+///
+/// // A parent after its child is refused, not composed.
+/// let bad = LocalToModelJob { parents: &[1, NO_PARENT], locals: &locals, root: Affine3A::IDENTITY, models: &mut models };
+/// assert!(bad.run().is_err());
+/// ```
 #[derive(Debug)]
 pub struct LocalToModelJob<'a> {
     /// Parent of each joint (`NO_PARENT` for roots); every parent precedes its child.

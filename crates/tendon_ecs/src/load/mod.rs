@@ -70,12 +70,20 @@ pub struct Loaded {
 /// loop.
 ///
 /// ```
-/// use tendon_ecs::{Headless, load};
+/// use tendon_ecs::{Headless, load, snapshot};
 ///
+/// // A file: the Fox from the repository's assets, running.
 /// let mut app = Headless::new();
-/// load::spawn(app.world_mut(), "human", None).unwrap();
+/// let loaded = load::spawn(app.world_mut(), "../../assets/Fox.glb", Some("Run")).unwrap();
+/// assert!(loaded.warnings.is_empty());
 /// app.run_to(0.5, 1.0 / 60.0);
-/// assert_eq!(app.clock().elapsed, 0.5);
+/// let snap = snapshot(app.world_mut());
+/// assert_eq!(snap.skeletons[0].joints.len(), 24);
+///
+/// // A built-in scene by name; a clip the file lacks is a typed error.
+/// load::spawn(app.world_mut(), "human", None).unwrap();
+/// let err = load::spawn(app.world_mut(), "../../assets/Fox.glb", Some("Dance")).unwrap_err();
+/// assert!(err.to_string().contains("no clip `Dance`"));
 /// ```
 pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loaded, LoadError> {
     if scenes::NAMES.contains(&scene) {
