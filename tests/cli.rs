@@ -22,6 +22,21 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// True (with a printed reason) when a render failed for want of any graphics adapter,
+/// which is a failure instead where `TENDON_REQUIRE_GPU=1` (CI installs lavapipe).
+fn no_adapter(o: &Output) -> bool {
+    if o.status.success() || !stderr(o).contains("no graphics adapter") {
+        return false;
+    }
+    assert!(
+        std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
+        "{}",
+        stderr(o)
+    );
+    println!("skipped: {}", stderr(o));
+    true
+}
+
 #[test]
 fn sample_json_has_the_documented_shape_and_matches_the_library() {
     let o = tendon(&["sample", "human", "--time", "0.75", "--json"]);
@@ -305,13 +320,7 @@ fn render_writes_png_frames_and_a_gif() {
         "--gif",
         gif.to_str().unwrap(),
     ]);
-    if !o.status.success() && stderr(&o).contains("no graphics adapter") {
-        assert!(
-            std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
-            "{}",
-            stderr(&o)
-        );
-        println!("skipped: {}", stderr(&o));
+    if no_adapter(&o) {
         return;
     }
     assert!(o.status.success(), "{}", stderr(&o));
@@ -635,13 +644,7 @@ fn a_successful_render_prints_nothing_on_stderr() {
             dir.to_str().unwrap(),
         ],
     );
-    if !o.status.success() && stderr(&o).contains("no graphics adapter") {
-        assert!(
-            std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
-            "{}",
-            stderr(&o)
-        );
-        println!("skipped: {}", stderr(&o));
+    if no_adapter(&o) {
         return;
     }
     assert!(o.status.success(), "{}", stderr(&o));

@@ -7,6 +7,14 @@ use tendon_ecs::bevy_transform::components::Transform;
 use tendon_ecs::edit::{Edit, History, Prop, animation_end, prop_edit, recompute_weights};
 use tendon_ecs::{Headless, IkHandle, Skeleton, SplineTrack, TrackValue, scenes};
 
+/// The one entity with component `C`.
+fn the<C: Component>(world: &mut World) -> Entity {
+    world
+        .query_filtered::<Entity, With<C>>()
+        .single(world)
+        .unwrap()
+}
+
 fn human() -> Headless {
     let mut app = Headless::new();
     scenes::spawn(app.world_mut(), "human", Some("walk")).unwrap();
@@ -18,14 +26,8 @@ fn human() -> Headless {
 fn an_animated_property_is_keyed_and_a_still_one_is_set() {
     let mut app = human();
     let world = app.world_mut();
-    let handle = world
-        .query_filtered::<Entity, With<IkHandle>>()
-        .single(world)
-        .unwrap();
-    let body = world
-        .query_filtered::<Entity, With<Skeleton>>()
-        .single(world)
-        .unwrap();
+    let handle = the::<IkHandle>(world);
+    let body = the::<Skeleton>(world);
     // The hand target has a track: the edit keys it.
     let to = Vec3::new(-0.2, 1.3, 0.4);
     let edit = prop_edit(world, handle, Prop::Translation, TrackValue::Vector(to))
@@ -70,10 +72,7 @@ fn an_animated_property_is_keyed_and_a_still_one_is_set() {
 fn one_widget_makes_one_undo_step_until_closed() {
     let mut app = human();
     let world = app.world_mut();
-    let body = world
-        .query_filtered::<Entity, With<Skeleton>>()
-        .single(world)
-        .unwrap();
+    let body = the::<Skeleton>(world);
     let mut history = History::default();
     for x in [1.0, 2.0, 3.0] {
         let edit = prop_edit(world, body, Prop::Scale, TrackValue::Vector(Vec3::splat(x)))
@@ -101,10 +100,7 @@ fn one_widget_makes_one_undo_step_until_closed() {
 fn weights_recompute_as_one_edit_and_the_range_covers_the_clips() {
     let mut app = human();
     let world = app.world_mut();
-    let body = world
-        .query_filtered::<Entity, With<Skeleton>>()
-        .single(world)
-        .unwrap();
+    let body = the::<Skeleton>(world);
     let Some(Edit::Group(edits)) = recompute_weights(world, body).unwrap() else {
         panic!("one group");
     };

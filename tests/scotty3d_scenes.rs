@@ -19,6 +19,27 @@ fn open(path: &std::path::Path) -> Headless {
     app
 }
 
+/// The first skeleton's joints are `rig`'s current pose.
+fn joints_are_the_rigs_pose(snap: &tendon::ecs::Snapshot, rig: &tendon_core::skeleton::BoneRig) {
+    let mut current = vec![Affine3A::IDENTITY; rig.bones.len()];
+    rig.current_pose_into(&mut current);
+    for (j, c) in snap.skeletons[0].joints.iter().zip(&current) {
+        for (a, b) in j.world.iter().zip(Mat4::from(*c).to_cols_array()) {
+            assert!((a - b).abs() < 1e-5, "{}: {a} vs {b}", j.name);
+        }
+    }
+}
+
+/// How many of the first mesh's corners are more than 1 mm from `bind`.
+fn corners_moved(snap: &tendon::ecs::Snapshot, bind: &[Vec3]) -> usize {
+    snap.meshes[0]
+        .positions
+        .iter()
+        .zip(bind)
+        .filter(|(g, w)| (Vec3::from(**g) - **w).length() > 1e-3)
+        .count()
+}
+
 #[test]
 fn the_particle_scene_pours_onto_its_floor_and_stays_above_it() {
     let Some(dir) = scene_dir() else { return };
@@ -90,22 +111,10 @@ fn the_human_rests_in_its_bind_pose_and_poses_under_its_skeleton() {
         rig.bones[bone].pose
     );
     rig.bones[bone].pose = at;
-    let mut current = vec![Affine3A::IDENTITY; rig.bones.len()];
-    rig.current_pose_into(&mut current);
     let snap = snapshot(world);
-    for (j, c) in snap.skeletons[0].joints.iter().zip(&current) {
-        let expect = Mat4::from(*c).to_cols_array();
-        for (a, b) in j.world.iter().zip(expect) {
-            assert!((a - b).abs() < 1e-5, "{}: {a} vs {b}", j.name);
-        }
-    }
+    joints_are_the_rigs_pose(&snap, &rig);
     // The posed bone moved part of the mesh and left the rest.
-    let moved = snap.meshes[0]
-        .positions
-        .iter()
-        .zip(&bind.positions)
-        .filter(|(g, w)| (Vec3::from(**g) - **w).length() > 1e-3)
-        .count();
+    let moved = corners_moved(&snap, &bind.positions);
     println!("{moved} of {} corners moved", bind.positions.len());
     assert!(moved > 50 && moved < bind.positions.len());
 }
@@ -135,21 +144,9 @@ fn time_zero_shows_the_pose_keyed_at_frame_zero() {
     let mut rig = scene.skinned_meshes[0].1.skeleton.clone();
     let bone = rig.bones.iter().position(|b| b.channel_id == 2).unwrap();
     rig.bones[bone].pose = Vec3::new(30.0, 0.0, 90.0);
-    let mut current = vec![Affine3A::IDENTITY; rig.bones.len()];
-    rig.current_pose_into(&mut current);
     assert_eq!(snap.skeletons[0].joints.len(), rig.bones.len());
-    for (j, c) in snap.skeletons[0].joints.iter().zip(&current) {
-        for (a, b) in j.world.iter().zip(Mat4::from(*c).to_cols_array()) {
-            assert!((a - b).abs() < 1e-5, "{}: {a} vs {b}", j.name);
-        }
-    }
-    let bind = &scene.skinned_meshes[0].1.mesh;
-    let moved = snap.meshes[0]
-        .positions
-        .iter()
-        .zip(&bind.positions)
-        .filter(|(g, w)| (Vec3::from(**g) - **w).length() > 1e-3)
-        .count();
+    joints_are_the_rigs_pose(&snap, &rig);
+    let moved = corners_moved(&snap, &scene.skinned_meshes[0].1.mesh.positions);
     assert!(
         moved > 50,
         "the skin follows the pose at t = 0 ({moved} corners moved)"

@@ -42,21 +42,39 @@ struct Cli {
     max_ticks: u64,
 }
 
+/// What to load and how its clip plays: every command that opens a scene takes these.
+#[derive(clap::Args)]
+struct SceneArgs {
+    #[arg(help = SCENE_HELP)]
+    scene: String,
+    /// Clip to play (the scene's default when omitted).
+    #[arg(long)]
+    clip: Option<String>,
+    /// Hold a file's clip at its ends instead of looping it.
+    #[arg(long)]
+    clamp: bool,
+}
+
+/// The frames `bake` and `render` sample.
+#[derive(clap::Args)]
+struct Frames {
+    /// Seconds to sample, from 0 (frames at 0, 1/fps, ..., up to this time).
+    #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
+    seconds: f32,
+    /// Frames per second.
+    #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
+    fps: f32,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Runs a scene headless for a while and prints a summary.
     Run {
-        #[arg(help = SCENE_HELP)]
-        scene: String,
+        #[command(flatten)]
+        scene: SceneArgs,
         /// Simulated seconds.
         #[arg(long, default_value = "5", value_parser = seconds, allow_negative_numbers = true)]
         seconds: f32,
-        /// Clip to play (the scene's default when omitted).
-        #[arg(long)]
-        clip: Option<String>,
-        /// Hold a file's clip at its ends instead of looping it.
-        #[arg(long)]
-        clamp: bool,
         /// Seconds per tick (a number or a fraction such as 1/120).
         #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
         tick: f32,
@@ -66,18 +84,12 @@ enum Command {
     },
     /// Prints the state at a time: joints, skinned meshes and particles, world space.
     Sample {
-        #[arg(help = SCENE_HELP)]
-        scene: String,
+        #[command(flatten)]
+        scene: SceneArgs,
         /// Time in seconds. A scene without particles is evaluated at it directly (a
         /// pose depends on the time alone); particles are simulated from 0 to it.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         time: f32,
-        /// Clip to play (the scene's default when omitted).
-        #[arg(long)]
-        clip: Option<String>,
-        /// Hold a file's clip at its ends instead of looping it.
-        #[arg(long)]
-        clamp: bool,
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
@@ -87,8 +99,8 @@ enum Command {
     },
     /// Prints the particles after simulating for a while.
     Simulate {
-        #[arg(help = SCENE_HELP)]
-        scene: String,
+        #[command(flatten)]
+        scene: SceneArgs,
         /// Simulated seconds.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f32,
@@ -102,20 +114,10 @@ enum Command {
     /// Samples a scene's evaluated animation (tracks, IK, skinning, particles) into a
     /// glTF binary (.glb) that other tools open.
     Bake {
-        #[arg(help = SCENE_HELP)]
-        scene: String,
-        /// Seconds to bake.
-        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
-        seconds: f32,
-        /// Frames per second.
-        #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
-        fps: f32,
-        /// Clip to play (the scene's default when omitted).
-        #[arg(long)]
-        clip: Option<String>,
-        /// Hold a file's clip at its ends instead of looping it.
-        #[arg(long)]
-        clamp: bool,
+        #[command(flatten)]
+        scene: SceneArgs,
+        #[command(flatten)]
+        frames: Frames,
         /// Output file (.glb).
         #[arg(long)]
         out: PathBuf,
@@ -124,20 +126,13 @@ enum Command {
     /// software Vulkan driver).
     #[cfg(feature = "render")]
     Render {
-        #[arg(help = SCENE_HELP)]
-        scene: String,
-        /// Seconds to render.
-        #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
-        seconds: f32,
-        /// Frames per second.
-        #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
-        fps: f32,
+        #[command(flatten)]
+        scene: SceneArgs,
+        #[command(flatten)]
+        frames: Frames,
         /// Image size, WIDTHxHEIGHT (1 to 8192 pixels a side).
         #[arg(long, default_value = "960x540")]
         size: String,
-        /// Clip to play (the scene's default when omitted).
-        #[arg(long)]
-        clip: Option<String>,
         /// Output folder (created; frames are frame_00000.png, ...).
         #[arg(long)]
         out: PathBuf,
@@ -156,14 +151,8 @@ enum Command {
     /// outliner and inspector.
     #[cfg(feature = "render")]
     Play {
-        #[arg(help = SCENE_HELP)]
-        scene: String,
-        /// Clip to play (the scene's default when omitted).
-        #[arg(long)]
-        clip: Option<String>,
-        /// Hold a file's clip at its ends instead of looping it.
-        #[arg(long)]
-        clamp: bool,
+        #[command(flatten)]
+        scene: SceneArgs,
         /// Window size, WIDTHxHEIGHT (1 to 8192 pixels a side).
         #[arg(long, default_value = "1280x800")]
         size: String,
@@ -364,16 +353,16 @@ fn print_json(value: &impl serde::Serialize) -> Result<()> {
     say(text)
 }
 
-fn load(scene: &str, clip: Option<&str>, threads: Option<usize>, clamp: bool) -> Result<Headless> {
+fn load(args: &SceneArgs, threads: Option<usize>) -> Result<Headless> {
     let mut app = match threads {
         Some(n) => Headless::with_threads(n)?,
         None => Headless::new(),
     };
-    let loaded = tendon::load::spawn(app.world_mut(), scene, clip)?;
+    let loaded = tendon::load::spawn(app.world_mut(), &args.scene, args.clip.as_deref())?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
-    if clamp {
+    if args.clamp {
         app.world_mut()
             .resource_mut::<tendon::ecs::Clock>()
             .loop_range = None;
@@ -460,11 +449,21 @@ fn main_inner(cli: Cli) -> Result<()> {
     match cli.command {
         #[cfg(feature = "render")]
         None if has_display() && std::io::IsTerminal::is_terminal(&std::io::stdin()) => {
-            play("default", None, false, "1280x800", None)?
+            let default = SceneArgs {
+                scene: "default".into(),
+                clip: None,
+                clamp: false,
+            };
+            play(&default, "1280x800", None)?
         }
         None => {
             // No display (or not interactive): the default scene runs headless.
-            let mut app = load("default", None, None, false)?;
+            let default = SceneArgs {
+                scene: "default".into(),
+                clip: None,
+                clamp: false,
+            };
+            let mut app = load(&default, None)?;
             let stats = run_with_progress(&mut app, 5.0, 1.0 / 60.0);
             say(summary("default", &stats))?;
             say(
@@ -474,8 +473,6 @@ fn main_inner(cli: Cli) -> Result<()> {
         Some(Command::Run {
             scene,
             seconds,
-            clip,
-            clamp,
             tick,
             threads,
         }) => {
@@ -483,21 +480,19 @@ fn main_inner(cli: Cli) -> Result<()> {
             check_tick(tick)?;
             check_ticks(seconds, tick, max_ticks)?;
             let threads = check_threads(threads)?;
-            let mut app = load(&scene, clip.as_deref(), threads, clamp)?;
+            let mut app = load(&scene, threads)?;
             let stats = run_with_progress(&mut app, seconds, tick);
-            say(summary(&scene, &stats))?;
+            say(summary(&scene.scene, &stats))?;
         }
         Some(Command::Sample {
             scene,
             time,
-            clip,
-            clamp,
             json,
             tick,
         }) => {
             check_time("--time", time)?;
             check_tick(tick)?;
-            let mut app = load(&scene, clip.as_deref(), None, clamp)?;
+            let mut app = load(&scene, None)?;
             if has_particles(&mut app) {
                 check_ticks(time, tick, max_ticks)?;
                 if run_with_progress(&mut app, time, tick).ticks == 0 {
@@ -514,7 +509,8 @@ fn main_inner(cli: Cli) -> Result<()> {
                 let joints: usize = snap.skeletons.iter().map(|s| s.joints.len()).sum();
                 let verts: usize = snap.meshes.iter().map(|m| m.positions.len()).sum();
                 say(format_args!(
-                    "{scene} at {time} s: {} skeletons ({joints} joints), {} meshes ({verts} vertices), {} particles",
+                    "{} at {time} s: {} skeletons ({joints} joints), {} meshes ({verts} vertices), {} particles",
+                    scene.scene,
                     snap.skeletons.len(),
                     snap.meshes.len(),
                     snap.particles.len()
@@ -530,7 +526,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             check_time("--seconds", seconds)?;
             check_tick(tick)?;
             check_ticks(seconds, tick, max_ticks)?;
-            let mut app = load(&scene, None, None, false)?;
+            let mut app = load(&scene, None)?;
             let stats = run_with_progress(&mut app, seconds, tick);
             let snap = snapshot(app.world_mut());
             if json {
@@ -544,21 +540,18 @@ fn main_inner(cli: Cli) -> Result<()> {
                     particles: snap.particles,
                 })?;
             } else {
-                say(summary(&scene, &stats))?;
+                say(summary(&scene.scene, &stats))?;
             }
         }
         Some(Command::Bake {
             scene,
-            seconds,
-            fps,
-            clip,
-            clamp,
+            frames: Frames { seconds, fps },
             out,
         }) => {
             check_time("--seconds", seconds)?;
             check_fps(fps)?;
             check_ticks(seconds, 1.0 / 60.0_f32.max(fps), max_ticks)?;
-            let mut app = load(&scene, clip.as_deref(), None, clamp)?;
+            let mut app = load(&scene, None)?;
             let bar = progress_bar((seconds * fps).floor() as u64 + 1, "frames");
             let baked = tendon::bake::bake_with_progress(&mut app, seconds, fps, |done, _| {
                 bar.set_position(done as u64)
@@ -581,19 +574,16 @@ fn main_inner(cli: Cli) -> Result<()> {
         #[cfg(feature = "render")]
         Some(Command::Render {
             scene,
-            seconds,
-            fps,
+            frames,
             size,
-            clip,
             out,
             gif,
             overlays,
             skinning,
         }) => render(
             &scene,
-            (seconds, fps, max_ticks),
+            (&frames, max_ticks),
             &size,
-            clip.as_deref(),
             (&out, gif.as_deref()),
             &skinning,
             tendon::render::Style {
@@ -608,11 +598,9 @@ fn main_inner(cli: Cli) -> Result<()> {
         #[cfg(feature = "render")]
         Some(Command::Play {
             scene,
-            clip,
-            clamp,
             size,
             exit_after,
-        }) => play(&scene, clip.as_deref(), clamp, &size, exit_after)?,
+        }) => play(&scene, &size, exit_after)?,
         Some(Command::Bench { quick, json }) => {
             let rows = bench::run(quick, |w| {
                 if !json {
@@ -651,20 +639,15 @@ fn has_display() -> bool {
 
 /// `tendon play`: the window and the editor (whose Save bakes to glTF).
 #[cfg(feature = "render")]
-fn play(
-    scene: &str,
-    clip: Option<&str>,
-    clamp: bool,
-    size: &str,
-    exit_after: Option<f32>,
-) -> Result<()> {
+fn play(args: &SceneArgs, size: &str, exit_after: Option<f32>) -> Result<()> {
     use tendon::render::editor::Editor;
     use tendon::render::viewer::{ViewerOptions, run};
     let (w, h) = parse_size(size)?;
     if let Some(t) = exit_after {
         check_time("--exit-after", t)?;
     }
-    let app = load(scene, clip, None, clamp)?;
+    let app = load(args, None)?;
+    let scene = args.scene.as_str();
     if !has_display() {
         return Err(CliError::NoDisplay(scene.to_owned()));
     }
@@ -697,10 +680,9 @@ fn play(
 /// `tendon render`: a fixed camera framing the scene's first frame, then one PNG per frame.
 #[cfg(feature = "render")]
 fn render(
-    scene: &str,
-    (seconds, fps, max_ticks): (f32, f32, u64),
+    scene: &SceneArgs,
+    (&Frames { seconds, fps }, max_ticks): (&Frames, u64),
     size: &str,
-    clip: Option<&str>,
     (out, gif): (&Path, Option<&Path>),
     skinning: &str,
     mut style: tendon::render::Style,
@@ -718,7 +700,7 @@ fn render(
             value: format!("`{skinning}`"),
         });
     }
-    let mut app = load(scene, clip, None, false)?;
+    let mut app = load(scene, None)?;
     let renderer = Renderer::new()?;
     if w > renderer.max_size() || h > renderer.max_size() {
         return Err(tendon::render::RenderError::Size(w, h, renderer.max_size()).into());
