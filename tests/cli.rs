@@ -616,7 +616,9 @@ fn a_refused_render_leaves_no_output_folder() {
 
 #[test]
 fn help_names_every_accepted_file_type_and_the_tick_default() {
-    for cmd in ["run", "sample", "simulate", "bake", "render", "play"] {
+    for cmd in [
+        "run", "sample", "simulate", "bake", "render", "play", "info",
+    ] {
         let o = tendon(&[cmd, "--help"]);
         let text = stdout(&o);
         assert!(text.contains(".gltf, .glb or .js3d"), "{cmd}: {text}");
@@ -651,4 +653,47 @@ fn a_successful_render_prints_nothing_on_stderr() {
     assert_eq!(stderr(&o), "");
     assert!(stdout(&o).starts_with(&format!("{}: 1 frames of 32x24", dir.display())));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn info_lists_what_a_file_holds() {
+    let fox = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
+    let f = fox.to_str().unwrap();
+    let o = tendon(&["info", f]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o),
+        format!(
+            "{f} (glTF): 3 clips, 1 skeletons, 1 meshes, 0 emitters, 26 nodes\n\
+             clip 0 `Survey`: 3.417 s, 21 channels\n\
+             clip 1 `Walk`: 0.708 s, 21 channels\n\
+             clip 2 `Run`: 1.158 s, 21 channels\n\
+             skeleton 0 `skin0`: 24 joints\n\
+             mesh 0 `fox1`: 1728 vertices, 576 triangles, 0 morph targets, skinned\n"
+        )
+    );
+    // The JSON says the same as the importer.
+    let o = tendon(&["info", f, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let asset = tendon_io::gltf::load(&fox).unwrap();
+    let clips = v["clips"].as_array().unwrap();
+    assert_eq!(clips.len(), asset.clips.len());
+    for (c, a) in clips.iter().zip(&asset.clips) {
+        assert_eq!(c["name"], a.name.as_str());
+        assert_eq!(c["seconds"].as_f64().unwrap() as f32, a.duration);
+    }
+    // Built-in scenes are counted from a spawned world.
+    let o = tendon(&["info", "default"]);
+    assert!(
+        stdout(&o).starts_with(
+            "default (built-in): 2 clips, 1 skeletons, 4 meshes, 1 emitters, 6 nodes\n"
+        ),
+        "{}",
+        stdout(&o)
+    );
+    assert!(stdout(&o).contains("skeleton 0 `human`: 20 joints, 1 IK handles\n"));
+    fails_with(
+        &tendon(&["info", "dancer"]),
+        "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd; or a .gltf, .glb or .js3d file)",
+    );
 }

@@ -68,6 +68,23 @@ proptest! {
     }
 
     #[test]
+    fn the_bone_model_maps_onto_a_joint_rig_exactly(seed in 0u64..1_000_000, bones in 1usize..20) {
+        // One skeleton model: a Scotty3D rig as a joint rig (rest = its current pose)
+        // poses to the same bits through the joint rig's FK.
+        let s = random_skeleton(seed, bones, 0);
+        let rig = s.joint_rig(&[]);
+        prop_assert!(rig.validate().is_ok());
+        let mut direct = vec![Affine3A::IDENTITY; bones];
+        s.current_pose_into(&mut direct);
+        let mut locals = vec![Affine3A::IDENTITY; bones];
+        let mut models = vec![Affine3A::IDENTITY; bones];
+        rig.model_transforms_into(&rig.rest_pose(), Affine3A::IDENTITY, &mut locals, &mut models).unwrap();
+        for (a, b) in direct.iter().zip(&models) {
+            prop_assert_eq!(a.to_cols_array().map(f32::to_bits), b.to_cols_array().map(f32::to_bits));
+        }
+    }
+
+    #[test]
     fn bone_model_fk_is_bit_identical_to_the_job(seed in 0u64..1_000_000, bones in 1usize..20) {
         // The ECS poses skeletons through the job, IK through the one-pass FK: they
         // must agree exactly, or a pose would depend on which one ran.

@@ -11,6 +11,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
+
+mod info;
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon::bench;
 use tendon::ecs::{Emitter, Headless, ParticleState, TickStats, snapshot};
@@ -159,6 +161,15 @@ enum Command {
         /// Close after this many seconds and print the frame time.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         exit_after: Option<f32>,
+    },
+    /// Lists what a scene file holds: clips with durations, skins and joints, meshes
+    /// and morph targets (for .js3d: skeletons, IK handles, emitters, splines).
+    Info {
+        #[arg(help = SCENE_HELP)]
+        scene: String,
+        /// Print JSON (otherwise one line per item).
+        #[arg(long)]
+        json: bool,
     },
     /// Runs the headline benchmarks against same-run baselines.
     Bench {
@@ -601,6 +612,14 @@ fn main_inner(cli: Cli) -> Result<()> {
             size,
             exit_after,
         }) => play(&scene, &size, exit_after)?,
+        Some(Command::Info { scene, json }) => {
+            let inventory = info::info(&scene)?;
+            if json {
+                print_json(&inventory)?;
+            } else {
+                say(inventory.to_string().trim_end())?;
+            }
+        }
         Some(Command::Bench { quick, json }) => {
             let rows = bench::run(quick, |w| {
                 if !json {

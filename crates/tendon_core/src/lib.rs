@@ -4,6 +4,8 @@
 //!   centripetal Catmull-Rom, Hermite, Bezier, natural cubic, B-spline; slerp for rotations).
 //! - [`skeleton`]: the Scotty3D bone model and a general joint model, forward kinematics,
 //!   and inverse kinematics (gradient descent and Levenberg-Marquardt, with joint limits).
+//! - [`animation`]: clips sampled and blended on joint rigs (ozz-style jobs: sampling
+//!   with per-instance cursors, weighted and masked blending, additive layers).
 //! - [`skin`]: automatic bone weights and linear blend / dual-quaternion skinning.
 //! - [`particles`] and [`collide`]: emitters of spherical particles bouncing off meshes
 //!   through ray casts against obvhs BVHs.
@@ -13,6 +15,7 @@
 // `!(x > 0.0)` is deliberate throughout: it rejects NaN along with the out-of-range values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod animation;
 pub mod collide;
 pub mod particles;
 pub mod shapes;

@@ -292,7 +292,9 @@ pub fn locate_from(times: &[f32], time: f32, cursor: &mut Cursor) -> Location {
     let k = cursor.segment as usize;
     if k + 1 < n {
         let (t1, t2) = (times[k], times[k + 1]);
-        if time >= t1 && time < t2 {
+        // At exactly the first knot, `locate` says `Before`: so must the cursor, or the
+        // two would give values a rounding apart.
+        if time >= t1 && time < t2 && (k > 0 || time > t1) {
             return Location::Segment(k);
         }
         if k + 2 < n && time >= t2 && time < times[k + 2] {

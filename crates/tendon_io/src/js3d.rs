@@ -104,6 +104,23 @@ pub enum Knots {
     Quat(Vec<(f32, Quat)>),
 }
 
+impl Knots {
+    /// The latest knot time, in frames (`None` without knots).
+    pub fn last_time(&self) -> Option<f32> {
+        fn last<T>(k: &[(f32, T)]) -> Option<f32> {
+            k.iter().map(|k| k.0).reduce(f32::max)
+        }
+        match self {
+            Knots::Bool(k) => last(k),
+            Knots::Float(k) => last(k),
+            Knots::Vec2(k) => last(k),
+            Knots::Vec3(k) => last(k),
+            Knots::Vec4(k) => last(k),
+            Knots::Quat(k) => last(k),
+        }
+    }
+}
+
 /// One animator spline: a channel of a named resource, times in frames.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spline {

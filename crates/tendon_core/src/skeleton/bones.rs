@@ -3,7 +3,7 @@
 
 use glam::{Affine3A, Mat4, Quat, Vec3, Vec3A};
 
-use super::{NO_PARENT, SkeletonError};
+use super::{JointRig, NO_PARENT, SkeletonError, Transform};
 
 /// Per-axis limits on a bone's Euler pose, in degrees, honoured by every IK solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -336,6 +336,38 @@ impl BoneRig {
             };
             let rot = pose_rotation(&b.rotation_axes(), b.pose);
             out[i] = Affine3A::from_rotation_translation(rot, offset);
+        }
+    }
+
+    /// [`BoneRig::current_locals_into`] as translation, rotation and scale (scale 1):
+    /// the bone model's current pose as a local pose of its [`JointRig`](super::JointRig).
+    pub fn current_local_pose_into(&self, out: &mut [Transform]) {
+        for i in 0..self.bones.len().min(out.len()) {
+            let b = &self.bones[i];
+            out[i] = Transform {
+                translation: match self.parent_of(i) {
+                    None => self.base + self.base_offset,
+                    Some(p) => self.bones[p].extent,
+                },
+                rotation: pose_rotation(&b.rotation_axes(), b.pose),
+                scale: Vec3::ONE,
+            };
+        }
+    }
+
+    /// The bone model as a general joint rig: one joint per bone (named `names[i]`, or
+    /// `bone<i>`), the same parents, and its current pose as the rest pose. FK of that
+    /// rig gives [`BoneRig::current_pose`] bit for bit.
+    pub fn joint_rig(&self, names: &[String]) -> JointRig {
+        let n = self.bones.len();
+        let mut rest = vec![Transform::IDENTITY; n];
+        self.current_local_pose_into(&mut rest);
+        JointRig {
+            names: (0..n)
+                .map(|i| names.get(i).cloned().unwrap_or_else(|| format!("bone{i}")))
+                .collect(),
+            parents: self.parents(),
+            rest,
         }
     }
 

@@ -59,7 +59,10 @@ impl Asset {
     pub fn world(&self, pose: &[NodePose]) -> Vec<Affine3A> {
         let mut w = vec![Affine3A::IDENTITY; self.nodes.len()];
         for &i in &self.order {
-            let local = pose.get(i).map_or(self.nodes[i].rest, |p| p.local).matrix();
+            let local = pose
+                .get(i)
+                .map_or(self.nodes[i].rest, |p| p.local)
+                .to_affine();
             w[i] = match self.nodes[i].parent {
                 Some(p) => w[p] * local,
                 None => local,

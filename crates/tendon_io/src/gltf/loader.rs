@@ -371,7 +371,7 @@ impl Loader {
         let mut nodes: Vec<Node> = Vec::new();
         for n in doc.nodes() {
             let (t, r, s) = n.transform().decomposed();
-            let rest = Trs {
+            let rest = Transform {
                 translation: Vec3::from(t),
                 rotation: Quat::from_array(r).normalize(),
                 scale: Vec3::from(s),

@@ -9,43 +9,18 @@
 
 mod evaluate;
 mod loader;
+mod rig;
 
 pub use loader::from_slice;
+pub use rig::SkinRig;
 
 use std::path::Path;
 
-use glam::{Affine3A, Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
+use glam::{Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
+use tendon_core::skeleton::Transform;
 use tendon_core::spline::{QuatSpline, Spline};
 
 use crate::IoError;
-
-/// A node's local transform as translation, rotation, scale.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Trs {
-    /// Translation.
-    pub translation: Vec3,
-    /// Unit rotation.
-    pub rotation: Quat,
-    /// Scale.
-    pub scale: Vec3,
-}
-
-impl Default for Trs {
-    fn default() -> Self {
-        Self {
-            translation: Vec3::ZERO,
-            rotation: Quat::IDENTITY,
-            scale: Vec3::ONE,
-        }
-    }
-}
-
-impl Trs {
-    /// As a matrix (`T · R · S`).
-    pub fn matrix(&self) -> Affine3A {
-        Affine3A::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
-    }
-}
 
 /// A node of the hierarchy.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,7 +32,7 @@ pub struct Node {
     /// Children, in file order.
     pub children: Vec<usize>,
     /// Local transform at rest.
-    pub rest: Trs,
+    pub rest: Transform,
     /// Mesh drawn at this node.
     pub mesh: Option<usize>,
     /// Skin of that mesh.
@@ -174,7 +149,7 @@ pub struct Clip {
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodePose {
     /// Local transform.
-    pub local: Trs,
+    pub local: Transform,
     /// Morph weights.
     pub weights: Vec<f32>,
 }

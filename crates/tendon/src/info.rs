@@ -1,0 +1,315 @@
+//! `tendon info`: what a scene file holds (clips with durations, skins and joints,
+//! meshes and morph targets; for js3d, transforms, skeletons, emitters, splines), read
+//! by the importers without spawning anything.
+
+use std::path::Path;
+
+use serde::Serialize;
+use tendon::ecs::{load, scenes};
+use tendon::io as tendon_io;
+
+/// A file's inventory, as printed (`--json` prints this structure).
+#[derive(Debug, Serialize)]
+pub struct Info {
+    /// The scene as given.
+    pub scene: String,
+    /// `glTF`, `js3d` or `built-in`.
+    pub format: &'static str,
+    /// Clips, in the order `--clip` indexes them.
+    pub clips: Vec<ClipInfo>,
+    /// Skins or skeletons.
+    pub skeletons: Vec<SkeletonInfo>,
+    /// Meshes.
+    pub meshes: Vec<MeshInfo>,
+    /// Particle emitters (js3d).
+    pub emitters: usize,
+    /// Nodes or transforms.
+    pub nodes: usize,
+}
+
+/// One clip.
+#[derive(Debug, Serialize)]
+pub struct ClipInfo {
+    /// Its name.
+    pub name: String,
+    /// Last key, seconds (`None` where only a run tells, as for built-in scenes).
+    pub seconds: Option<f32>,
+    /// Animated channels.
+    pub channels: usize,
+}
+
+/// One skin (glTF) or skeleton (js3d).
+#[derive(Debug, Serialize)]
+pub struct SkeletonInfo {
+    /// Its name.
+    pub name: String,
+    /// Joints or bones.
+    pub joints: usize,
+    /// IK handles (js3d).
+    pub ik_handles: usize,
+}
+
+/// One mesh.
+#[derive(Debug, Serialize)]
+pub struct MeshInfo {
+    /// Its name.
+    pub name: String,
+    /// Vertices over every primitive.
+    pub vertices: usize,
+    /// Triangles over every primitive.
+    pub triangles: usize,
+    /// Morph targets (the most of any primitive).
+    pub morph_targets: usize,
+    /// Skinned (to a skin or skeleton).
+    pub skinned: bool,
+}
+
+/// The inventory of `scene` (a file, or a built-in name).
+pub fn info(scene: &str) -> Result<Info, load::LoadError> {
+    if scenes::NAMES.contains(&scene) {
+        return built_in(scene);
+    }
+    let path = Path::new(scene);
+    if path.is_dir() {
+        return Err(load::LoadError::Folder(scene.to_owned()));
+    }
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("gltf" | "glb") => Ok(gltf(scene, &tendon_io::gltf::load(path)?)),
+        Some("js3d") => Ok(js3d(scene, &tendon_io::js3d::load(path)?)),
+        Some(e) => Err(load::LoadError::Unsupported {
+            path: scene.to_owned(),
+            ext: format!(".{e}"),
+        }),
+        None if path.exists() => Err(load::LoadError::Unsupported {
+            path: scene.to_owned(),
+            ext: String::new(),
+        }),
+        None => Err(load::LoadError::Unknown(scene.to_owned())),
+    }
+}
+
+/// A built-in scene, spawned into a world and counted.
+fn built_in(scene: &str) -> Result<Info, load::LoadError> {
+    use tendon::ecs::bevy_ecs::name::Name;
+    use tendon::ecs::bevy_ecs::prelude::*;
+    use tendon::ecs::bevy_transform::components::Transform;
+    use tendon::ecs::{Emitter, Headless, IkHandle, RigidMesh, Skeleton, SkinnedMesh};
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), scene, None)?;
+    let world = app.world_mut();
+    let handles: Vec<Entity> = world
+        .query::<&IkHandle>()
+        .iter(world)
+        .map(|h| h.skeleton)
+        .collect();
+    let name = |n: Option<&Name>| n.map_or_else(String::new, |n| n.as_str().to_owned());
+    let mut skeletons: Vec<(Entity, SkeletonInfo)> = world
+        .query::<(Entity, &Skeleton, Option<&Name>)>()
+        .iter(world)
+        .map(|(e, s, n)| {
+            (
+                e,
+                SkeletonInfo {
+                    name: name(n),
+                    joints: s.rig.bones.len(),
+                    ik_handles: handles.iter().filter(|&&h| h == e).count(),
+                },
+            )
+        })
+        .collect();
+    skeletons.sort_by_key(|(e, _)| *e);
+    let mut meshes: Vec<(Entity, MeshInfo)> = world
+        .query::<(Entity, &SkinnedMesh, Option<&Name>)>()
+        .iter(world)
+        .map(|(e, m, n)| {
+            (
+                e,
+                MeshInfo {
+                    name: name(n),
+                    vertices: m.bind_positions.len(),
+                    triangles: m.indices.len() / 3,
+                    morph_targets: 0,
+                    skinned: true,
+                },
+            )
+        })
+        .collect();
+    meshes.extend(
+        world
+            .query::<(Entity, &RigidMesh, Option<&Name>)>()
+            .iter(world)
+            .map(|(e, m, n)| {
+                (
+                    e,
+                    MeshInfo {
+                        name: name(n),
+                        vertices: m.positions.len(),
+                        triangles: m.indices.len() / 3,
+                        morph_targets: 0,
+                        skinned: false,
+                    },
+                )
+            }),
+    );
+    meshes.sort_by_key(|(e, _)| *e);
+    Ok(Info {
+        scene: scene.to_owned(),
+        format: "built-in",
+        // Built-in clips are procedural: a run tells their length.
+        clips: scenes::clips(scene)
+            .iter()
+            .map(|c| ClipInfo {
+                name: (*c).to_owned(),
+                seconds: None,
+                channels: 0,
+            })
+            .collect(),
+        skeletons: skeletons.into_iter().map(|(_, s)| s).collect(),
+        meshes: meshes.into_iter().map(|(_, m)| m).collect(),
+        emitters: world.query::<&Emitter>().iter(world).count(),
+        nodes: world.query::<&Transform>().iter(world).count(),
+    })
+}
+
+fn gltf(scene: &str, a: &tendon_io::gltf::Asset) -> Info {
+    let skinned = |m: usize| {
+        a.nodes
+            .iter()
+            .any(|n| n.mesh == Some(m) && n.skin.is_some())
+    };
+    Info {
+        scene: scene.to_owned(),
+        format: "glTF",
+        clips: a
+            .clips
+            .iter()
+            .map(|c| ClipInfo {
+                name: c.name.clone(),
+                seconds: Some(c.duration),
+                channels: c.channels.len(),
+            })
+            .collect(),
+        skeletons: a
+            .skins
+            .iter()
+            .map(|s| SkeletonInfo {
+                name: s.name.clone(),
+                joints: s.joints.len(),
+                ik_handles: 0,
+            })
+            .collect(),
+        meshes: a
+            .meshes
+            .iter()
+            .enumerate()
+            .map(|(i, m)| MeshInfo {
+                name: m.name.clone(),
+                vertices: m.primitives.iter().map(|p| p.positions.len()).sum(),
+                triangles: m.primitives.iter().map(|p| p.indices.len() / 3).sum(),
+                morph_targets: m
+                    .primitives
+                    .iter()
+                    .map(|p| p.targets.len())
+                    .max()
+                    .unwrap_or(0),
+                skinned: skinned(i),
+            })
+            .collect(),
+        emitters: 0,
+        nodes: a.nodes.len(),
+    }
+}
+
+fn js3d(scene: &str, s: &tendon_io::js3d::Scene) -> Info {
+    let channels = s.splines.len();
+    let last = s
+        .splines
+        .iter()
+        .filter_map(|sp| sp.knots.last_time())
+        .fold(0.0f32, f32::max);
+    let mesh = |name: &str, m: &tendon_io::js3d::TriMesh, skinned| MeshInfo {
+        name: name.to_owned(),
+        vertices: m.positions.len(),
+        triangles: m.indices.len() / 3,
+        morph_targets: 0,
+        skinned,
+    };
+    Info {
+        scene: scene.to_owned(),
+        format: "js3d",
+        // Scotty3D keys one animation, in frames at the clock's default 24 a second.
+        clips: (channels > 0)
+            .then(|| ClipInfo {
+                name: "animator".into(),
+                seconds: Some(last / 24.0),
+                channels,
+            })
+            .into_iter()
+            .collect(),
+        skeletons: s
+            .skinned_meshes
+            .iter()
+            .map(|(n, m)| SkeletonInfo {
+                name: n.clone(),
+                joints: m.skeleton.bones.len(),
+                ik_handles: m.skeleton.handles.len(),
+            })
+            .collect(),
+        meshes: s
+            .meshes
+            .iter()
+            .map(|(n, m)| mesh(n, m, false))
+            .chain(s.skinned_meshes.iter().map(|(n, m)| mesh(n, &m.mesh, true)))
+            .collect(),
+        emitters: s.particles.len(),
+        nodes: s.transforms.len(),
+    }
+}
+
+impl std::fmt::Display for Info {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{} ({}): {} clips, {} skeletons, {} meshes, {} emitters, {} nodes",
+            self.scene,
+            self.format,
+            self.clips.len(),
+            self.skeletons.len(),
+            self.meshes.len(),
+            self.emitters,
+            self.nodes
+        )?;
+        for (i, c) in self.clips.iter().enumerate() {
+            match c.seconds {
+                Some(s) => writeln!(
+                    f,
+                    "clip {i} `{}`: {s:.3} s, {} channels",
+                    c.name, c.channels
+                )?,
+                None => writeln!(f, "clip {i} `{}`", c.name)?,
+            }
+        }
+        for (i, s) in self.skeletons.iter().enumerate() {
+            write!(f, "skeleton {i} `{}`: {} joints", s.name, s.joints)?;
+            if s.ik_handles > 0 {
+                write!(f, ", {} IK handles", s.ik_handles)?;
+            }
+            writeln!(f)?;
+        }
+        for (i, m) in self.meshes.iter().enumerate() {
+            writeln!(
+                f,
+                "mesh {i} `{}`: {} vertices, {} triangles, {} morph targets{}",
+                m.name,
+                m.vertices,
+                m.triangles,
+                m.morph_targets,
+                if m.skinned { ", skinned" } else { "" }
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,465 @@
+//! Clips and their playback on joint rigs, as ozz-animation's jobs do it: a [`Clip`]
+//! holds every animated channel of one animation packed by joint; a [`SamplingJob`]
+//! samples it at a time into a local pose (with a per-instance [`SamplingCache`] so
+//! monotonic playback never searches); a [`BlendingJob`] mixes local poses by weight,
+//! with per-joint masks and additive layers; [`LocalToModelJob`](crate::skeleton::LocalToModelJob)
+//! then gives model space. Poses are slices of [`Transform`], one per joint of a
+//! [`JointRig`](crate::skeleton::JointRig).
+//!
+//! ```
+//! use tendon_core::animation::{BlendLayer, BlendingJob, Clip, JointCurve, JointTrack, SamplingCache, SamplingJob};
+//! use tendon_core::glam::Vec3;
+//! use tendon_core::skeleton::Transform;
+//! use tendon_core::spline::{Interpolation, Spline};
+//!
+//! // Two clips of one joint: a walk that moves it along x, a run that lifts it.
+//! let line = |to: Vec3| Spline::from_knots(Interpolation::Linear, &[(0.0, Vec3::ZERO), (1.0, to)]).unwrap();
+//! let walk = Clip::new("walk", vec![JointTrack { joint: 0, curve: JointCurve::Translation(line(Vec3::X)) }]);
+//! let run = Clip::new("run", vec![JointTrack { joint: 0, curve: JointCurve::Translation(line(Vec3::Y)) }]);
+//! let rest = [Transform::IDENTITY];
+//! let (mut a, mut b) = ([Transform::IDENTITY], [Transform::IDENTITY]);
+//! let (mut ca, mut cb) = (SamplingCache::default(), SamplingCache::default());
+//! SamplingJob { clip: &walk, time: 0.5, cache: &mut ca, rest: &rest, out: &mut a }.run().unwrap();
+//! SamplingJob { clip: &run, time: 0.5, cache: &mut cb, rest: &rest, out: &mut b }.run().unwrap();
+//!
+//! // A 50/50 cross-fade between them.
+//! let mut out = [Transform::IDENTITY];
+//! BlendingJob {
+//!     layers: &[BlendLayer::new(&a, 0.5), BlendLayer::new(&b, 0.5)],
+//!     additive: &[],
+//!     rest: &rest,
+//!     threshold: 0.1,
+//!     out: &mut out,
+//! }
+//! .run()
+//! .unwrap();
+//! assert!((out[0].translation - Vec3::new(0.25, 0.25, 0.0)).length() < 1e-6);
+//! ```
+
+use glam::{Quat, Vec3, Vec4};
+
+use crate::skeleton::Transform;
+use crate::spline::{Cursor, QuatSpline, Spline};
+
+/// Problems with a clip or a pose job.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnimationError {
+    /// Slices that must match in length do not.
+    #[error("{what}: expected {expected} entries, got {got}")]
+    LengthMismatch {
+        /// Which slice.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// A clip animates a joint the pose does not have.
+    #[error("clip `{clip}` animates joint {joint}, but the pose has {joints} joints")]
+    JointOutOfRange {
+        /// The clip's name.
+        clip: String,
+        /// The joint it names.
+        joint: u32,
+        /// The pose's joint count.
+        joints: usize,
+    },
+    /// A layer's per-joint weights do not match the pose.
+    #[error("layer {layer}: {got} joint weights for a pose of {joints} joints")]
+    MaskLength {
+        /// The layer (among `layers`, then `additive`).
+        layer: usize,
+        /// How many weights it has.
+        got: usize,
+        /// How many joints the pose has.
+        joints: usize,
+    },
+}
+
+impl From<crate::LengthMismatch> for AnimationError {
+    fn from(m: crate::LengthMismatch) -> Self {
+        Self::LengthMismatch {
+            what: m.what,
+            expected: m.expected,
+            got: m.got,
+        }
+    }
+}
+
+/// What one track of a clip drives on its joint.
+#[derive(Debug, Clone, PartialEq)]
+pub enum JointCurve {
+    /// The local translation.
+    Translation(Spline<Vec3>),
+    /// The local rotation, by slerp (or step, or squad).
+    Rotation(QuatSpline),
+    /// The local rotation as a cubic Hermite on its four components, normalised after
+    /// (glTF CUBICSPLINE rotations; zero length gives the identity).
+    CubicRotation(Spline<Vec4>),
+    /// The local scale.
+    Scale(Spline<Vec3>),
+}
+
+impl JointCurve {
+    /// The last key time (0 without keys).
+    fn last_key(&self) -> f32 {
+        let keys = match self {
+            JointCurve::Translation(s) | JointCurve::Scale(s) => s.keys(),
+            JointCurve::Rotation(s) => s.keys(),
+            JointCurve::CubicRotation(s) => s.keys(),
+        };
+        keys.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// One animated channel: a joint's translation, rotation or scale.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrack {
+    /// The joint (an index into the rig's joints).
+    pub joint: u32,
+    /// What it animates, and how.
+    pub curve: JointCurve,
+}
+
+/// An animation of one rig: every channel packed together, ordered by joint. Clips are
+/// immutable once built, so instances share one (behind an `Arc`) and keep only a
+/// [`SamplingCache`] each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clip {
+    name: String,
+    duration: f32,
+    tracks: Vec<JointTrack>,
+}
+
+impl Clip {
+    /// A clip of `tracks` (any order; kept ordered by joint). Its duration is its last
+    /// key.
+    pub fn new(name: impl Into<String>, mut tracks: Vec<JointTrack>) -> Self {
+        tracks.sort_by_key(|t| t.joint);
+        let duration = tracks
+            .iter()
+            .map(|t| t.curve.last_key())
+            .fold(0.0f32, f32::max);
+        Self {
+            name: name.into(),
+            duration,
+            tracks,
+        }
+    }
+
+    /// The same clip with its duration set to `seconds` (a file's animation can be longer
+    /// than its skeleton's keys, through other channels); a negative or non-finite value
+    /// keeps the last key.
+    pub fn with_duration(mut self, seconds: f32) -> Self {
+        if seconds.is_finite() && seconds >= 0.0 {
+            self.duration = seconds;
+        }
+        self
+    }
+
+    /// The clip's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Seconds from 0 to the last key.
+    pub fn duration(&self) -> f32 {
+        self.duration
+    }
+
+    /// The tracks, ordered by joint.
+    pub fn tracks(&self) -> &[JointTrack] {
+        &self.tracks
+    }
+
+    /// The highest joint any track animates (`None` for a clip without tracks).
+    pub fn max_joint(&self) -> Option<u32> {
+        self.tracks.last().map(|t| t.joint)
+    }
+}
+
+/// One instance's playback state for one clip: a cursor per track, so that sampling at
+/// increasing (or slowly decreasing) times finds each key segment without a search. A
+/// cache follows whatever clip it is used with; a seek or a clip change costs one search
+/// per track, never a wrong value.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SamplingCache {
+    cursors: Vec<Cursor>,
+}
+
+/// Samples a clip at a time into a local pose: joints the clip does not animate keep
+/// their rest transform.
+#[derive(Debug)]
+pub struct SamplingJob<'a> {
+    /// The clip.
+    pub clip: &'a Clip,
+    /// Seconds into the clip (the caller loops or clamps; before the first key and after
+    /// the last, each channel holds its end value).
+    pub time: f32,
+    /// This instance's cursors.
+    pub cache: &'a mut SamplingCache,
+    /// The rig's rest pose, one per joint.
+    pub rest: &'a [Transform],
+    /// Output: the local pose, one per joint.
+    pub out: &'a mut [Transform],
+}
+
+impl SamplingJob<'_> {
+    /// Checks lengths and that every track's joint is in the pose.
+    pub fn validate(&self) -> Result<(), AnimationError> {
+        crate::check_len("out", self.rest.len(), self.out.len())?;
+        match self.clip.max_joint() {
+            Some(j) if j as usize >= self.out.len() => Err(AnimationError::JointOutOfRange {
+                clip: self.clip.name.clone(),
+                joint: j,
+                joints: self.out.len(),
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    /// Runs the job after [`validate`](Self::validate).
+    pub fn run(self) -> Result<(), AnimationError> {
+        self.validate()?;
+        self.out.copy_from_slice(self.rest);
+        let tracks = &self.clip.tracks;
+        self.cache.cursors.resize(tracks.len(), Cursor::default());
+        let t = self.time;
+        for (track, cursor) in tracks.iter().zip(&mut self.cache.cursors) {
+            let out = &mut self.out[track.joint as usize];
+            match &track.curve {
+                JointCurve::Translation(s) => out.translation = s.at_with(t, cursor),
+                JointCurve::Scale(s) => out.scale = s.at_with(t, cursor),
+                JointCurve::Rotation(s) => out.rotation = s.at_with(t, cursor),
+                JointCurve::CubicRotation(s) => {
+                    let v = s.at_with(t, cursor);
+                    out.rotation = if v.length_squared() > 0.0 {
+                        Quat::from_vec4(v.normalize())
+                    } else {
+                        Quat::IDENTITY
+                    };
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One input of a [`BlendingJob`]: a local pose, its weight, and optionally one weight
+/// per joint (a mask: 0 leaves a joint to the other layers).
+#[derive(Debug, Clone, Copy)]
+pub struct BlendLayer<'a> {
+    /// The pose, one transform per joint (for an additive layer: the deltas, as
+    /// [`additive_delta`] makes them).
+    pub pose: &'a [Transform],
+    /// The layer's weight (negative and NaN count as 0).
+    pub weight: f32,
+    /// Per-joint weights multiplying `weight`; empty for 1 everywhere.
+    pub joint_weights: &'a [f32],
+}
+
+impl<'a> BlendLayer<'a> {
+    /// A layer of `pose` at `weight` over every joint.
+    pub fn new(pose: &'a [Transform], weight: f32) -> Self {
+        Self {
+            pose,
+            weight,
+            joint_weights: &[],
+        }
+    }
+
+    /// The same layer restricted by per-joint weights.
+    pub fn masked(self, joint_weights: &'a [f32]) -> Self {
+        Self {
+            joint_weights,
+            ..self
+        }
+    }
+
+    /// The layer's effective weight at `joint`.
+    #[inline]
+    fn weight_at(&self, joint: usize) -> f32 {
+        let w = self.weight * self.joint_weights.get(joint).copied().unwrap_or(1.0);
+        if w > 0.0 && w.is_finite() { w } else { 0.0 }
+    }
+}
+
+/// Mixes local poses, per joint, as ozz-animation's blending job does: normal layers
+/// by their weights (translations and scales averaged, rotations summed with each
+/// flipped into the accumulated hemisphere, then normalised), the rest pose filling in
+/// where their total weight is below `threshold`, then additive layers applied on top
+/// (`t + w·Δt`, `r · nlerp(1, Δr, w)`, `s · lerp(1, Δs, w)`). A joint that only one
+/// layer weighs (at or above `threshold`) takes that layer's transform exactly.
+#[derive(Debug)]
+pub struct BlendingJob<'a> {
+    /// Normal layers.
+    pub layers: &'a [BlendLayer<'a>],
+    /// Additive layers (poses of deltas), applied in order after the normal blend.
+    pub additive: &'a [BlendLayer<'a>],
+    /// The rig's rest pose.
+    pub rest: &'a [Transform],
+    /// Total weight below which the rest pose fills in (ozz's default is 0.1).
+    pub threshold: f32,
+    /// Output: the blended local pose.
+    pub out: &'a mut [Transform],
+}
+
+impl BlendingJob<'_> {
+    /// Checks that every pose, mask and the output match the rest pose's length.
+    pub fn validate(&self) -> Result<(), AnimationError> {
+        let n = self.rest.len();
+        crate::check_len("out", n, self.out.len())?;
+        for (i, l) in self.layers.iter().chain(self.additive).enumerate() {
+            crate::check_len("layer pose", n, l.pose.len())?;
+            if !l.joint_weights.is_empty() && l.joint_weights.len() != n {
+                return Err(AnimationError::MaskLength {
+                    layer: i,
+                    got: l.joint_weights.len(),
+                    joints: n,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the job after [`validate`](Self::validate).
+    pub fn run(self) -> Result<(), AnimationError> {
+        self.validate()?;
+        let threshold = if self.threshold.is_finite() {
+            self.threshold.max(0.0)
+        } else {
+            0.0
+        };
+        for j in 0..self.rest.len() {
+            let mut blended = blend_joint(self.layers, j, self.rest[j], threshold);
+            for layer in self.additive {
+                let w = layer.weight_at(j);
+                if w > 0.0 {
+                    blended = apply_additive(blended, &layer.pose[j], w);
+                }
+            }
+            self.out[j] = blended;
+        }
+        Ok(())
+    }
+}
+
+/// The normal layers' blend at joint `j`.
+#[inline]
+fn blend_joint(layers: &[BlendLayer], j: usize, rest: Transform, threshold: f32) -> Transform {
+    let mut only = None;
+    let mut contributors = 0;
+    let mut total = 0.0f32;
+    let mut translation = Vec3::ZERO;
+    let mut scale = Vec3::ZERO;
+    let mut rotation = Vec4::ZERO;
+    let mut add = |t: &Transform, w: f32| {
+        translation += t.translation * w;
+        scale += t.scale * w;
+        let q = Vec4::from(t.rotation);
+        // Into the hemisphere of what is accumulated, so opposite signs do not cancel.
+        rotation += if rotation.dot(q) < 0.0 { -q } else { q } * w;
+    };
+    for layer in layers {
+        let w = layer.weight_at(j);
+        if w > 0.0 {
+            contributors += 1;
+            only = Some(&layer.pose[j]);
+            total += w;
+            add(&layer.pose[j], w);
+        }
+    }
+    if contributors == 1
+        && total >= threshold
+        && let Some(t) = only
+    {
+        return *t;
+    }
+    if total < threshold {
+        let w = threshold - total;
+        total += w;
+        add(&rest, w);
+    }
+    if total <= 0.0 {
+        return rest;
+    }
+    let inv = 1.0 / total;
+    let len2 = rotation.length_squared();
+    Transform {
+        translation: translation * inv,
+        rotation: if len2 > 0.0 && len2.is_finite() {
+            Quat::from_vec4(rotation / len2.sqrt())
+        } else {
+            rest.rotation
+        },
+        scale: scale * inv,
+    }
+}
+
+/// `base` with an additive delta applied at weight `w` (in `(0, ∞)`; 1 is the whole
+/// delta).
+#[inline]
+fn apply_additive(base: Transform, delta: &Transform, w: f32) -> Transform {
+    // An identity rotation delta (a joint the additive clip leaves as its reference)
+    // leaves the rotation's bits alone.
+    let rotation = if delta.rotation == Quat::IDENTITY {
+        base.rotation
+    } else {
+        let d = if w == 1.0 {
+            delta.rotation
+        } else {
+            nlerp(Quat::IDENTITY, delta.rotation, w)
+        };
+        (base.rotation * d).normalize()
+    };
+    Transform {
+        translation: base.translation + delta.translation * w,
+        rotation,
+        scale: base.scale * (Vec3::ONE + (delta.scale - Vec3::ONE) * w),
+    }
+}
+
+/// Normalised linear interpolation along the shorter arc.
+#[inline]
+fn nlerp(a: Quat, b: Quat, t: f32) -> Quat {
+    let (va, mut vb) = (Vec4::from(a), Vec4::from(b));
+    if va.dot(vb) < 0.0 {
+        vb = -vb;
+    }
+    let v = va + (vb - va) * t;
+    let len2 = v.length_squared();
+    if len2 > 0.0 {
+        Quat::from_vec4(v / len2.sqrt())
+    } else {
+        a
+    }
+}
+
+/// The additive deltas that turn `reference` into `pose`, joint by joint: what an
+/// additive layer holds (`Δt = t − t_ref`, `Δr = r_ref⁻¹ · r`, `Δs = s / s_ref`; a zero
+/// reference scale gives a delta of 1). Applying the delta of a pose to its reference
+/// at weight 1 gives the pose back; the delta of the reference itself changes nothing.
+pub fn additive_delta(
+    pose: &[Transform],
+    reference: &[Transform],
+    out: &mut [Transform],
+) -> Result<(), AnimationError> {
+    crate::check_len("reference", pose.len(), reference.len())?;
+    crate::check_len("out", pose.len(), out.len())?;
+    for ((o, p), r) in out.iter_mut().zip(pose).zip(reference) {
+        let s = Vec3::select(r.scale.cmpeq(Vec3::ZERO), Vec3::ONE, p.scale / r.scale);
+        // Equal rotations give the identity exactly (the product would be off by a
+        // rounding), so a joint at its reference changes nothing at all.
+        let rotation = if p.rotation == r.rotation {
+            Quat::IDENTITY
+        } else {
+            (r.rotation.conjugate() * p.rotation).normalize()
+        };
+        *o = Transform {
+            translation: p.translation - r.translation,
+            rotation,
+            scale: s,
+        };
+    }
+    Ok(())
+}
