@@ -38,6 +38,13 @@
 
 use glam::{Quat, Vec3, Vec4};
 
+mod player;
+
+pub use player::{
+    AnimationPlayer, ClipPlayback, Crossing, FadeCurve, Layer, LayerKind, LoopMode,
+    MAX_CROSSINGS_PER_TICK, Marker, RootDelta, RootMotion,
+};
+
 use crate::skeleton::Transform;
 use crate::spline::{Cursor, QuatSpline, Spline};
 
@@ -109,6 +116,17 @@ impl JointCurve {
             JointCurve::CubicRotation(s) => s.keys(),
         };
         keys.last().copied().unwrap_or(0.0)
+    }
+}
+
+/// A cubic rotation curve's sample as a rotation: normalised, the identity at zero
+/// length.
+#[inline]
+pub(crate) fn cubic_rotation(v: Vec4) -> Quat {
+    if v.length_squared() > 0.0 {
+        Quat::from_vec4(v.normalize())
+    } else {
+        Quat::IDENTITY
     }
 }
 
@@ -232,12 +250,7 @@ impl SamplingJob<'_> {
                 JointCurve::Scale(s) => out.scale = s.at_with(t, cursor),
                 JointCurve::Rotation(s) => out.rotation = s.at_with(t, cursor),
                 JointCurve::CubicRotation(s) => {
-                    let v = s.at_with(t, cursor);
-                    out.rotation = if v.length_squared() > 0.0 {
-                        Quat::from_vec4(v.normalize())
-                    } else {
-                        Quat::IDENTITY
-                    };
+                    out.rotation = cubic_rotation(s.at_with(t, cursor));
                 }
             }
         }

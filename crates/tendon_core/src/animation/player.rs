@@ -1,0 +1,714 @@
+//! An animation player as plain data: clips playing at their own times and speeds,
+//! cross-fades, loop modes, markers crossed, and the sampled, blended local pose.
+//!
+//! The player owns no clips: it names them by index into the `&[Arc<Clip>]` its rig
+//! shares between instances, and keeps only per-instance state (times, weights,
+//! sampling caches, scratch poses), so a thousand characters share one set of clips.
+
+use std::sync::Arc;
+
+use glam::{Quat, Vec3};
+
+use super::{
+    AnimationError, BlendLayer, BlendingJob, Clip, SamplingCache, SamplingJob, additive_delta,
+};
+use crate::skeleton::Transform;
+
+/// How a clip's time runs past its ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LoopMode {
+    /// Wraps around: the end is the start again.
+    #[default]
+    Loop,
+    /// Plays once and holds its end (or its start, played backwards).
+    Once,
+    /// Plays forwards, then backwards, and so on.
+    PingPong,
+}
+
+/// How a cross-fade's weight moves from 0 to 1 over its duration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FadeCurve {
+    /// Evenly.
+    Linear,
+    /// Slow at both ends (`3s² − 2s³`).
+    #[default]
+    Smoothstep,
+}
+
+impl FadeCurve {
+    fn at(self, s: f32) -> f32 {
+        let s = s.clamp(0.0, 1.0);
+        match self {
+            FadeCurve::Linear => s,
+            FadeCurve::Smoothstep => s * s * (3.0 - 2.0 * s),
+        }
+    }
+}
+
+/// A named marker in a clip, at a time in seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Marker {
+    /// Its name (`"footstep_l"`).
+    pub name: String,
+    /// Seconds into the clip.
+    pub time: f32,
+}
+
+/// A marker the player crossed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Crossing {
+    /// The clip (index into the rig's clips).
+    pub clip: usize,
+    /// The marker's name.
+    pub name: String,
+    /// The marker's time in the clip.
+    pub time: f32,
+    /// How far into the tick it was crossed, 0 to 1 (what orders crossings).
+    pub at: f32,
+}
+
+/// At most this many crossings are reported per clip and tick; a tick that would cross
+/// more (a clip of a millisecond played for an hour in one tick) reports the first ones.
+pub const MAX_CROSSINGS_PER_TICK: usize = 1024;
+
+/// One clip playing: its own time, speed and loop mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipPlayback {
+    /// The clip (index into the rig's clips).
+    pub clip: usize,
+    /// Unwrapped play time, seconds: the clip's own time before its loop mode maps it
+    /// into `[0, duration]`.
+    pub time: f32,
+    /// Clip seconds per player second (negative plays backwards).
+    pub speed: f32,
+    /// How time runs past the ends.
+    pub mode: LoopMode,
+    cache: SamplingCache,
+}
+
+impl ClipPlayback {
+    /// Clip `clip` from its start at speed 1.
+    pub fn new(clip: usize, mode: LoopMode) -> Self {
+        Self {
+            clip,
+            time: 0.0,
+            speed: 1.0,
+            mode,
+            cache: SamplingCache::default(),
+        }
+    }
+
+    /// Where play time `t` is in a clip of `duration` under `mode`.
+    pub fn local_time(mode: LoopMode, t: f32, duration: f32) -> f32 {
+        if !(duration > 0.0) || !t.is_finite() {
+            return 0.0;
+        }
+        match mode {
+            LoopMode::Loop => t.rem_euclid(duration),
+            LoopMode::Once => t.clamp(0.0, duration),
+            LoopMode::PingPong => {
+                let p = t.rem_euclid(2.0 * duration);
+                if p <= duration { p } else { 2.0 * duration - p }
+            }
+        }
+    }
+
+    /// The clip time now.
+    pub fn clip_time(&self, clips: &[Arc<Clip>]) -> f32 {
+        let d = clips.get(self.clip).map_or(0.0, |c| c.duration());
+        Self::local_time(self.mode, self.time, d)
+    }
+
+    /// Normalised time: the clip time over the duration, in `[0, 1]`.
+    pub fn normalized(&self, clips: &[Arc<Clip>]) -> f32 {
+        let d = clips.get(self.clip).map_or(0.0, |c| c.duration());
+        if d > 0.0 {
+            self.clip_time(clips) / d
+        } else {
+            0.0
+        }
+    }
+
+    /// Advances by `dt` player seconds, pushing the markers crossed (in the order
+    /// crossed) onto `out`. Returns the clip seconds moved (signed).
+    fn advance(
+        &mut self,
+        dt: f32,
+        clips: &[Arc<Clip>],
+        markers: &[Vec<Marker>],
+        out: &mut Vec<Crossing>,
+    ) -> f32 {
+        let step = dt * self.speed;
+        if !(step.is_finite()) || step == 0.0 {
+            return 0.0;
+        }
+        let from = self.time;
+        let d = clips.get(self.clip).map_or(0.0, |c| c.duration());
+        let mut to = from + step;
+        if self.mode == LoopMode::Once && d > 0.0 {
+            // Hold at the ends: no time piles up past them.
+            to = to.clamp(0.0, d);
+        }
+        if let Some(ms) = markers.get(self.clip) {
+            crossings(self.clip, ms, self.mode, d, from, to, self.speed * dt, out);
+        }
+        self.time = to;
+        to - from
+    }
+}
+
+/// Pushes the crossings of `markers` while play time moves from `from` to `to` (the
+/// half-open span `(from, to]` forwards, `[to, from)` backwards), in crossing order.
+#[allow(clippy::too_many_arguments)]
+fn crossings(
+    clip: usize,
+    markers: &[Marker],
+    mode: LoopMode,
+    d: f32,
+    from: f32,
+    to: f32,
+    step: f32,
+    out: &mut Vec<Crossing>,
+) {
+    if markers.is_empty() || from == to || !(d > 0.0) {
+        return;
+    }
+    let start = out.len();
+    let (lo, hi) = (from.min(to), from.max(to));
+    let forward = to > from;
+    let period = match mode {
+        LoopMode::Loop => d,
+        LoopMode::PingPong => 2.0 * d,
+        LoopMode::Once => f32::INFINITY,
+    };
+    // The unwrapped times at which play time maps onto marker time `m`.
+    let mut found: Vec<(f32, usize)> = Vec::new();
+    for (i, m) in markers.iter().enumerate() {
+        let m_t = m.time.clamp(0.0, d);
+        let phases: &[f32] = match mode {
+            LoopMode::PingPong => &[m_t, 2.0 * d - m_t],
+            _ => &[m_t],
+        };
+        for &phase in phases {
+            let (mut k, end) = if period.is_finite() {
+                (
+                    ((lo - phase) / period).floor() as i64,
+                    ((hi - phase) / period).ceil() as i64,
+                )
+            } else {
+                (0, 0)
+            };
+            while k <= end && found.len() < MAX_CROSSINGS_PER_TICK {
+                let t = phase + k as f32 * if period.is_finite() { period } else { 0.0 };
+                let inside = if forward {
+                    t > lo && t <= hi
+                } else {
+                    t >= lo && t < hi
+                };
+                if inside {
+                    found.push((t, i));
+                }
+                k += 1;
+            }
+        }
+    }
+    found.sort_by(|a, b| {
+        if forward {
+            a.0.total_cmp(&b.0)
+        } else {
+            b.0.total_cmp(&a.0)
+        }
+    });
+    found.dedup();
+    for (t, i) in found.into_iter().take(MAX_CROSSINGS_PER_TICK) {
+        out.push(Crossing {
+            clip,
+            name: markers[i].name.clone(),
+            time: markers[i].time,
+            at: if step != 0.0 { (t - from) / step } else { 0.0 },
+        });
+    }
+    debug_assert!(out.len() - start <= MAX_CROSSINGS_PER_TICK);
+}
+
+/// Root motion: the horizontal translation and the turn about `up` of one joint are
+/// taken out of the pose and reported as a per-tick delta, for the character's
+/// transform to apply. Looping accumulates (each loop adds the clip's displacement),
+/// and the delta is blended by the base clips' weights like the pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RootMotion {
+    /// The joint whose motion moves the character (a hips or root joint).
+    pub joint: u32,
+    /// "Up" in the space of the joint's parent (unit length): translation along it and
+    /// turns about other axes stay in the pose.
+    pub up: Vec3,
+}
+
+/// What root motion moved in one tick, in the space of the root joint's parent.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RootDelta {
+    /// Horizontal translation.
+    pub translation: Vec3,
+    /// Turn about `up`, radians.
+    pub turn: f32,
+}
+
+/// A layer over the base blend: its own clip, weight and optional joint mask.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    /// The clip it plays.
+    pub playback: ClipPlayback,
+    /// Its weight.
+    pub weight: f32,
+    /// One weight per joint (empty: every joint), multiplying `weight`.
+    pub mask: Vec<f32>,
+    /// Override or additive.
+    pub kind: LayerKind,
+}
+
+/// How a layer combines with what is below it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LayerKind {
+    /// Blends towards the layer's pose by its weight.
+    Override,
+    /// Adds the layer's difference from a reference: its clip at `reference_time`
+    /// (for example its first frame).
+    Additive {
+        /// Seconds into the layer's clip that it is the difference from.
+        reference_time: f32,
+    },
+}
+
+/// A clip of the base blend with its weight during cross-fades.
+#[derive(Debug, Clone, PartialEq)]
+struct Entry {
+    playback: ClipPlayback,
+    weight: f32,
+    from: f32,
+    to: f32,
+}
+
+/// A cross-fade in progress.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Fade {
+    elapsed: f32,
+    duration: f32,
+    curve: FadeCurve,
+}
+
+/// The player: a base blend of clips (one, or several while cross-fading), layers over
+/// it, a speed and a pause. [`AnimationPlayer::advance`] moves time on and reports the
+/// markers crossed; [`AnimationPlayer::pose`] samples and blends the local pose.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AnimationPlayer {
+    /// Multiplies every clip's speed (negative plays everything backwards).
+    pub speed: f32,
+    /// While paused, time stands still (poses are still sampled).
+    pub paused: bool,
+    /// Layers over the base blend, in order.
+    pub layers: Vec<Layer>,
+    /// Root motion, when the character moves by its animation.
+    pub root_motion: Option<RootMotion>,
+    /// What root motion moved in the last [`advance`](Self::advance).
+    pub root_delta: RootDelta,
+    base: Vec<Entry>,
+    fade: Option<Fade>,
+    scratch: Vec<Vec<Transform>>,
+    layer_scratch: LayerScratch,
+    crossed: Vec<Crossing>,
+}
+
+impl AnimationPlayer {
+    /// A player of clip `clip` (looping) at speed 1.
+    pub fn playing(clip: usize) -> Self {
+        let mut p = Self {
+            speed: 1.0,
+            ..Default::default()
+        };
+        p.play(clip, LoopMode::Loop);
+        p
+    }
+
+    /// Plays `clip` from its start, alone (any fade stops).
+    pub fn play(&mut self, clip: usize, mode: LoopMode) {
+        self.base.clear();
+        self.base.push(Entry {
+            playback: ClipPlayback::new(clip, mode),
+            weight: 1.0,
+            from: 1.0,
+            to: 1.0,
+        });
+        self.fade = None;
+    }
+
+    /// Cross-fades from what plays now to `clip` (from its start) over `seconds`. A fade
+    /// started during a fade continues from the weights of that moment, so the pose
+    /// never jumps. A clip already in the blend fades up from where it is.
+    pub fn cross_fade(&mut self, clip: usize, mode: LoopMode, seconds: f32, curve: FadeCurve) {
+        if !(seconds > 0.0 && seconds.is_finite()) {
+            self.play(clip, mode);
+            return;
+        }
+        for e in &mut self.base {
+            e.from = e.weight;
+            e.to = 0.0;
+        }
+        match self.base.iter_mut().find(|e| e.playback.clip == clip) {
+            Some(e) => {
+                e.to = 1.0;
+                e.playback.mode = mode;
+            }
+            None => self.base.push(Entry {
+                playback: ClipPlayback::new(clip, mode),
+                weight: 0.0,
+                from: 0.0,
+                to: 1.0,
+            }),
+        }
+        self.fade = Some(Fade {
+            elapsed: 0.0,
+            duration: seconds,
+            curve,
+        });
+    }
+
+    /// Sets every base clip's play time to `time` clip seconds (a scrub: no marker is
+    /// crossed).
+    pub fn seek(&mut self, time: f32) {
+        if time.is_finite() {
+            for e in &mut self.base {
+                e.playback.time = time;
+            }
+        }
+    }
+
+    /// Sets every base clip's time to `fraction` of its duration (normalised time).
+    pub fn seek_normalized(&mut self, fraction: f32, clips: &[Arc<Clip>]) {
+        if fraction.is_finite() {
+            for e in &mut self.base {
+                let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
+                e.playback.time = fraction * d;
+            }
+        }
+    }
+
+    /// The base blend's clips and their weights now.
+    pub fn weights(&self) -> impl Iterator<Item = (&ClipPlayback, f32)> {
+        self.base.iter().map(|e| (&e.playback, e.weight))
+    }
+
+    /// The base clip with the largest weight (what "the current clip" means).
+    pub fn current(&self) -> Option<&ClipPlayback> {
+        self.base
+            .iter()
+            .max_by(|a, b| a.weight.total_cmp(&b.weight))
+            .map(|e| &e.playback)
+    }
+
+    /// True while a cross-fade runs.
+    pub fn fading(&self) -> bool {
+        self.fade.is_some()
+    }
+
+    /// Moves time on by `dt` seconds: every base clip and layer, and any fade. Returns
+    /// the markers crossed in this step, in the order crossed (`markers[c]` are clip
+    /// `c`'s). A paused player, or `dt` that is not a positive finite number, moves
+    /// nothing and crosses nothing.
+    pub fn advance(
+        &mut self,
+        dt: f32,
+        clips: &[Arc<Clip>],
+        markers: &[Vec<Marker>],
+    ) -> &[Crossing] {
+        self.crossed.clear();
+        self.root_delta = RootDelta::default();
+        if self.paused || !(dt > 0.0 && dt.is_finite()) {
+            return &self.crossed;
+        }
+        let dt = dt
+            * if self.speed.is_finite() {
+                self.speed
+            } else {
+                0.0
+            };
+        self.root_delta = RootDelta::default();
+        for e in &mut self.base {
+            let from = e.playback.time;
+            e.playback.advance(dt, clips, markers, &mut self.crossed);
+            if let (Some(rm), Some(clip)) = (self.root_motion, clips.get(e.playback.clip)) {
+                let (t0, y0) = root_motion_at(clip, rm, e.playback.mode, from);
+                let (t1, y1) = root_motion_at(clip, rm, e.playback.mode, e.playback.time);
+                self.root_delta.translation += (t1 - t0) * e.weight;
+                self.root_delta.turn += (y1 - y0) * e.weight;
+            }
+        }
+        for l in &mut self.layers {
+            l.playback.advance(dt, clips, markers, &mut self.crossed);
+        }
+        self.crossed.sort_by(|a, b| a.at.total_cmp(&b.at));
+        if let Some(f) = &mut self.fade {
+            f.elapsed += dt.abs();
+            let s = f.curve.at(f.elapsed / f.duration);
+            for e in &mut self.base {
+                e.weight = e.from + (e.to - e.from) * s;
+            }
+            if f.elapsed >= f.duration {
+                self.base.retain(|e| e.to > 0.0);
+                for e in &mut self.base {
+                    e.weight = e.to;
+                    e.from = e.to;
+                }
+                self.fade = None;
+            }
+        }
+        &self.crossed
+    }
+
+    /// Samples and blends the local pose into `out` (one transform per joint of the rig
+    /// whose rest pose is `rest`): the base clips by their weights, then each layer in
+    /// order (an override layer blends towards its pose by its weight and mask; an
+    /// additive layer adds its clip's difference from its reference frame). One clip
+    /// and no layers samples straight into `out`.
+    pub fn pose(
+        &mut self,
+        clips: &[Arc<Clip>],
+        rest: &[Transform],
+        out: &mut [Transform],
+    ) -> Result<(), AnimationError> {
+        self.blend(clips, rest, out)?;
+        if let Some(rm) = self.root_motion
+            && let Some(root) = out.get_mut(rm.joint as usize)
+        {
+            // The root stays where the base clips start it: what moved is the delta.
+            let (mut start_t, mut start_turn, mut total) = (Vec3::ZERO, 0.0, 0.0);
+            let (mut now_t, mut now_turn) = (Vec3::ZERO, 0.0);
+            for e in &self.base {
+                if let Some(clip) = clips.get(e.playback.clip) {
+                    let (t0, y0) = root_motion_at(clip, rm, LoopMode::Once, 0.0);
+                    let c =
+                        ClipPlayback::local_time(e.playback.mode, e.playback.time, clip.duration());
+                    let (t1, y1) = root_motion_at(clip, rm, LoopMode::Once, c);
+                    start_t += t0 * e.weight;
+                    start_turn += y0 * e.weight;
+                    now_t += t1 * e.weight;
+                    now_turn += y1 * e.weight;
+                    total += e.weight;
+                }
+            }
+            if total > 0.0 {
+                root.translation -= (now_t - start_t) / total;
+                root.rotation = (Quat::from_axis_angle(rm.up, (start_turn - now_turn) / total)
+                    * root.rotation)
+                    .normalize();
+            }
+        }
+        Ok(())
+    }
+
+    fn blend(
+        &mut self,
+        clips: &[Arc<Clip>],
+        rest: &[Transform],
+        out: &mut [Transform],
+    ) -> Result<(), AnimationError> {
+        let n = rest.len();
+        if self.base.len() == 1 && self.layers.is_empty() {
+            return sample(&mut self.base[0].playback, clips, rest, out);
+        }
+        let sources = self.base.len() + self.layers.len();
+        let s = &mut self.scratch;
+        s.resize_with(sources, Vec::new);
+        for pose in s.iter_mut() {
+            pose.resize(n, Transform::IDENTITY);
+        }
+        let (base_poses, layer_poses) = s.split_at_mut(self.base.len());
+        for (e, pose) in self.base.iter_mut().zip(base_poses.iter_mut()) {
+            sample(&mut e.playback, clips, rest, pose)?;
+        }
+        let base: Vec<BlendLayer> = self
+            .base
+            .iter()
+            .zip(base_poses.iter())
+            .map(|(e, p)| BlendLayer::new(p, e.weight))
+            .collect();
+        BlendingJob {
+            layers: &base,
+            additive: &[],
+            rest,
+            threshold: 0.1,
+            out,
+        }
+        .run()?;
+        let t = &mut self.layer_scratch;
+        for (l, pose) in self.layers.iter_mut().zip(layer_poses.iter_mut()) {
+            sample(&mut l.playback, clips, rest, pose)?;
+            let w = if l.weight.is_finite() {
+                l.weight.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            t.below.clear();
+            t.below.extend_from_slice(out);
+            match l.kind {
+                LayerKind::Override => {
+                    t.keep.clear();
+                    t.over.clear();
+                    for j in 0..n {
+                        let m = l.mask.get(j).copied().unwrap_or(1.0);
+                        let over = w * if m.is_finite() {
+                            m.clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        t.keep.push(1.0 - over);
+                        t.over.push(over);
+                    }
+                    BlendingJob {
+                        layers: &[
+                            BlendLayer::new(&t.below, 1.0).masked(&t.keep),
+                            BlendLayer::new(pose, 1.0).masked(&t.over),
+                        ],
+                        additive: &[],
+                        rest,
+                        threshold: 0.0,
+                        out,
+                    }
+                    .run()?;
+                }
+                LayerKind::Additive { reference_time } => {
+                    let Some(clip) = clips.get(l.playback.clip) else {
+                        continue;
+                    };
+                    t.reference.resize(n, Transform::IDENTITY);
+                    t.delta.resize(n, Transform::IDENTITY);
+                    SamplingJob {
+                        clip,
+                        time: reference_time,
+                        cache: &mut t.reference_cache,
+                        rest,
+                        out: &mut t.reference,
+                    }
+                    .run()?;
+                    additive_delta(pose, &t.reference, &mut t.delta)?;
+                    BlendingJob {
+                        layers: &[BlendLayer::new(&t.below, 1.0)],
+                        additive: &[BlendLayer::new(&t.delta, w).masked(&l.mask)],
+                        rest,
+                        threshold: 0.0,
+                        out,
+                    }
+                    .run()?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The root joint's horizontal translation and turn about `up` at play time `t`, with
+/// each full loop adding the clip's displacement (so looping walks on).
+fn root_motion_at(clip: &Clip, rm: RootMotion, mode: LoopMode, t: f32) -> (Vec3, f32) {
+    let d = clip.duration();
+    let (translation, rotation) = root_channels(clip, rm.joint);
+    let at = |c: f32| {
+        let t = translation.map_or(Vec3::ZERO, |s| s.at(c));
+        let horizontal = t - rm.up * t.dot(rm.up);
+        let turn = rotation.map_or(0.0, |r| twist_angle(rotation_at(r, c), rm.up));
+        (horizontal, turn)
+    };
+    if !(d > 0.0) || !t.is_finite() {
+        return at(0.0);
+    }
+    match mode {
+        LoopMode::Loop => {
+            let loops = (t / d).floor();
+            let (t_end, y_end) = at(d);
+            let (t_start, y_start) = at(0.0);
+            let (tc, yc) = at(t.rem_euclid(d));
+            (
+                tc + (t_end - t_start) * loops,
+                yc + (y_end - y_start) * loops,
+            )
+        }
+        _ => at(ClipPlayback::local_time(mode, t, d)),
+    }
+}
+
+/// The root joint's translation spline and rotation curve, if the clip has them.
+fn root_channels(
+    clip: &Clip,
+    joint: u32,
+) -> (
+    Option<&crate::spline::Spline<Vec3>>,
+    Option<&super::JointCurve>,
+) {
+    use super::JointCurve;
+    let mut translation = None;
+    let mut rotation = None;
+    for t in clip.tracks().iter().filter(|t| t.joint == joint) {
+        match &t.curve {
+            JointCurve::Translation(s) => translation = Some(s),
+            c @ (JointCurve::Rotation(_) | JointCurve::CubicRotation(_)) => rotation = Some(c),
+            JointCurve::Scale(_) => {}
+        }
+    }
+    (translation, rotation)
+}
+
+/// A rotation curve's value at clip time `c` (as [`SamplingJob`] samples it).
+fn rotation_at(curve: &super::JointCurve, c: f32) -> Quat {
+    match curve {
+        super::JointCurve::Rotation(q) => q.at(c),
+        super::JointCurve::CubicRotation(v) => super::cubic_rotation(v.at(c)),
+        _ => Quat::IDENTITY,
+    }
+}
+
+/// The angle of `q`'s twist about unit `axis` (swing-twist decomposition), in
+/// `(-π, π]`.
+fn twist_angle(q: Quat, axis: Vec3) -> f32 {
+    let along = Vec3::new(q.x, q.y, q.z).dot(axis);
+    let angle = 2.0 * along.atan2(q.w);
+    // The same rotation as -q: keep the angle in (-π, π].
+    if angle > std::f32::consts::PI {
+        angle - std::f32::consts::TAU
+    } else if angle <= -std::f32::consts::PI {
+        angle + std::f32::consts::TAU
+    } else {
+        angle
+    }
+}
+
+/// Buffers a layered blend reuses from tick to tick.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct LayerScratch {
+    below: Vec<Transform>,
+    keep: Vec<f32>,
+    over: Vec<f32>,
+    reference: Vec<Transform>,
+    reference_cache: SamplingCache,
+    delta: Vec<Transform>,
+}
+
+/// Samples `p`'s clip at its clip time into `out` (the rest pose for a missing clip).
+fn sample(
+    p: &mut ClipPlayback,
+    clips: &[Arc<Clip>],
+    rest: &[Transform],
+    out: &mut [Transform],
+) -> Result<(), AnimationError> {
+    let Some(clip) = clips.get(p.clip) else {
+        out.copy_from_slice(rest);
+        return Ok(());
+    };
+    let time = ClipPlayback::local_time(p.mode, p.time, clip.duration());
+    SamplingJob {
+        clip,
+        time,
+        cache: &mut p.cache,
+        rest,
+        out,
+    }
+    .run()
+}
