@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod bake;
+mod character;
 mod clock;
 mod components;
 pub mod edit;
@@ -34,6 +35,10 @@ use bevy_transform::systems::{
 };
 
 pub use bevy_transform::TransformSystems;
+pub use character::{
+    AnimationEvent, Animator, Character, CharacterAsset, CharacterJoint, CharacterPose,
+    CharacterSkin, animate_characters, follow_character_joints, pose_characters,
+};
 pub use clock::Clock;
 pub use components::*;
 pub use runner::{Headless, RealTime, TickStats};
@@ -112,6 +117,7 @@ impl Plugin for TendonPlugin {
             PreUpdate,
             advance_clock_from_time.run_if(resource_exists::<Time>),
         )
+        .add_message::<AnimationEvent>()
         .init_resource::<Clock>()
         .init_resource::<ActiveClip>()
         .init_resource::<Warnings>()
@@ -131,17 +137,23 @@ impl Plugin for TendonPlugin {
             (
                 // Clips first, so a track on a bone (an edit keyed over a clip) wins.
                 animate_skeleton_clips,
+                animate_characters,
                 animate_tracks,
                 animate_setters,
             )
                 .chain()
                 .in_set(Animate),
         )
-        .add_systems(PostUpdate, forward_kinematics.in_set(Fk))
+        .add_systems(PostUpdate, (forward_kinematics, pose_characters).in_set(Fk))
         .add_systems(PostUpdate, inverse_kinematics.in_set(Ik))
         .add_systems(
             PostUpdate,
-            (follow_joints, skin_meshes, move_colliders)
+            (
+                follow_joints,
+                follow_character_joints,
+                skin_meshes,
+                move_colliders,
+            )
                 .chain()
                 .in_set(Skin),
         )

@@ -5,7 +5,10 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::GlobalTransform;
 use serde::{Deserialize, Serialize};
 
-use crate::{Clock, Emitter, JointSkin, RigidMesh, Skeleton, SkeletonPose, SkinnedMesh};
+use crate::{
+    Character, CharacterPose, CharacterSkin, Clock, Emitter, JointSkin, RigidMesh, Skeleton,
+    SkeletonPose, SkinnedMesh,
+};
 
 /// Everything a scene shows at one time, world space.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -118,6 +121,36 @@ pub fn snapshot(world: &mut World) -> Snapshot {
             .collect();
         skeletons.push((e, SkeletonState { name, joints }));
     }
+    // Character skins: their joints in skin order, as joint-entity skins list them.
+    let character_skins: Vec<(Entity, SkeletonState)> = world
+        .query::<(Entity, &CharacterSkin, Option<&Name>)>()
+        .iter(world)
+        .filter_map(|(e, s, n)| {
+            let c = s.character?;
+            let pose = world.get::<CharacterPose>(c)?;
+            let names = &world.get::<Character>(c)?.0.rig.names;
+            let joints = s
+                .joints
+                .iter()
+                .map(|&j| JointState {
+                    name: names
+                        .get(j as usize)
+                        .cloned()
+                        .unwrap_or_else(|| format!("joint{j}")),
+                    world: glam::Mat4::from(pose.joint_world(j as usize).unwrap_or_default())
+                        .to_cols_array(),
+                })
+                .collect();
+            Some((
+                e,
+                SkeletonState {
+                    name: name_of(n, e),
+                    joints,
+                },
+            ))
+        })
+        .collect();
+    skeletons.extend(character_skins);
     let mut meshes = sorted(
         world
             .query::<(Entity, &SkinnedMesh, Option<&Name>)>()

@@ -266,16 +266,26 @@ pub fn follow_joints(
     }
 }
 
+/// What a skinned mesh's `skeleton` can be: a Scotty3D skeleton, a skin of joint
+/// entities, a character's skin, or any entity with a transform.
+#[derive(bevy_ecs::system::SystemParam)]
+pub struct PaletteSources<'w, 's> {
+    poses: Query<'w, 's, &'static SkeletonPose>,
+    joint_skins: Query<'w, 's, &'static JointSkin>,
+    character_skins: Query<'w, 's, &'static crate::CharacterSkin>,
+    character_poses: Query<'w, 's, &'static crate::CharacterPose>,
+    globals: Query<'w, 's, &'static GlobalTransform>,
+}
+
 /// Skin: every skinned mesh's world positions and normals, meshes in parallel. The
 /// palette is `W · P_j · B_j⁻¹` for a Scotty3D skeleton, `world(joint) · IBM_j` for a
-/// [`JointSkin`], and the entity's world transform (one joint) for any other entity
+/// [`JointSkin`], `world(character) · model(joint) · IBM_j` for a
+/// [`CharacterSkin`](crate::CharacterSkin), and the entity's world transform (one joint) for any other entity
 /// with a transform; morph targets are blended in first; skinned colliders are refitted to
 /// the result.
 #[allow(clippy::type_complexity)]
 pub fn skin_meshes(
-    poses: Query<&SkeletonPose>,
-    joint_skins: Query<&JointSkin>,
-    globals: Query<&GlobalTransform>,
+    sources: PaletteSources,
     weights: Query<&MorphWeights>,
     mut meshes: Query<(
         Entity,
@@ -286,6 +296,13 @@ pub fn skin_meshes(
     target: Option<Res<SkinTarget>>,
     mut warnings: ResMut<Warnings>,
 ) {
+    let PaletteSources {
+        poses,
+        joint_skins,
+        character_skins,
+        character_poses,
+        globals,
+    } = sources;
     let on_gpu = matches!(target.as_deref(), Some(SkinTarget::Gpu));
     let mut items: Vec<_> = meshes.iter_mut().collect();
     let failures: Vec<(Entity, &'static str)> = items
@@ -302,6 +319,16 @@ pub fn skin_meshes(
                         return Some((*e, "skin joint entity is gone"));
                     };
                     mesh.palette.push(g.affine() * *ibm);
+                }
+            } else if let Ok(skin) = character_skins.get(mesh.skeleton) {
+                let Some(pose) = skin.character.and_then(|c| character_poses.get(c).ok()) else {
+                    return Some((*e, "character skin's character is missing"));
+                };
+                for (&j, ibm) in skin.joints.iter().zip(&skin.inverse_bind) {
+                    let Some(m) = pose.model.get(j as usize) else {
+                        return Some((*e, "character skin names a joint its rig lacks"));
+                    };
+                    mesh.palette.push(pose.world * *m * *ibm);
                 }
             } else if let Ok(g) = globals.get(mesh.skeleton) {
                 // Bound to a plain entity: the mesh follows it rigidly (joint 0).

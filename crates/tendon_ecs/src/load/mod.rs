@@ -8,9 +8,11 @@ use bevy_ecs::prelude::*;
 
 use crate::scenes;
 
+mod character;
 mod gltf;
 mod js3d;
 
+pub use character::CharacterTemplate;
 pub use gltf::spawn_gltf;
 pub use js3d::spawn_js3d;
 
@@ -35,6 +37,16 @@ pub enum LoadError {
         clip: String,
         /// The clips it has.
         known: String,
+    },
+    /// The file has no such skin.
+    #[error("{file}: no skin {skin} (the file has {skins})")]
+    NoSkin {
+        /// The file.
+        file: String,
+        /// The skin asked for.
+        skin: usize,
+        /// How many it has.
+        skins: usize,
     },
     /// The path is a folder, not a scene file.
     #[error("{0} is a folder, not a scene: name a {FILE_TYPES} file in it")]

@@ -1,0 +1,223 @@
+//! Characters: one entity per animated skeleton, playing its own clips through an
+//! [`Animator`] (tendon_core's [`AnimationPlayer`]), posed by one FK job over its joint
+//! rig. No joint entities and no per-joint transform propagation on the hot path;
+//! [`CharacterJoint`] entities follow joints where game code wants them (a sword in a
+//! hand). Clips, rig and markers are shared between instances through an `Arc`.
+
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use bevy_transform::components::{GlobalTransform, Transform};
+use glam::{Affine3A, Quat};
+use rayon::prelude::*;
+use tendon_core::animation::{AnimationPlayer, Clip, Crossing, Marker};
+use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
+
+use crate::{Clock, Warnings};
+
+/// What every instance of a character shares: its rig, clips and markers.
+#[derive(Debug, Clone, Default)]
+pub struct CharacterAsset {
+    /// The joints, parents first, with their rest pose.
+    pub rig: JointRig,
+    /// The clips, in the order an [`AnimationPlayer`] names them.
+    pub clips: Vec<Arc<Clip>>,
+    /// Per clip, its named markers.
+    pub markers: Vec<Vec<Marker>>,
+}
+
+impl CharacterAsset {
+    /// The clip named `name` (or with that index, as text).
+    pub fn clip(&self, name: &str) -> Option<usize> {
+        self.clips
+            .iter()
+            .position(|c| c.name() == name)
+            .or_else(|| name.parse().ok().filter(|&i| i < self.clips.len()))
+    }
+}
+
+/// A character's shared asset. With an [`Animator`] it animates; with a
+/// [`CharacterPose`] its pose is computed every tick.
+#[derive(Component, Debug, Clone)]
+#[require(CharacterPose, Transform)]
+pub struct Character(pub Arc<CharacterAsset>);
+
+/// Plays a character's clips: its own time, speed, cross-fades, layers and root motion.
+/// The Animate set advances it by the clock's step (so a paused clock pauses it too)
+/// and samples its pose.
+#[derive(Component, Debug, Clone, Default)]
+pub struct Animator(pub AnimationPlayer);
+
+/// A character's pose this tick: local transforms (what the player sampled and
+/// blended; edit them after Animate to pose by hand) and model-space transforms (after
+/// FK).
+#[derive(Component, Debug, Clone, Default)]
+pub struct CharacterPose {
+    /// Local transform per joint.
+    pub local: Vec<Local>,
+    /// Joint-to-character transform per joint.
+    pub model: Vec<Affine3A>,
+    /// The character entity's world transform this tick.
+    pub world: Affine3A,
+    locals: Vec<Affine3A>,
+}
+
+impl CharacterPose {
+    /// Joint `j`'s world transform.
+    pub fn joint_world(&self, j: usize) -> Option<Affine3A> {
+        self.model.get(j).map(|m| self.world * *m)
+    }
+}
+
+/// The skin of a mesh on a character: a [`SkinnedMesh`](crate::SkinnedMesh) whose
+/// `skeleton` is this entity gets the palette `world(character) · model(joint) ·
+/// inverse_bind` for each of `joints` (rig joint indices).
+#[derive(Component, Debug, Clone, Default)]
+pub struct CharacterSkin {
+    /// The character entity.
+    pub character: Option<Entity>,
+    /// The rig joint of each skin joint.
+    pub joints: Vec<u32>,
+    /// One inverse bind matrix per skin joint.
+    pub inverse_bind: Vec<Affine3A>,
+}
+
+/// An entity that follows joint `joint` of `character` (after IK): its `Transform` and
+/// `GlobalTransform` become that joint's world transform. Give it no parent.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+#[require(Transform)]
+pub struct CharacterJoint {
+    /// The character entity.
+    pub character: Entity,
+    /// The rig joint.
+    pub joint: u32,
+}
+
+/// A marker of a clip crossed by a character's animator: once per crossing, in the
+/// order crossed within a tick, characters in entity order.
+#[derive(Message, Debug, Clone, PartialEq)]
+pub struct AnimationEvent {
+    /// The character.
+    pub entity: Entity,
+    /// The clip's name.
+    pub clip: String,
+    /// The marker's name.
+    pub marker: String,
+    /// The marker's time in the clip, seconds.
+    pub time: f32,
+}
+
+/// Animate: every animator advances by the clock's step and samples its character's
+/// local pose, characters in parallel; root motion moves the character's `Transform`;
+/// crossed markers become [`AnimationEvent`]s.
+pub fn animate_characters(
+    clock: Res<Clock>,
+    mut characters: Query<(
+        Entity,
+        &Character,
+        &mut Animator,
+        &mut CharacterPose,
+        &mut Transform,
+    )>,
+    mut events: MessageWriter<AnimationEvent>,
+    mut warnings: ResMut<Warnings>,
+) {
+    let dt = clock.delta;
+    let mut items: Vec<_> = characters.iter_mut().collect();
+    let results: Vec<(Entity, Vec<AnimationEvent>, bool)> = items
+        .par_iter_mut()
+        .map(|(e, c, animator, pose, transform)| {
+            let asset = &*c.0;
+            let player = &mut animator.0;
+            let name = |x: &Crossing| {
+                asset
+                    .clips
+                    .get(x.clip)
+                    .map_or_else(String::new, |c| c.name().to_owned())
+            };
+            let crossed: Vec<AnimationEvent> = player
+                .advance(dt, &asset.clips, &asset.markers)
+                .iter()
+                .map(|x| AnimationEvent {
+                    entity: *e,
+                    clip: name(x),
+                    marker: x.name.clone(),
+                    time: x.time,
+                })
+                .collect();
+            let n = asset.rig.len();
+            pose.local.resize(n, Local::IDENTITY);
+            let ok = player
+                .pose(&asset.clips, &asset.rig.rest, &mut pose.local)
+                .is_ok();
+            let d = player.root_delta;
+            if d.translation != glam::Vec3::ZERO || d.turn != 0.0 {
+                let t = &mut **transform;
+                t.translation += t.rotation * (t.scale * d.translation);
+                let up = player.root_motion.map_or(glam::Vec3::Y, |r| r.up);
+                t.rotation = (t.rotation * Quat::from_axis_angle(up, d.turn)).normalize();
+            }
+            (*e, crossed, ok)
+        })
+        .collect();
+    for (e, crossed, ok) in results {
+        if !ok {
+            warnings.once(e, "character's clips do not fit its rig");
+        }
+        events.write_batch(crossed);
+    }
+}
+
+/// FK: every character's model-space pose from its local pose (one
+/// [`LocalToModelJob`] each), characters in parallel.
+pub fn pose_characters(mut characters: Query<(&Character, &GlobalTransform, &mut CharacterPose)>) {
+    let mut items: Vec<_> = characters.iter_mut().collect();
+    items.par_iter_mut().for_each(|(c, g, pose)| {
+        let rig = &c.0.rig;
+        let n = rig.len();
+        let pose = &mut **pose;
+        if pose.local.len() != n {
+            pose.local.clone_from(&rig.rest);
+        }
+        pose.locals.resize(n, Affine3A::IDENTITY);
+        pose.model.resize(n, Affine3A::IDENTITY);
+        for (l, t) in pose.locals.iter_mut().zip(&pose.local) {
+            *l = t.to_affine();
+        }
+        // A rig that fails validation keeps its last model pose.
+        let _ = LocalToModelJob {
+            parents: &rig.parents,
+            locals: &pose.locals,
+            root: Affine3A::IDENTITY,
+            models: &mut pose.model,
+        }
+        .run();
+        pose.world = g.affine();
+    });
+}
+
+/// Skin (first): [`CharacterJoint`] entities take their joint's world transform.
+pub fn follow_character_joints(
+    poses: Query<&CharacterPose>,
+    mut joints: Query<(
+        Entity,
+        &CharacterJoint,
+        &mut Transform,
+        &mut GlobalTransform,
+    )>,
+    mut warnings: ResMut<Warnings>,
+) {
+    for (e, joint, mut t, mut g) in &mut joints {
+        match poses
+            .get(joint.character)
+            .ok()
+            .and_then(|p| p.joint_world(joint.joint as usize))
+        {
+            Some(world) => {
+                *t = Transform::from_matrix(world.into());
+                *g = GlobalTransform::from(world);
+            }
+            None => warnings.once(e, "character joint's character or joint is missing"),
+        }
+    }
+}

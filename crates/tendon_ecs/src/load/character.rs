@@ -1,0 +1,114 @@
+//! glTF skins as [`Character`]s: one entity per instance, its clips shared.
+
+use std::sync::Arc;
+
+use bevy_ecs::name::Name;
+use bevy_ecs::prelude::*;
+use bevy_transform::components::Transform;
+use glam::Affine3A;
+use tendon_core::animation::AnimationPlayer;
+use tendon_core::skin::PackedInfluences;
+use tendon_io::gltf::Asset;
+
+use super::LoadError;
+use crate::{Animator, Character, CharacterAsset, CharacterSkin, SkinnedMesh};
+
+/// A glTF skin ready to be spawned many times: the shared [`CharacterAsset`] (rig,
+/// clips) and the skinned meshes each instance gets a copy of.
+#[derive(Debug, Clone)]
+pub struct CharacterTemplate {
+    /// What every instance shares.
+    pub asset: Arc<CharacterAsset>,
+    /// The character's name.
+    pub name: String,
+    skin_joints: Vec<u32>,
+    inverse_bind: Vec<Affine3A>,
+    meshes: Vec<(String, SkinnedMesh)>,
+}
+
+impl CharacterTemplate {
+    /// Skin `skin` of `asset` (named `file` in errors) with every mesh drawn with it,
+    /// and every clip of the file.
+    pub fn from_gltf(asset: &Asset, file: &str, skin: usize) -> Result<Self, LoadError> {
+        let rig = asset.skin_rig(skin).ok_or_else(|| LoadError::NoSkin {
+            file: file.to_owned(),
+            skin,
+            skins: asset.skins.len(),
+        })?;
+        let clips = (0..asset.clips.len())
+            .filter_map(|c| asset.rig_clip(&rig, c).map(Arc::new))
+            .collect::<Vec<_>>();
+        let markers = vec![Vec::new(); clips.len()];
+        let s = &asset.skins[skin];
+        let mut meshes = Vec::new();
+        for n in asset.nodes.iter().filter(|n| n.skin == Some(skin)) {
+            let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
+                continue;
+            };
+            for (k, p) in mesh.primitives.iter().enumerate() {
+                if p.influences == 0 {
+                    continue;
+                }
+                // Import checked weights and counts: packing cannot fail.
+                let weights =
+                    PackedInfluences::from_raw(p.influences, p.joints.clone(), p.weights.clone())
+                        .unwrap_or_default();
+                let name = if k == 0 {
+                    n.name.clone()
+                } else {
+                    format!("{}/{k}", n.name)
+                };
+                meshes.push((
+                    name,
+                    SkinnedMesh::new(
+                        Entity::PLACEHOLDER,
+                        weights,
+                        p.positions.clone(),
+                        p.normals.clone(),
+                        p.indices.clone(),
+                    ),
+                ));
+            }
+        }
+        Ok(Self {
+            asset: Arc::new(CharacterAsset {
+                rig: rig.rig,
+                clips,
+                markers,
+            }),
+            name: s.name.clone(),
+            skin_joints: rig.skin_joints,
+            inverse_bind: s
+                .inverse_bind
+                .iter()
+                .map(|m| Affine3A::from_mat4(*m))
+                .collect(),
+            meshes,
+        })
+    }
+
+    /// Spawns one instance at `at`, playing clip `clip` (looping) from its start.
+    /// Returns the character entity; its meshes are entities of their own, skinned to a
+    /// [`CharacterSkin`] on the character.
+    pub fn spawn(&self, world: &mut World, at: Transform, clip: usize) -> Entity {
+        let character = world
+            .spawn((
+                Name::new(self.name.clone()),
+                at,
+                Character(self.asset.clone()),
+                Animator(AnimationPlayer::playing(clip)),
+            ))
+            .id();
+        world.entity_mut(character).insert(CharacterSkin {
+            character: Some(character),
+            joints: self.skin_joints.clone(),
+            inverse_bind: self.inverse_bind.clone(),
+        });
+        for (name, mesh) in &self.meshes {
+            let mut mesh = mesh.clone();
+            mesh.skeleton = character;
+            world.spawn((Name::new(name.clone()), mesh));
+        }
+        character
+    }
+}

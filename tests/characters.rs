@@ -1,0 +1,200 @@
+//! Characters (`tendon_ecs::Character` + `Animator`): a glTF skin as one entity playing
+//! its own clips gives the poses and skins of the joint-entity path, many instances
+//! are bit-identical on any number of threads, markers arrive as messages once per
+//! crossing, and root motion moves the entity.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use tendon_core::animation::{AnimationPlayer, Clip, JointCurve, JointTrack, Marker, RootMotion};
+use tendon_core::glam::Vec3;
+use tendon_core::skeleton::{JointRig, NO_PARENT, Transform as Local};
+use tendon_core::spline::{Interpolation, Spline};
+use tendon_ecs::bevy_ecs::message::Messages;
+use tendon_ecs::bevy_transform::components::Transform;
+use tendon_ecs::load::CharacterTemplate;
+use tendon_ecs::{AnimationEvent, Animator, Character, CharacterAsset, Headless, snapshot};
+
+fn fox() -> tendon_io::gltf::Asset {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
+    tendon_io::gltf::load(&path).unwrap()
+}
+
+#[test]
+fn a_character_poses_and_skins_as_the_joint_entity_path_does() {
+    let asset = fox();
+    for clip in ["Survey", "Walk", "Run"] {
+        let mut entities = Headless::new();
+        tendon_ecs::load::spawn_gltf(entities.world_mut(), &asset, "Fox.glb", Some(clip)).unwrap();
+        let mut character = Headless::new();
+        let template = CharacterTemplate::from_gltf(&asset, "Fox.glb", 0).unwrap();
+        let c = template.asset.clip(clip).unwrap();
+        template.spawn(character.world_mut(), Transform::default(), c);
+        entities.tick(0.0);
+        character.tick(0.0);
+        for tick in 0..150 {
+            if tick > 0 {
+                entities.tick(1.0 / 60.0);
+                character.tick(1.0 / 60.0);
+            }
+            let (a, b) = (
+                snapshot(entities.world_mut()),
+                snapshot(character.world_mut()),
+            );
+            assert_eq!(a.skeletons.len(), b.skeletons.len());
+            for (sa, sb) in a.skeletons.iter().zip(&b.skeletons) {
+                assert_eq!(sa.joints.len(), sb.joints.len());
+                for (ja, jb) in sa.joints.iter().zip(&sb.joints) {
+                    assert_eq!(ja.name, jb.name);
+                    for (x, y) in ja.world.iter().zip(&jb.world) {
+                        assert!(
+                            (x - y).abs() < 2e-3 * (1.0 + x.abs()),
+                            "{clip} tick {tick} {}: {x} vs {y}",
+                            ja.name
+                        );
+                    }
+                }
+            }
+            let (ma, mb) = (&a.meshes[0], &b.meshes[0]);
+            assert_eq!(ma.positions.len(), mb.positions.len());
+            for (p, q) in ma.positions.iter().zip(&mb.positions) {
+                let d = (Vec3::from(*p) - Vec3::from(*q)).length();
+                assert!(d < 1e-2, "{clip} tick {tick}: vertex off by {d}");
+            }
+        }
+    }
+}
+
+fn crowd(threads: usize) -> Headless {
+    let asset = fox();
+    let mut app = Headless::with_threads(threads).unwrap();
+    let template = CharacterTemplate::from_gltf(&asset, "Fox.glb", 0).unwrap();
+    for i in 0..60 {
+        let at = Transform::from_xyz((i % 8) as f32 * 120.0, 0.0, (i / 8) as f32 * 120.0);
+        let e = template.spawn(app.world_mut(), at, i % 3);
+        let mut animator = app.world_mut().get_mut::<Animator>(e).unwrap();
+        animator.0.speed = 0.5 + (i % 7) as f32 * 0.25;
+        animator.0.seek(i as f32 * 0.137);
+        if i % 4 == 0 {
+            animator
+                .0
+                .cross_fade((i + 1) % 3, Default::default(), 0.4, Default::default());
+        }
+    }
+    app.run_to(1.5, 1.0 / 60.0);
+    app
+}
+
+#[test]
+fn many_characters_are_bit_identical_on_any_number_of_threads() {
+    let one = snapshot(crowd(1).world_mut());
+    assert_eq!(one.skeletons.len(), 60);
+    for threads in [2, 4] {
+        assert_eq!(
+            snapshot(crowd(threads).world_mut()),
+            one,
+            "{threads} threads"
+        );
+    }
+}
+
+/// One joint on a rig, moving 2 m along +z each second-long loop.
+fn walker() -> Arc<CharacterAsset> {
+    let walk = Spline::from_knots(
+        Interpolation::Linear,
+        &[(0.0, Vec3::ZERO), (1.0, Vec3::new(0.0, 0.0, 2.0))],
+    )
+    .unwrap();
+    Arc::new(CharacterAsset {
+        rig: JointRig {
+            names: vec!["hips".into()],
+            parents: vec![NO_PARENT],
+            rest: vec![Local::IDENTITY],
+        },
+        clips: vec![Arc::new(Clip::new(
+            "walk",
+            vec![JointTrack {
+                joint: 0,
+                curve: JointCurve::Translation(walk),
+            }],
+        ))],
+        markers: vec![vec![
+            Marker {
+                name: "left".into(),
+                time: 0.25,
+            },
+            Marker {
+                name: "right".into(),
+                time: 0.75,
+            },
+        ]],
+    })
+}
+
+#[test]
+fn markers_arrive_as_messages_once_per_crossing() {
+    let mut app = Headless::new();
+    let e = app
+        .world_mut()
+        .spawn((Character(walker()), Animator(AnimationPlayer::playing(0))))
+        .id();
+    let mut got = Vec::new();
+    for _ in 0..150 {
+        app.tick(1.0 / 60.0);
+        let mut messages = app.world_mut().resource_mut::<Messages<AnimationEvent>>();
+        got.extend(messages.drain().map(|m| {
+            assert_eq!((m.entity, m.clip.as_str()), (e, "walk"));
+            m.marker
+        }));
+    }
+    // 2.5 s of a 1 s clip: left at 0.25, 1.25, 2.25; right at 0.75, 1.75.
+    assert_eq!(got, ["left", "right", "left", "right", "left"]);
+    // One long tick delivers the same crossings in order.
+    let mut app = Headless::new();
+    app.world_mut()
+        .spawn((Character(walker()), Animator(AnimationPlayer::playing(0))));
+    app.tick(2.5);
+    let names: Vec<String> = app
+        .world_mut()
+        .resource_mut::<Messages<AnimationEvent>>()
+        .drain()
+        .map(|m| m.marker)
+        .collect();
+    assert_eq!(names, ["left", "right", "left", "right", "left"]);
+}
+
+#[test]
+fn root_motion_moves_the_entity_and_keeps_the_hips_in_place() {
+    let mut app = Headless::new();
+    let mut player = AnimationPlayer::playing(0);
+    player.root_motion = Some(RootMotion {
+        joint: 0,
+        up: Vec3::Y,
+    });
+    let e = app
+        .world_mut()
+        .spawn((
+            Character(walker()),
+            Animator(player),
+            Transform::from_rotation(tendon_core::glam::Quat::from_rotation_y(
+                std::f32::consts::FRAC_PI_2,
+            )),
+        ))
+        .id();
+    app.run_to(3.0, 1.0 / 60.0);
+    let at = app.world().get::<Transform>(e).unwrap().translation;
+    // Three loops of 2 m along the character's +z, which faces world +x.
+    assert!((at - Vec3::new(6.0, 0.0, 0.0)).length() < 1e-3, "{at}");
+    let snap = snapshot(app.world_mut());
+    assert!(
+        snap.skeletons.is_empty(),
+        "no skin, no skeleton in the snapshot"
+    );
+    let pose = app.world().get::<tendon_ecs::CharacterPose>(e).unwrap();
+    assert!(pose.local[0].translation.length() < 1e-5);
+    let hips = pose.joint_world(0).unwrap().translation;
+    assert!(
+        (Vec3::from(hips) - at).length() < 1e-3,
+        "the hips go with the entity"
+    );
+}
