@@ -45,7 +45,85 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     push(skinning(1_000_000 / scale, reps), &mut progress);
     push(particles(100_000 / scale, quick, reps), &mut progress);
     push(crowd(1000 / scale, reps), &mut progress);
+    if let Some(fox) = fox() {
+        push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
+        push(foxes(&fox, 1000 / scale, reps, true), &mut progress);
+    }
     rows
+}
+
+/// Fox.glb: from the repository's assets, else `../shared` beside it.
+fn fox() -> Option<tendon_io::gltf::Asset> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    [
+        root.join("assets/Fox.glb"),
+        root.join("../shared/gltf/Fox.glb"),
+    ]
+    .iter()
+    .find_map(|p| tendon_io::gltf::load(p).ok())
+}
+
+/// `count` Foxes at staggered phases, animate + FK + palettes per tick (no CPU
+/// skinning): as characters (one entity each, one FK job), against the same Foxes as
+/// joint entities (a track per channel, bevy_transform propagation), or with `fade`,
+/// characters cross-fading between two clips against the same characters on one clip.
+fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) -> Row {
+    use tendon_ecs::bevy_transform::components::Transform;
+    use tendon_ecs::load::CharacterTemplate;
+    let dt = 1.0 / 60.0;
+    let Ok(template) = CharacterTemplate::from_gltf(asset, "Fox.glb", 0) else {
+        return row("1,000 Foxes: Fox.glb has no skin".into(), 0.0, "none", 0.0);
+    };
+    let characters = |fading: bool| {
+        let mut app = Headless::new();
+        app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
+        for i in 0..count {
+            let at = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
+            let e = template.spawn(app.world_mut(), at, 2);
+            if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
+                a.0.seek(i as f32 * 0.0137);
+                if fading {
+                    // A fade as long as the run: it never ends inside the benchmark.
+                    a.0.cross_fade(1, Default::default(), 1e6, Default::default());
+                }
+            }
+        }
+        app.tick(dt);
+        app
+    };
+    let (mut tendon_app, mut base_app, work, baseline) = if fade {
+        (
+            characters(true),
+            characters(false),
+            format!("{count} Foxes cross-fading Run to Walk: animate + FK + palettes, per tick"),
+            "the same Foxes playing one clip",
+        )
+    } else {
+        let mut entities = Headless::new();
+        entities
+            .world_mut()
+            .insert_resource(tendon_ecs::SkinTarget::Gpu);
+        for _ in 0..count {
+            // Every Fox's nodes, tracks and skin, as glTF files spawn today.
+            let _ =
+                tendon_ecs::load::spawn_gltf(entities.world_mut(), asset, "Fox.glb", Some("Run"));
+        }
+        entities.tick(dt);
+        (
+            characters(false),
+            entities,
+            format!("{count} Foxes (24 joints) running: animate + FK + palettes, per tick"),
+            "the same Foxes as joint entities (a track per channel, bevy_transform propagation)",
+        )
+    };
+    let (tendon, base) = paired(reps, |tendon| {
+        if tendon {
+            tendon_app.tick(dt);
+        } else {
+            base_app.tick(dt);
+        }
+    });
+    row(work, tendon, baseline, base)
 }
 
 /// Medians in milliseconds of `work(true)` (Tendon) and `work(false)` (the baseline),

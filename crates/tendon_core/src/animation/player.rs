@@ -526,14 +526,27 @@ impl AnimationPlayer {
         for (e, pose) in self.base.iter_mut().zip(base_poses.iter_mut()) {
             sample(&mut e.playback, clips, rest, pose)?;
         }
-        let base: Vec<BlendLayer> = self
-            .base
-            .iter()
-            .zip(base_poses.iter())
-            .map(|(e, p)| BlendLayer::new(p, e.weight))
-            .collect();
+        // A cross-fade blends two or three clips: keep their layers on the stack.
+        const ON_STACK: usize = 4;
+        fn layer<'a>((e, p): (&Entry, &'a Vec<Transform>)) -> BlendLayer<'a> {
+            BlendLayer::new(p, e.weight)
+        }
+        let mut stack = [BlendLayer::new(&[], 0.0); ON_STACK];
+        let heap: Vec<BlendLayer>;
+        let layers: &[BlendLayer] = if self.base.len() <= ON_STACK {
+            for (slot, l) in stack
+                .iter_mut()
+                .zip(self.base.iter().zip(base_poses.iter()).map(layer))
+            {
+                *slot = l;
+            }
+            &stack[..self.base.len()]
+        } else {
+            heap = self.base.iter().zip(base_poses.iter()).map(layer).collect();
+            &heap
+        };
         BlendingJob {
-            layers: &base,
+            layers,
             additive: &[],
             rest,
             threshold: 0.1,
