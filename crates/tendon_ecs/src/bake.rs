@@ -9,7 +9,7 @@ use glam::{Affine3A, Mat4};
 use std::path::{Path, PathBuf};
 
 use crate::{
-    Emitter, Headless, JointSkin, MorphTargets, MorphWeights, RigidMesh, Skeleton, SkeletonPose,
+    Character, CharacterPose, CharacterSkin, Emitter, Headless, JointSkin, MorphTargets, MorphWeights, RigidMesh, Skeleton, SkeletonPose,
     SkinnedMesh,
 };
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
@@ -20,6 +20,8 @@ enum Source {
     Bones(Entity),
     /// Joint entities (glTF skins), with their parents among them.
     Joints(Vec<Entity>),
+    /// A character and the rig joints of its skin.
+    Character(Entity, Vec<u32>),
 }
 
 /// Runs `app` from its current state to `seconds`, sampling `fps` frames per second
@@ -75,6 +77,43 @@ pub fn bake_with_progress(
                     .collect(),
                 p.bind.iter().map(|b| Mat4::from(b.inverse())).collect(),
                 Source::Bones(m.skeleton),
+            )
+        } else if let (Some(cs), Some(c)) = (
+            world.get::<CharacterSkin>(m.skeleton),
+            world
+                .get::<CharacterSkin>(m.skeleton)
+                .and_then(|cs| cs.character)
+                .and_then(|c| world.get::<Character>(c)),
+        ) {
+            let rig = &c.0.rig;
+            // A skin joint's parent is its nearest rig ancestor that is a skin joint.
+            let parents = cs
+                .joints
+                .iter()
+                .map(|&j| {
+                    let mut at = rig.parents.get(j as usize).copied();
+                    while let Some(p) = at.filter(|&p| p != tendon_core::skeleton::NO_PARENT) {
+                        if let Some(k) = cs.joints.iter().position(|&x| x == p) {
+                            return Some(k);
+                        }
+                        at = rig.parents.get(p as usize).copied();
+                    }
+                    None
+                })
+                .collect();
+            (
+                cs.joints
+                    .iter()
+                    .map(|&j| {
+                        rig.names
+                            .get(j as usize)
+                            .cloned()
+                            .unwrap_or_else(|| format!("joint{j}"))
+                    })
+                    .collect(),
+                parents,
+                cs.inverse_bind.iter().map(|a| Mat4::from(*a)).collect(),
+                Source::Character(cs.character.unwrap_or(m.skeleton), cs.joints.clone()),
             )
         } else if let Some(js) = world.get::<JointSkin>(m.skeleton) {
             let parents = js
@@ -175,6 +214,18 @@ pub fn bake_with_progress(
                         .map(|j| {
                             Mat4::from(
                                 pose.and_then(|p| p.joint_world(j))
+                                    .unwrap_or(Affine3A::IDENTITY),
+                            )
+                        })
+                        .collect()
+                }
+                Source::Character(c, joints) => {
+                    let pose = world.get::<CharacterPose>(*c);
+                    joints
+                        .iter()
+                        .map(|&j| {
+                            Mat4::from(
+                                pose.and_then(|p| p.joint_world(j as usize))
                                     .unwrap_or(Affine3A::IDENTITY),
                             )
                         })

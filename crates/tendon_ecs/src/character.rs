@@ -10,7 +10,7 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat};
 use rayon::prelude::*;
-use tendon_core::animation::{AnimationPlayer, Clip, Crossing, Marker};
+use tendon_core::animation::{AnimationPlayer, Clip, Crossing, LoopMode, Marker};
 use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
 
 use crate::{Clock, Warnings};
@@ -47,6 +47,13 @@ pub struct Character(pub Arc<CharacterAsset>);
 /// and samples its pose.
 #[derive(Component, Debug, Clone, Default)]
 pub struct Animator(pub AnimationPlayer);
+
+/// A character whose base clips follow the world's [`Clock`] instead of their own time
+/// (what a file's scene does: its pose then depends on the clock's time alone, so a
+/// scrub, a bake or `tendon sample --time` sees it). The clock's loop range loops the
+/// clip; without one the clip holds its ends.
+#[derive(Component, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FollowClock;
 
 /// A character's pose this tick: local transforms (what the player sampled and
 /// blended; edit them after Animate to pose by hand) and model-space transforms (after
@@ -118,6 +125,7 @@ pub fn animate_characters(
         &mut Animator,
         &mut CharacterPose,
         &mut Transform,
+        Has<FollowClock>,
     )>,
     mut events: MessageWriter<AnimationEvent>,
     mut warnings: ResMut<Warnings>,
@@ -126,9 +134,18 @@ pub fn animate_characters(
     let mut items: Vec<_> = characters.iter_mut().collect();
     let results: Vec<(Entity, Vec<AnimationEvent>, bool)> = items
         .par_iter_mut()
-        .map(|(e, c, animator, pose, transform)| {
+        .map(|(e, c, animator, pose, transform, follows)| {
             let asset = &*c.0;
             let player = &mut animator.0;
+            if *follows {
+                let mode = if clock.loop_range.is_some() {
+                    LoopMode::Loop
+                } else {
+                    LoopMode::Once
+                };
+                player.set_time(clock.time, mode);
+            }
+            let dt = if *follows { 0.0 } else { dt };
             let name = |x: &Crossing| {
                 asset
                     .clips

@@ -112,6 +112,30 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
         let size = dot(&bones[first..]);
         joints.extend(points.into_iter().map(|p| (p, size)));
     }
+    // Characters: their skin's joints, each to its parent where that is a skin joint
+    // too (as for joint-entity skins); every rig joint without a skin.
+    let mut characters = world.query::<(
+        &tendon_ecs::Character,
+        &tendon_ecs::CharacterPose,
+        Option<&tendon_ecs::CharacterSkin>,
+    )>();
+    for (c, pose, skin) in characters.iter(world) {
+        let first = bones.len();
+        let mut points = Vec::new();
+        let shown = |j: u32| skin.is_none_or(|s| s.joints.contains(&j));
+        for (j, &p) in c.0.rig.parents.iter().enumerate() {
+            let Some(at) = pose.joint_world(j).filter(|_| shown(j as u32)) else {
+                continue;
+            };
+            let at: Vec3 = at.translation.into();
+            points.push(at);
+            if let Some(parent) = pose.joint_world(p as usize).filter(|_| shown(p)) {
+                bones.push((parent.translation.into(), at));
+            }
+        }
+        let size = dot(&bones[first..]);
+        joints.extend(points.into_iter().map(|p| (p, size)));
+    }
     let mut skins = world.query::<&JointSkin>();
     let mut nodes = world.query::<(&GlobalTransform, Option<&ChildOf>)>();
     for skin in skins.iter(world) {

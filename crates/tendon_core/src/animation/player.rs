@@ -383,6 +383,17 @@ impl AnimationPlayer {
         }
     }
 
+    /// Drives the base clips from an outside clock: each plays at `time` under `mode`
+    /// (a scrub: no marker is crossed, nothing else moves).
+    pub fn set_time(&mut self, time: f32, mode: LoopMode) {
+        if time.is_finite() {
+            for e in &mut self.base {
+                e.playback.time = time;
+                e.playback.mode = mode;
+            }
+        }
+    }
+
     /// Sets every base clip's time to `fraction` of its duration (normalised time).
     pub fn seek_normalized(&mut self, fraction: f32, clips: &[Arc<Clip>]) {
         if fraction.is_finite() {

@@ -9,15 +9,23 @@ use tendon_core::skin::PackedInfluences;
 use tendon_io::gltf::{Asset, Curve, RotationCurve};
 
 use super::LoadError;
+use std::sync::Arc;
+
+use tendon_core::animation::AnimationPlayer;
+
 use crate::{
-    ActiveClip, Channel, Clock, JointSkin, MorphTargets, MorphWeights, SkinnedMesh, SplineTrack,
-    TrackTarget,
+    ActiveClip, Animator, Channel, Character, CharacterAsset, CharacterJoint, CharacterSkin,
+    Clock, FollowClock, MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
-/// Spawns a loaded glTF asset. Every node becomes an entity (parented as in the file);
-/// each clip's channels become [`SplineTrack`]s in that clip; each triangle primitive
-/// becomes a [`SkinnedMesh`]: on its skin's [`JointSkin`] entity when the node has a
-/// skin, else following its node rigidly.
+/// Spawns a loaded glTF asset. Each skin becomes a [`Character`] (its joints and the
+/// nodes above them as one rig, every clip of the file as its clips, following the
+/// [`Clock`]); every other node becomes an entity (parented as in the file), and a rig
+/// node that carries something (a mesh, morph weights, a child outside the rig) gets a
+/// [`CharacterJoint`] entity that follows its joint. Channels on other nodes, and morph
+/// weights, become [`SplineTrack`]s in their clip. Each triangle primitive becomes a
+/// [`SkinnedMesh`]: on its skin's character when the node has a skin, else following
+/// its node rigidly.
 pub fn spawn_gltf(
     world: &mut World,
     asset: &Asset,
@@ -41,56 +49,100 @@ pub fn spawn_gltf(
             },
         })?),
     };
-    let nodes: Vec<Entity> = asset
-        .nodes
+    // Skins play as characters: their joints (and the nodes above them) form each
+    // character's rig, posed by one FK job; those nodes get no entity of their own
+    // unless something hangs on them (a mesh, morph weights, a node outside the rig).
+    let rigs: Vec<tendon_io::gltf::SkinRig> = (0..asset.skins.len())
+        .filter_map(|s| asset.skin_rig(s))
+        .collect();
+    let mut in_rig: Vec<Option<(usize, u32)>> = vec![None; asset.nodes.len()];
+    for (r, rig) in rigs.iter().enumerate() {
+        for (j, &n) in rig.nodes.iter().enumerate() {
+            in_rig[n].get_or_insert((r, j as u32));
+        }
+    }
+    let characters: Vec<Entity> = rigs
         .iter()
-        .map(|n| {
+        .enumerate()
+        .map(|(r, rig)| {
+            let skin = &asset.skins[r];
+            let clips: Vec<Arc<tendon_core::animation::Clip>> = (0..asset.clips.len())
+                .filter_map(|c| asset.rig_clip(rig, c).map(Arc::new))
+                .collect();
+            let markers = vec![Vec::new(); clips.len()];
+            let playing = chosen.unwrap_or(0);
+            let e = world
+                .spawn((
+                    Name::new(skin.name.clone()),
+                    Transform::default(),
+                    Character(Arc::new(CharacterAsset {
+                        rig: rig.rig.clone(),
+                        clips,
+                        markers,
+                    })),
+                    Animator(AnimationPlayer::playing(playing)),
+                    FollowClock,
+                ))
+                .id();
+            world.entity_mut(e).insert(CharacterSkin {
+                character: Some(e),
+                joints: rig.skin_joints.clone(),
+                inverse_bind: skin
+                    .inverse_bind
+                    .iter()
+                    .map(|m| Affine3A::from_mat4(*m))
+                    .collect(),
+            });
+            e
+        })
+        .collect();
+    let needs_entity = |i: usize| {
+        let n = &asset.nodes[i];
+        in_rig[i].is_none()
+            || n.mesh.is_some()
+            || !n.weights.is_empty()
+            || n.children.iter().any(|&c| in_rig[c].is_none())
+    };
+    let nodes: Vec<Option<Entity>> = (0..asset.nodes.len())
+        .map(|i| {
+            if !needs_entity(i) {
+                return None;
+            }
+            let n = &asset.nodes[i];
             let t = Transform {
                 translation: n.rest.translation,
                 rotation: n.rest.rotation,
                 scale: n.rest.scale,
             };
             let mut e = world.spawn((Name::new(n.name.clone()), t));
+            if let Some((r, j)) = in_rig[i] {
+                // Follows its joint: world space, no parent.
+                e.insert(CharacterJoint {
+                    character: characters[r],
+                    joint: j,
+                });
+            }
             if !n.weights.is_empty() {
                 e.insert(MorphWeights(n.weights.clone()));
             }
-            e.id()
+            Some(e.id())
         })
         .collect();
     for (i, n) in asset.nodes.iter().enumerate() {
-        if let Some(p) = n.parent {
-            world.entity_mut(nodes[i]).insert(ChildOf(nodes[p]));
+        if let (Some(e), Some(p), None) = (nodes[i], n.parent, in_rig[i])
+            && let Some(parent) = nodes[p]
+        {
+            world.entity_mut(e).insert(ChildOf(parent));
         }
     }
-    let skins: Vec<Entity> = asset
-        .skins
-        .iter()
-        .map(|s| {
-            world
-                .spawn((
-                    Name::new(s.name.clone()),
-                    JointSkin {
-                        joints: s.joints.iter().map(|&j| nodes[j]).collect(),
-                        names: s
-                            .joints
-                            .iter()
-                            .map(|&j| asset.nodes[j].name.clone())
-                            .collect(),
-                        inverse_bind: s
-                            .inverse_bind
-                            .iter()
-                            .map(|m| Affine3A::from_mat4(*m))
-                            .collect(),
-                    },
-                ))
-                .id()
-        })
-        .collect();
     for (i, n) in asset.nodes.iter().enumerate() {
         let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
             continue;
         };
-        let skin = n.skin.and_then(|s| skins.get(s).copied());
+        let Some(node) = nodes[i] else {
+            continue;
+        };
+        let skin = n.skin.and_then(|s| characters.get(s).copied());
         for (k, p) in mesh.primitives.iter().enumerate() {
             let count = p.positions.len();
             let (owner, weights) = match skin {
@@ -100,7 +152,7 @@ pub fn spawn_gltf(
                 ),
                 // Rigid: one influence, the node itself.
                 _ => (
-                    nodes[i],
+                    node,
                     PackedInfluences::from_raw(1, vec![0; count], vec![1.0; count]),
                 ),
             };
@@ -124,7 +176,7 @@ pub fn spawn_gltf(
             ));
             if !p.targets.is_empty() {
                 e.insert(MorphTargets::new(
-                    nodes[i],
+                    node,
                     p.targets.iter().map(|t| t.positions.clone()).collect(),
                     p.targets.iter().map(|t| t.normals.clone()).collect(),
                 ));
@@ -133,7 +185,11 @@ pub fn spawn_gltf(
     }
     for c in &asset.clips {
         for ch in &c.channels {
-            let target = nodes[ch.node];
+            // A rig's joints play from their character's clips (morph weights do not).
+            let skeletal = !matches!(ch.curve, Curve::Weights(_)) && in_rig[ch.node].is_some();
+            let Some(target) = nodes[ch.node].filter(|_| !skeletal) else {
+                continue;
+            };
             let tracks: Vec<SplineTrack> = match &ch.curve {
                 Curve::Translation(s) => vec![SplineTrack::new(
                     Channel::Vector(s.clone()),
