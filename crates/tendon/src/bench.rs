@@ -52,6 +52,81 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     rows
 }
 
+/// One Fox as glTF files spawned before characters (and as a Bevy app animates one):
+/// every node an entity under its parent, a track per channel of the Run clip, a skin
+/// of joint entities (palettes from their propagated transforms), at place `i`.
+fn joint_entity_fox(
+    world: &mut tendon_ecs::bevy_ecs::world::World,
+    asset: &tendon_io::gltf::Asset,
+    i: usize,
+) {
+    use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
+    use tendon_ecs::bevy_transform::components::Transform;
+    let place = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
+    let root = world.spawn(place).id();
+    let nodes: Vec<_> = asset
+        .nodes
+        .iter()
+        .map(|n| {
+            world
+                .spawn(Transform {
+                    translation: n.rest.translation,
+                    rotation: n.rest.rotation,
+                    scale: n.rest.scale,
+                })
+                .id()
+        })
+        .collect();
+    for (k, n) in asset.nodes.iter().enumerate() {
+        let parent = n.parent.map_or(root, |p| nodes[p]);
+        world.entity_mut(nodes[k]).insert(ChildOf(parent));
+    }
+    let Some(clip) = asset.clip("Run").and_then(|c| asset.clips.get(c)) else {
+        return;
+    };
+    for ch in &clip.channels {
+        for t in tendon_ecs::load::curve_tracks(&ch.curve) {
+            world.spawn(t.on(nodes[ch.node]));
+        }
+    }
+    let Some(skin) = asset.skins.first() else {
+        return;
+    };
+    let js = world
+        .spawn(tendon_ecs::JointSkin {
+            joints: skin.joints.iter().map(|&j| nodes[j]).collect(),
+            names: Vec::new(),
+            inverse_bind: skin
+                .inverse_bind
+                .iter()
+                .map(|m| Affine3A::from_mat4(*m))
+                .collect(),
+        })
+        .id();
+    let primitives = asset
+        .nodes
+        .iter()
+        .filter(|n| n.skin == Some(0))
+        .filter_map(|n| n.mesh.and_then(|m| asset.meshes.get(m)))
+        .flat_map(|m| &m.primitives);
+    for p in primitives {
+        // Import checked the weights: packing cannot fail.
+        let weights = tendon_core::skin::PackedInfluences::from_raw(
+            p.influences.max(1),
+            p.joints.clone(),
+            p.weights.clone(),
+        )
+        .unwrap_or_default();
+        world.spawn(SkinnedMesh::new(
+            js,
+            weights,
+            p.positions.clone(),
+            p.normals.clone(),
+            p.indices.clone(),
+        ));
+    }
+}
+
 /// Fox.glb: from the repository's assets, else `../shared` beside it.
 fn fox() -> Option<tendon_io::gltf::Asset> {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -103,17 +178,20 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
         entities
             .world_mut()
             .insert_resource(tendon_ecs::SkinTarget::Gpu);
-        for _ in 0..count {
-            // Every Fox's nodes, tracks and skin, as glTF files spawn today.
-            let _ =
-                tendon_ecs::load::spawn_gltf(entities.world_mut(), asset, "Fox.glb", Some("Run"));
+        for i in 0..count {
+            joint_entity_fox(entities.world_mut(), asset, i);
         }
+        let run = asset.clip("Run").map_or(1.0, |c| asset.clips[c].duration);
+        entities
+            .world_mut()
+            .resource_mut::<tendon_ecs::Clock>()
+            .loop_range = Some((0.0, run));
         entities.tick(dt);
         (
             characters(false),
             entities,
             format!("{count} Foxes (24 joints) running: animate + FK + palettes, per tick"),
-            "the same Foxes as joint entities (a track per channel, bevy_transform propagation)",
+            "the same Foxes as joint entities (a track per channel, bevy_transform propagation, a skin of joint entities)",
         )
     };
     let (tendon, base) = paired(reps, |tendon| {

@@ -9,8 +9,8 @@ use glam::{Affine3A, Mat4};
 use std::path::{Path, PathBuf};
 
 use crate::{
-    Character, CharacterPose, CharacterSkin, Emitter, Headless, JointSkin, MorphTargets, MorphWeights, RigidMesh, Skeleton, SkeletonPose,
-    SkinnedMesh,
+    Character, CharacterPose, CharacterSkin, Emitter, Headless, JointSkin, MorphTargets,
+    MorphWeights, RigidMesh, Skeleton, SkeletonPose, SkinnedMesh,
 };
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
 

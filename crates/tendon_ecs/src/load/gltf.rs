@@ -14,8 +14,8 @@ use std::sync::Arc;
 use tendon_core::animation::AnimationPlayer;
 
 use crate::{
-    ActiveClip, Animator, Channel, Character, CharacterAsset, CharacterJoint, CharacterSkin,
-    Clock, FollowClock, MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
+    ActiveClip, Animator, Channel, Character, CharacterAsset, CharacterJoint, CharacterSkin, Clock,
+    FollowClock, MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
 /// Spawns a loaded glTF asset. Each skin becomes a [`Character`] (its joints and the
@@ -190,38 +190,7 @@ pub fn spawn_gltf(
             let Some(target) = nodes[ch.node].filter(|_| !skeletal) else {
                 continue;
             };
-            let tracks: Vec<SplineTrack> = match &ch.curve {
-                Curve::Translation(s) => vec![SplineTrack::new(
-                    Channel::Vector(s.clone()),
-                    TrackTarget::Translation,
-                )],
-                Curve::Scale(s) => vec![SplineTrack::new(
-                    Channel::Vector(s.clone()),
-                    TrackTarget::Scale,
-                )],
-                Curve::Rotation(RotationCurve::Quat(q)) => {
-                    vec![SplineTrack::new(
-                        Channel::Rotation(q.clone()),
-                        TrackTarget::Rotation,
-                    )]
-                }
-                Curve::Rotation(RotationCurve::Cubic(q)) => {
-                    vec![SplineTrack::new(
-                        Channel::CubicRotation(q.clone()),
-                        TrackTarget::Rotation,
-                    )]
-                }
-                Curve::Weights(ws) => ws
-                    .iter()
-                    .enumerate()
-                    .map(|(i, s)| {
-                        SplineTrack::new(
-                            Channel::Scalar(s.clone()),
-                            TrackTarget::MorphWeight(i as u32),
-                        )
-                    })
-                    .collect(),
-            };
+            let tracks = curve_tracks(&ch.curve);
             for t in tracks {
                 world.spawn(t.on(target).in_clip(&c.name));
             }
@@ -234,4 +203,37 @@ pub fn spawn_gltf(
         .filter(|c| c.duration > 0.0)
         .map(|c| (0.0, c.duration));
     Ok(())
+}
+
+/// The [`SplineTrack`]s that play a glTF channel's curve on a node entity (one per morph
+/// target for weights), not yet bound to the entity or a clip.
+pub fn curve_tracks(curve: &Curve) -> Vec<SplineTrack> {
+    match curve {
+        Curve::Translation(s) => vec![SplineTrack::new(
+            Channel::Vector(s.clone()),
+            TrackTarget::Translation,
+        )],
+        Curve::Scale(s) => vec![SplineTrack::new(
+            Channel::Vector(s.clone()),
+            TrackTarget::Scale,
+        )],
+        Curve::Rotation(RotationCurve::Quat(q)) => vec![SplineTrack::new(
+            Channel::Rotation(q.clone()),
+            TrackTarget::Rotation,
+        )],
+        Curve::Rotation(RotationCurve::Cubic(q)) => vec![SplineTrack::new(
+            Channel::CubicRotation(q.clone()),
+            TrackTarget::Rotation,
+        )],
+        Curve::Weights(ws) => ws
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                SplineTrack::new(
+                    Channel::Scalar(s.clone()),
+                    TrackTarget::MorphWeight(i as u32),
+                )
+            })
+            .collect(),
+    }
 }

@@ -13,7 +13,7 @@ mod gltf;
 mod js3d;
 
 pub use character::CharacterTemplate;
-pub use gltf::spawn_gltf;
+pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
 
 /// The file types [`spawn`] reads, as the user sees them in messages.
