@@ -1,7 +1,8 @@
-//! Characters (`tendon_ecs::Character` + `Animator`): a glTF skin as one entity playing
-//! its own clips gives the poses and skins of the joint-entity path, many instances
-//! are bit-identical on any number of threads, markers arrive as messages once per
-//! crossing, and root motion moves the entity.
+//! Characters (`tendon_ecs::Character` + `Animator`): a glTF file's skin follows the
+//! clock exactly as the reference evaluator poses it, an instance playing its own time
+//! gives the same poses and skins, many instances are bit-identical on any number of
+//! threads, markers arrive as messages once per crossing, and root motion moves the
+//! entity.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -21,9 +22,10 @@ fn fox() -> tendon_io::gltf::Asset {
 }
 
 #[test]
-fn a_character_poses_and_skins_as_the_joint_entity_path_does() {
+fn an_instance_plays_as_the_file_scene_and_the_reference_evaluator_do() {
     let asset = fox();
     for clip in ["Survey", "Walk", "Run"] {
+        // The file, as `load::spawn` plays it.
         let mut entities = Headless::new();
         tendon_ecs::load::spawn_gltf(entities.world_mut(), &asset, "Fox.glb", Some(clip)).unwrap();
         let mut character = Headless::new();
@@ -41,6 +43,13 @@ fn a_character_poses_and_skins_as_the_joint_entity_path_does() {
                 snapshot(entities.world_mut()),
                 snapshot(character.world_mut()),
             );
+            // The file's scene follows the clock: it is the reference evaluator's pose.
+            let c = asset.clip(clip).unwrap();
+            let world = asset.world(&asset.pose(Some(c), entities.clock().time, false));
+            for (j, &node) in a.skeletons[0].joints.iter().zip(&asset.skins[0].joints) {
+                let want = tendon_core::glam::Mat4::from(world[node]).to_cols_array();
+                assert_eq!(j.world, want, "{clip} tick {tick} {}", j.name);
+            }
             assert_eq!(a.skeletons.len(), b.skeletons.len());
             for (sa, sb) in a.skeletons.iter().zip(&b.skeletons) {
                 assert_eq!(sa.joints.len(), sb.joints.len());

@@ -117,6 +117,7 @@ pub struct AnimationEvent {
 /// Animate: every animator advances by the clock's step and samples its character's
 /// local pose, characters in parallel; root motion moves the character's `Transform`;
 /// crossed markers become [`AnimationEvent`]s.
+#[allow(clippy::type_complexity)]
 pub fn animate_characters(
     clock: Res<Clock>,
     mut characters: Query<(
