@@ -274,3 +274,45 @@ fn root_motion_accumulates_over_loops_and_the_root_stays_in_place() {
     q.advance(3.5, &clips(), &steps());
     assert!((q.root_delta.translation - Vec3::new(0.0, 0.0, 7.0)).length() < 1e-4);
 }
+
+#[test]
+fn a_blend_space_weighs_by_its_parameter_and_keeps_the_cycles_in_step() {
+    // Walk (1 s) at 1.2 m/s, run (0.5 s) at 3.5 m/s.
+    let mut p = AnimationPlayer::playing(0);
+    p.play_blend_space(&[(1, 3.5), (0, 1.2)], 1.2);
+    let weight = |p: &AnimationPlayer, clip: usize| {
+        p.weights()
+            .find(|(c, _)| c.clip == clip)
+            .map_or(0.0, |(_, w)| w)
+    };
+    assert_eq!((weight(&p, 0), weight(&p, 1)), (1.0, 0.0));
+    p.set_blend_parameter(3.5);
+    assert_eq!((weight(&p, 0), weight(&p, 1)), (0.0, 1.0));
+    p.set_blend_parameter(10.0);
+    assert_eq!((weight(&p, 0), weight(&p, 1)), (0.0, 1.0), "held at the end");
+    p.set_blend_parameter(2.35);
+    assert!((weight(&p, 0) - 0.5).abs() < 1e-6 && (weight(&p, 1) - 0.5).abs() < 1e-6);
+    // Half walk, half run: the phase runs at the weighted rate, 0.5/1 s + 0.5/0.5 s.
+    let dt = 1.0 / 60.0;
+    p.advance(dt, &clips(), &steps());
+    assert!((p.blend_phase().unwrap() - 1.5 * dt).abs() < 1e-6);
+    let mut last = p.blend_phase().unwrap();
+    for k in 1..=90 {
+        p.advance(dt, &clips(), &steps());
+        let (walk, run) = (
+            p.weights().find(|(c, _)| c.clip == 0).unwrap().0.normalized(&clips()),
+            p.weights().find(|(c, _)| c.clip == 1).unwrap().0.normalized(&clips()),
+        );
+        assert!((walk - run).abs() < 1e-4, "tick {k}: phases {walk} and {run}");
+        // Between the walk's rate (1 a second) and the run's (2).
+        let phase = p.blend_phase().unwrap();
+        assert!(phase - last >= dt * 0.999 && phase - last <= 2.0 * dt * 1.001);
+        last = phase;
+        // Ramp the speed: the phase stays continuous, the weights follow.
+        p.set_blend_parameter(2.35 + 0.01 * k as f32);
+    }
+    // The pose is the weighted blend of the two clips at the shared phase.
+    let mut out = REST;
+    p.pose(&clips(), &REST, &mut out).unwrap();
+    assert!(out[0].translation.is_finite());
+}

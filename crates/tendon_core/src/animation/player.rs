@@ -289,6 +289,35 @@ struct Entry {
     to: f32,
 }
 
+/// A 1D blend space in play: the base entries' parameter values, in order.
+#[derive(Debug, Clone, PartialEq)]
+struct BlendSpace {
+    values: Vec<f32>,
+    parameter: f32,
+    phase: f32,
+}
+
+/// Weights of clips at `values` (ascending) for `x`: the two neighbours share it
+/// linearly; outside the range the end clip takes it all.
+fn space_weights(values: &[f32], x: f32) -> Vec<f32> {
+    let mut w = vec![0.0; values.len()];
+    let Some(last) = values.len().checked_sub(1) else {
+        return w;
+    };
+    let i = values.partition_point(|&v| v <= x);
+    if i == 0 {
+        w[0] = 1.0;
+    } else if i > last {
+        w[last] = 1.0;
+    } else {
+        let (a, b) = (values[i - 1], values[i]);
+        let t = if b > a { (x - a) / (b - a) } else { 1.0 };
+        w[i - 1] = 1.0 - t;
+        w[i] = t;
+    }
+    w
+}
+
 /// A cross-fade in progress.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fade {
@@ -314,6 +343,7 @@ pub struct AnimationPlayer {
     pub root_delta: RootDelta,
     base: Vec<Entry>,
     fade: Option<Fade>,
+    space: Option<BlendSpace>,
     scratch: Vec<Vec<Transform>>,
     layer_scratch: LayerScratch,
     crossed: Vec<Crossing>,
@@ -332,6 +362,7 @@ impl AnimationPlayer {
 
     /// Plays `clip` from its start, alone (any fade stops).
     pub fn play(&mut self, clip: usize, mode: LoopMode) {
+        self.space = None;
         self.base.clear();
         self.base.push(Entry {
             playback: ClipPlayback::new(clip, mode),
@@ -346,6 +377,7 @@ impl AnimationPlayer {
     /// started during a fade continues from the weights of that moment, so the pose
     /// never jumps. A clip already in the blend fades up from where it is.
     pub fn cross_fade(&mut self, clip: usize, mode: LoopMode, seconds: f32, curve: FadeCurve) {
+        self.space = None;
         if !(seconds > 0.0 && seconds.is_finite()) {
             self.play(clip, mode);
             return;
@@ -380,6 +412,62 @@ impl AnimationPlayer {
             for e in &mut self.base {
                 e.playback.time = time;
             }
+        }
+    }
+
+    /// Plays a 1D blend space: each `(clip, value)` placed at a value of a parameter
+    /// (walk at 1.2 m/s, run at 3.5 m/s), weighted by where `parameter` falls between
+    /// its neighbours (held at the ends). The clips share one normalised phase, which
+    /// advances at their weighted rate, so their cycles stay in step (feet land
+    /// together) whatever their lengths. Looping; any fade stops.
+    pub fn play_blend_space(&mut self, points: &[(usize, f32)], parameter: f32) {
+        let mut points: Vec<(usize, f32)> = points
+            .iter()
+            .copied()
+            .filter(|p| p.1.is_finite())
+            .collect();
+        points.sort_by(|a, b| a.1.total_cmp(&b.1));
+        self.fade = None;
+        self.base = points
+            .iter()
+            .map(|&(clip, _)| Entry {
+                playback: ClipPlayback::new(clip, LoopMode::Loop),
+                weight: 0.0,
+                from: 0.0,
+                to: 0.0,
+            })
+            .collect();
+        self.space = Some(BlendSpace {
+            values: points.iter().map(|p| p.1).collect(),
+            parameter,
+            phase: 0.0,
+        });
+        self.weigh_space();
+    }
+
+    /// Moves a blend space's parameter (nothing without one).
+    pub fn set_blend_parameter(&mut self, parameter: f32) {
+        if let Some(s) = &mut self.space
+            && parameter.is_finite()
+        {
+            s.parameter = parameter;
+            self.weigh_space();
+        }
+    }
+
+    /// The blend space's normalised phase (`None` without one).
+    pub fn blend_phase(&self) -> Option<f32> {
+        self.space.as_ref().map(|s| s.phase)
+    }
+
+    /// Weights of the blend space's clips from its parameter.
+    fn weigh_space(&mut self) {
+        let Some(s) = &self.space else {
+            return;
+        };
+        let w = space_weights(&s.values, s.parameter);
+        for (e, w) in self.base.iter_mut().zip(w) {
+            (e.weight, e.from, e.to) = (w, w, w);
         }
     }
 
@@ -444,9 +532,29 @@ impl AnimationPlayer {
                 0.0
             };
         self.root_delta = RootDelta::default();
+        // A blend space moves one shared phase; each clip steps its share of it.
+        let phase_step = self.space.as_mut().map(|s| {
+            let rate: f32 = self
+                .base
+                .iter()
+                .map(|e| {
+                    let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
+                    if d > 0.0 { e.weight / d } else { 0.0 }
+                })
+                .sum();
+            s.phase += dt * rate;
+            dt * rate
+        });
         for e in &mut self.base {
             let from = e.playback.time;
-            e.playback.advance(dt, clips, markers, &mut self.crossed);
+            let step = match phase_step {
+                Some(p) => {
+                    e.playback.speed = 1.0;
+                    p * clips.get(e.playback.clip).map_or(0.0, |c| c.duration())
+                }
+                None => dt,
+            };
+            e.playback.advance(step, clips, markers, &mut self.crossed);
             if let (Some(rm), Some(clip)) = (self.root_motion, clips.get(e.playback.clip)) {
                 let (t0, y0) = root_motion_at(clip, rm, e.playback.mode, from);
                 let (t1, y1) = root_motion_at(clip, rm, e.playback.mode, e.playback.time);
