@@ -289,21 +289,45 @@ fn a_blend_space_weighs_by_its_parameter_and_keeps_the_cycles_in_step() {
     p.set_blend_parameter(3.5);
     assert_eq!((weight(&p, 0), weight(&p, 1)), (0.0, 1.0));
     p.set_blend_parameter(10.0);
-    assert_eq!((weight(&p, 0), weight(&p, 1)), (0.0, 1.0), "held at the end");
+    assert_eq!(
+        (weight(&p, 0), weight(&p, 1)),
+        (0.0, 1.0),
+        "held at the end"
+    );
+    // Only the leading clip reports markers: the run leads here, and it has none.
+    assert!(names(&mut p, 1.0).is_empty());
+    p.set_blend_parameter(1.5);
+    // The walk leads: 1.13 cycles cross its two steps two or three times, never twice
+    // at once.
+    let crossed = names(&mut p, 1.0);
+    assert!((2..=3).contains(&crossed.len()), "{crossed:?}");
+    assert!(crossed.windows(2).all(|w| w[0] != w[1]), "{crossed:?}");
     p.set_blend_parameter(2.35);
     assert!((weight(&p, 0) - 0.5).abs() < 1e-6 && (weight(&p, 1) - 0.5).abs() < 1e-6);
     // Half walk, half run: the phase runs at the weighted rate, 0.5/1 s + 0.5/0.5 s.
     let dt = 1.0 / 60.0;
+    let before = p.blend_phase().unwrap();
     p.advance(dt, &clips(), &steps());
-    assert!((p.blend_phase().unwrap() - 1.5 * dt).abs() < 1e-6);
+    assert!((p.blend_phase().unwrap() - before - 1.5 * dt).abs() < 1e-5);
     let mut last = p.blend_phase().unwrap();
     for k in 1..=90 {
         p.advance(dt, &clips(), &steps());
         let (walk, run) = (
-            p.weights().find(|(c, _)| c.clip == 0).unwrap().0.normalized(&clips()),
-            p.weights().find(|(c, _)| c.clip == 1).unwrap().0.normalized(&clips()),
+            p.weights()
+                .find(|(c, _)| c.clip == 0)
+                .unwrap()
+                .0
+                .normalized(&clips()),
+            p.weights()
+                .find(|(c, _)| c.clip == 1)
+                .unwrap()
+                .0
+                .normalized(&clips()),
         );
-        assert!((walk - run).abs() < 1e-4, "tick {k}: phases {walk} and {run}");
+        assert!(
+            (walk - run).abs() < 1e-4,
+            "tick {k}: phases {walk} and {run}"
+        );
         // Between the walk's rate (1 a second) and the run's (2).
         let phase = p.blend_phase().unwrap();
         assert!(phase - last >= dt * 0.999 && phase - last <= 2.0 * dt * 1.001);

@@ -419,13 +419,11 @@ impl AnimationPlayer {
     /// (walk at 1.2 m/s, run at 3.5 m/s), weighted by where `parameter` falls between
     /// its neighbours (held at the ends). The clips share one normalised phase, which
     /// advances at their weighted rate, so their cycles stay in step (feet land
-    /// together) whatever their lengths. Looping; any fade stops.
+    /// together) whatever their lengths; markers come from the heaviest clip only.
+    /// Looping; any fade stops.
     pub fn play_blend_space(&mut self, points: &[(usize, f32)], parameter: f32) {
-        let mut points: Vec<(usize, f32)> = points
-            .iter()
-            .copied()
-            .filter(|p| p.1.is_finite())
-            .collect();
+        let mut points: Vec<(usize, f32)> =
+            points.iter().copied().filter(|p| p.1.is_finite()).collect();
         points.sort_by(|a, b| a.1.total_cmp(&b.1));
         self.fade = None;
         self.base = points
@@ -545,8 +543,19 @@ impl AnimationPlayer {
             s.phase += dt * rate;
             dt * rate
         });
-        for e in &mut self.base {
+        // In a blend space the clips cross their markers together: only the heaviest
+        // (the leader) reports them, once.
+        let leader = phase_step.and_then(|_| {
+            (0..self.base.len())
+                .max_by(|&a, &b| self.base[a].weight.total_cmp(&self.base[b].weight))
+        });
+        for (i, e) in self.base.iter_mut().enumerate() {
             let from = e.playback.time;
+            let markers = if leader.is_some_and(|l| l != i) {
+                &[][..]
+            } else {
+                markers
+            };
             let step = match phase_step {
                 Some(p) => {
                     e.playback.speed = 1.0;
