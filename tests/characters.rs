@@ -4,6 +4,9 @@
 //! threads, markers arrive as messages once per crossing, and root motion moves the
 //! entity.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -206,4 +209,60 @@ fn root_motion_moves_the_entity_and_keeps_the_hips_in_place() {
         (Vec3::from(hips) - at).length() < 1e-3,
         "the hips go with the entity"
     );
+}
+
+#[test]
+fn markers_in_a_files_extras_reach_its_characters() {
+    let Some(dir) = shared::dir("gltf") else {
+        return;
+    };
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("SimpleSkin.gltf")).unwrap()).unwrap();
+    json["animations"][0]["extras"] = serde_json::json!({
+        "markers": [{"name": "late", "time": 4.0}, {"name": "early", "time": 1.0}],
+        "author": "ignored"
+    });
+    let tmp = std::env::temp_dir().join(format!("tendon-markers-{}.gltf", std::process::id()));
+    std::fs::write(&tmp, serde_json::to_vec(&json).unwrap()).unwrap();
+    let asset = tendon_io::gltf::load(&tmp).unwrap();
+    assert_eq!(
+        asset.clips[0].markers,
+        [("early".to_owned(), 1.0), ("late".to_owned(), 4.0)]
+    );
+    // The file's scene follows the clock and still reports what each tick crosses.
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), tmp.to_str().unwrap(), None).unwrap();
+    let mut got = Vec::new();
+    for _ in 0..(60 * 6) {
+        app.tick(1.0 / 60.0);
+        got.extend(
+            app.world_mut()
+                .resource_mut::<Messages<AnimationEvent>>()
+                .drain()
+                .map(|m| m.marker),
+        );
+    }
+    // 6 s of a 5.5 s loop: early at 1, late at 4.
+    assert_eq!(got, ["early", "late"]);
+    // Malformed markers name their place.
+    for (bad, place) in [
+        (
+            serde_json::json!({"markers": 3}),
+            "animations[0].extras.markers: is not an array",
+        ),
+        (
+            serde_json::json!({"markers": [{"name": "x", "time": -1}]}),
+            "animations[0].extras.markers[0].time: is not a finite number of seconds >= 0",
+        ),
+        (
+            serde_json::json!({"markers": [{"time": 1}]}),
+            "animations[0].extras.markers[0].name: is not a string",
+        ),
+    ] {
+        json["animations"][0]["extras"] = bad;
+        std::fs::write(&tmp, serde_json::to_vec(&json).unwrap()).unwrap();
+        let err = tendon_io::gltf::load(&tmp).unwrap_err().to_string();
+        assert!(err.ends_with(place), "{err}");
+    }
+    let _ = std::fs::remove_file(&tmp);
 }

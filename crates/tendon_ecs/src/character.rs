@@ -138,15 +138,21 @@ pub fn animate_characters(
         .map(|(e, c, animator, pose, transform, follows)| {
             let asset = &*c.0;
             let player = &mut animator.0;
-            if *follows {
-                let mode = if clock.loop_range.is_some() {
-                    LoopMode::Loop
-                } else {
-                    LoopMode::Once
-                };
-                player.set_time(clock.time, mode);
-            }
-            let dt = if *follows { 0.0 } else { dt };
+            let mode = if clock.loop_range.is_some() {
+                LoopMode::Loop
+            } else {
+                LoopMode::Once
+            };
+            // Following the clock: cross what this tick's clock step crossed, then sit
+            // exactly on the clock's time.
+            let (dt, speed) = if *follows {
+                let step = if clock.speed < 0.0 { -dt } else { dt };
+                player.set_time(clock.time - step, mode);
+                (dt, if clock.speed < 0.0 { -1.0 } else { 1.0 })
+            } else {
+                (dt, player.speed)
+            };
+            let own_speed = std::mem::replace(&mut player.speed, speed);
             let name = |x: &Crossing| {
                 asset
                     .clips
@@ -163,6 +169,10 @@ pub fn animate_characters(
                     time: x.time,
                 })
                 .collect();
+            player.speed = own_speed;
+            if *follows {
+                player.set_time(clock.time, mode);
+            }
             let n = asset.rig.len();
             pose.local.resize(n, Local::IDENTITY);
             let ok = player

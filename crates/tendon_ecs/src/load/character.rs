@@ -38,7 +38,7 @@ impl CharacterTemplate {
         let clips = (0..asset.clips.len())
             .filter_map(|c| asset.rig_clip(&rig, c).map(Arc::new))
             .collect::<Vec<_>>();
-        let markers = vec![Vec::new(); clips.len()];
+        let markers = file_markers(asset);
         let s = &asset.skins[skin];
         let mut meshes = Vec::new();
         for n in asset.nodes.iter().filter(|n| n.skin == Some(skin)) {
@@ -111,4 +111,21 @@ impl CharacterTemplate {
         }
         character
     }
+}
+
+/// Every clip's markers from the file (`extras.markers`), in clip order.
+pub(super) fn file_markers(asset: &Asset) -> Vec<Vec<tendon_core::animation::Marker>> {
+    asset
+        .clips
+        .iter()
+        .map(|c| {
+            c.markers
+                .iter()
+                .map(|(name, time)| tendon_core::animation::Marker {
+                    name: name.clone(),
+                    time: *time,
+                })
+                .collect()
+        })
+        .collect()
 }

@@ -69,7 +69,7 @@ pub fn spawn_gltf(
             let clips: Vec<Arc<tendon_core::animation::Clip>> = (0..asset.clips.len())
                 .filter_map(|c| asset.rig_clip(rig, c).map(Arc::new))
                 .collect();
-            let markers = vec![Vec::new(); clips.len()];
+            let markers = super::character::file_markers(asset);
             let playing = chosen.unwrap_or(0);
             let e = world
                 .spawn((

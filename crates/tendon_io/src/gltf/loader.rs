@@ -41,6 +41,57 @@ struct Loader {
     file: PathBuf,
 }
 
+/// Most markers one animation may name (a bound on what a file can make the player
+/// scan per tick).
+const MAX_MARKERS: usize = 4096;
+
+impl Loader {
+    /// An animation's markers from its extras: `{"markers": [{"name": .., "time": ..}]}`.
+    /// Other extras are ignored; a malformed markers list is an error naming its place.
+    fn markers(&self, a: &gltf::Animation) -> Result<Vec<(String, f32)>, IoError> {
+        let Some(raw) = a.extras() else {
+            return Ok(Vec::new());
+        };
+        let base = format!("animations[{}].extras", a.index());
+        let value: serde_json::Value = serde_json::from_str(raw.get())
+            .map_err(|e| self.invalid(&base, format!("is not JSON: {e}")))?;
+        let Some(list) = value.get("markers") else {
+            return Ok(Vec::new());
+        };
+        let list = list
+            .as_array()
+            .ok_or_else(|| self.invalid(format!("{base}.markers"), "is not an array"))?;
+        if list.len() > MAX_MARKERS {
+            return Err(self.invalid(
+                format!("{base}.markers"),
+                format!("{} markers, more than {MAX_MARKERS}", list.len()),
+            ));
+        }
+        let mut out = Vec::with_capacity(list.len());
+        for (i, m) in list.iter().enumerate() {
+            let at = format!("{base}.markers[{i}]");
+            let name = m
+                .get("name")
+                .and_then(|n| n.as_str())
+                .ok_or_else(|| self.invalid(format!("{at}.name"), "is not a string"))?;
+            let time = m
+                .get("time")
+                .and_then(|t| t.as_f64())
+                .map(|t| t as f32)
+                .filter(|t| t.is_finite() && *t >= 0.0)
+                .ok_or_else(|| {
+                    self.invalid(
+                        format!("{at}.time"),
+                        "is not a finite number of seconds >= 0",
+                    )
+                })?;
+            out.push((name.to_owned(), time));
+        }
+        out.sort_by(|a, b| a.1.total_cmp(&b.1));
+        Ok(out)
+    }
+}
+
 /// The element size of an accessor in bytes.
 fn element_size(a: &gltf::Accessor) -> usize {
     a.size()
@@ -532,12 +583,14 @@ impl Loader {
                 };
                 channels.push(ClipChannel { node, curve });
             }
+            let markers = self.markers(&a)?;
             clips.push(Clip {
                 name: a
                     .name()
                     .map_or_else(|| format!("animation{}", a.index()), str::to_owned),
                 channels,
                 duration,
+                markers,
             });
         }
         Ok(Asset {

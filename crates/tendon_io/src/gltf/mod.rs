@@ -143,6 +143,9 @@ pub struct Clip {
     pub channels: Vec<ClipChannel>,
     /// Last key time over every channel.
     pub duration: f32,
+    /// Named markers (`animations[i].extras.markers`: `[{"name": .., "time": ..}]`,
+    /// seconds), in time order.
+    pub markers: Vec<(String, f32)>,
 }
 
 /// A node's animated state at some time.
