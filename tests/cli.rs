@@ -697,3 +697,95 @@ fn info_lists_what_a_file_holds() {
         "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd; or a .gltf, .glb or .js3d file)",
     );
 }
+
+#[test]
+fn fade_and_blend_flags_mix_a_files_clips() {
+    use tendon_core::animation::{BlendLayer, BlendingJob, SamplingCache, SamplingJob};
+    use tendon_core::glam::Affine3A;
+    use tendon_core::skeleton::{JointPose, Transform};
+    let fox = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
+    let f = fox.to_str().unwrap();
+    let sample = |extra: &[&str], time: &str| -> Snapshot {
+        let mut args = vec!["sample", f, "--time", time, "--json"];
+        args.extend_from_slice(extra);
+        let o = tendon(&args);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        serde_json::from_str(&stdout(&o)).unwrap()
+    };
+    let fade = [
+        "--clip",
+        "Walk",
+        "--fade-to",
+        "Run",
+        "--fade-at",
+        "0.5",
+        "--fade-time",
+        "0.4",
+    ];
+    // Before the fade the walk alone, after it the run alone, between them neither.
+    assert_eq!(sample(&fade, "0.3"), sample(&["--clip", "Walk"], "0.3"));
+    assert_eq!(sample(&fade, "1.2"), sample(&["--clip", "Run"], "1.2"));
+    let between = sample(&fade, "0.7");
+    assert_ne!(between, sample(&["--clip", "Walk"], "0.7"));
+    assert_ne!(between, sample(&["--clip", "Run"], "0.7"));
+    assert_eq!(
+        sample(&["--blend", "Walk:1,Run:0"], "0.4"),
+        sample(&["--clip", "Walk"], "0.4")
+    );
+    // Half and half is the blend job over both clips at that time, then FK.
+    let t = 0.4f32;
+    let half = sample(&["--blend", "Walk:0.5,Run:0.5"], "0.4");
+    let asset = tendon_io::gltf::load(&fox).unwrap();
+    let rig = asset.skin_rig(0).unwrap();
+    let n = rig.rig.len();
+    let pose_of = |name: &str| {
+        let clip = asset.rig_clip(&rig, asset.clip(name).unwrap()).unwrap();
+        let mut out = vec![Transform::IDENTITY; n];
+        SamplingJob {
+            clip: &clip,
+            time: t.rem_euclid(clip.duration()),
+            cache: &mut SamplingCache::default(),
+            rest: &rig.rig.rest,
+            out: &mut out,
+        }
+        .run()
+        .unwrap();
+        out
+    };
+    let (walk, run) = (pose_of("Walk"), pose_of("Run"));
+    let mut mixed = vec![Transform::IDENTITY; n];
+    BlendingJob {
+        layers: &[BlendLayer::new(&walk, 0.5), BlendLayer::new(&run, 0.5)],
+        additive: &[],
+        rest: &rig.rig.rest,
+        threshold: 0.1,
+        out: &mut mixed,
+    }
+    .run()
+    .unwrap();
+    let (mut locals, mut models) = (vec![Affine3A::IDENTITY; n], vec![Affine3A::IDENTITY; n]);
+    rig.rig
+        .model_transforms_into(
+            &JointPose { locals: mixed },
+            Affine3A::IDENTITY,
+            &mut locals,
+            &mut models,
+        )
+        .unwrap();
+    for (j, &r) in half.skeletons[0].joints.iter().zip(&rig.skin_joints) {
+        let want = tendon_core::glam::Mat4::from(models[r as usize]).to_cols_array();
+        assert_eq!(j.world, want, "{}", j.name);
+    }
+    fails_with(
+        &tendon(&["sample", f, "--time", "1", "--blend", "Walk:x"]),
+        "--blend must be CLIP:WEIGHT,... with weights >= 0, not `Walk:x`",
+    );
+    fails_with(
+        &tendon(&["sample", f, "--time", "1", "--fade-to", "Dance"]),
+        &format!("{f}: no clip `Dance` (clips: Survey, Walk, Run)"),
+    );
+    fails_with(
+        &tendon(&["sample", "human", "--time", "1", "--fade-to", "walk"]),
+        "--fade-to and --blend play a file's skinned characters; human has none",
+    );
+}

@@ -55,6 +55,33 @@ struct SceneArgs {
     /// Hold a file's clip at its ends instead of looping it.
     #[arg(long)]
     clamp: bool,
+    /// Cross-fade a file's characters from the clip to this one (see --fade-at, --fade-time).
+    #[arg(long, conflicts_with = "blend")]
+    fade_to: Option<String>,
+    /// Seconds at which the cross-fade starts.
+    #[arg(long, default_value_t = 0.0, value_parser = seconds, allow_negative_numbers = true)]
+    fade_at: f32,
+    /// Seconds the cross-fade takes (smoothstep).
+    #[arg(long, default_value = "0.5", value_parser = seconds, allow_negative_numbers = true)]
+    fade_time: f32,
+    /// Blend a file's characters' clips at fixed weights: CLIP:WEIGHT,CLIP:WEIGHT,...
+    #[arg(long)]
+    blend: Option<String>,
+}
+
+impl SceneArgs {
+    /// Scene `name` with its default clip, looping, unblended.
+    fn named(name: &str) -> Self {
+        Self {
+            scene: name.into(),
+            clip: None,
+            clamp: false,
+            fade_to: None,
+            fade_at: 0.0,
+            fade_time: 0.5,
+            blend: None,
+        }
+    }
 }
 
 /// The frames `bake` and `render` sample.
@@ -373,12 +400,86 @@ fn load(args: &SceneArgs, threads: Option<usize>) -> Result<Headless> {
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
+    blend_characters(&mut app, args)?;
     if args.clamp {
         app.world_mut()
             .resource_mut::<tendon::ecs::Clock>()
             .loop_range = None;
     }
     Ok(app)
+}
+
+/// `--fade-to` / `--blend`: a [`ClockBlend`](tendon::ecs::ClockBlend) on every character
+/// of the file, its clips named as the file names them.
+fn blend_characters(app: &mut Headless, args: &SceneArgs) -> Result<()> {
+    use tendon::core::animation::FadeCurve;
+    use tendon::ecs::{Character, ClockBlend, FollowClock};
+    if args.fade_to.is_none() && args.blend.is_none() {
+        return Ok(());
+    }
+    check_time("--fade-at", args.fade_at)?;
+    check_time("--fade-time", args.fade_time)?;
+    let world = app.world_mut();
+    let characters: Vec<_> = world
+        .query_filtered::<(
+            tendon::ecs::bevy_ecs::entity::Entity,
+            &Character,
+        ), tendon::ecs::bevy_ecs::query::With<FollowClock>>()
+        .iter(world)
+        .map(|(e, c)| (e, c.0.clone()))
+        .collect();
+    if characters.is_empty() {
+        return Err(CliError::Usage(format!(
+            "--fade-to and --blend play a file's skinned characters; {} has none",
+            args.scene
+        )));
+    }
+    for (e, asset) in characters {
+        let clip = |name: &str| {
+            asset.clip(name).ok_or_else(|| {
+                CliError::Usage(format!(
+                    "{}: no clip `{name}` (clips: {})",
+                    args.scene,
+                    asset
+                        .clips
+                        .iter()
+                        .map(|c| c.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })
+        };
+        let blend = match (&args.fade_to, &args.blend) {
+            (Some(to), _) => ClockBlend::Fade {
+                from: args.clip.as_deref().map_or(Ok(0), clip)?,
+                to: clip(to)?,
+                at: args.fade_at,
+                seconds: args.fade_time,
+                curve: FadeCurve::Smoothstep,
+            },
+            (None, Some(list)) => {
+                let mut weights = Vec::new();
+                for item in list.split(',') {
+                    let (name, w) = item
+                        .split_once(':')
+                        .and_then(|(n, w)| Some((n.trim(), w.trim().parse::<f32>().ok()?)))
+                        .filter(|(_, w)| w.is_finite() && *w >= 0.0)
+                        .ok_or_else(|| CliError::Range {
+                            flag: "--blend",
+                            range: "CLIP:WEIGHT,... with weights >= 0".into(),
+                            value: format!("`{list}`"),
+                        })?;
+                    weights.push((clip(name)?, w));
+                }
+                ClockBlend::Fixed(weights)
+            }
+            (None, None) => continue,
+        };
+        world.entity_mut(e).insert(blend);
+    }
+    // Each clip loops on its own length: the clock must not wrap at the first one's.
+    world.resource_mut::<tendon::ecs::Clock>().loop_range = None;
+    Ok(())
 }
 
 fn has_particles(app: &mut Headless) -> bool {
@@ -460,21 +561,11 @@ fn main_inner(cli: Cli) -> Result<()> {
     match cli.command {
         #[cfg(feature = "render")]
         None if has_display() && std::io::IsTerminal::is_terminal(&std::io::stdin()) => {
-            let default = SceneArgs {
-                scene: "default".into(),
-                clip: None,
-                clamp: false,
-            };
-            play(&default, "1280x800", None)?
+            play(&SceneArgs::named("default"), "1280x800", None)?
         }
         None => {
             // No display (or not interactive): the default scene runs headless.
-            let default = SceneArgs {
-                scene: "default".into(),
-                clip: None,
-                clamp: false,
-            };
-            let mut app = load(&default, None)?;
+            let mut app = load(&SceneArgs::named("default"), None)?;
             let stats = run_with_progress(&mut app, 5.0, 1.0 / 60.0);
             say(summary("default", &stats))?;
             say(

@@ -10,7 +10,7 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat};
 use rayon::prelude::*;
-use tendon_core::animation::{AnimationPlayer, Clip, Crossing, LoopMode, Marker};
+use tendon_core::animation::{AnimationPlayer, Clip, Crossing, FadeCurve, LoopMode, Marker};
 use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
 
 use crate::{Clock, Warnings};
@@ -54,6 +54,60 @@ pub struct Animator(pub AnimationPlayer);
 /// clip; without one the clip holds its ends.
 #[derive(Component, Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FollowClock;
+
+/// How a clock-following character's base clips are weighted over clock time (what
+/// `tendon sample --blend` and `--fade-to` set up): fixed weights, or a cross-fade from
+/// one clip to another starting at an elapsed time. Each clip loops on its own length,
+/// so the clock should not loop (give it no loop range).
+#[derive(Component, Debug, Clone, PartialEq)]
+pub enum ClockBlend {
+    /// These clips at these weights, all the time.
+    Fixed(Vec<(usize, f32)>),
+    /// `from` alone until elapsed time `at`, then a fade to `to` over `seconds`.
+    Fade {
+        /// The clip before.
+        from: usize,
+        /// The clip after.
+        to: usize,
+        /// Elapsed clock seconds at which the fade starts.
+        at: f32,
+        /// How long it takes.
+        seconds: f32,
+        /// Its shape.
+        curve: FadeCurve,
+    },
+}
+
+impl ClockBlend {
+    /// The weights at elapsed clock time `elapsed`.
+    pub fn weights(&self, elapsed: f32) -> Vec<(usize, f32)> {
+        match self {
+            ClockBlend::Fixed(w) => w.clone(),
+            ClockBlend::Fade {
+                from,
+                to,
+                at,
+                seconds,
+                curve,
+            } => {
+                let s = if *seconds > 0.0 {
+                    curve.at((elapsed - at) / seconds)
+                } else if elapsed >= *at {
+                    1.0
+                } else {
+                    0.0
+                };
+                if s <= 0.0 {
+                    vec![(*from, 1.0)]
+                } else if s >= 1.0 {
+                    vec![(*to, 1.0)]
+                } else {
+                    vec![(*from, 1.0 - s), (*to, s)]
+                }
+            }
+        }
+    }
+}
 
 /// A character's pose this tick: local transforms (what the player sampled and
 /// blended; edit them after Animate to pose by hand) and model-space transforms (after
@@ -127,6 +181,7 @@ pub fn animate_characters(
         &mut CharacterPose,
         &mut Transform,
         Has<FollowClock>,
+        Option<&ClockBlend>,
     )>,
     mut events: MessageWriter<AnimationEvent>,
     mut warnings: ResMut<Warnings>,
@@ -135,10 +190,14 @@ pub fn animate_characters(
     let mut items: Vec<_> = characters.iter_mut().collect();
     let results: Vec<(Entity, Vec<AnimationEvent>, bool)> = items
         .par_iter_mut()
-        .map(|(e, c, animator, pose, transform, follows)| {
+        .map(|(e, c, animator, pose, transform, follows, blend)| {
             let asset = &*c.0;
             let player = &mut animator.0;
-            let mode = if clock.loop_range.is_some() {
+            if *follows && let Some(b) = blend {
+                player.set_blend(&b.weights(clock.elapsed));
+            }
+            // Blended clips loop each on its own length (the clock then runs on).
+            let mode = if clock.loop_range.is_some() || blend.is_some() {
                 LoopMode::Loop
             } else {
                 LoopMode::Once

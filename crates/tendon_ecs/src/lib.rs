@@ -37,7 +37,8 @@ use bevy_transform::systems::{
 pub use bevy_transform::TransformSystems;
 pub use character::{
     AnimationEvent, Animator, Character, CharacterAsset, CharacterJoint, CharacterPose,
-    CharacterSkin, FollowClock, animate_characters, follow_character_joints, pose_characters,
+    CharacterSkin, ClockBlend, FollowClock, animate_characters, follow_character_joints,
+    pose_characters,
 };
 pub use clock::Clock;
 pub use components::*;

@@ -37,7 +37,8 @@ pub enum FadeCurve {
 }
 
 impl FadeCurve {
-    fn at(self, s: f32) -> f32 {
+    /// The weight at fraction `s` of the fade (clamped to `[0, 1]`).
+    pub fn at(self, s: f32) -> f32 {
         let s = s.clamp(0.0, 1.0);
         match self {
             FadeCurve::Linear => s,
@@ -466,6 +467,27 @@ impl AnimationPlayer {
         let w = space_weights(&s.values, s.parameter);
         for (e, w) in self.base.iter_mut().zip(w) {
             (e.weight, e.from, e.to) = (w, w, w);
+        }
+    }
+
+    /// Sets the base blend to `weights` (clip, weight) outright: no fade, no blend
+    /// space. A clip already playing keeps its time and cursors; a new one starts at 0.
+    pub fn set_blend(&mut self, weights: &[(usize, f32)]) {
+        self.space = None;
+        self.fade = None;
+        let mut old = std::mem::take(&mut self.base);
+        for &(clip, w) in weights {
+            let playback = match old.iter().position(|e| e.playback.clip == clip) {
+                Some(i) => old.swap_remove(i).playback,
+                None => ClipPlayback::new(clip, LoopMode::Loop),
+            };
+            let w = if w.is_finite() { w.max(0.0) } else { 0.0 };
+            self.base.push(Entry {
+                playback,
+                weight: w,
+                from: w,
+                to: w,
+            });
         }
     }
 
