@@ -110,3 +110,20 @@ fn weights_recompute_as_one_edit_and_the_range_covers_the_clips() {
     let tracks = world.query::<&SplineTrack>().iter(world).count();
     assert!(end >= 1.0 && end.is_finite(), "{end} over {tracks} tracks");
 }
+
+#[test]
+fn a_files_characters_have_timeline_rows_and_set_the_range() {
+    let fox = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), fox.to_str().unwrap(), Some("Run")).unwrap();
+    app.tick(0.0);
+    let world = app.world_mut();
+    let character = the::<tendon_ecs::Character>(world);
+    let rows = tendon_ecs::edit::keyed_entities(world);
+    let (_, keys) = rows.iter().find(|(e, _)| *e == character).expect("a row");
+    let asset = tendon_io::gltf::load(&fox).unwrap();
+    let run = &asset.clips[asset.clip("Run").unwrap()];
+    assert_eq!(keys.first().copied(), Some(0.0));
+    assert_eq!(keys.last().copied(), Some(run.duration));
+    assert_eq!(animation_end(world), run.duration.max(1.0));
+}

@@ -32,8 +32,9 @@ use tendon_core::skin::{PackedInfluences, SkinError, assign_bone_weights};
 use tendon_core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline, StepSpline};
 
 use crate::{
-    ActiveClip, Channel, Clock, Emitter, IkHandle, IkMethod, IkSolver, KeyError, Skeleton,
-    SkeletonClips, SkinWeights, SkinnedMesh, SplineTrack, TrackTarget, TrackValue,
+    ActiveClip, Animator, Channel, Character, Clock, Emitter, IkHandle, IkMethod, IkSolver,
+    KeyError, Skeleton, SkeletonClips, SkinWeights, SkinnedMesh, SplineTrack, TrackTarget,
+    TrackValue,
 };
 
 /// What made an edit (a UI widget's id): edits of one component by the same widget
@@ -395,7 +396,8 @@ pub fn clip_poses(world: &World, skeleton: Entity, bone: u32) -> bool {
     })
 }
 
-/// Entities driven by tracks, with every key time in seconds (for the timeline).
+/// Entities driven by tracks, and characters (the keys of the clip each plays most),
+/// with every key time in seconds (for the timeline).
 pub fn keyed_entities(world: &mut World) -> Vec<(Entity, Vec<f32>)> {
     let clock = world.get_resource::<Clock>().copied().unwrap_or_default();
     let active = world
@@ -417,6 +419,21 @@ pub fn keyed_entities(world: &mut World) -> Vec<(Entity, Vec<f32>)> {
         match rows.iter_mut().find(|(r, _)| *r == target) {
             Some((_, v)) => v.extend(times),
             None => rows.push((target, times.collect())),
+        }
+    }
+    // Characters: the keys of the clip each plays most.
+    let mut q = world.query::<(Entity, &Character, &Animator)>();
+    for (e, c, a) in q.iter(world) {
+        let Some(clip) = a.0.current().and_then(|p| c.0.clips.get(p.clip)) else {
+            continue;
+        };
+        let times = clip
+            .tracks()
+            .iter()
+            .flat_map(|t| t.curve.key_times().iter().copied());
+        match rows.iter_mut().find(|(r, _)| *r == e) {
+            Some((_, v)) => v.extend(times),
+            None => rows.push((e, times.collect())),
         }
     }
     for (_, v) in &mut rows {

@@ -108,14 +108,18 @@ pub enum JointCurve {
 }
 
 impl JointCurve {
-    /// The last key time (0 without keys).
-    fn last_key(&self) -> f32 {
-        let keys = match self {
+    /// The key times, ascending (seconds).
+    pub fn key_times(&self) -> &[f32] {
+        match self {
             JointCurve::Translation(s) | JointCurve::Scale(s) => s.keys(),
             JointCurve::Rotation(s) => s.keys(),
             JointCurve::CubicRotation(s) => s.keys(),
-        };
-        keys.last().copied().unwrap_or(0.0)
+        }
+    }
+
+    /// The last key time (0 without keys).
+    fn last_key(&self) -> f32 {
+        self.key_times().last().copied().unwrap_or(0.0)
     }
 }
 
