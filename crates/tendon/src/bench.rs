@@ -29,6 +29,8 @@ pub struct Row {
     pub baseline_ms: f64,
     /// `tendon_ms / baseline_ms` (below 1: Tendon is faster).
     pub ratio: f64,
+    /// CPU time over wall time while Tendon's side ran: how many cores it kept busy.
+    pub cpu_per_wall: f64,
 }
 
 /// Every benchmark; `quick` shrinks sizes and repetitions to run in seconds.
@@ -147,7 +149,11 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
     use tendon_ecs::load::CharacterTemplate;
     let dt = 1.0 / 60.0;
     let Ok(template) = CharacterTemplate::from_gltf(asset, "Fox.glb", 0) else {
-        return row("1,000 Foxes: Fox.glb has no skin".into(), 0.0, "none", 0.0);
+        return row(
+            "1,000 Foxes: Fox.glb has no skin".into(),
+            Timing::NONE,
+            "none",
+        );
     };
     let characters = |fading: bool| {
         let mut app = Headless::new();
@@ -194,23 +200,65 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
             "the same Foxes as joint entities (a track per channel, bevy_transform propagation, a skin of joint entities)",
         )
     };
-    let (tendon, base) = paired(reps, |tendon| {
+    let t = paired(reps, |tendon| {
         if tendon {
             tendon_app.tick(dt);
         } else {
             base_app.tick(dt);
         }
     });
-    row(work, tendon, baseline, base)
+    row(work, t, baseline)
+}
+
+/// What [`paired`] measured.
+#[derive(Debug, Clone, Copy)]
+struct Timing {
+    /// Tendon's median, milliseconds.
+    tendon_ms: f64,
+    /// The baseline's median, milliseconds.
+    base_ms: f64,
+    /// Process CPU time over wall time while Tendon's side ran (2 on two busy cores).
+    cpu_per_wall: f64,
+}
+
+impl Timing {
+    /// Nothing was measured.
+    const NONE: Self = Self {
+        tendon_ms: f64::NAN,
+        base_ms: f64::NAN,
+        cpu_per_wall: f64::NAN,
+    };
+}
+
+/// This process's CPU time so far (user + system, every thread), seconds.
+fn cpu_seconds() -> f64 {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage writes a whole `rusage` into the pointer it is given.
+    let usage = unsafe {
+        if libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) != 0 {
+            return f64::NAN;
+        }
+        usage.assume_init()
+    };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
 }
 
 /// Medians in milliseconds of `work(true)` (Tendon) and `work(false)` (the baseline),
-/// timed alternately so that the machine's drift from minute to minute hits both alike.
-fn paired(reps: usize, mut work: impl FnMut(bool)) -> (f64, f64) {
-    let mut time = |tendon| {
+/// timed alternately so that the machine's drift from minute to minute hits both alike,
+/// and the CPU/wall ratio of Tendon's runs.
+fn paired(reps: usize, mut work: impl FnMut(bool)) -> Timing {
+    let (mut cpu, mut wall) = (0.0, 0.0);
+    let mut time = |tendon: bool| {
+        let c = cpu_seconds();
         let s = Instant::now();
         work(tendon);
-        s.elapsed().as_secs_f64() * 1e3
+        let ms = s.elapsed().as_secs_f64() * 1e3;
+        if tendon {
+            cpu += cpu_seconds() - c;
+            wall += ms * 1e-3;
+        }
+        ms
     };
     time(true);
     time(false);
@@ -218,16 +266,21 @@ fn paired(reps: usize, mut work: impl FnMut(bool)) -> (f64, f64) {
         (0..reps).map(|_| (time(true), time(false))).unzip();
     ta.sort_by(f64::total_cmp);
     tb.sort_by(f64::total_cmp);
-    (ta[reps / 2], tb[reps / 2])
+    Timing {
+        tendon_ms: ta[reps / 2],
+        base_ms: tb[reps / 2],
+        cpu_per_wall: if wall > 0.0 { cpu / wall } else { f64::NAN },
+    }
 }
 
-fn row(work: String, tendon_ms: f64, baseline: &str, baseline_ms: f64) -> Row {
+fn row(work: String, t: Timing, baseline: &str) -> Row {
     Row {
         work,
-        tendon_ms,
+        tendon_ms: t.tendon_ms,
         baseline: baseline.to_owned(),
-        baseline_ms,
-        ratio: tendon_ms / baseline_ms,
+        baseline_ms: t.base_ms,
+        ratio: t.tendon_ms / t.base_ms,
+        cpu_per_wall: t.cpu_per_wall,
     }
 }
 
@@ -247,7 +300,7 @@ fn splines(tracks: usize, reps: usize) -> Row {
     let mut cursors = vec![Cursor::default(); tracks];
     let mut out = vec![Vec3::ZERO; tracks];
     let mut t = 0.0;
-    let (tendon, baseline) = paired(reps, |tendon| {
+    let t = paired(reps, |tendon| {
         if tendon {
             t = (t + 0.0137) % 9.5;
             baked.sample_all(t, &mut cursors, &mut out);
@@ -262,9 +315,8 @@ fn splines(tracks: usize, reps: usize) -> Row {
     });
     row(
         format!("spline sampling, {tracks} Vec3 Catmull-Rom tracks × 20 keys, 1 core"),
-        tendon,
+        t,
         "Spline::at (binary search per call)",
-        baseline,
     )
 }
 
@@ -272,7 +324,7 @@ fn fk(skeletons: usize, reps: usize) -> Row {
     const JOINTS: usize = FK_JOINTS;
     let (parents, locals) = fk_rigs(skeletons, &mut Lcg(2));
     let mut models = vec![vec![Affine3A::IDENTITY; JOINTS]; skeletons];
-    let (tendon, baseline) = paired(reps, |tendon| {
+    let t = paired(reps, |tendon| {
         if tendon {
             locals
                 .par_iter()
@@ -298,9 +350,8 @@ fn fk(skeletons: usize, reps: usize) -> Row {
     });
     row(
         format!("FK, {skeletons} skeletons × {JOINTS} joints"),
-        tendon,
+        t,
         "naive per-joint path product",
-        baseline,
     )
 }
 
@@ -315,7 +366,7 @@ fn skinning(vertices: usize, reps: usize) -> Row {
     let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
     // The skinning job's own chunk size.
     let chunk = 16 * 1024;
-    let (tendon, baseline) = paired(reps, |tendon| {
+    let t = paired(reps, |tendon| {
         if tendon {
             let job = SkinningJob {
                 palette: Palette::Linear(&palette),
@@ -343,9 +394,8 @@ fn skinning(vertices: usize, reps: usize) -> Row {
     });
     row(
         format!("linear blend skinning, {vertices} vertices × 4 influences, positions + normals"),
-        tendon,
+        t,
         "streaming the same bytes",
-        baseline,
     )
 }
 
@@ -354,7 +404,7 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
     let (p, idx) = uv_sphere(1.0, rings, rings);
     let collider = StaticCollider::new(&p, &idx);
     let Ok(collider) = collider else {
-        return row("particles (collider failed)".into(), f64::NAN, "", f64::NAN);
+        return row("particles (collider failed)".into(), Timing::NONE, "");
     };
     let mut rng = Lcg(4);
     let params = EmitterParams {
@@ -375,9 +425,9 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
         })
         .collect();
     let Ok(mut system) = ParticleSystem::new(params) else {
-        return row("particles (bad parameters)".into(), f64::NAN, "", f64::NAN);
+        return row("particles (bad parameters)".into(), Timing::NONE, "");
     };
-    let (tendon, baseline) = paired(reps, |tendon| {
+    let t = paired(reps, |tendon| {
         if tendon {
             system.particles.clone_from(&start);
             system.step(&collider, &Affine3A::IDENTITY);
@@ -403,9 +453,8 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
             "particle step, {count} particles in a {}-triangle sphere",
             collider.triangle_count()
         ),
-        tendon,
+        t,
         "the collider casting the same rays, nothing else",
-        baseline,
     )
 }
 
@@ -450,7 +499,7 @@ fn crowd(characters: usize, reps: usize) -> Row {
         })
         .collect();
     let mut time = app.clock().time;
-    let (tendon, baseline) = paired(reps, |tendon| {
+    let t = paired(reps, |tendon| {
         if tendon {
             app.tick(dt);
             return;
@@ -487,8 +536,7 @@ fn crowd(characters: usize, reps: usize) -> Row {
         format!(
             "crowd tick (animate + FK + skin), {characters} characters × {joints} joints × {verts} vertices, ECS"
         ),
-        tendon,
+        t,
         "the same work called on tendon_core directly",
-        baseline,
     )
 }

@@ -721,17 +721,18 @@ fn main_inner(cli: Cli) -> Result<()> {
                 print_json(&rows)?;
             } else {
                 say(format_args!(
-                    "threads: {}; ratio = tendon ms / base ms (below 1: Tendon is faster)\n{:<100} {:>12} {:>12} {:>8}  baseline",
+                    "threads: {}; ratio = tendon ms / base ms (below 1: Tendon is faster); cpu/wall = cores Tendon kept busy\n{:<100} {:>12} {:>12} {:>8} {:>9}  baseline",
                     rayon::current_num_threads(),
                     "work",
                     "tendon ms",
                     "base ms",
-                    "ratio"
+                    "ratio",
+                    "cpu/wall"
                 ))?;
                 for r in rows {
                     say(format_args!(
-                        "{:<100} {:>12.3} {:>12.3} {:>8.2}  {}",
-                        r.work, r.tendon_ms, r.baseline_ms, r.ratio, r.baseline
+                        "{:<100} {:>12.3} {:>12.3} {:>8.2} {:>9.2}  {}",
+                        r.work, r.tendon_ms, r.baseline_ms, r.ratio, r.cpu_per_wall, r.baseline
                     ))?;
                 }
             }
