@@ -2,8 +2,6 @@
 //! meshes and morph targets; for js3d, transforms, skeletons, emitters, splines), read
 //! by the importers without spawning anything.
 
-use std::path::Path;
-
 use serde::Serialize;
 use tendon::ecs::{load, scenes};
 use tendon::io as tendon_io;
@@ -66,28 +64,10 @@ pub struct MeshInfo {
 
 /// The inventory of `scene` (a file, or a built-in name).
 pub fn info(scene: &str) -> Result<Info, load::LoadError> {
-    if scenes::NAMES.contains(&scene) {
-        return built_in(scene);
-    }
-    let path = Path::new(scene);
-    if path.is_dir() {
-        return Err(load::LoadError::Folder(scene.to_owned()));
-    }
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("gltf" | "glb") => Ok(gltf(scene, &tendon_io::gltf::load(path)?)),
-        Some("js3d") => Ok(js3d(scene, &tendon_io::js3d::load(path)?)),
-        Some(e) => Err(load::LoadError::Unsupported {
-            path: scene.to_owned(),
-            ext: format!(".{e}"),
-        }),
-        None if path.exists() => Err(load::LoadError::Unsupported {
-            path: scene.to_owned(),
-            ext: String::new(),
-        }),
-        None => Err(load::LoadError::Unknown(scene.to_owned())),
+    match load::source(scene)? {
+        load::SceneSource::BuiltIn => built_in(scene),
+        load::SceneSource::Gltf(path) => Ok(gltf(scene, &tendon_io::gltf::load(path)?)),
+        load::SceneSource::Js3d(path) => Ok(js3d(scene, &tendon_io::js3d::load(path)?)),
     }
 }
 

@@ -183,9 +183,10 @@ fn crossings(
         LoopMode::PingPong => 2.0 * d,
         LoopMode::Once => f32::INFINITY,
     };
-    // The unwrapped times at which play time maps onto marker time `m`.
-    let mut found: Vec<(f32, usize)> = Vec::new();
-    for (i, m) in markers.iter().enumerate() {
+    // The unwrapped times at which play time maps onto marker time `m`, straight into
+    // `out` (no scratch): `at` is the fraction of the tick, increasing in crossing
+    // order whichever way time runs, so sorting by it orders them.
+    for m in markers {
         let m_t = m.time.clamp(0.0, d);
         let phases: &[f32] = match mode {
             LoopMode::PingPong => &[m_t, 2.0 * d - m_t],
@@ -200,7 +201,7 @@ fn crossings(
             } else {
                 (0, 0)
             };
-            while k <= end && found.len() < MAX_CROSSINGS_PER_TICK {
+            while k <= end && out.len() - start < MAX_CROSSINGS_PER_TICK {
                 let t = phase + k as f32 * if period.is_finite() { period } else { 0.0 };
                 let inside = if forward {
                     t > lo && t <= hi
@@ -208,28 +209,28 @@ fn crossings(
                     t >= lo && t < hi
                 };
                 if inside {
-                    found.push((t, i));
+                    out.push(Crossing {
+                        clip,
+                        name: m.name.clone(),
+                        time: m.time,
+                        at: if step != 0.0 { (t - from) / step } else { 0.0 },
+                    });
                 }
                 k += 1;
             }
         }
     }
-    found.sort_by(|a, b| {
-        if forward {
-            a.0.total_cmp(&b.0)
-        } else {
-            b.0.total_cmp(&a.0)
+    let mine = &mut out[start..];
+    mine.sort_by(|a, b| a.at.total_cmp(&b.at));
+    // A ping-pong marker at an end is both of its phases at once: one crossing.
+    let mut kept = start;
+    for i in start..out.len() {
+        if kept == start || out[kept - 1] != out[i] {
+            out.swap(kept, i);
+            kept += 1;
         }
-    });
-    found.dedup();
-    for (t, i) in found.into_iter().take(MAX_CROSSINGS_PER_TICK) {
-        out.push(Crossing {
-            clip,
-            name: markers[i].name.clone(),
-            time: markers[i].time,
-            at: if step != 0.0 { (t - from) / step } else { 0.0 },
-        });
     }
+    out.truncate(kept);
     debug_assert!(out.len() - start <= MAX_CROSSINGS_PER_TICK);
 }
 

@@ -8,7 +8,7 @@ use bevy_transform::components::Transform;
 use glam::Affine3A;
 use tendon_core::animation::AnimationPlayer;
 use tendon_core::skin::PackedInfluences;
-use tendon_io::gltf::Asset;
+use tendon_io::gltf::{Asset, SkinRig};
 
 use super::LoadError;
 use crate::{Animator, Character, CharacterAsset, CharacterSkin, SkinnedMesh};
@@ -21,8 +21,7 @@ pub struct CharacterTemplate {
     pub asset: Arc<CharacterAsset>,
     /// The character's name.
     pub name: String,
-    skin_joints: Vec<u32>,
-    inverse_bind: Vec<Affine3A>,
+    skin: CharacterSkin,
     meshes: Vec<(String, SkinnedMesh)>,
 }
 
@@ -35,11 +34,7 @@ impl CharacterTemplate {
             skin,
             skins: asset.skins.len(),
         })?;
-        let clips = (0..asset.clips.len())
-            .filter_map(|c| asset.rig_clip(&rig, c).map(Arc::new))
-            .collect::<Vec<_>>();
-        let markers = file_markers(asset);
-        let s = &asset.skins[skin];
+        let (shared, character_skin) = character_parts(asset, &rig, skin);
         let mut meshes = Vec::new();
         for n in asset.nodes.iter().filter(|n| n.skin == Some(skin)) {
             let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
@@ -53,11 +48,7 @@ impl CharacterTemplate {
                 let weights =
                     PackedInfluences::from_raw(p.influences, p.joints.clone(), p.weights.clone())
                         .unwrap_or_default();
-                let name = if k == 0 {
-                    n.name.clone()
-                } else {
-                    format!("{}/{k}", n.name)
-                };
+                let name = primitive_name(&n.name, k);
                 meshes.push((
                     name,
                     SkinnedMesh::new(
@@ -71,18 +62,9 @@ impl CharacterTemplate {
             }
         }
         Ok(Self {
-            asset: Arc::new(CharacterAsset {
-                rig: rig.rig,
-                clips,
-                markers,
-            }),
-            name: s.name.clone(),
-            skin_joints: rig.skin_joints,
-            inverse_bind: s
-                .inverse_bind
-                .iter()
-                .map(|m| Affine3A::from_mat4(*m))
-                .collect(),
+            asset: Arc::new(shared),
+            name: asset.skins[skin].name.clone(),
+            skin: character_skin,
             meshes,
         })
     }
@@ -101,8 +83,7 @@ impl CharacterTemplate {
             .id();
         world.entity_mut(character).insert(CharacterSkin {
             character: Some(character),
-            joints: self.skin_joints.clone(),
-            inverse_bind: self.inverse_bind.clone(),
+            ..self.skin.clone()
         });
         for (name, mesh) in &self.meshes {
             let mut mesh = mesh.clone();
@@ -113,8 +94,46 @@ impl CharacterTemplate {
     }
 }
 
+/// What a glTF skin's characters share (its rig, every clip of the file, their
+/// markers) and the skin that meshes bind to (not yet on a character).
+pub(super) fn character_parts(
+    asset: &Asset,
+    rig: &SkinRig,
+    skin: usize,
+) -> (CharacterAsset, CharacterSkin) {
+    let clips = (0..asset.clips.len())
+        .filter_map(|c| asset.rig_clip(rig, c).map(Arc::new))
+        .collect();
+    let shared = CharacterAsset {
+        rig: rig.rig.clone(),
+        clips,
+        markers: file_markers(asset),
+    };
+    let inverse_bind = asset.skins.get(skin).map_or_else(Vec::new, |s| {
+        s.inverse_bind
+            .iter()
+            .map(|m| Affine3A::from_mat4(*m))
+            .collect()
+    });
+    let skin = CharacterSkin {
+        character: None,
+        joints: rig.skin_joints.clone(),
+        inverse_bind,
+    };
+    (shared, skin)
+}
+
+/// A mesh primitive's entity name: the node's, with `/k` after the first.
+pub(super) fn primitive_name(node: &str, k: usize) -> String {
+    if k == 0 {
+        node.to_owned()
+    } else {
+        format!("{node}/{k}")
+    }
+}
+
 /// Every clip's markers from the file (`extras.markers`), in clip order.
-pub(super) fn file_markers(asset: &Asset) -> Vec<Vec<tendon_core::animation::Marker>> {
+fn file_markers(asset: &Asset) -> Vec<Vec<tendon_core::animation::Marker>> {
     asset
         .clips
         .iter()

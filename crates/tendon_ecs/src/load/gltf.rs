@@ -4,7 +4,6 @@ use bevy_ecs::hierarchy::ChildOf;
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use bevy_transform::components::Transform;
-use glam::Affine3A;
 use tendon_core::skin::PackedInfluences;
 use tendon_io::gltf::{Asset, Curve, RotationCurve};
 
@@ -14,8 +13,8 @@ use std::sync::Arc;
 use tendon_core::animation::AnimationPlayer;
 
 use crate::{
-    ActiveClip, Animator, Channel, Character, CharacterAsset, CharacterJoint, CharacterSkin, Clock,
-    FollowClock, MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
+    ActiveClip, Animator, Channel, Character, CharacterJoint, CharacterSkin, Clock, FollowClock,
+    MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
 /// Spawns a loaded glTF asset. Each skin becomes a [`Character`] (its joints and the
@@ -65,33 +64,19 @@ pub fn spawn_gltf(
         .iter()
         .enumerate()
         .map(|(r, rig)| {
-            let skin = &asset.skins[r];
-            let clips: Vec<Arc<tendon_core::animation::Clip>> = (0..asset.clips.len())
-                .filter_map(|c| asset.rig_clip(rig, c).map(Arc::new))
-                .collect();
-            let markers = super::character::file_markers(asset);
-            let playing = chosen.unwrap_or(0);
+            let (shared, skin) = super::character::character_parts(asset, rig, r);
             let e = world
                 .spawn((
-                    Name::new(skin.name.clone()),
+                    Name::new(asset.skins[r].name.clone()),
                     Transform::default(),
-                    Character(Arc::new(CharacterAsset {
-                        rig: rig.rig.clone(),
-                        clips,
-                        markers,
-                    })),
-                    Animator(AnimationPlayer::playing(playing)),
+                    Character(Arc::new(shared)),
+                    Animator(AnimationPlayer::playing(chosen.unwrap_or(0))),
                     FollowClock,
                 ))
                 .id();
             world.entity_mut(e).insert(CharacterSkin {
                 character: Some(e),
-                joints: rig.skin_joints.clone(),
-                inverse_bind: skin
-                    .inverse_bind
-                    .iter()
-                    .map(|m| Affine3A::from_mat4(*m))
-                    .collect(),
+                ..skin
             });
             e
         })
@@ -159,11 +144,7 @@ pub fn spawn_gltf(
             // Import checked weights and counts, so packing cannot fail; an empty
             // primitive packs to nothing.
             let weights = weights.unwrap_or_default();
-            let name = if k == 0 {
-                n.name.clone()
-            } else {
-                format!("{}/{k}", n.name)
-            };
+            let name = super::character::primitive_name(&n.name, k);
             let mut e = world.spawn((
                 Name::new(name),
                 SkinnedMesh::new(

@@ -98,32 +98,17 @@ pub struct Loaded {
 /// assert!(err.to_string().contains("no clip `Dance`"));
 /// ```
 pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loaded, LoadError> {
-    if scenes::NAMES.contains(&scene) {
-        scenes::spawn(world, scene, clip)?;
-        return Ok(Loaded::default());
-    }
-    let path = Path::new(scene);
-    if path.is_dir() {
-        return Err(LoadError::Folder(scene.to_owned()));
-    }
-    let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
     let before = world.entity_count();
-    match ext.as_deref().map(str::to_ascii_lowercase).as_deref() {
-        Some("gltf" | "glb") => {
+    match source(scene)? {
+        SceneSource::BuiltIn => {
+            scenes::spawn(world, scene, clip)?;
+            return Ok(Loaded::default());
+        }
+        SceneSource::Gltf(path) => {
             let asset = tendon_io::gltf::load(path)?;
             spawn_gltf(world, &asset, scene, clip)?;
         }
-        Some("js3d") => {
-            let s = tendon_io::js3d::load(path)?;
-            spawn_js3d(world, &s);
-        }
-        _ if path.exists() || ext.is_some() => {
-            return Err(LoadError::Unsupported {
-                path: scene.to_owned(),
-                ext: ext.map_or_else(String::new, |e| format!(".{e}")),
-            });
-        }
-        _ => return Err(LoadError::Unknown(scene.to_owned())),
+        SceneSource::Js3d(path) => spawn_js3d(world, &tendon_io::js3d::load(path)?),
     }
     let mut loaded = Loaded::default();
     if world.entity_count() == before {
@@ -132,4 +117,37 @@ pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loade
             .push(format!("{scene} holds nothing to animate or draw"));
     }
     Ok(loaded)
+}
+
+/// What a scene argument names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SceneSource<'a> {
+    /// A built-in scene ([`scenes::NAMES`]).
+    BuiltIn,
+    /// A `.gltf` or `.glb` file.
+    Gltf(&'a Path),
+    /// A Scotty3D `.js3d` file.
+    Js3d(&'a Path),
+}
+
+/// Tells what `scene` names, or why it is none of the things Tendon opens (a folder,
+/// another file type, an unknown name). Reads nothing but the file system's metadata.
+pub fn source(scene: &str) -> Result<SceneSource<'_>, LoadError> {
+    if scenes::NAMES.contains(&scene) {
+        return Ok(SceneSource::BuiltIn);
+    }
+    let path = Path::new(scene);
+    if path.is_dir() {
+        return Err(LoadError::Folder(scene.to_owned()));
+    }
+    let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
+    match ext.as_deref().map(str::to_ascii_lowercase).as_deref() {
+        Some("gltf" | "glb") => Ok(SceneSource::Gltf(path)),
+        Some("js3d") => Ok(SceneSource::Js3d(path)),
+        _ if path.exists() || ext.is_some() => Err(LoadError::Unsupported {
+            path: scene.to_owned(),
+            ext: ext.map_or_else(String::new, |e| format!(".{e}")),
+        }),
+        _ => Err(LoadError::Unknown(scene.to_owned())),
+    }
 }
