@@ -93,6 +93,34 @@ fn packed_parallel_skinning_matches_the_reference() {
 }
 
 #[test]
+fn morph_targets_blend_by_weight_and_ignore_bad_weights() {
+    use tendon_core::skin::blend_morph_targets;
+    let base = [Vec3::ZERO, Vec3::X, Vec3::Y];
+    let up = [Vec3::Y; 3];
+    // A target with fewer deltas than vertices moves only its own.
+    let short = [Vec3::Z];
+    let mut v = base;
+    blend_morph_targets(&mut v, [&up[..], &short[..]], &[0.5, 2.0]);
+    assert_eq!(
+        v,
+        [
+            Vec3::new(0.0, 0.5, 2.0),
+            Vec3::new(1.0, 0.5, 0.0),
+            Vec3::new(0.0, 1.5, 0.0)
+        ]
+    );
+    // NaN and infinite weights add nothing; a target past the weights is unused.
+    let mut w = base;
+    blend_morph_targets(&mut w, [&up[..], &up[..], &up[..]], &[f32::NAN, f32::INFINITY]);
+    assert_eq!(w, base);
+    // Zero weights give the base bit for bit, whatever the deltas hold.
+    let nan = [Vec3::NAN; 3];
+    let mut z = base;
+    blend_morph_targets(&mut z, [&nan[..]], &[0.0]);
+    assert_eq!(z, base);
+}
+
+#[test]
 fn dual_quaternions_keep_volume_on_a_twist() {
     // Two joints along y; the second twists 120° about y. A vertex weighted ½/½ at
     // radius 0.3: linear blending collapses it toward the axis, dual quaternions do not.

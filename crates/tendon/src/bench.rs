@@ -45,6 +45,7 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     push(splines(10_000 / scale, reps), &mut progress);
     push(fk(1000 / scale, reps), &mut progress);
     push(skinning(1_000_000 / scale, reps), &mut progress);
+    push(pinning(1_000_000 / scale, reps), &mut progress);
     push(particles(100_000 / scale, quick, reps), &mut progress);
     push(crowd(1000 / scale, reps), &mut progress);
     if let Some(fox) = fox() {
@@ -352,6 +353,38 @@ fn fk(skeletons: usize, reps: usize) -> Row {
         format!("FK, {skeletons} skeletons × {JOINTS} joints"),
         t,
         "naive per-joint path product",
+    )
+}
+
+/// The skinning job on a pool of pinned workers ([`tendon_ecs::threads`]) against the
+/// same job on as many unpinned workers.
+fn pinning(vertices: usize, reps: usize) -> Row {
+    use tendon_ecs::threads::worker_pool_builder_pinned;
+    let threads = rayon::current_num_threads();
+    let (Ok(pinned), Ok(free)) = (
+        worker_pool_builder_pinned(threads, true).build(),
+        worker_pool_builder_pinned(threads, false).build(),
+    ) else {
+        return row("skinning on pinned workers: no pool".into(), Timing::NONE, "none");
+    };
+    let w = skin_workload(vertices, 64, &mut Lcg(3));
+    let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
+    let t = paired(reps, |tendon| {
+        let job = SkinningJob {
+            palette: Palette::Linear(&w.palette),
+            influences: &w.influences,
+            positions: &w.positions,
+            normals: &w.normals,
+            out_positions: &mut op,
+            out_normals: &mut on,
+        };
+        let pool = if tendon { &pinned } else { &free };
+        let _ = black_box(pool.install(|| job.run_parallel()));
+    });
+    row(
+        format!("linear blend skinning, {vertices} vertices, {threads} workers pinned one per core"),
+        t,
+        "the same on unpinned workers",
     )
 }
 

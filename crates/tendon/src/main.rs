@@ -874,6 +874,9 @@ fn render(
 
 fn main() -> ExitCode {
     ensure_runtime_dir();
+    // Rayon's global pool (the default for `--threads 0`): one pinned worker per core.
+    // Failing leaves rayon's own pool, which is only slower.
+    let _ = tendon_ecs::threads::init_global_pool(tendon_ecs::threads::available_cores());
     let result = match Cli::try_parse() {
         Ok(cli) => main_inner(cli),
         Err(e) if !e.use_stderr() => {

@@ -201,6 +201,26 @@ pub fn assign_bone_weights(skeleton: &BoneRig, positions: &[Vec3]) -> BoneWeight
     })
 }
 
+/// Morph-target blending (glTF's rule): `values[v] += Σ_t weights[t] · targets[t][v]`,
+/// target by target in order, so every caller (the ECS, tendon_io's reference evaluator,
+/// the renderer's shader) sums in the same order. A weight that is zero or not finite
+/// adds nothing (a NaN weight never poisons the mesh); a target with fewer deltas than
+/// `values` moves only the vertices it has, and targets past `weights` are unused.
+pub fn blend_morph_targets<'a>(
+    values: &mut [Vec3],
+    targets: impl IntoIterator<Item = &'a [Vec3]>,
+    weights: &[f32],
+) {
+    for (deltas, &w) in targets.into_iter().zip(weights) {
+        if w == 0.0 || !w.is_finite() {
+            continue;
+        }
+        for (a, d) in values.iter_mut().zip(deltas) {
+            *a += *d * w;
+        }
+    }
+}
+
 /// The skinning palette `P_j · B_j⁻¹` from bind and current joint transforms.
 pub fn skinning_palette(
     bind: &[Affine3A],

@@ -24,6 +24,7 @@ mod runner;
 pub mod scenes;
 mod snapshot;
 mod systems;
+pub mod threads;
 
 use bevy_app::{App, Plugin, PostUpdate, PreUpdate};
 use bevy_ecs::prelude::*;

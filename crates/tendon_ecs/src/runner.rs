@@ -89,11 +89,10 @@ impl Headless {
         Self { app, pool: None }
     }
 
-    /// A runner whose parallel work uses exactly `threads` threads (at least one).
+    /// A runner whose parallel work uses exactly `threads` threads (at least one), pinned
+    /// one per core where they fit ([`crate::threads`]).
     pub fn with_threads(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
-            .build()?;
+        let pool = crate::threads::worker_pool(threads)?;
         Ok(Self {
             pool: Some(pool),
             ..Self::new()

@@ -9,7 +9,7 @@ use bevy_transform::components::{GlobalTransform, Transform};
 use glam::Vec3;
 use rayon::prelude::*;
 use tendon_core::collide::{Colliders, DeformableCollider, RayCast};
-use tendon_core::skin::{Palette, SkinningJob};
+use tendon_core::skin::{Palette, SkinningJob, blend_morph_targets};
 
 use crate::Clock;
 use crate::components::*;
@@ -353,19 +353,8 @@ pub fn skin_meshes(
                     let (sp, sn) = &mut m.scratch;
                     sp.clone_from(&mesh.bind_positions);
                     sn.clone_from(&mesh.bind_normals);
-                    for (t, &wt) in w.iter().enumerate() {
-                        // A non-finite weight counts as zero rather than poisoning
-                        // every vertex.
-                        if wt == 0.0 || !wt.is_finite() {
-                            continue;
-                        }
-                        for (a, d) in sp.iter_mut().zip(m.positions.get(t).into_iter().flatten()) {
-                            *a += *d * wt;
-                        }
-                        for (a, d) in sn.iter_mut().zip(m.normals.get(t).into_iter().flatten()) {
-                            *a += *d * wt;
-                        }
-                    }
+                    blend_morph_targets(sp, m.positions.iter().map(Vec::as_slice), w);
+                    blend_morph_targets(sn, m.normals.iter().map(Vec::as_slice), w);
                     (&sp[..], &sn[..])
                 }
                 None => (&mesh.bind_positions[..], &mesh.bind_normals[..]),

@@ -44,7 +44,8 @@ fn fs_main(f: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(lit, 1.0);
 }
 
-// Skinning, the same rule as tendon_core's linear blend: morph the bind vertex, blend the
+// Skinning, the same rule as tendon_core's linear blend: morph the bind vertex (the order
+// and rule of `skin::blend_morph_targets`; the CPU side uploads non-finite weights as 0), blend the
 // palette's 3x4 matrices by the weights, transform the point, and the normal by the
 // blend's cofactor matrix (sign of its determinant), normalised. A vertex whose weights
 // are all zero keeps its bind position and normal.

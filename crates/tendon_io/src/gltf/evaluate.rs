@@ -2,6 +2,7 @@
 //! specification, independent of the runtime it checks.
 
 use glam::{Affine3A, Vec3};
+use tendon_core::skin::blend_morph_targets;
 
 use super::*;
 
@@ -109,17 +110,9 @@ impl Asset {
             .map(|p| {
                 let mut pos = p.positions.clone();
                 let mut nrm = p.normals.clone();
-                for (t, &w) in p.targets.iter().zip(weights) {
-                    if w == 0.0 {
-                        continue;
-                    }
-                    for (a, d) in pos.iter_mut().zip(&t.positions) {
-                        *a += *d * w;
-                    }
-                    for (a, d) in nrm.iter_mut().zip(&t.normals) {
-                        *a += *d * w;
-                    }
-                }
+                let targets = || p.targets.iter();
+                blend_morph_targets(&mut pos, targets().map(|t| &t.positions[..]), weights);
+                blend_morph_targets(&mut nrm, targets().map(|t| &t.normals[..]), weights);
                 let k = p.influences;
                 for v in 0..pos.len() {
                     let mut m = to_world;

@@ -1,0 +1,261 @@
+//! Tendon against Bevy 0.20's `bevy_animation` on the same 1,000 Foxes, in one process,
+//! timed alternately tick by tick so that the machine's drift hits both alike.
+//!
+//! Bevy: `DefaultPlugins` with only assets, glTF and animation (no renderer, no window),
+//! Fox.glb loaded by `bevy_gltf`, 1,000 scene instances each with its own
+//! `AnimationPlayer` playing "Run" at a staggered phase; a tick is one `App::update`
+//! (animation, then transform propagation) with time advanced by exactly 1/60 s.
+//! Tendon: the same Foxes as characters (`CharacterTemplate`), a tick is one
+//! `Headless::tick(1/60)`: animate, FK and skinning palettes (Bevy computes no palettes
+//! without its renderer, so Tendon does more work per tick than Bevy here).
+//! Both sides get the same number of worker threads.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use bevy::animation::{AnimationClip, AnimationPlayer, graph::*, transition::*};
+use bevy::app::{App, TaskPoolOptions, TaskPoolPlugin};
+use bevy::asset::{AssetPlugin, AssetServer, Assets, Handle};
+use bevy::ecs::prelude::*;
+use bevy::gltf::GltfAssetLabel;
+use bevy::prelude::{DefaultPlugins, PluginGroup};
+use bevy::time::TimeUpdateStrategy;
+use bevy::transform::components::{GlobalTransform, Transform};
+use bevy::world_serialization::WorldAssetRoot;
+
+const TICK: f32 = 1.0 / 60.0;
+/// Fox.glb's clips: Survey, Walk, Run.
+const WALK: usize = 1;
+const RUN: usize = 2;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let mut count = 1000usize;
+    let mut threads = 2usize;
+    let mut ticks = 200usize;
+    while let Some(a) = args.next() {
+        let mut value = || args.next().and_then(|v| v.parse().ok()).expect("a number");
+        match a.as_str() {
+            "--count" => count = value(),
+            "--threads" => threads = value(),
+            "--ticks" => ticks = value(),
+            _ => panic!("usage: tendon_peers [--count N] [--threads N] [--ticks N]"),
+        }
+    }
+    let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    println!(
+        "{count} Foxes, {threads} threads, median of {ticks} ticks each, alternating; {} cores here",
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    println!(
+        "{:<28} {:>10} {:>9} {:>10} {:>9} {:>8}",
+        "per tick", "Tendon ms", "cpu/wall", "Bevy ms", "cpu/wall", "ratio"
+    );
+    for fade in [false, true] {
+        let mut bevy = bevy_foxes(&assets, count, threads, fade);
+        let mut tendon = tendon_foxes(&assets, count, threads, fade);
+        let (t, b) = paired(ticks, &mut tendon, &mut bevy);
+        println!(
+            "{:<28} {:>10.3} {:>9.2} {:>10.3} {:>9.2} {:>8.3}",
+            if fade { "cross-fade Run to Walk" } else { "Run" },
+            t.ms,
+            t.cpu_per_wall,
+            b.ms,
+            b.cpu_per_wall,
+            t.ms / b.ms
+        );
+    }
+    println!("ratio = Tendon ms / Bevy ms (below 1: Tendon is faster)");
+}
+
+/// One side of the comparison.
+trait Side {
+    fn tick(&mut self);
+}
+
+struct Timing {
+    ms: f64,
+    cpu_per_wall: f64,
+}
+
+/// Medians of `ticks` ticks of each side, one tick of `a` then one of `b`, and each
+/// side's CPU time over its wall time.
+fn paired(ticks: usize, a: &mut impl Side, b: &mut impl Side) -> (Timing, Timing) {
+    for _ in 0..10 {
+        a.tick();
+        b.tick();
+    }
+    let time = |side: &mut dyn FnMut(), ms: &mut Vec<f64>, cpu: &mut f64| {
+        let (c, s) = (cpu_seconds(), Instant::now());
+        side();
+        ms.push(s.elapsed().as_secs_f64() * 1e3);
+        *cpu += cpu_seconds() - c;
+    };
+    let (mut am, mut bm, mut ac, mut bc) = (Vec::new(), Vec::new(), 0.0, 0.0);
+    for _ in 0..ticks {
+        time(&mut || a.tick(), &mut am, &mut ac);
+        time(&mut || b.tick(), &mut bm, &mut bc);
+    }
+    let timing = |mut ms: Vec<f64>, cpu: f64| {
+        let wall: f64 = ms.iter().sum::<f64>() * 1e-3;
+        ms.sort_by(f64::total_cmp);
+        Timing {
+            ms: ms[ms.len() / 2],
+            cpu_per_wall: cpu / wall,
+        }
+    };
+    (timing(am, ac), timing(bm, bc))
+}
+
+struct BevyFoxes(App);
+
+impl Side for BevyFoxes {
+    fn tick(&mut self) {
+        self.0.update();
+    }
+}
+
+struct TendonFoxes(tendon_ecs::Headless);
+
+impl Side for TendonFoxes {
+    fn tick(&mut self) {
+        self.0.tick(TICK);
+    }
+}
+
+fn bevy_foxes(assets: &std::path::Path, count: usize, threads: usize, fade: bool) -> BevyFoxes {
+    let mut app = App::new();
+    app.add_plugins(
+        DefaultPlugins
+            .set(TaskPoolPlugin {
+                task_pool_options: compute_threads(threads),
+            })
+            .set(AssetPlugin {
+                file_path: assets.display().to_string(),
+                ..Default::default()
+            }),
+    );
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f32(
+        TICK,
+    )));
+    app.finish();
+    app.cleanup();
+    let (scene, clips) = {
+        let server = app.world().resource::<AssetServer>();
+        let scene = server.load(GltfAssetLabel::Scene(0).from_asset("Fox.glb"));
+        let clips: Vec<Handle<AnimationClip>> = [RUN, WALK]
+            .map(|i| server.load(GltfAssetLabel::Animation(i).from_asset("Fox.glb")))
+            .into();
+        (scene, clips)
+    };
+    let (graph, nodes) = AnimationGraph::from_clips(clips.clone());
+    let graph = app
+        .world_mut()
+        .resource_mut::<Assets<AnimationGraph>>()
+        .add(graph);
+    for i in 0..count {
+        app.world_mut().spawn((
+            WorldAssetRoot(scene.clone()),
+            Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0),
+        ));
+    }
+    // Load and spawn: update until every Fox has its player.
+    let mut players = Vec::new();
+    for _ in 0..10_000 {
+        app.update();
+        players = app
+            .world_mut()
+            .query_filtered::<Entity, With<AnimationPlayer>>()
+            .iter(app.world())
+            .collect();
+        if players.len() == count {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(
+        players.len(),
+        count,
+        "Bevy did not spawn every Fox (scene {:?})",
+        app.world().resource::<AssetServer>().load_state(&scene)
+    );
+    for (i, &e) in players.iter().enumerate() {
+        let mut transitions = AnimationTransitions::new();
+        let mut player = app.world_mut().get_mut::<AnimationPlayer>(e).unwrap();
+        transitions
+            .play(&mut player, nodes[0], Duration::ZERO)
+            .repeat()
+            .seek_to(i as f32 * 0.0137);
+        if fade {
+            // A fade as long as the run: it never ends inside the benchmark.
+            transitions
+                .play(&mut player, nodes[1], Duration::from_secs(1_000_000))
+                .repeat();
+        }
+        app.world_mut().entity_mut(e).insert((
+            AnimationGraphHandle(graph.clone()),
+            transitions,
+        ));
+    }
+    app.update();
+    let mut joints = app.world_mut().query::<(&Transform, &GlobalTransform)>();
+    let mut pose = |app: &mut App| -> Vec<[f32; 4]> {
+        joints
+            .iter(app.world())
+            .map(|(t, _)| t.rotation.to_array())
+            .collect()
+    };
+    let before = pose(&mut app);
+    app.update();
+    let after = pose(&mut app);
+    let moving = before.iter().zip(&after).filter(|(a, b)| a != b).count();
+    // Every Fox's 24 joints are animated: the check that Bevy really is playing.
+    assert!(moving >= count * 20, "Bevy moved only {moving} joints");
+    BevyFoxes(app)
+}
+
+/// Bevy's task pools with exactly `threads` compute threads (what its animation and
+/// propagation systems run on); the IO and async pools, idle here, get one each.
+fn compute_threads(threads: usize) -> TaskPoolOptions {
+    let mut options = TaskPoolOptions::with_num_threads(threads + 2);
+    options.compute.min_threads = threads;
+    options.compute.max_threads = threads;
+    options.io.max_threads = 1;
+    options.async_compute.max_threads = 1;
+    options
+}
+
+fn tendon_foxes(assets: &std::path::Path, count: usize, threads: usize, fade: bool) -> TendonFoxes {
+    use tendon_ecs::bevy_transform::components::Transform;
+    let asset = tendon_io::gltf::load(&assets.join("Fox.glb")).expect("Fox.glb");
+    let template = tendon_ecs::load::CharacterTemplate::from_gltf(&asset, "Fox.glb", 0)
+        .expect("Fox.glb has a skin");
+    let mut app = tendon_ecs::Headless::with_threads(threads).expect("threads");
+    app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
+    for i in 0..count {
+        let at = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
+        let e = template.spawn(app.world_mut(), at, RUN);
+        if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
+            a.0.seek(i as f32 * 0.0137);
+            if fade {
+                a.0.cross_fade(WALK, Default::default(), 1e6, Default::default());
+            }
+        }
+    }
+    app.tick(TICK);
+    TendonFoxes(app)
+}
+
+/// This process's CPU time so far (user + system, every thread), seconds.
+fn cpu_seconds() -> f64 {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage writes a whole `rusage` into the pointer it is given.
+    let usage = unsafe {
+        if libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) != 0 {
+            return f64::NAN;
+        }
+        usage.assume_init()
+    };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
+}
