@@ -243,7 +243,14 @@ fn layers_override_through_a_mask_and_add_nothing_at_their_reference() {
         run.advance(dt, &clips(), &steps());
         let (b, l, r) = (pose(&mut base), pose(&mut layered), pose(&mut run));
         assert_eq!(l[0], b[0], "the masked-out joint is exactly the base's");
-        assert!(l[1].rotation.angle_between(r[1].rotation) < 1e-5);
+        // Components, not `angle_between`: its acos turns a one-ulp difference of two
+        // unit quaternions into an angle of 1e-3.
+        assert!(
+            l[1].rotation.abs_diff_eq(r[1].rotation, 1e-6),
+            "joint 1 follows the run: {:?} vs {:?}",
+            l[1].rotation,
+            r[1].rotation
+        );
     }
 }
 

@@ -111,7 +111,11 @@ fn morph_targets_blend_by_weight_and_ignore_bad_weights() {
     );
     // NaN and infinite weights add nothing; a target past the weights is unused.
     let mut w = base;
-    blend_morph_targets(&mut w, [&up[..], &up[..], &up[..]], &[f32::NAN, f32::INFINITY]);
+    blend_morph_targets(
+        &mut w,
+        [&up[..], &up[..], &up[..]],
+        &[f32::NAN, f32::INFINITY],
+    );
     assert_eq!(w, base);
     // Zero weights give the base bit for bit, whatever the deltas hold.
     let nan = [Vec3::NAN; 3];

@@ -291,7 +291,52 @@ fn squad_is_smooth_and_unit() {
     }
 }
 
+/// Slerp in f64 by its definition (shortest path, `sin` weights).
+fn slerp_f64(a: Quat, b: Quat, t: f64) -> [f64; 4] {
+    let (a, b) = (a.to_array().map(f64::from), b.to_array().map(f64::from));
+    let mut cos: f64 = (0..4).map(|i| a[i] * b[i]).sum();
+    let sign = if cos < 0.0 { -1.0 } else { 1.0 };
+    cos *= sign;
+    let theta = cos.min(1.0).acos();
+    let (wa, wb) = if theta < 1e-12 {
+        (1.0 - t, t)
+    } else {
+        (
+            ((1.0 - t) * theta).sin() / theta.sin(),
+            (t * theta).sin() / theta.sin(),
+        )
+    };
+    let q: Vec<f64> = (0..4).map(|i| sign * a[i] * wa + b[i] * wb).collect();
+    let len = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    [q[0] / len, q[1] / len, q[2] / len, q[3] / len]
+}
+
 proptest! {
+    /// Tendon's slerp (a series for segments under 45.6°, the exact formula past them)
+    /// against the definition in f64, at every angle up to 180° (both hemispheres) and
+    /// down to the tiny steps of densely keyed clips.
+    #[test]
+    fn slerp_matches_its_definition(
+        axis_a in prop::array::uniform3(-1.0f32..1.0),
+        axis_b in prop::array::uniform3(-1.0f32..1.0),
+        angle_a in -3.2f32..3.2,
+        log_step in -7.0f32..0.5,
+        t in 0.0f32..=1.0,
+    ) {
+        let (axis_a, axis_b) = (Vec3::from(axis_a), Vec3::from(axis_b));
+        prop_assume!(axis_a.length() > 0.1 && axis_b.length() > 0.1);
+        let a = Quat::from_axis_angle(axis_a.normalize(), angle_a);
+        // b is a away by 10^log_step radians (up to about 3.2).
+        let b = (Quat::from_axis_angle(axis_b.normalize(), 10f32.powf(log_step)) * a).normalize();
+        let got = tendon_core::spline::slerp(a, b, t);
+        let want = slerp_f64(a, b, f64::from(t));
+        let err = (0..4)
+            .map(|i| (f64::from(got.to_array()[i]) - want[i]).abs())
+            .fold(0.0, f64::max);
+        prop_assert!(err < 4e-7, "slerp off by {err:e}: {got:?} vs {want:?}");
+        prop_assert!((got.length() - 1.0).abs() < 1e-6);
+    }
+
     #[test]
     fn cursor_sampling_equals_search(
         vals in prop::collection::vec(-10.0f32..10.0, 2..30),

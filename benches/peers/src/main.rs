@@ -39,7 +39,16 @@ fn main() {
             "--count" => count = value(),
             "--threads" => threads = value(),
             "--ticks" => ticks = value(),
-            _ => panic!("usage: tendon_peers [--count N] [--threads N] [--ticks N]"),
+            // For a profiler: only Tendon's side, cross-fading, for `ticks` ticks.
+            "--profile-tendon-fade" => {
+                let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+                let mut tendon = tendon_foxes(&assets, count, threads, true);
+                (0..ticks).for_each(|_| tendon.tick());
+                return;
+            }
+            _ => panic!(
+                "usage: tendon_peers [--count N] [--threads N] [--ticks N] [--profile-tendon-fade]"
+            ),
         }
     }
     let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
@@ -51,21 +60,51 @@ fn main() {
         "{:<28} {:>10} {:>9} {:>10} {:>9} {:>8}",
         "per tick", "Tendon ms", "cpu/wall", "Bevy ms", "cpu/wall", "ratio"
     );
-    for fade in [false, true] {
-        let mut bevy = bevy_foxes(&assets, count, threads, fade);
-        let mut tendon = tendon_foxes(&assets, count, threads, fade);
-        let (t, b) = paired(ticks, &mut tendon, &mut bevy);
+    let mut bevy_one = bevy_foxes(&assets, count, threads, false);
+    let mut bevy_fade = bevy_foxes(&assets, count, threads, true);
+    let mut tendon_one = tendon_foxes(&assets, count, threads, false);
+    let mut tendon_fade = tendon_foxes(&assets, count, threads, true);
+    let t = round_robin(
+        ticks,
+        &mut [
+            &mut tendon_one,
+            &mut bevy_one,
+            &mut tendon_fade,
+            &mut bevy_fade,
+        ],
+    );
+    for (name, tendon, bevy) in [
+        ("Run", &t[0], &t[1]),
+        ("cross-fade Run to Walk", &t[2], &t[3]),
+    ] {
         println!(
             "{:<28} {:>10.3} {:>9.2} {:>10.3} {:>9.2} {:>8.3}",
-            if fade { "cross-fade Run to Walk" } else { "Run" },
-            t.ms,
-            t.cpu_per_wall,
-            b.ms,
-            b.cpu_per_wall,
-            t.ms / b.ms
+            name,
+            tendon.ms,
+            tendon.cpu_per_wall,
+            bevy.ms,
+            bevy.cpu_per_wall,
+            tendon.ms / bevy.ms
         );
     }
+    println!(
+        "cross-fade / one clip: Tendon {:.3}, Bevy {:.3}",
+        t[2].ms / t[0].ms,
+        t[3].ms / t[1].ms
+    );
     println!("ratio = Tendon ms / Bevy ms (below 1: Tendon is faster)");
+    // The whole tick with the skinning on the CPU (1,728 vertices a Fox: 1.73M for
+    // 1,000), against the same tick leaving the skinning to a renderer's shader.
+    let mut cpu = tendon_foxes(&assets, count, threads, false);
+    cpu.0
+        .world_mut()
+        .insert_resource(tendon_ecs::SkinTarget::Cpu);
+    let mut gpu = tendon_foxes(&assets, count, threads, false);
+    let t = round_robin(ticks / 4, &mut [&mut cpu, &mut gpu]);
+    println!(
+        "Tendon full tick, CPU skinning of every vertex: {:.3} ms ({:.2} cores busy); palettes only: {:.3} ms",
+        t[0].ms, t[0].cpu_per_wall, t[1].ms
+    );
 }
 
 /// One side of the comparison.
@@ -78,33 +117,33 @@ struct Timing {
     cpu_per_wall: f64,
 }
 
-/// Medians of `ticks` ticks of each side, one tick of `a` then one of `b`, and each
-/// side's CPU time over its wall time.
-fn paired(ticks: usize, a: &mut impl Side, b: &mut impl Side) -> (Timing, Timing) {
+/// Medians of `ticks` ticks of each side, one tick of each in turn, and each side's
+/// CPU time over its wall time.
+fn round_robin(ticks: usize, sides: &mut [&mut dyn Side]) -> Vec<Timing> {
     for _ in 0..10 {
-        a.tick();
-        b.tick();
+        sides.iter_mut().for_each(|s| s.tick());
     }
-    let time = |side: &mut dyn FnMut(), ms: &mut Vec<f64>, cpu: &mut f64| {
-        let (c, s) = (cpu_seconds(), Instant::now());
-        side();
-        ms.push(s.elapsed().as_secs_f64() * 1e3);
-        *cpu += cpu_seconds() - c;
-    };
-    let (mut am, mut bm, mut ac, mut bc) = (Vec::new(), Vec::new(), 0.0, 0.0);
+    let mut ms = vec![Vec::with_capacity(ticks); sides.len()];
+    let mut cpu = vec![0.0; sides.len()];
     for _ in 0..ticks {
-        time(&mut || a.tick(), &mut am, &mut ac);
-        time(&mut || b.tick(), &mut bm, &mut bc);
-    }
-    let timing = |mut ms: Vec<f64>, cpu: f64| {
-        let wall: f64 = ms.iter().sum::<f64>() * 1e-3;
-        ms.sort_by(f64::total_cmp);
-        Timing {
-            ms: ms[ms.len() / 2],
-            cpu_per_wall: cpu / wall,
+        for (i, side) in sides.iter_mut().enumerate() {
+            let (c, s) = (cpu_seconds(), Instant::now());
+            side.tick();
+            ms[i].push(s.elapsed().as_secs_f64() * 1e3);
+            cpu[i] += cpu_seconds() - c;
         }
-    };
-    (timing(am, ac), timing(bm, bc))
+    }
+    ms.into_iter()
+        .zip(cpu)
+        .map(|(mut ms, cpu)| {
+            let wall: f64 = ms.iter().sum::<f64>() * 1e-3;
+            ms.sort_by(f64::total_cmp);
+            Timing {
+                ms: ms[ms.len() / 2],
+                cpu_per_wall: cpu / wall,
+            }
+        })
+        .collect()
 }
 
 struct BevyFoxes(App);

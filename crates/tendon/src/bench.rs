@@ -365,7 +365,11 @@ fn pinning(vertices: usize, reps: usize) -> Row {
         worker_pool_builder_pinned(threads, true).build(),
         worker_pool_builder_pinned(threads, false).build(),
     ) else {
-        return row("skinning on pinned workers: no pool".into(), Timing::NONE, "none");
+        return row(
+            "skinning on pinned workers: no pool".into(),
+            Timing::NONE,
+            "none",
+        );
     };
     let w = skin_workload(vertices, 64, &mut Lcg(3));
     let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
@@ -382,7 +386,9 @@ fn pinning(vertices: usize, reps: usize) -> Row {
         let _ = black_box(pool.install(|| job.run_parallel()));
     });
     row(
-        format!("linear blend skinning, {vertices} vertices, {threads} workers pinned one per core"),
+        format!(
+            "linear blend skinning, {vertices} vertices, {threads} workers pinned one per core"
+        ),
         t,
         "the same on unpinned workers",
     )

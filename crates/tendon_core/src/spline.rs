@@ -720,8 +720,14 @@ pub enum QuatInterpolation {
     Squad,
 }
 
-/// Shortest-path slerp of two unit quaternions. Falls back to a normalised lerp when
-/// they are nearly parallel; the result is always a unit quaternion.
+/// Shortest-path slerp of two unit quaternions; the result is always a unit quaternion.
+///
+/// The weights `sin(sθ) / sin θ` (for `s = 1 − t` and `t`) come from their series in
+/// `x − 1`, where `x = cos θ`: `Σᵢ bᵢ(s) (x − 1)ⁱ` with `b₀ = s` and
+/// `bᵢ = bᵢ₋₁ (s² − i²) / (i (2i + 1))`. For `x ≥ 0.7` (rotations under 91° apart, as in
+/// every sampled clip) eight terms are within 3·10⁻⁸ of the exact weights, with no
+/// `acos` and no `sin`, and more accurate than `acos` near `x = 1`, where it loses
+/// half its digits. Wider segments use the exact formula.
 #[inline]
 pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
     let mut cos = a.dot(b);
@@ -731,14 +737,54 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
     } else {
         a
     };
-    let (wa, wb) = if cos > 1.0 - 1e-6 {
-        (1.0 - t, t)
-    } else {
-        let angle = cos.clamp(-1.0, 1.0).acos();
-        let inv = 1.0 / angle.sin();
-        (((1.0 - t) * angle).sin() * inv, (t * angle).sin() * inv)
-    };
+    if cos >= SLERP_SERIES_MIN_COS {
+        // Keys under 28° apart (almost every segment of a sampled clip) need only four.
+        let (wa, wb) = if cos >= 0.97 {
+            slerp_weights_series::<3>(1.0 - t, t, cos)
+        } else {
+            slerp_weights_series::<7>(1.0 - t, t, cos)
+        };
+        let q = Vec4::from(a) * wa + Vec4::from(b) * wb;
+        // |q| is 1 within a few ulps here: one Newton step of 1/√(|q|²) about 1
+        // normalises it to rounding without a square root or a division.
+        return Quat::from_vec4(q * (1.5 - 0.5 * q.length_squared()));
+    }
+    let angle = cos.clamp(-1.0, 1.0).acos();
+    let inv = 1.0 / angle.sin();
+    let (wa, wb) = (((1.0 - t) * angle).sin() * inv, (t * angle).sin() * inv);
     Quat::from_vec4(Vec4::from(a) * wa + Vec4::from(b) * wb).normalize()
+}
+
+/// Where [`slerp`] switches from the series to the exact weights.
+const SLERP_SERIES_MIN_COS: f32 = 0.7;
+
+/// `(sin(sa θ) / sin θ, sin(sb θ) / sin θ)` for `cos θ = x`, by `1 + TERMS` terms of
+/// the series in [`slerp`]'s comment (`TERMS` at most 7): within 3·10⁻⁸ for `x ≥ 0.7`
+/// with 7, and within 10⁻⁸ for `x ≥ 0.97` with 3.
+#[inline(always)]
+fn slerp_weights_series<const TERMS: usize>(sa: f32, sb: f32, x: f32) -> (f32, f32) {
+    // 1 / (i (2i + 1)) for i = 1..7.
+    const INV: [f32; 7] = [
+        1.0 / 3.0,
+        1.0 / 10.0,
+        1.0 / 21.0,
+        1.0 / 36.0,
+        1.0 / 55.0,
+        1.0 / 78.0,
+        1.0 / 105.0,
+    ];
+    let d = x - 1.0;
+    let (a2, b2) = (sa * sa, sb * sb);
+    let (mut ta, mut tb) = (sa, sb);
+    let (mut wa, mut wb) = (sa, sb);
+    for (i, inv) in INV.iter().enumerate().take(TERMS) {
+        let k = (i + 1) as f32;
+        ta *= (a2 - k * k) * inv * d;
+        tb *= (b2 - k * k) * inv * d;
+        wa += ta;
+        wb += tb;
+    }
+    (wa, wb)
 }
 
 /// A keyframed rotation channel.

@@ -347,6 +347,13 @@ impl BlendingJob<'_> {
         } else {
             0.0
         };
+        if self.additive.is_empty()
+            && self.layers.len() <= UNIFORM_LAYERS
+            && self.layers.iter().all(|l| l.joint_weights.is_empty())
+        {
+            self.blend_uniform(threshold);
+            return Ok(());
+        }
         for j in 0..self.rest.len() {
             let mut blended = blend_joint(self.layers, j, self.rest[j], threshold);
             for layer in self.additive {
@@ -358,6 +365,86 @@ impl BlendingJob<'_> {
             self.out[j] = blended;
         }
         Ok(())
+    }
+}
+
+/// Layers the unmasked path of [`BlendingJob`] takes (a cross-fade has two or three).
+const UNIFORM_LAYERS: usize = 4;
+
+impl BlendingJob<'_> {
+    /// [`blend_joint`] for unmasked layers and no additive ones, where every joint has
+    /// the same weights: the per-layer work is done once, not per joint, and every
+    /// joint gets the same bits as [`blend_joint`] gives it (the same sums in the same
+    /// order).
+    fn blend_uniform(self, threshold: f32) {
+        let mut poses: [&[Transform]; UNIFORM_LAYERS] = [&[]; UNIFORM_LAYERS];
+        let mut weights = [0.0f32; UNIFORM_LAYERS];
+        let (mut m, mut total) = (0, 0.0f32);
+        for l in self.layers {
+            let w = l.weight_at(0);
+            if w > 0.0 {
+                (poses[m], weights[m]) = (l.pose, w);
+                m += 1;
+                total += w;
+            }
+        }
+        if m == 1 && total >= threshold {
+            self.out.copy_from_slice(poses[0]);
+            return;
+        }
+        let fill = if total < threshold {
+            let w = threshold - total;
+            total += w;
+            Some(w)
+        } else {
+            None
+        };
+        if total <= 0.0 {
+            self.out.copy_from_slice(self.rest);
+            return;
+        }
+        let inv = 1.0 / total;
+        let (poses, weights) = (&poses[..m], &weights[..m]);
+        for (j, (out, rest)) in self.out.iter_mut().zip(self.rest).enumerate() {
+            let mut translation = Vec3::ZERO;
+            let mut scale = Vec3::ZERO;
+            let mut rotation = Vec4::ZERO;
+            let mut add = |t: &Transform, w: f32| {
+                translation += t.translation * w;
+                scale += t.scale * w;
+                let q = Vec4::from(t.rotation);
+                rotation += if rotation.dot(q) < 0.0 { -q } else { q } * w;
+            };
+            for (pose, &w) in poses.iter().zip(weights) {
+                add(&pose[j], w);
+            }
+            if let Some(w) = fill {
+                add(rest, w);
+            }
+            *out = normalised_blend(translation, rotation, scale, inv, rest.rotation);
+        }
+    }
+}
+
+/// A blend's sums divided by the total weight (`inv` is its inverse), the rotation
+/// normalised (`fallback` where the sum has no usable length).
+#[inline]
+fn normalised_blend(
+    translation: Vec3,
+    rotation: Vec4,
+    scale: Vec3,
+    inv: f32,
+    fallback: Quat,
+) -> Transform {
+    let len2 = rotation.length_squared();
+    Transform {
+        translation: translation * inv,
+        rotation: if len2 > 0.0 && len2.is_finite() {
+            Quat::from_vec4(rotation / len2.sqrt())
+        } else {
+            fallback
+        },
+        scale: scale * inv,
     }
 }
 
@@ -400,17 +487,7 @@ fn blend_joint(layers: &[BlendLayer], j: usize, rest: Transform, threshold: f32)
     if total <= 0.0 {
         return rest;
     }
-    let inv = 1.0 / total;
-    let len2 = rotation.length_squared();
-    Transform {
-        translation: translation * inv,
-        rotation: if len2 > 0.0 && len2.is_finite() {
-            Quat::from_vec4(rotation / len2.sqrt())
-        } else {
-            rest.rotation
-        },
-        scale: scale * inv,
-    }
+    normalised_blend(translation, rotation, scale, 1.0 / total, rest.rotation)
 }
 
 /// `base` with an additive delta applied at weight `w` (in `(0, ∞)`; 1 is the whole
