@@ -18,6 +18,10 @@ fn harness(scene: &str, clip: Option<&str>) -> Harness<'static, State> {
     scenes::spawn(app.world_mut(), scene, clip).unwrap();
     app.world_mut().resource_mut::<Clock>().paused = true;
     app.tick(0.0);
+    harness_of(app)
+}
+
+fn harness_of(app: Headless) -> Harness<'static, State> {
     Harness::builder()
         .with_size([1600.0, 1000.0])
         .build_ui_state(
@@ -359,4 +363,74 @@ fn dragging_an_ik_target_in_the_viewport_keys_it_and_is_one_undo_step() {
         .unwrap()
         .translation();
     assert!((back - start).length() < 1e-6);
+}
+
+#[test]
+fn the_animation_player_panel_fades_blends_moves_the_root_and_follows() {
+    use tendon_ecs::bevy_transform::components::Transform;
+    use tendon_ecs::{Animator, Character, FollowClock};
+    let mut app = Headless::new();
+    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+    tendon_ecs::load::spawn(app.world_mut(), fox, Some("Survey")).unwrap();
+    app.tick(0.0);
+    let fox = entity_with::<Animator>(&mut app);
+    let asset = app.world().get::<Character>(fox).unwrap().0.clone();
+    let walk = asset.clip("Walk").unwrap();
+    let mut h = harness_of(app);
+    h.state_mut().editor.selected = Some(fox);
+    h.run();
+    let animator = |h: &Harness<State>| {
+        h.state()
+            .app
+            .world()
+            .get::<Animator>(fox)
+            .unwrap()
+            .0
+            .clone()
+    };
+    // A click on a clip cross-fades to it, on the character's own time.
+    let label = format!("Walk ({:.2} s)", asset.clips[walk].duration());
+    h.get_by_label(&label).click();
+    h.run();
+    assert!(animator(&h).fading(), "the click starts a fade");
+    assert!(h.state().app.world().get::<FollowClock>(fox).is_none());
+    for _ in 0..30 {
+        h.state_mut().app.tick(1.0 / 60.0);
+    }
+    let p = animator(&h);
+    assert!(!p.fading(), "a 0.3 s fade is over after 0.5 s");
+    assert_eq!(p.current().unwrap().clip, walk);
+    h.run();
+    // The blend space: the first two clips at 0 and 1, the parameter at 0.5.
+    h.get_by_label("Play blend").click();
+    h.run();
+    let p = animator(&h);
+    assert!(p.blend_phase().is_some());
+    let weights: Vec<(usize, f32)> = p.weights().map(|(c, w)| (c.clip, w)).collect();
+    assert_eq!(weights, [(0, 0.5), (1, 0.5)]);
+    // Root motion on joint 0 (the rig's root), and off again.
+    h.get_by_label("root motion").click();
+    h.run();
+    assert_eq!(animator(&h).root_motion.map(|r| r.joint), Some(0));
+    h.get_by_label("root motion").click();
+    h.run();
+    assert!(animator(&h).root_motion.is_none());
+    // The camera follows the character by what it moved.
+    h.get_by_label("camera follows").click();
+    h.run();
+    let s = h.state_mut();
+    assert_eq!(s.editor.player.follow, Some(fox));
+    assert_eq!(
+        s.editor.follow_step(s.app.world()),
+        tendon_core::glam::Vec3::ZERO
+    );
+    s.app
+        .world_mut()
+        .get_mut::<Transform>(fox)
+        .unwrap()
+        .translation
+        .x += 2.0;
+    s.app.tick(0.0);
+    let step = s.editor.follow_step(s.app.world());
+    assert!((step.x - 2.0).abs() < 1e-5 && step.y.abs() < 1e-5, "{step}");
 }

@@ -231,10 +231,9 @@ fn bevy_foxes(assets: &std::path::Path, count: usize, threads: usize, fade: bool
                 .play(&mut player, nodes[1], Duration::from_secs(1_000_000))
                 .repeat();
         }
-        app.world_mut().entity_mut(e).insert((
-            AnimationGraphHandle(graph.clone()),
-            transitions,
-        ));
+        app.world_mut()
+            .entity_mut(e)
+            .insert((AnimationGraphHandle(graph.clone()), transitions));
     }
     app.update();
     let mut joints = app.world_mut().query::<(&Transform, &GlobalTransform)>();

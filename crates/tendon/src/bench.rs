@@ -45,12 +45,12 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     push(splines(10_000 / scale, reps), &mut progress);
     push(fk(1000 / scale, reps), &mut progress);
     push(skinning(1_000_000 / scale, reps), &mut progress);
-    push(pinning(1_000_000 / scale, reps), &mut progress);
     push(particles(100_000 / scale, quick, reps), &mut progress);
     push(crowd(1000 / scale, reps), &mut progress);
     if let Some(fox) = fox() {
         push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
         push(foxes(&fox, 1000 / scale, reps, true), &mut progress);
+        push(pinned_foxes(&fox, 1000 / scale, reps), &mut progress);
     }
     rows
 }
@@ -211,6 +211,41 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
     row(work, t, baseline)
 }
 
+/// The Fox tick of [`foxes`] on a pool of pinned workers ([`tendon_ecs::threads`])
+/// against the same on as many unpinned workers: where unpinned workers were seen
+/// sharing one core.
+fn pinned_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Row {
+    use tendon_ecs::bevy_transform::components::Transform;
+    use tendon_ecs::load::CharacterTemplate;
+    use tendon_ecs::threads::worker_pool_builder_pinned;
+    let threads = rayon::current_num_threads();
+    let dt = 1.0 / 60.0;
+    let work = format!("{count} Foxes running on {threads} workers pinned one per core, per tick");
+    let (Ok(template), Ok(pinned), Ok(free)) = (
+        CharacterTemplate::from_gltf(asset, "Fox.glb", 0),
+        worker_pool_builder_pinned(threads, true).build(),
+        worker_pool_builder_pinned(threads, false).build(),
+    ) else {
+        return row(work, Timing::NONE, "none");
+    };
+    let foxes = |pool| {
+        let mut app = Headless::with_pool(pool);
+        app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
+        for i in 0..count {
+            let at = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
+            let e = template.spawn(app.world_mut(), at, 2);
+            if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
+                a.0.seek(i as f32 * 0.0137);
+            }
+        }
+        app.tick(dt);
+        app
+    };
+    let (mut a, mut b) = (foxes(pinned), foxes(free));
+    let t = paired(reps, |tendon| if tendon { a.tick(dt) } else { b.tick(dt) });
+    row(work, t, "the same on unpinned workers")
+}
+
 /// What [`paired`] measured.
 #[derive(Debug, Clone, Copy)]
 struct Timing {
@@ -353,44 +388,6 @@ fn fk(skeletons: usize, reps: usize) -> Row {
         format!("FK, {skeletons} skeletons × {JOINTS} joints"),
         t,
         "naive per-joint path product",
-    )
-}
-
-/// The skinning job on a pool of pinned workers ([`tendon_ecs::threads`]) against the
-/// same job on as many unpinned workers.
-fn pinning(vertices: usize, reps: usize) -> Row {
-    use tendon_ecs::threads::worker_pool_builder_pinned;
-    let threads = rayon::current_num_threads();
-    let (Ok(pinned), Ok(free)) = (
-        worker_pool_builder_pinned(threads, true).build(),
-        worker_pool_builder_pinned(threads, false).build(),
-    ) else {
-        return row(
-            "skinning on pinned workers: no pool".into(),
-            Timing::NONE,
-            "none",
-        );
-    };
-    let w = skin_workload(vertices, 64, &mut Lcg(3));
-    let (mut op, mut on) = (vec![Vec3::ZERO; vertices], vec![Vec3::ZERO; vertices]);
-    let t = paired(reps, |tendon| {
-        let job = SkinningJob {
-            palette: Palette::Linear(&w.palette),
-            influences: &w.influences,
-            positions: &w.positions,
-            normals: &w.normals,
-            out_positions: &mut op,
-            out_normals: &mut on,
-        };
-        let pool = if tendon { &pinned } else { &free };
-        let _ = black_box(pool.install(|| job.run_parallel()));
-    });
-    row(
-        format!(
-            "linear blend skinning, {vertices} vertices, {threads} workers pinned one per core"
-        ),
-        t,
-        "the same on unpinned workers",
     )
 }
 

@@ -92,11 +92,15 @@ impl Headless {
     /// A runner whose parallel work uses exactly `threads` threads (at least one), pinned
     /// one per core where they fit ([`crate::threads`]).
     pub fn with_threads(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
-        let pool = crate::threads::worker_pool(threads)?;
-        Ok(Self {
+        Ok(Self::with_pool(crate::threads::worker_pool(threads)?))
+    }
+
+    /// A runner whose parallel work runs on `pool`.
+    pub fn with_pool(pool: rayon::ThreadPool) -> Self {
+        Self {
             pool: Some(pool),
             ..Self::new()
-        })
+        }
     }
 
     /// The world.

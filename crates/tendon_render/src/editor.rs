@@ -10,14 +10,15 @@
 
 use egui::{Id, Ui};
 use glam::{EulerRot, Quat, Vec3};
+use tendon_core::animation::{FadeCurve, LayerKind, LoopMode, RootMotion};
 use tendon_core::particles::EmitterParams;
 use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
 use tendon_ecs::bevy_ecs::name::Name;
 use tendon_ecs::bevy_ecs::prelude::*;
-use tendon_ecs::bevy_transform::components::Transform;
+use tendon_ecs::bevy_transform::components::{GlobalTransform, Transform};
 use tendon_ecs::{
-    Clock, Emitter, Headless, IkHandle, IkMethod, IkSolver, RealTime, Skeleton, SkinnedMesh,
-    SplineTrack, TrackValue,
+    Animator, Character, Clock, ClockBlend, Emitter, FollowClock, Headless, IkHandle, IkMethod,
+    IkSolver, RealTime, Skeleton, SkinnedMesh, SplineTrack, TrackValue,
 };
 
 use tendon_ecs::edit::{self, Edit, History, Prop, animation_end, keyed_entities, name_of};
@@ -42,6 +43,39 @@ pub struct Editor {
     pub status: String,
     /// Frame that "Move key" moves the current keys to.
     pub move_to_frame: f32,
+    /// The animation player's controls (clip picks, fades, blend space, camera follow).
+    pub player: PlayerControls,
+}
+
+/// The inspector's controls of a character's [`AnimationPlayer`]. They drive playback,
+/// not the scene: they are not edits and have no undo.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlayerControls {
+    /// Seconds a picked clip takes to fade in (0 switches at once).
+    pub fade_seconds: f32,
+    /// The fade's curve.
+    pub fade_curve: FadeCurve,
+    /// The blend space's two clips (placed at 0 and 1).
+    pub blend_clips: (usize, usize),
+    /// The blend space's parameter, 0 (first clip) to 1 (second).
+    pub blend: f32,
+    /// The character the camera follows (its root motion moves it).
+    pub follow: Option<Entity>,
+    /// Where the followed character was at the last frame.
+    followed_at: Option<Vec3>,
+}
+
+impl Default for PlayerControls {
+    fn default() -> Self {
+        Self {
+            fade_seconds: 0.3,
+            fade_curve: FadeCurve::Smoothstep,
+            blend_clips: (0, 1),
+            blend: 0.5,
+            follow: None,
+            followed_at: None,
+        }
+    }
 }
 
 impl Default for Editor {
@@ -58,6 +92,7 @@ impl Default for Editor {
             save_path: "edited.glb".into(),
             status: String::new(),
             move_to_frame: 0.0,
+            player: PlayerControls::default(),
         }
     }
 }
@@ -473,6 +508,11 @@ impl Editor {
                     ui.label("Drag the handle in the viewport, or edit its translation.");
                 });
         }
+        if world.get::<Animator>(e).is_some() && world.get::<Character>(e).is_some() {
+            egui::CollapsingHeader::new("Animation player")
+                .default_open(true)
+                .show(ui, |ui| self.player_ui(ui, world, e));
+        }
         if let Some(params) = world.get::<Emitter>(e).map(|em| *em.system.params()) {
             egui::CollapsingHeader::new("Emitter")
                 .default_open(true)
@@ -494,6 +534,152 @@ impl Editor {
                     }
                 });
         }
+    }
+
+    /// Clip list (a click cross-fades to the clip), fade time and curve, speed, a 1D
+    /// blend space between two clips, layer weights, root motion and camera follow.
+    fn player_ui(&mut self, ui: &mut Ui, world: &mut World, e: Entity) {
+        let Some(asset) = world.get::<Character>(e).map(|c| c.0.clone()) else {
+            return;
+        };
+        let Some(mut animator) = world.get::<Animator>(e).cloned() else {
+            return;
+        };
+        let before = animator.clone();
+        let player = &mut animator.0;
+        let c = &mut self.player;
+        let name = |i: usize| {
+            asset
+                .clips
+                .get(i)
+                .map_or_else(|| format!("clip {i}"), |c| c.name().to_owned())
+        };
+        let weights: Vec<(usize, f32)> = player.weights().map(|(p, w)| (p.clip, w)).collect();
+        ui.label("Clips (click to cross-fade)");
+        for (i, clip) in asset.clips.iter().enumerate() {
+            let w = weights.iter().find(|x| x.0 == i).map_or(0.0, |x| x.1);
+            let label = format!(
+                "{} ({:.2} s){}",
+                clip.name(),
+                clip.duration(),
+                if w > 0.0 {
+                    format!(" · weight {w:.2}")
+                } else {
+                    String::new()
+                }
+            );
+            if ui.selectable_label(w > 0.0, label).clicked() {
+                player.cross_fade(i, LoopMode::Loop, c.fade_seconds, c.fade_curve);
+            }
+        }
+        ui.horizontal(|ui| {
+            ui.label("fade");
+            ui.add(
+                egui::DragValue::new(&mut c.fade_seconds)
+                    .range(0.0..=10.0)
+                    .speed(0.01)
+                    .suffix(" s"),
+            );
+            ui.radio_value(&mut c.fade_curve, FadeCurve::Linear, "linear");
+            ui.radio_value(&mut c.fade_curve, FadeCurve::Smoothstep, "smooth");
+        });
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut player.paused, "paused");
+            ui.add(
+                egui::Slider::new(&mut player.speed, -2.0..=2.0)
+                    .text("speed")
+                    .fixed_decimals(2),
+            );
+        });
+        if asset.clips.len() >= 2 {
+            ui.separator();
+            ui.label("Blend space");
+            let n = asset.clips.len();
+            let (mut a, mut b) = c.blend_clips;
+            (a, b) = (a.min(n - 1), b.min(n - 1));
+            egui::ComboBox::new("blend from", "at 0")
+                .selected_text(name(a))
+                .show_ui(ui, |ui| {
+                    for i in 0..n {
+                        ui.selectable_value(&mut a, i, name(i));
+                    }
+                });
+            egui::ComboBox::new("blend to", "at 1")
+                .selected_text(name(b))
+                .show_ui(ui, |ui| {
+                    for i in 0..n {
+                        ui.selectable_value(&mut b, i, name(i));
+                    }
+                });
+            let moved = ui
+                .add(egui::Slider::new(&mut c.blend, 0.0..=1.0).text("blend"))
+                .changed();
+            let in_space = player.blend_phase().is_some();
+            if (a, b) != c.blend_clips || (moved && !in_space) || ui.button("Play blend").clicked()
+            {
+                player.play_blend_space(&[(a, 0.0), (b, 1.0)], c.blend);
+            } else if moved {
+                player.set_blend_parameter(c.blend);
+            }
+            c.blend_clips = (a, b);
+        }
+        if !player.layers.is_empty() {
+            ui.separator();
+            ui.label("Layers");
+            for (i, l) in player.layers.iter_mut().enumerate() {
+                let kind = match l.kind {
+                    LayerKind::Override => "override",
+                    LayerKind::Additive { .. } => "additive",
+                };
+                ui.add(
+                    egui::Slider::new(&mut l.weight, 0.0..=1.0)
+                        .text(format!("{i}: {} ({kind})", name(l.playback.clip))),
+                );
+            }
+        }
+        ui.separator();
+        let mut root = player.root_motion.is_some();
+        if ui
+            .checkbox(&mut root, "root motion")
+            .on_hover_text("The root joint's horizontal motion and turn move the character")
+            .changed()
+        {
+            // The rig's first joint is a root (parents come first).
+            player.root_motion = root.then_some(RootMotion {
+                joint: 0,
+                up: Vec3::Y,
+            });
+        }
+        let mut follow = c.follow == Some(e);
+        if ui.checkbox(&mut follow, "camera follows").changed() {
+            c.follow = follow.then_some(e);
+            c.followed_at = None;
+        }
+        if animator.0 != before.0 {
+            // Picked by hand: the character plays on its own time from now on, not the
+            // timeline's (a fade needs time of its own to run).
+            world
+                .entity_mut(e)
+                .remove::<(FollowClock, ClockBlend)>()
+                .insert(animator);
+        }
+    }
+
+    /// How far the character the camera follows moved since the last call (zero at the
+    /// first call after it was chosen, and without one).
+    pub fn follow_step(&mut self, world: &World) -> Vec3 {
+        let c = &mut self.player;
+        let Some(now) = c
+            .follow
+            .and_then(|e| world.get::<GlobalTransform>(e))
+            .map(|g| Vec3::from(g.translation()))
+        else {
+            c.followed_at = None;
+            return Vec3::ZERO;
+        };
+        let step = c.followed_at.map_or(Vec3::ZERO, |then| now - then);
+        c.followed_at = Some(now);
+        step
     }
 
     fn vec3_ui(ui: &mut Ui, label: &str, v: &mut Vec3, speed: f32) -> Option<Id> {

@@ -220,6 +220,7 @@ impl Viewer {
         g.egui_state
             .handle_platform_output(&g.window, std::mem::take(&mut out.platform_output));
         self.editor.step(&mut self.app, dt);
+        g.orbit.target += self.editor.follow_step(self.app.world());
         // egui's texture changes apply whether or not this frame is shown.
         let mut textures = std::mem::take(&mut out.textures_delta);
         {
