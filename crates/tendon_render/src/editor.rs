@@ -672,7 +672,7 @@ impl Editor {
         let Some(now) = c
             .follow
             .and_then(|e| world.get::<GlobalTransform>(e))
-            .map(|g| Vec3::from(g.translation()))
+            .map(|g| g.translation())
         else {
             c.followed_at = None;
             return Vec3::ZERO;
