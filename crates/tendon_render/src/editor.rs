@@ -47,7 +47,8 @@ pub struct Editor {
     pub player: PlayerControls,
 }
 
-/// The inspector's controls of a character's [`AnimationPlayer`]. They drive playback,
+/// The inspector's controls of a character's
+/// [`AnimationPlayer`](tendon_core::animation::AnimationPlayer). They drive playback,
 /// not the scene: they are not edits and have no undo.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlayerControls {
