@@ -1,4 +1,4 @@
-//! Linear blend skinning on x86-64 SIMD, four vertices per step.
+//! Linear blend skinning on x86-64 SIMD, four vertices per step (eight with AVX and FMA).
 //!
 //! Each vertex's matrices are blended column by column (one load per column), then four
 //! blended vertices are transposed so that the point transform, the cofactor normal, its
@@ -327,6 +327,321 @@ macro_rules! isa_kernel {
 isa_kernel!(sse2, "sse2", mul_add_sse2, mul_sub_sse2);
 isa_kernel!(fma, "avx,fma", _mm_fmadd_ps, _mm_fmsub_ps);
 
+/// The fused kernel eight vertices per step, in 256-bit registers: vertex `i` of a group
+/// of eight in the low half and vertex `i + 4` in the high half while blending, so the
+/// in-lane transposes, loads and stores of the four-wide kernel give eight vertices per
+/// lane set at once. The same operations in the same order per vertex as the four-wide
+/// fused kernel, so the same bits.
+mod fma8 {
+    use super::*;
+    use glam::Vec3;
+
+    /// A 3-vector per lane, vertices 0–3 in the low half and 4–7 in the high half.
+    #[derive(Clone, Copy)]
+    struct Soa {
+        x: __m256,
+        y: __m256,
+        z: __m256,
+    }
+
+    impl Soa {
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn zero() -> Self {
+            let z = _mm256_setzero_ps();
+            Self { x: z, y: z, z }
+        }
+
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn mul(self, s: __m256) -> Self {
+            Self {
+                x: _mm256_mul_ps(self.x, s),
+                y: _mm256_mul_ps(self.y, s),
+                z: _mm256_mul_ps(self.z, s),
+            }
+        }
+
+        /// `self · s + o`.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn mul_add(self, s: __m256, o: Self) -> Self {
+            Self {
+                x: _mm256_fmadd_ps(self.x, s, o.x),
+                y: _mm256_fmadd_ps(self.y, s, o.y),
+                z: _mm256_fmadd_ps(self.z, s, o.z),
+            }
+        }
+
+        /// As the four-wide kernel's `cross`.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn cross(self, o: Self) -> Self {
+            Self {
+                x: _mm256_fmsub_ps(self.y, o.z, _mm256_mul_ps(o.y, self.z)),
+                y: _mm256_fmsub_ps(self.z, o.x, _mm256_mul_ps(o.z, self.x)),
+                z: _mm256_fmsub_ps(self.x, o.y, _mm256_mul_ps(o.x, self.y)),
+            }
+        }
+
+        /// As the four-wide kernel's `dot`.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn dot(self, o: Self) -> __m256 {
+            _mm256_fmadd_ps(
+                self.z,
+                o.z,
+                _mm256_fmadd_ps(self.y, o.y, _mm256_mul_ps(self.x, o.x)),
+            )
+        }
+
+        /// `mask ? a : b`, lane by lane (mask lanes are all ones or all zeros).
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn select(mask: __m256, a: Self, b: Self) -> Self {
+            Self {
+                x: _mm256_blendv_ps(b.x, a.x, mask),
+                y: _mm256_blendv_ps(b.y, a.y, mask),
+                z: _mm256_blendv_ps(b.z, a.z, mask),
+            }
+        }
+
+        /// The four-wide transpose in each half.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn transpose(a: __m256, b: __m256, c: __m256, d: __m256) -> Self {
+            let ab_lo = _mm256_unpacklo_ps(a, b);
+            let cd_lo = _mm256_unpacklo_ps(c, d);
+            let ab_hi = _mm256_unpackhi_ps(a, b);
+            let cd_hi = _mm256_unpackhi_ps(c, d);
+            // movelh / movehl, half by half.
+            Self {
+                x: _mm256_castpd_ps(_mm256_unpacklo_pd(
+                    _mm256_castps_pd(ab_lo),
+                    _mm256_castps_pd(cd_lo),
+                )),
+                y: _mm256_castpd_ps(_mm256_unpackhi_pd(
+                    _mm256_castps_pd(ab_lo),
+                    _mm256_castps_pd(cd_lo),
+                )),
+                z: _mm256_castpd_ps(_mm256_unpacklo_pd(
+                    _mm256_castps_pd(ab_hi),
+                    _mm256_castps_pd(cd_hi),
+                )),
+            }
+        }
+
+        /// Eight packed `Vec3`s (24 floats): the four-wide load's shuffles on both halves.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn load(v: &[Vec3; 8]) -> Self {
+            // SAFETY: eight `repr(C)` `Vec3`s are 24 contiguous floats; the six unaligned
+            // 16-byte loads read exactly those.
+            let (a, b, c) = unsafe {
+                let p = v.as_ptr().cast::<f32>();
+                (
+                    _mm256_loadu2_m128(p.add(12), p),
+                    _mm256_loadu2_m128(p.add(16), p.add(4)),
+                    _mm256_loadu2_m128(p.add(20), p.add(8)),
+                )
+            };
+            let b2c1 = _mm256_shuffle_ps::<{ sel(2, 2, 1, 1) }>(b, c);
+            let a1b0 = _mm256_shuffle_ps::<{ sel(1, 1, 0, 0) }>(a, b);
+            let b3c2 = _mm256_shuffle_ps::<{ sel(3, 3, 2, 2) }>(b, c);
+            let a2b1 = _mm256_shuffle_ps::<{ sel(2, 2, 1, 1) }>(a, b);
+            Self {
+                x: _mm256_shuffle_ps::<{ sel(0, 3, 0, 2) }>(a, b2c1),
+                y: _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(a1b0, b3c2),
+                z: _mm256_shuffle_ps::<{ sel(0, 2, 0, 3) }>(a2b1, c),
+            }
+        }
+
+        /// Writes eight packed `Vec3`s.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn store(self, out: &mut [Vec3; 8]) {
+            let (x, y, z) = (self.x, self.y, self.z);
+            let x0y0 = _mm256_shuffle_ps::<{ sel(0, 0, 0, 0) }>(x, y);
+            let z0x1 = _mm256_shuffle_ps::<{ sel(0, 0, 1, 1) }>(z, x);
+            let y1z1 = _mm256_shuffle_ps::<{ sel(1, 1, 1, 1) }>(y, z);
+            let x2y2 = _mm256_shuffle_ps::<{ sel(2, 2, 2, 2) }>(x, y);
+            let z2x3 = _mm256_shuffle_ps::<{ sel(2, 2, 3, 3) }>(z, x);
+            let y3z3 = _mm256_shuffle_ps::<{ sel(3, 3, 3, 3) }>(y, z);
+            let a = _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(x0y0, z0x1);
+            let b = _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(y1z1, x2y2);
+            let c = _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(z2x3, y3z3);
+            // SAFETY: as in `load`, the 96 bytes of eight `Vec3`s, written once each.
+            unsafe {
+                let p = out.as_mut_ptr().cast::<f32>();
+                _mm256_storeu2_m128(p.add(12), p, a);
+                _mm256_storeu2_m128(p.add(16), p.add(4), b);
+                _mm256_storeu2_m128(p.add(20), p.add(8), c);
+            }
+        }
+
+        /// As the four-wide kernel's `transform_point`.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn transform_point(x: Self, y: Self, z: Self, t: Self, p: Self) -> Self {
+            let xyz = z.mul_add(p.z, y.mul_add(p.y, x.mul(p.x)));
+            Self {
+                x: _mm256_add_ps(xyz.x, t.x),
+                y: _mm256_add_ps(xyz.y, t.y),
+                z: _mm256_add_ps(xyz.z, t.z),
+            }
+        }
+
+        /// As the four-wide kernel's `cofactor_normal`.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn cofactor_normal(x: Self, y: Self, z: Self, n: Self) -> (Self, __m256) {
+            let cx = y.cross(z);
+            let cy = z.cross(x);
+            let cz = x.cross(y);
+            let sign = _mm256_and_ps(x.dot(cx), _mm256_set1_ps(-0.0));
+            let r = cz.mul_add(n.z, cy.mul_add(n.y, cx.mul(n.x)));
+            let flip = |v| _mm256_xor_ps(v, sign);
+            let r = Self {
+                x: flip(r.x),
+                y: flip(r.y),
+                z: flip(r.z),
+            };
+            (r, r.dot(r))
+        }
+
+        /// As the four-wide kernel's `unit_or`.
+        #[inline]
+        #[target_feature(enable = "avx,fma")]
+        fn unit_or(r: Self, len2: __m256, n: Self) -> Self {
+            let inv_len = _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_sqrt_ps(len2));
+            let finite = _mm256_cmp_ps::<_CMP_LT_OQ>(inv_len, _mm256_set1_ps(f32::INFINITY));
+            let positive = _mm256_cmp_ps::<_CMP_GT_OQ>(inv_len, _mm256_setzero_ps());
+            let usable = _mm256_and_ps(finite, positive);
+            let unit = r.mul(inv_len);
+            if _mm256_movemask_ps(usable) == 0xff {
+                unit
+            } else {
+                Self::select(usable, unit, n)
+            }
+        }
+    }
+
+    /// The blended columns `x, y, z, t` of vertex `a` (low half) and vertex `b` (high
+    /// half), in the order of the four-wide kernel's `blend`.
+    ///
+    /// # Safety
+    /// Every joint index must be below the palette length.
+    #[inline]
+    #[target_feature(enable = "avx,fma")]
+    unsafe fn blend2<const K: usize>(
+        palette: &[Affine3A],
+        (ja, wa): (&[u16], &[f32]),
+        (jb, wb): (&[u16], &[f32]),
+    ) -> [__m256; 4] {
+        let mut c = [_mm256_setzero_ps(); 4];
+        for i in 0..K {
+            debug_assert!((ja[i] as usize) < palette.len() && (jb[i] as usize) < palette.len());
+            // SAFETY: the caller guarantees the indices are in range.
+            let (ma, mb) = unsafe {
+                (
+                    palette.get_unchecked(ja[i] as usize),
+                    palette.get_unchecked(jb[i] as usize),
+                )
+            };
+            let w = if K == 4 {
+                // Both vertices' four weights in one register, then weight `i` of each
+                // broadcast across its half: one shuffle instead of two broadcasts and
+                // an insert per influence.
+                // SAFETY: `wa` and `wb` are one vertex's `K` = 4 weights each: the two
+                // 16-byte loads read exactly those.
+                let both = unsafe { _mm256_loadu2_m128(wb.as_ptr(), wa.as_ptr()) };
+                match i {
+                    0 => _mm256_permute_ps::<0x00>(both),
+                    1 => _mm256_permute_ps::<0x55>(both),
+                    2 => _mm256_permute_ps::<0xaa>(both),
+                    _ => _mm256_permute_ps::<0xff>(both),
+                }
+            } else {
+                _mm256_set_m128(_mm_set1_ps(wb[i]), _mm_set1_ps(wa[i]))
+            };
+            let cols = [
+                (ma.matrix3.x_axis, mb.matrix3.x_axis),
+                (ma.matrix3.y_axis, mb.matrix3.y_axis),
+                (ma.matrix3.z_axis, mb.matrix3.z_axis),
+                (ma.translation, mb.translation),
+            ];
+            for (acc, (ca, cb)) in c.iter_mut().zip(cols) {
+                let col = _mm256_set_m128(cb.into(), ca.into());
+                *acc = if i == 0 {
+                    _mm256_mul_ps(col, w)
+                } else {
+                    _mm256_fmadd_ps(col, w, *acc)
+                };
+            }
+        }
+        c
+    }
+
+    /// Groups of eight vertices per block (64 vertices, as the four-wide kernel).
+    const GROUPS8: usize = GROUPS / 2;
+
+    /// Skins the first `8 · ⌊n / 8⌋` vertices, `K` influences each, and returns how
+    /// many.
+    ///
+    /// # Safety
+    /// Every joint index must be below the palette length, and the CPU must have AVX
+    /// and FMA.
+    #[target_feature(enable = "avx,fma")]
+    pub(super) unsafe fn lbs_stream8<const K: usize>(
+        palette: &[Affine3A],
+        s: &mut VertexStream,
+    ) -> usize {
+        const W: usize = 8;
+        let done = s.positions.len() / W * W;
+        let block = W * GROUPS8;
+        let blocks = s.joints[..done * K]
+            .chunks(block * K)
+            .zip(s.weights[..done * K].chunks(block * K))
+            .zip(s.positions[..done].chunks(block))
+            .zip(s.normals[..done].chunks(block))
+            .zip(s.out_positions[..done].chunks_mut(block))
+            .zip(s.out_normals[..done].chunks_mut(block));
+        let mut raw = [(Soa::zero(), Soa::zero(), _mm256_setzero_ps()); GROUPS8];
+        for (((((js, ws), ps), ns), ops), ons) in blocks {
+            let groups = js
+                .chunks_exact(W * K)
+                .zip(ws.chunks_exact(W * K))
+                .zip(ps.as_chunks::<W>().0.iter().zip(ns.as_chunks::<W>().0))
+                .zip(ops.as_chunks_mut::<W>().0.iter_mut())
+                .zip(raw.iter_mut());
+            for ((((js, ws), (ps, ns)), ops), raw) in groups {
+                let v = |i: usize| (&js[i * K..(i + 1) * K], &ws[i * K..(i + 1) * K]);
+                // SAFETY: the caller vouches for every index.
+                let [p0, p1, p2, p3] = unsafe {
+                    [
+                        blend2::<K>(palette, v(0), v(4)),
+                        blend2::<K>(palette, v(1), v(5)),
+                        blend2::<K>(palette, v(2), v(6)),
+                        blend2::<K>(palette, v(3), v(7)),
+                    ]
+                };
+                let x = Soa::transpose(p0[0], p1[0], p2[0], p3[0]);
+                let y = Soa::transpose(p0[1], p1[1], p2[1], p3[1]);
+                let z = Soa::transpose(p0[2], p1[2], p2[2], p3[2]);
+                let t = Soa::transpose(p0[3], p1[3], p2[3], p3[3]);
+                let n = Soa::load(ns);
+                Soa::transform_point(x, y, z, t, Soa::load(ps)).store(ops);
+                let (r, len2) = Soa::cofactor_normal(x, y, z, n);
+                *raw = (r, n, len2);
+            }
+            for (ons, &(r, n, len2)) in ons.as_chunks_mut::<W>().0.iter_mut().zip(&raw) {
+                Soa::unit_or(r, len2, n).store(ons);
+            }
+        }
+        done
+    }
+}
+
 /// Whether this CPU runs the fused kernel.
 fn has_fma() -> bool {
     std::arch::is_x86_feature_detected!("avx") && std::arch::is_x86_feature_detected!("fma")
@@ -342,8 +657,12 @@ pub(super) unsafe fn lbs_prefix<const K: usize>(
     s: &mut VertexStream,
 ) -> usize {
     if has_fma() {
-        // SAFETY: AVX and FMA were detected; the caller vouches for the indices.
-        unsafe { fma::lbs_stream4::<K>(palette, s) }
+        // SAFETY: AVX and FMA were detected; the caller vouches for the indices. Eight
+        // at a time, then four (the same bits either way).
+        unsafe {
+            let eights = fma8::lbs_stream8::<K>(palette, s);
+            eights + fma::lbs_stream4::<K>(palette, &mut s.reborrow().skip(eights, K))
+        }
     } else {
         // SAFETY: SSE2 is part of every x86-64 CPU; the caller vouches for the indices.
         unsafe { sse2::lbs_stream4::<K>(palette, s) }
@@ -453,6 +772,54 @@ mod tests {
                     "k {k} v {v}"
                 );
             }
+        }
+    }
+
+    unsafe fn fma8_kernel<const K: usize>(p: &[Affine3A], s: &mut VertexStream) -> usize {
+        // SAFETY: the caller checked `has_fma`.
+        unsafe { fma8::lbs_stream8::<K>(p, s) }
+    }
+
+    #[test]
+    fn eight_wide_fused_kernel_gives_the_four_wide_ones_bits() {
+        if !has_fma() {
+            println!("skipped: this CPU has no FMA, so the fused kernels never run here");
+            return;
+        }
+        type Kernel = unsafe fn(&[Affine3A], &mut VertexStream) -> usize;
+        for (k, eight, four) in [
+            (1, fma8_kernel::<1> as Kernel, fma_kernel::<1> as Kernel),
+            (3, fma8_kernel::<3>, fma_kernel::<3>),
+            (4, fma8_kernel::<4>, fma_kernel::<4>),
+            (8, fma8_kernel::<8>, fma_kernel::<8>),
+        ] {
+            let n = 203;
+            let (palette, inf, p, nrm) = case(k, n);
+            let skinned = |kernel: Kernel| {
+                let (mut op, mut on) = (vec![Vec3::NAN; n], vec![Vec3::NAN; n]);
+                let mut s = VertexStream {
+                    joints: inf.joints(),
+                    weights: inf.weights(),
+                    positions: &p,
+                    normals: &nrm,
+                    out_positions: &mut op,
+                    out_normals: &mut on,
+                };
+                // SAFETY: indices below 15, the palette length; FMA was detected.
+                let done = unsafe { kernel(&palette, &mut s) };
+                (done, op, on)
+            };
+            let (d8, p8, n8) = skinned(eight);
+            let (d4, p4, n4) = skinned(four);
+            assert_eq!((d8, d4), (n / 8 * 8, n / 4 * 4));
+            let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
+                v[..d8]
+                    .iter()
+                    .map(|x| x.to_array().map(f32::to_bits))
+                    .collect()
+            };
+            assert_eq!(bits(&p8), bits(&p4), "positions, k {k}");
+            assert_eq!(bits(&n8), bits(&n4), "normals, k {k}");
         }
     }
 
