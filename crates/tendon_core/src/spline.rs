@@ -744,10 +744,9 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
         } else {
             slerp_weights_series::<7>(1.0 - t, t, cos)
         };
-        let q = Vec4::from(a) * wa + Vec4::from(b) * wb;
-        // |q| is 1 within a few ulps here: one Newton step of 1/√(|q|²) about 1
-        // normalises it to rounding without a square root or a division.
-        return Quat::from_vec4(q * (1.5 - 0.5 * q.length_squared()));
+        // |q| is 1 within a few ulps; the same normalisation as ever rounds it as
+        // before, so a unit result is unit to the same last bit.
+        return Quat::from_vec4(Vec4::from(a) * wa + Vec4::from(b) * wb).normalize();
     }
     let angle = cos.clamp(-1.0, 1.0).acos();
     let inv = 1.0 / angle.sin();
