@@ -124,6 +124,56 @@ fn the_waterfall_shows_particles_where_the_simulation_has_them() {
     assert!(blue as f32 > 0.8 * looked as f32);
 }
 
+/// Pixels of the lit body's colour (red over blue) and of particles (blue over red).
+fn body_and_water(img: &image::RgbaImage) -> (usize, usize) {
+    let (mut body, mut water) = (0, 0);
+    for p in img.pixels() {
+        let c = p.0.map(i32::from);
+        if c[0] > c[2] + 30 && c[0] > 60 {
+            body += 1;
+        } else if c[2] > c[0] + 40 && c[2] > 80 {
+            water += 1;
+        }
+    }
+    (body, water)
+}
+
+#[test]
+fn the_default_views_see_the_character_and_the_water_past_the_walls() {
+    let Some(r) = renderer() else { return };
+    let style = Style::default();
+    for scene in ["default", "waterfall"] {
+        let mut app = Headless::new();
+        scenes::spawn(app.world_mut(), scene, None).unwrap();
+        // Chosen at the first frame, as `tendon render` and the viewer choose it.
+        app.tick(0.0);
+        let (lo, hi) = bounds(app.world_mut()).unwrap();
+        // The direction `tendon render` prefers for any scene: here through a wall.
+        let preferred = Vec3::new(1.0, 0.6, 1.6);
+        let from = tendon_render::clear_view(app.world_mut(), lo, hi, preferred);
+        app.run_to(2.0, 1.0 / 60.0);
+        let mut seen = Vec::new();
+        for (name, dir) in [("preferred", preferred), ("clear", from)] {
+            let camera = Camera::framing(lo, hi, dir);
+            let img = r.render(app.world_mut(), &camera, &style, W, H).unwrap();
+            img.save(std::env::temp_dir().join(format!("tendon-{scene}-{name}.png")))
+                .unwrap();
+            let (body, water) = body_and_water(&img);
+            println!("{scene}, {name} view from {dir}: {body} body px, {water} water px");
+            seen.push((body, water));
+        }
+        let ((body_before, water_before), (body, water)) = (seen[0], seen[1]);
+        assert!(
+            water_before < 50,
+            "{scene}: the preferred view is blocked by a wall"
+        );
+        assert!(water > 150, "{scene}: the chosen view shows the water");
+        if scene == "default" {
+            assert!(body_before < 50 && body > 250, "{scene}: and the character");
+        }
+    }
+}
+
 /// Share of pixels whose colours differ by more than `tolerance` in some channel.
 fn differing(a: &image::RgbaImage, b: &image::RgbaImage, tolerance: u8) -> f32 {
     let n = a

@@ -818,7 +818,8 @@ fn render(
     }
     app.tick(0.0);
     let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
-    let camera = Camera::framing(lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
+    let from = tendon::render::clear_view(app.world_mut(), lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
+    let camera = Camera::framing(lo, hi, from);
     style.gpu_skinning = match skinning {
         "auto" => renderer.prefers_gpu_skinning(),
         "gpu" => renderer.gpu_skinning(),

@@ -73,7 +73,7 @@ impl Camera {
 }
 
 /// The centre of `min..max` and the distance at which a sphere around it fills `fov_y`.
-fn frame_distance(min: Vec3, max: Vec3, fov_y: f32) -> (Vec3, f32) {
+pub(crate) fn frame_distance(min: Vec3, max: Vec3, fov_y: f32) -> (Vec3, f32) {
     let center = (min + max) * 0.5;
     let radius = ((max - min).length() * 0.5).max(0.1);
     (center, radius / (fov_y * 0.5).sin() * 1.05)
@@ -116,6 +116,17 @@ impl Orbit {
         Self {
             target,
             distance,
+            ..self
+        }
+    }
+
+    /// This orbit turned so that the eye lies along `dir` from the target (yaw and pitch
+    /// from the direction; pitch clamped as in [`rotate`](Self::rotate)).
+    pub fn looking_from(self, dir: Vec3) -> Self {
+        let d = dir.normalize_or(Vec3::Z);
+        Self {
+            yaw: d.x.atan2(d.z).rem_euclid(std::f32::consts::TAU),
+            pitch: d.y.clamp(-1.0, 1.0).asin().clamp(-PITCH_LIMIT, PITCH_LIMIT),
             ..self
         }
     }

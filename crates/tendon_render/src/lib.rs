@@ -26,7 +26,7 @@ pub mod viewer;
 
 pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
-pub use scene::bounds;
+pub use scene::{bounds, clear_view};
 
 use pipelines::{COLOR, DEPTH, Pipelines, SAMPLES};
 use vertex::{FrameUniform, Instance, Vertex};

@@ -181,3 +181,91 @@ pub fn bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
     }
     (lo.x <= hi.x).then_some((lo, hi))
 }
+
+/// Occluders tested at most: past this many rigid triangles a scene is not searched for a
+/// clear view (building their BVH would cost more than a frame).
+const VIEW_OCCLUDER_LIMIT: usize = 2_000_000;
+
+/// Subjects sampled per kind (skinned vertices, particles) when choosing a view.
+const VIEW_SAMPLES: usize = 256;
+
+/// A direction to look at the scene from (unit, from the centre of `lo..hi` towards the
+/// eye) that sees what moves: among 16 headings at two elevations, the one from which
+/// the most sampled skinned vertices, particles and emitters are not hidden behind the
+/// scene's rigid meshes, ties going to the one nearest `preferred`. A scene with
+/// nothing moving or nothing rigid gets `preferred` (normalised).
+pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec3 {
+    use tendon_core::collide::{RayCast, StaticCollider};
+    use tendon_ecs::bevy_transform::components::GlobalTransform;
+    let preferred = preferred.normalize_or(Vec3::Z);
+    let mut subjects = Vec::new();
+    for m in world.query::<&SkinnedMesh>().iter(world) {
+        let step = (m.positions.len() / VIEW_SAMPLES).max(1);
+        subjects.extend(m.positions.iter().step_by(step).copied());
+    }
+    for (e, g) in world.query::<(&Emitter, &GlobalTransform)>().iter(world) {
+        subjects.push(g.translation());
+        // Where its particles will fly (its axis, under gravity, before any bounce):
+        // at the first frame there are none yet.
+        let params = e.system.params();
+        let v =
+            g.affine().transform_vector3(Vec3::Y).normalize_or(Vec3::Y) * params.initial_velocity;
+        let life = params.lifetime.clamp(0.0, 10.0);
+        subjects.extend(
+            (1..=20)
+                .map(|k| {
+                    let t = life * k as f32 / 20.0;
+                    g.translation() + v * t + params.gravity * (0.5 * t * t)
+                })
+                .filter(|p| p.cmpge(lo).all() && p.cmple(hi).all()),
+        );
+        let step = (e.system.particles.len() / VIEW_SAMPLES).max(1);
+        subjects.extend(e.system.particles.iter().step_by(step).map(|p| p.position));
+    }
+    subjects.retain(|p| p.is_finite());
+    let (mut positions, mut indices) = (Vec::new(), Vec::new());
+    for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
+        if indices.len() / 3 + m.indices.len() / 3 > VIEW_OCCLUDER_LIMIT {
+            return preferred;
+        }
+        let (a, first) = (g.affine(), positions.len() as u32);
+        positions.extend(m.positions.iter().map(|&p| a.transform_point3(p)));
+        indices.extend(m.indices.iter().map(|&i| first.saturating_add(i)));
+    }
+    if subjects.is_empty() || indices.is_empty() {
+        return preferred;
+    }
+    let Ok(occluders) = StaticCollider::new(&positions, &indices) else {
+        return preferred;
+    };
+    let (center, distance) = crate::camera::frame_distance(lo, hi, 40f32.to_radians());
+    let seen = |dir: Vec3| {
+        let eye = center + dir * distance;
+        subjects
+            .iter()
+            .filter(|&&p| {
+                let to = p - eye;
+                let len = to.length();
+                // Hits within a centimetre of the subject are its own surface.
+                len > 0.0
+                    && occluders
+                        .closest_hit(eye.into(), (to / len).into(), len - 0.01)
+                        .is_none()
+            })
+            .count()
+    };
+    let mut best = (seen(preferred), 1.0, preferred);
+    for pitch in [20f32, 35.0] {
+        for k in 0..16 {
+            let yaw = k as f32 * std::f32::consts::TAU / 16.0;
+            let (sy, cy) = yaw.sin_cos();
+            let (sp, cp) = pitch.to_radians().sin_cos();
+            let dir = Vec3::new(sy * cp, sp, cy * cp);
+            let (n, near) = (seen(dir), dir.dot(preferred));
+            if n > best.0 || (n == best.0 && near > best.1) {
+                best = (n, near, dir);
+            }
+        }
+    }
+    best.2
+}

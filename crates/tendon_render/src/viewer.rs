@@ -19,7 +19,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::editor::Editor;
-use crate::{Orbit, RenderError, Renderer, bounds};
+use crate::{Orbit, RenderError, Renderer, bounds, clear_view};
 
 /// How the window opens.
 #[derive(Debug, Clone)]
@@ -189,7 +189,8 @@ impl Viewer {
         self.app.tick(0.0);
         let mut orbit = Orbit::default();
         if let Some((lo, hi)) = bounds(self.app.world_mut()) {
-            orbit = orbit.framing(lo, hi);
+            let from = clear_view(self.app.world_mut(), lo, hi, orbit.direction());
+            orbit = orbit.framing(lo, hi).looking_from(from);
         }
         Ok(Gpu {
             window,
