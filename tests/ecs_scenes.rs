@@ -461,3 +461,59 @@ fn tracks_drive_every_kind_of_target() {
     assert!((rate - (400.0 - 400.0 * 0.5 / 24.0)).abs() < 1e-3, "{rate}");
     assert!(!w.get::<IkHandle>(handle).unwrap().enabled);
 }
+
+/// The largest ratio of a skinned triangle edge's length now to its bind length, and
+/// the edge's bind length.
+fn worst_stretch(mesh: &SkinnedMesh) -> (f32, f32) {
+    let (bind, now) = (&mesh.bind_positions, &mesh.positions);
+    let mut worst = (0.0f32, 0.0f32);
+    for t in mesh.indices.chunks_exact(3) {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let (a, b) = (a as usize, b as usize);
+            let rest = (bind[a] - bind[b]).length();
+            let ratio = (now[a] - now[b]).length() / rest.max(1e-6);
+            if ratio > worst.0 {
+                worst = (ratio, rest);
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_humans_skin_does_not_tear_when_ik_reaches_anywhere_in_front() {
+    use tendon_ecs::bevy_transform::components::Transform;
+    let mut app = Headless::new();
+    let body = scenes::human(app.world_mut(), Vec3::ZERO, true, false);
+    let w = app.world_mut();
+    let target = w
+        .query_filtered::<Entity, With<IkHandle>>()
+        .single(w)
+        .unwrap();
+    // The target is placed by hand here, not by its circling track.
+    assert!(w.entity_mut(target).take::<SplineTrack>().is_some());
+    let mut worst = (0.0f32, 0.0f32, Vec3::ZERO);
+    for x in [-0.7f32, -0.45, -0.2, 0.05] {
+        for y in [0.8f32, 1.1, 1.4, 1.7] {
+            for z in [0.05f32, 0.3, 0.55] {
+                let goal = Vec3::new(x, y, z);
+                app.world_mut()
+                    .get_mut::<Transform>(target)
+                    .unwrap()
+                    .translation = goal;
+                for _ in 0..4 {
+                    app.tick(1.0 / 60.0);
+                }
+                let (ratio, rest) = worst_stretch(app.world().get::<SkinnedMesh>(body).unwrap());
+                if ratio > worst.0 {
+                    worst = (ratio, rest, goal);
+                }
+            }
+        }
+    }
+    println!(
+        "largest edge stretch {:.2}× (an edge of {:.3} m at bind) reaching for {}",
+        worst.0, worst.1, worst.2
+    );
+    assert!(worst.0 < 2.5, "a skinned edge stretched {:.2}×", worst.0);
+}

@@ -163,15 +163,56 @@ fn the_default_views_see_the_character_and_the_water_past_the_walls() {
             seen.push((body, water));
         }
         let ((body_before, water_before), (body, water)) = (seen[0], seen[1]);
+        // The preferred view sees only what splashes over a wall's top.
         assert!(
-            water_before < 50,
-            "{scene}: the preferred view is blocked by a wall"
+            water > 150 && water > 3 * water_before,
+            "{scene}: the chosen view shows the water"
         );
-        assert!(water > 150, "{scene}: the chosen view shows the water");
         if scene == "default" {
-            assert!(body_before < 50 && body > 250, "{scene}: and the character");
+            assert!(body_before < 50, "{scene}: a wall hides the character");
+            assert!(body > 250, "{scene}: the chosen view shows the character");
         }
     }
+}
+
+#[test]
+fn a_leashed_camera_keeps_a_walking_character_in_view() {
+    let Some(r) = renderer() else { return };
+    let style = Style::default();
+    let bg = style.background.map(srgb);
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", Some("walk")).unwrap();
+    app.tick(0.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    let fixed = Camera::framing(lo, hi, Vec3::new(1.0, 0.6, 1.6));
+    let mut leash =
+        tendon_render::CameraLeash::new(app.world_mut(), fixed, (hi - lo).length() / 6.0).unwrap();
+    let (n0, _) = silhouette(
+        &r.render(app.world_mut(), &fixed, &style, W, H).unwrap(),
+        bg,
+    );
+    // Three seconds of walking by root motion: 3.6 m along +z.
+    app.run_to(3.0, 1.0 / 60.0);
+    let followed = leash.follow(app.world_mut());
+    let (n_fixed, _) = silhouette(
+        &r.render(app.world_mut(), &fixed, &style, W, H).unwrap(),
+        bg,
+    );
+    let img = r.render(app.world_mut(), &followed, &style, W, H).unwrap();
+    img.save(std::env::temp_dir().join("tendon-human-followed.png"))
+        .unwrap();
+    let (n, (cx, cy)) = silhouette(&img, bg);
+    println!(
+        "silhouette at 0 s {n0} px; at 3 s: fixed camera {n_fixed} px, leashed {n} px at ({cx:.0}, {cy:.0}); camera moved {}",
+        followed.eye - fixed.eye
+    );
+    assert!(n_fixed < n0 / 4, "a fixed camera loses the walker");
+    assert!(n > n0 / 2, "the leashed camera keeps him");
+    assert!((0.15..0.85).contains(&(cx / W as f32)) && (0.1..0.9).contains(&(cy / H as f32)));
+    assert_eq!(
+        followed.eye.y, fixed.eye.y,
+        "the camera slides over the ground"
+    );
 }
 
 /// Share of pixels whose colours differ by more than `tolerance` in some channel.

@@ -175,6 +175,10 @@ enum Command {
         /// `auto` (the vertex shader on a real GPU, the CPU on a software rasteriser).
         #[arg(long, default_value = "auto")]
         skinning: String,
+        /// Keep the camera where it starts (by default it follows characters that walk
+        /// away by root motion, once they move a third of the view from where they began).
+        #[arg(long)]
+        fixed_camera: bool,
     },
     /// Opens the viewer and editor: real-time playback in a window, with the timeline,
     /// outliner and inspector.
@@ -682,12 +686,13 @@ fn main_inner(cli: Cli) -> Result<()> {
             gif,
             overlays,
             skinning,
+            fixed_camera,
         }) => render(
             &scene,
             (&frames, max_ticks),
             &size,
             (&out, gif.as_deref()),
-            &skinning,
+            (&skinning, fixed_camera),
             tendon::render::Style {
                 overlays: if overlays {
                     tendon::render::Overlays::ALL
@@ -795,7 +800,7 @@ fn render(
     (&Frames { seconds, fps }, max_ticks): (&Frames, u64),
     size: &str,
     (out, gif): (&Path, Option<&Path>),
-    skinning: &str,
+    (skinning, fixed_camera): (&str, bool),
     mut style: tendon::render::Style,
 ) -> Result<()> {
     use tendon::render::image::codecs::gif::{GifEncoder, Repeat};
@@ -819,7 +824,12 @@ fn render(
     app.tick(0.0);
     let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
     let from = tendon::render::clear_view(app.world_mut(), lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
-    let camera = Camera::framing(lo, hi, from);
+    let mut camera = Camera::framing(lo, hi, from);
+    // A third of the framed radius of play before the camera follows.
+    let slack = (hi - lo).length() / 6.0;
+    let mut leash = (!fixed_camera)
+        .then(|| tendon::render::CameraLeash::new(app.world_mut(), camera, slack))
+        .flatten();
     style.gpu_skinning = match skinning {
         "auto" => renderer.prefers_gpu_skinning(),
         "gpu" => renderer.gpu_skinning(),
@@ -853,6 +863,9 @@ fn render(
     for f in 0..frames {
         if f > 0 {
             app.run_to(f as f32 / fps, 1.0 / 60.0);
+        }
+        if let Some(l) = &mut leash {
+            camera = l.follow(app.world_mut());
         }
         let img = renderer.render(app.world_mut(), &camera, &style, w, h)?;
         let path = out.join(format!("frame_{f:05}.png"));

@@ -9,7 +9,7 @@ use glam::{Affine3A, Quat, Vec3};
 use tendon_core::particles::{EmitterParams, ParticleSystem};
 use tendon_core::shapes::{box_mesh, tube};
 use tendon_core::skeleton::{Bone, JointLimits};
-use tendon_core::skin::{PackedInfluences, assign_bone_weights};
+use tendon_core::skin::{BoneWeights, PackedInfluences};
 use tendon_core::spline::{Interpolation, Spline};
 
 use crate::{
@@ -168,27 +168,54 @@ pub fn character_skeleton(fingers_and_toes: bool) -> Skeleton {
     }
 }
 
-/// A body of tubes, one along each bone in the bind pose (7 rings × 12 segments each,
-/// thinner than the bone's radius so every vertex gets a weight): positions, normals,
-/// triangles, skeleton-local.
-pub fn character_body(skeleton: &Skeleton) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>) {
-    let mut bind = vec![Affine3A::IDENTITY; skeleton.rig.bones.len()];
+/// Rings of each of the body's tubes, base to tip.
+const BODY_RINGS: u32 = 7;
+
+/// A body of tubes, one along each bone in the bind pose (7 rings × 12 segments each):
+/// positions, normals, triangles (skeleton-local) and bone weights. Each tube is skinned
+/// to its own bone, its first two rings blended with the parent bone (½, then ¼) so
+/// joints bend smoothly. Weights from bone radii (`assign_bone_weights`) tore this body:
+/// the hanging arms lie inside the chest's and hips' radii, so reaching pulled arm
+/// vertices out of the torso as a sheet (edges stretched 15×).
+pub fn character_body(skeleton: &Skeleton) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>, BoneWeights) {
+    let bones = &skeleton.rig.bones;
+    let mut bind = vec![Affine3A::IDENTITY; bones.len()];
     skeleton.rig.bind_pose_into(&mut bind);
+    let has_tube = |b: &Bone| b.extent.length() >= 1e-4;
     let (mut p, mut n, mut idx) = (Vec::new(), Vec::new(), Vec::new());
-    for (bone, at) in skeleton.rig.bones.iter().zip(&bind) {
-        let len = bone.extent.length();
-        if len < 1e-4 {
+    let mut rows: Vec<Vec<(u32, f32)>> = Vec::new();
+    for (i, (bone, at)) in bones.iter().zip(&bind).enumerate() {
+        if !has_tube(bone) {
             continue;
         }
-        let (tp, tn, ti) = tube(7, 12, len, bone.radius * 0.7);
+        let len = bone.extent.length();
+        let (tp, tn, ti) = tube(BODY_RINGS, 12, len, bone.radius * 0.7);
         let turn = Quat::from_rotation_arc(Vec3::Y, bone.extent / len);
         let base = at.transform_point3(Vec3::ZERO);
         let first = p.len() as u32;
         p.extend(tp.iter().map(|&v| base + turn * v));
         n.extend(tn.iter().map(|&v| turn * v));
         idx.extend(ti.iter().map(|&i| first + i));
+        let parent = bone
+            .parent
+            .filter(|&j| bones.get(j as usize).is_some_and(has_tube));
+        let segments = tp.len() / BODY_RINGS as usize;
+        rows.extend((0..tp.len()).map(|v| {
+            let own = match (v / segments, parent) {
+                (0, Some(_)) => 0.5,
+                (1, Some(_)) => 0.75,
+                _ => 1.0,
+            };
+            let mut row = vec![(i as u32, own)];
+            if let Some(j) = parent.filter(|_| own < 1.0) {
+                row.push((j, 1.0 - own));
+            }
+            row
+        }));
     }
-    (p, n, idx)
+    // Rows of finite weights on existing bones: always valid.
+    let weights = BoneWeights::from_rows(&rows).unwrap_or_default();
+    (p, n, idx, weights)
 }
 
 fn keys(kind: Interpolation, knots: &[(f32, Vec3)]) -> Spline<Vec3> {
@@ -251,8 +278,7 @@ pub fn character_clip(skeleton: &Skeleton, clip: &str, phase: f32) -> SkeletonCl
 /// carries it forward at 1.2 m/s. Returns the character's entity.
 pub fn human(world: &mut World, at: Vec3, reach: bool, root_motion: bool) -> Entity {
     let skeleton = character_skeleton(false);
-    let (p, n, idx) = character_body(&skeleton);
-    let weights = assign_bone_weights(&skeleton.rig, &p);
+    let (p, n, idx, weights) = character_body(&skeleton);
     let packed = PackedInfluences::from_sparse(&weights, 4).unwrap_or_default();
     let walk = character_clip(&skeleton, "walk", 0.0);
     let idle = character_clip(&skeleton, "idle", 0.0);
@@ -393,9 +419,8 @@ pub fn default_scene(world: &mut World) {
 /// staggered: for performance work (no IK, no particles).
 pub fn crowd(world: &mut World, n: usize) {
     let skeleton = character_skeleton(true);
-    let (p, nrm, idx) = character_body(&skeleton);
-    let packed = PackedInfluences::from_sparse(&assign_bone_weights(&skeleton.rig, &p), 4)
-        .unwrap_or_default();
+    let (p, nrm, idx, weights) = character_body(&skeleton);
+    let packed = PackedInfluences::from_sparse(&weights, 4).unwrap_or_default();
     let side = (n as f32).sqrt().ceil().max(1.0) as usize;
     for i in 0..n {
         let at = Vec3::new((i % side) as f32, 0.0, (i / side) as f32) * 1.5;

@@ -26,7 +26,7 @@ pub mod viewer;
 
 pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
-pub use scene::{bounds, clear_view};
+pub use scene::{CameraLeash, bounds, clear_view, subject_center};
 
 use pipelines::{COLOR, DEPTH, Pipelines, SAMPLES};
 use vertex::{FrameUniform, Instance, Vertex};

@@ -269,3 +269,69 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
     }
     best.2
 }
+
+/// Where the animated bodies are: the mean world position of every skeleton's and every
+/// character's root joint (`None` without any). Independent of where skinning runs.
+pub fn subject_center(world: &mut World) -> Option<Vec3> {
+    use tendon_ecs::{CharacterPose, SkeletonPose};
+    let mut roots: Vec<Vec3> = world
+        .query::<&SkeletonPose>()
+        .iter(world)
+        .filter_map(|p| p.joint_world(0))
+        .map(|a| a.translation.into())
+        .collect();
+    roots.extend(
+        world
+            .query::<&CharacterPose>()
+            .iter(world)
+            .filter_map(|p| p.joint_world(0))
+            .map(|a| Vec3::from(a.translation)),
+    );
+    roots.retain(|p| p.is_finite());
+    (!roots.is_empty()).then(|| roots.iter().sum::<Vec3>() / roots.len() as f32)
+}
+
+/// A camera on a leash: it slides over the ground (never up or down) after the animated
+/// bodies ([`subject_center`]) once they are more than `slack` from where they were when
+/// it was set, so a character walking by root motion stays in view and one moving on
+/// the spot leaves the camera still.
+#[derive(Debug, Clone, Copy)]
+pub struct CameraLeash {
+    /// The camera as framed at the start.
+    pub start: crate::Camera,
+    /// Where the bodies were then.
+    pub anchor: Vec3,
+    /// How far (metres, over the ground) they may move before the camera follows.
+    pub slack: f32,
+    shift: Vec3,
+}
+
+impl CameraLeash {
+    /// A leash for `camera` on the bodies of `world` as they are now (`None` without
+    /// any bodies), with `slack` metres of play.
+    pub fn new(world: &mut World, camera: crate::Camera, slack: f32) -> Option<Self> {
+        Some(Self {
+            start: camera,
+            anchor: subject_center(world)?,
+            slack: slack.max(0.0),
+            shift: Vec3::ZERO,
+        })
+    }
+
+    /// The camera for the bodies of `world` as they are now.
+    pub fn follow(&mut self, world: &mut World) -> crate::Camera {
+        if let Some(now) = subject_center(world) {
+            let mut d = now - self.anchor - self.shift;
+            d.y = 0.0;
+            let len = d.length();
+            if len > self.slack {
+                self.shift += d * (1.0 - self.slack / len);
+            }
+        }
+        crate::Camera {
+            eye: self.start.eye + self.shift,
+            target: self.start.target + self.shift,
+            ..self.start
+        }
+    }
+}
