@@ -318,6 +318,11 @@ impl CameraLeash {
         })
     }
 
+    /// How far the camera has slid so far.
+    pub fn shift(&self) -> Vec3 {
+        self.shift
+    }
+
     /// The camera for the bodies of `world` as they are now.
     pub fn follow(&mut self, world: &mut World) -> crate::Camera {
         if let Some(now) = subject_center(world) {

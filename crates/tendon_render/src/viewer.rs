@@ -19,7 +19,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::editor::Editor;
-use crate::{Orbit, RenderError, Renderer, bounds, clear_view};
+use crate::{CameraLeash, Orbit, RenderError, Renderer, bounds, clear_view};
 
 /// How the window opens.
 #[derive(Debug, Clone)]
@@ -105,6 +105,8 @@ struct Gpu {
     egui_state: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
     orbit: Orbit,
+    /// Slides the orbit's target after characters that walk away by root motion.
+    leash: Option<CameraLeash>,
     last: Instant,
     cursor: Option<(f32, f32)>,
     drag: Option<Drag>,
@@ -188,9 +190,16 @@ impl Viewer {
         // Frame the scene as it is at its first tick (the CPU skin is still on then).
         self.app.tick(0.0);
         let mut orbit = Orbit::default();
+        let mut leash = None;
         if let Some((lo, hi)) = bounds(self.app.world_mut()) {
             let from = clear_view(self.app.world_mut(), lo, hi, orbit.direction());
             orbit = orbit.framing(lo, hi).looking_from(from);
+            // Little play: the viewer frames its subject tightly.
+            leash = CameraLeash::new(
+                self.app.world_mut(),
+                orbit.camera(),
+                (hi - lo).length() / 20.0,
+            );
         }
         Ok(Gpu {
             window,
@@ -201,6 +210,7 @@ impl Viewer {
             egui_state,
             egui_renderer,
             orbit,
+            leash,
             last: Instant::now(),
             cursor: None,
             drag: None,
@@ -222,6 +232,14 @@ impl Viewer {
             .handle_platform_output(&g.window, std::mem::take(&mut out.platform_output));
         self.editor.step(&mut self.app, dt);
         g.orbit.target += self.editor.follow_step(self.app.world());
+        if let Some(l) = &mut g.leash {
+            let before = l.shift();
+            l.follow(self.app.world_mut());
+            // A character the inspector's "camera follows" tracks is followed there.
+            if self.editor.player.follow.is_none() {
+                g.orbit.target += l.shift() - before;
+            }
+        }
         // egui's texture changes apply whether or not this frame is shown.
         let mut textures = std::mem::take(&mut out.textures_delta);
         {
