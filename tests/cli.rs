@@ -789,3 +789,27 @@ fn fade_and_blend_flags_mix_a_files_clips() {
         "--fade-to and --blend play a file's skinned characters; human has none",
     );
 }
+
+#[test]
+fn a_file_of_a_hundred_thousand_bad_references_gets_one_short_line() {
+    let n = 100_000;
+    let nodes: Vec<String> = (0..n).map(|_| r#"{"mesh":5}"#.to_owned()).collect();
+    let scene: Vec<String> = (0..n).map(|i| i.to_string()).collect();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[{}]}}],"nodes":[{}]}}"#,
+        scene.join(","),
+        nodes.join(",")
+    );
+    let path = std::env::temp_dir().join(format!("tendon-bad-refs-{}.gltf", std::process::id()));
+    std::fs::write(&path, json).unwrap();
+    let o = tendon(&["info", path.to_str().unwrap()]);
+    std::fs::remove_file(&path).unwrap();
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.len() < 2500, "{} bytes", err.len());
+    assert!(
+        err.contains("nodes[0].mesh: Index out of bounds") && err.contains("(and 99990 more)"),
+        "{err}"
+    );
+}

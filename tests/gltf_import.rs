@@ -447,6 +447,44 @@ fn triangle(edit: impl FnOnce(&mut Value), positions: [f32; 9], indices: [u16; 3
     serde_json::to_vec(&json).unwrap()
 }
 
+#[cfg(unix)]
+#[test]
+fn a_buffer_linked_out_of_the_asset_folder_is_refused() {
+    let tri = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let root = std::env::temp_dir().join(format!("tendon-links-{}", std::process::id()));
+    let (inside, outside) = (root.join("asset"), root.join("elsewhere"));
+    std::fs::create_dir_all(&inside).unwrap();
+    std::fs::create_dir_all(&outside).unwrap();
+    // The triangle's own 44 bytes, once outside the folder and once inside it.
+    let embedded = triangle(|_| {}, tri, [0, 1, 2]);
+    let json: serde_json::Value = serde_json::from_slice(&embedded).unwrap();
+    let uri = json["buffers"][0]["uri"].as_str().unwrap();
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(";base64,").unwrap().1)
+        .unwrap();
+    std::fs::write(outside.join("secret.bin"), &bytes).unwrap();
+    std::fs::write(inside.join("real.bin"), &bytes).unwrap();
+    let link = |name: &str, to: &std::path::Path| {
+        let _ = std::fs::remove_file(inside.join(name));
+        std::os::unix::fs::symlink(to, inside.join(name)).unwrap();
+    };
+    link("out.bin", &outside.join("secret.bin"));
+    link("in.bin", &inside.join("real.bin"));
+    let load = |name: &str| {
+        let doc = triangle(|j| j["buffers"][0]["uri"] = name.into(), tri, [0, 1, 2]);
+        gltf::from_slice(&doc, std::path::Path::new("t.gltf"), Some(&inside))
+    };
+    let err = load("out.bin").unwrap_err().to_string();
+    assert!(
+        err.contains("buffers[0]: URI `out.bin` leaves the asset's folder"),
+        "{err}"
+    );
+    // Links that stay inside, and plain files, load.
+    assert_eq!(load("in.bin").unwrap().meshes.len(), 1);
+    assert_eq!(load("real.bin").unwrap().meshes.len(), 1);
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
 #[test]
 fn malformed_inputs_get_typed_errors_that_name_the_place() {
     let tri = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];

@@ -886,6 +886,23 @@ fn render(
     ))
 }
 
+/// Characters of an error line printed at most: whatever a file makes a message say,
+/// the line stays readable.
+const MAX_ERROR_CHARS: usize = 2000;
+
+/// `text`, cut to [`MAX_ERROR_CHARS`] characters with how much was left off.
+fn capped(text: &str) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(MAX_ERROR_CHARS) {
+        None => text.into(),
+        Some((cut, _)) => format!(
+            "{}… ({} more characters)",
+            &text[..cut],
+            text[cut..].chars().count()
+        )
+        .into(),
+    }
+}
+
 fn main() -> ExitCode {
     ensure_runtime_dir();
     // Rayon's global pool (the default for `--threads 0`): one pinned worker per core.
@@ -911,8 +928,23 @@ fn main() -> ExitCode {
     match result {
         Ok(()) | Err(CliError::BrokenPipe) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", capped(&e.to_string()));
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_error_lines_are_cut_on_a_character_boundary_with_a_count() {
+        assert_eq!(capped("short"), "short");
+        let long = "é".repeat(MAX_ERROR_CHARS + 5);
+        let cut = capped(&long);
+        assert!(cut.starts_with(&"é".repeat(MAX_ERROR_CHARS)));
+        assert!(cut.ends_with("… (5 more characters)"), "{cut}");
+        assert_eq!(capped(&"x".repeat(MAX_ERROR_CHARS)).len(), MAX_ERROR_CHARS);
     }
 }

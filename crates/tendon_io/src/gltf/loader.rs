@@ -23,7 +23,10 @@ pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset
     let parse = |e: gltf::Error| IoError::Parse {
         format: "glTF",
         file: l.file.clone(),
-        message: e.to_string(),
+        message: match &e {
+            gltf::Error::Validation(problems) => validation_summary(problems),
+            _ => e.to_string(),
+        },
     };
     let raw = gltf::Gltf::from_slice_without_validation(bytes).map_err(parse)?;
     let root = raw.document.into_json();
@@ -39,6 +42,24 @@ pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset
 
 struct Loader {
     file: PathBuf,
+}
+
+/// Validation problems listed in a message: the first ones, then how many more (a file
+/// with a million bad references gets one short line, not 40 MB of them).
+const LISTED_PROBLEMS: usize = 10;
+
+fn validation_summary(problems: &[(gltf::json::Path, gltf::json::validation::Error)]) -> String {
+    let mut text = String::from("invalid glTF: ");
+    for (i, (path, problem)) in problems.iter().take(LISTED_PROBLEMS).enumerate() {
+        if i > 0 {
+            text.push_str("; ");
+        }
+        text.push_str(&format!("{path}: {problem}"));
+    }
+    if problems.len() > LISTED_PROBLEMS {
+        text.push_str(&format!(" (and {} more)", problems.len() - LISTED_PROBLEMS));
+    }
+    text
 }
 
 /// Most markers one animation may name (a bound on what a file can make the player
@@ -210,6 +231,20 @@ impl Loader {
             return Err(self.invalid(path, "external buffers are not allowed here"));
         };
         let full = dir.join(rel);
+        // A name that stays inside the folder can still be a link that leaves it: follow
+        // links, then check where the file really is.
+        let real = |p: &Path| {
+            p.canonicalize().map_err(|source| IoError::Read {
+                file: p.to_owned(),
+                source,
+            })
+        };
+        if !real(&full)?.starts_with(real(dir)?) {
+            return Err(self.invalid(
+                path,
+                format!("URI `{uri}` leaves the asset's folder (through a link)"),
+            ));
+        }
         let len = std::fs::metadata(&full)
             .map_err(|source| IoError::Read {
                 file: full.clone(),
