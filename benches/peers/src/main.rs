@@ -127,10 +127,10 @@ fn round_robin(ticks: usize, sides: &mut [&mut dyn Side]) -> Vec<Timing> {
     let mut cpu = vec![0.0; sides.len()];
     for _ in 0..ticks {
         for (i, side) in sides.iter_mut().enumerate() {
-            let (c, s) = (cpu_seconds(), Instant::now());
+            let (c, s) = (tendon_ecs::threads::process_cpu_seconds(), Instant::now());
             side.tick();
             ms[i].push(s.elapsed().as_secs_f64() * 1e3);
-            cpu[i] += cpu_seconds() - c;
+            cpu[i] += tendon_ecs::threads::process_cpu_seconds() - c;
         }
     }
     ms.into_iter()
@@ -282,18 +282,4 @@ fn tendon_foxes(assets: &std::path::Path, count: usize, threads: usize, fade: bo
     }
     app.tick(TICK);
     TendonFoxes(app)
-}
-
-/// This process's CPU time so far (user + system, every thread), seconds.
-fn cpu_seconds() -> f64 {
-    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
-    // SAFETY: getrusage writes a whole `rusage` into the pointer it is given.
-    let usage = unsafe {
-        if libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) != 0 {
-            return f64::NAN;
-        }
-        usage.assume_init()
-    };
-    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    secs(usage.ru_utime) + secs(usage.ru_stime)
 }

@@ -146,7 +146,6 @@ fn fox() -> Option<tendon_io::gltf::Asset> {
 /// joint entities (a track per channel, bevy_transform propagation), or with `fade`,
 /// characters cross-fading between two clips against the same characters on one clip.
 fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) -> Row {
-    use tendon_ecs::bevy_transform::components::Transform;
     use tendon_ecs::load::CharacterTemplate;
     let dt = 1.0 / 60.0;
     let Ok(template) = CharacterTemplate::from_gltf(asset, "Fox.glb", 0) else {
@@ -158,19 +157,7 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
     };
     let characters = |fading: bool| {
         let mut app = Headless::new();
-        app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
-        for i in 0..count {
-            let at = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
-            let e = template.spawn(app.world_mut(), at, 2);
-            if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
-                a.0.seek(i as f32 * 0.0137);
-                if fading {
-                    // A fade as long as the run: it never ends inside the benchmark.
-                    a.0.cross_fade(1, Default::default(), 1e6, Default::default());
-                }
-            }
-        }
-        app.tick(dt);
+        spawn_foxes(&mut app, &template, count, fading);
         app
     };
     let (mut tendon_app, mut base_app, work, baseline) = if fade {
@@ -211,11 +198,34 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
     row(work, t, baseline)
 }
 
+/// `count` Foxes on a grid playing Run (clip 2) at staggered phases, or with `fading`
+/// cross-fading to Walk (clip 1) over a fade longer than any benchmark; palettes only
+/// (no CPU skinning); then one tick.
+fn spawn_foxes(
+    app: &mut Headless,
+    template: &tendon_ecs::load::CharacterTemplate,
+    count: usize,
+    fading: bool,
+) {
+    use tendon_ecs::bevy_transform::components::Transform;
+    app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
+    for i in 0..count {
+        let at = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
+        let e = template.spawn(app.world_mut(), at, 2);
+        if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
+            a.0.seek(i as f32 * 0.0137);
+            if fading {
+                a.0.cross_fade(1, Default::default(), 1e6, Default::default());
+            }
+        }
+    }
+    app.tick(1.0 / 60.0);
+}
+
 /// The Fox tick of [`foxes`] on a pool of pinned workers ([`tendon_ecs::threads`])
 /// against the same on as many unpinned workers: where unpinned workers were seen
 /// sharing one core.
 fn pinned_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Row {
-    use tendon_ecs::bevy_transform::components::Transform;
     use tendon_ecs::load::CharacterTemplate;
     use tendon_ecs::threads::worker_pool_builder_pinned;
     let threads = rayon::current_num_threads();
@@ -230,15 +240,7 @@ fn pinned_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Ro
     };
     let foxes = |pool| {
         let mut app = Headless::with_pool(pool);
-        app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
-        for i in 0..count {
-            let at = Transform::from_xyz((i % 32) as f32 * 150.0, 0.0, (i / 32) as f32 * 150.0);
-            let e = template.spawn(app.world_mut(), at, 2);
-            if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
-                a.0.seek(i as f32 * 0.0137);
-            }
-        }
-        app.tick(dt);
+        spawn_foxes(&mut app, &template, count, false);
         app
     };
     let (mut a, mut b) = (foxes(pinned), foxes(free));
@@ -266,32 +268,18 @@ impl Timing {
     };
 }
 
-/// This process's CPU time so far (user + system, every thread), seconds.
-fn cpu_seconds() -> f64 {
-    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
-    // SAFETY: getrusage writes a whole `rusage` into the pointer it is given.
-    let usage = unsafe {
-        if libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) != 0 {
-            return f64::NAN;
-        }
-        usage.assume_init()
-    };
-    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    secs(usage.ru_utime) + secs(usage.ru_stime)
-}
-
 /// Medians in milliseconds of `work(true)` (Tendon) and `work(false)` (the baseline),
 /// timed alternately so that the machine's drift from minute to minute hits both alike,
 /// and the CPU/wall ratio of Tendon's runs.
 fn paired(reps: usize, mut work: impl FnMut(bool)) -> Timing {
     let (mut cpu, mut wall) = (0.0, 0.0);
     let mut time = |tendon: bool| {
-        let c = cpu_seconds();
+        let c = tendon_ecs::threads::process_cpu_seconds();
         let s = Instant::now();
         work(tendon);
         let ms = s.elapsed().as_secs_f64() * 1e3;
         if tendon {
-            cpu += cpu_seconds() - c;
+            cpu += tendon_ecs::threads::process_cpu_seconds() - c;
             wall += ms * 1e-3;
         }
         ms

@@ -44,6 +44,28 @@ pub fn available_cores() -> usize {
     )
 }
 
+/// This process's CPU time so far, seconds (user + system, every thread; NaN where it
+/// cannot be read). Over a span of wall time it tells how many cores were kept busy.
+#[cfg(target_os = "linux")]
+pub fn process_cpu_seconds() -> f64 {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage writes a whole `rusage` into the pointer it is given.
+    let usage = unsafe {
+        if libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) != 0 {
+            return f64::NAN;
+        }
+        usage.assume_init()
+    };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
+}
+
+/// This process's CPU time so far: not read on this system (NaN).
+#[cfg(not(target_os = "linux"))]
+pub fn process_cpu_seconds() -> f64 {
+    f64::NAN
+}
+
 fn pinning_wanted() -> bool {
     std::env::var_os("TENDON_PIN_THREADS").is_none_or(|v| v != "0")
 }

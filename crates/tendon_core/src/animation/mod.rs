@@ -406,45 +406,51 @@ impl BlendingJob<'_> {
         let inv = 1.0 / total;
         let (poses, weights) = (&poses[..m], &weights[..m]);
         for (j, (out, rest)) in self.out.iter_mut().zip(self.rest).enumerate() {
-            let mut translation = Vec3::ZERO;
-            let mut scale = Vec3::ZERO;
-            let mut rotation = Vec4::ZERO;
-            let mut add = |t: &Transform, w: f32| {
-                translation += t.translation * w;
-                scale += t.scale * w;
-                let q = Vec4::from(t.rotation);
-                rotation += if rotation.dot(q) < 0.0 { -q } else { q } * w;
-            };
+            let mut sums = BlendSums::default();
             for (pose, &w) in poses.iter().zip(weights) {
-                add(&pose[j], w);
+                sums.add(&pose[j], w);
             }
             if let Some(w) = fill {
-                add(rest, w);
+                sums.add(rest, w);
             }
-            *out = normalised_blend(translation, rotation, scale, inv, rest.rotation);
+            *out = sums.normalised(inv, rest.rotation);
         }
     }
 }
 
-/// A blend's sums divided by the total weight (`inv` is its inverse), the rotation
-/// normalised (`fallback` where the sum has no usable length).
-#[inline]
-fn normalised_blend(
+/// One joint's weighted sums while blending.
+#[derive(Default)]
+struct BlendSums {
     translation: Vec3,
-    rotation: Vec4,
     scale: Vec3,
-    inv: f32,
-    fallback: Quat,
-) -> Transform {
-    let len2 = rotation.length_squared();
-    Transform {
-        translation: translation * inv,
-        rotation: if len2 > 0.0 && len2.is_finite() {
-            Quat::from_vec4(rotation / len2.sqrt())
-        } else {
-            fallback
-        },
-        scale: scale * inv,
+    rotation: Vec4,
+}
+
+impl BlendSums {
+    /// Adds `t` at weight `w`, its rotation flipped into the hemisphere of what is
+    /// accumulated, so opposite signs do not cancel.
+    #[inline]
+    fn add(&mut self, t: &Transform, w: f32) {
+        self.translation += t.translation * w;
+        self.scale += t.scale * w;
+        let q = Vec4::from(t.rotation);
+        self.rotation += if self.rotation.dot(q) < 0.0 { -q } else { q } * w;
+    }
+
+    /// The sums divided by the total weight (`inv` is its inverse), the rotation
+    /// normalised (`fallback` where the sum has no usable length).
+    #[inline]
+    fn normalised(self, inv: f32, fallback: Quat) -> Transform {
+        let len2 = self.rotation.length_squared();
+        Transform {
+            translation: self.translation * inv,
+            rotation: if len2 > 0.0 && len2.is_finite() {
+                Quat::from_vec4(self.rotation / len2.sqrt())
+            } else {
+                fallback
+            },
+            scale: self.scale * inv,
+        }
     }
 }
 
@@ -454,23 +460,14 @@ fn blend_joint(layers: &[BlendLayer], j: usize, rest: Transform, threshold: f32)
     let mut only = None;
     let mut contributors = 0;
     let mut total = 0.0f32;
-    let mut translation = Vec3::ZERO;
-    let mut scale = Vec3::ZERO;
-    let mut rotation = Vec4::ZERO;
-    let mut add = |t: &Transform, w: f32| {
-        translation += t.translation * w;
-        scale += t.scale * w;
-        let q = Vec4::from(t.rotation);
-        // Into the hemisphere of what is accumulated, so opposite signs do not cancel.
-        rotation += if rotation.dot(q) < 0.0 { -q } else { q } * w;
-    };
+    let mut sums = BlendSums::default();
     for layer in layers {
         let w = layer.weight_at(j);
         if w > 0.0 {
             contributors += 1;
             only = Some(&layer.pose[j]);
             total += w;
-            add(&layer.pose[j], w);
+            sums.add(&layer.pose[j], w);
         }
     }
     if contributors == 1
@@ -482,12 +479,12 @@ fn blend_joint(layers: &[BlendLayer], j: usize, rest: Transform, threshold: f32)
     if total < threshold {
         let w = threshold - total;
         total += w;
-        add(&rest, w);
+        sums.add(&rest, w);
     }
     if total <= 0.0 {
         return rest;
     }
-    normalised_blend(translation, rotation, scale, 1.0 / total, rest.rotation)
+    sums.normalised(1.0 / total, rest.rotation)
 }
 
 /// `base` with an additive delta applied at weight `w` (in `(0, ∞)`; 1 is the whole
