@@ -223,6 +223,9 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
         subjects.extend(e.system.particles.iter().step_by(step).map(|p| p.position));
     }
     subjects.retain(|p| p.is_finite());
+    if subjects.is_empty() {
+        return preferred;
+    }
     let (mut positions, mut indices) = (Vec::new(), Vec::new());
     for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
         if indices.len() / 3 + m.indices.len() / 3 > VIEW_OCCLUDER_LIMIT {
@@ -232,7 +235,7 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
         positions.extend(m.positions.iter().map(|&p| a.transform_point3(p)));
         indices.extend(m.indices.iter().map(|&i| first.saturating_add(i)));
     }
-    if subjects.is_empty() || indices.is_empty() {
+    if indices.is_empty() {
         return preferred;
     }
     let Ok(occluders) = StaticCollider::new(&positions, &indices) else {
@@ -274,21 +277,25 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
 /// character's root joint (`None` without any). Independent of where skinning runs.
 pub fn subject_center(world: &mut World) -> Option<Vec3> {
     use tendon_ecs::{CharacterPose, SkeletonPose};
-    let mut roots: Vec<Vec3> = world
+    let (mut sum, mut n) = (Vec3::ZERO, 0usize);
+    let mut add = |root: Option<glam::Affine3A>| {
+        if let Some(p) = root
+            .map(|a| Vec3::from(a.translation))
+            .filter(|p| p.is_finite())
+        {
+            sum += p;
+            n += 1;
+        }
+    };
+    world
         .query::<&SkeletonPose>()
         .iter(world)
-        .filter_map(|p| p.joint_world(0))
-        .map(|a| a.translation.into())
-        .collect();
-    roots.extend(
-        world
-            .query::<&CharacterPose>()
-            .iter(world)
-            .filter_map(|p| p.joint_world(0))
-            .map(|a| Vec3::from(a.translation)),
-    );
-    roots.retain(|p| p.is_finite());
-    (!roots.is_empty()).then(|| roots.iter().sum::<Vec3>() / roots.len() as f32)
+        .for_each(|p| add(p.joint_world(0)));
+    world
+        .query::<&CharacterPose>()
+        .iter(world)
+        .for_each(|p| add(p.joint_world(0)));
+    (n > 0).then(|| sum / n as f32)
 }
 
 /// A camera on a leash: it slides over the ground (never up or down) after the animated
