@@ -337,6 +337,30 @@ proptest! {
         prop_assert!((got.length() - 1.0).abs() < 1e-6);
     }
 
+    /// Four pairs slerped at once give four scalar slerps' bits, whatever mix of
+    /// near, far and opposite-hemisphere pairs the lanes hold.
+    #[test]
+    fn four_lane_slerp_equals_four_slerps(
+        axes in prop::array::uniform4(prop::array::uniform3(-1.0f32..1.0)),
+        angles in prop::array::uniform4(-3.2f32..3.2),
+        log_steps in prop::array::uniform4(-7.0f32..0.5),
+        flips in prop::array::uniform4(any::<bool>()),
+        t in prop::array::uniform4(0.0f32..=1.0),
+    ) {
+        let pair = |i: usize| {
+            let axis = Vec3::from(axes[i]).try_normalize().unwrap_or(Vec3::Y);
+            let a = Quat::from_axis_angle(axis, angles[i]);
+            let b = (Quat::from_axis_angle(Vec3::new(axis.y, axis.z, axis.x), 10f32.powf(log_steps[i])) * a).normalize();
+            (a, if flips[i] { -b } else { b })
+        };
+        let pairs: [(Quat, Quat); 4] = std::array::from_fn(pair);
+        let got = tendon_core::spline::slerp4(pairs.map(|p| p.0), pairs.map(|p| p.1), t);
+        for i in 0..4 {
+            let want = tendon_core::spline::slerp(pairs[i].0, pairs[i].1, t[i]);
+            prop_assert_eq!(got[i].to_array().map(f32::to_bits), want.to_array().map(f32::to_bits));
+        }
+    }
+
     #[test]
     fn cursor_sampling_equals_search(
         vals in prop::collection::vec(-10.0f32..10.0, 2..30),

@@ -26,7 +26,7 @@
 //! }
 //! ```
 
-use glam::{Quat, Vec2, Vec3, Vec3A, Vec4};
+use glam::{Mat4, Quat, Vec2, Vec3, Vec3A, Vec4};
 use std::ops::{Add, Mul, Sub};
 
 /// Errors from building or editing a spline.
@@ -730,6 +730,70 @@ pub enum QuatInterpolation {
 /// half its digits. Wider segments use the exact formula.
 #[inline]
 pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
+    let (a4, b4) = (Vec4::from(a), Vec4::from(b));
+    let raw = dot4(a4, b4);
+    let cos = raw.abs();
+    if cos >= SLERP_SERIES_MIN_COS {
+        let (s, t) = (1.0 - t, t);
+        // Keys under 28° apart (almost every segment of a sampled clip) need only four.
+        let ((wa3, wb3), (wa7, wb7)) = slerp_weights_series(s, t, cos);
+        let (wa, wb) = if cos >= 0.97 { (wa3, wb3) } else { (wa7, wb7) };
+        // Flipping `a` into `b`'s hemisphere is flipping its weight.
+        let wa = if raw < 0.0 { -wa } else { wa };
+        let q = a4 * wa + b4 * wb;
+        // |q| is 1 within a few ulps; the same normalisation as ever rounds it as
+        // before, so a unit result is unit to the same last bit.
+        return Quat::from_vec4(q / dot4(q, q).sqrt());
+    }
+    slerp_exact(a, b, t)
+}
+
+/// [`slerp`] of four pairs at once, one per lane, with the same bits as four calls: the
+/// series path runs lane-wise (the lane vectors hold one component of four quaternions),
+/// wide segments fall back to [`slerp`] one by one. The sampling job batches the
+/// rotation channels of a clip through it.
+#[inline]
+pub fn slerp4(a: [Quat; 4], b: [Quat; 4], t: [f32; 4]) -> [Quat; 4] {
+    let lanes = |q: &[Quat; 4]| {
+        let [x, y, z, w] = Mat4::from_cols(q[0].into(), q[1].into(), q[2].into(), q[3].into())
+            .transpose()
+            .to_cols_array_2d();
+        [x, y, z, w].map(Vec4::from_array)
+    };
+    let (qa, qb) = (lanes(&a), lanes(&b));
+    let dot =
+        |p: &[Vec4; 4], q: &[Vec4; 4]| (p[0] * q[0] + p[2] * q[2]) + (p[1] * q[1] + p[3] * q[3]);
+    let raw = dot(&qa, &qb);
+    let cos = raw.abs();
+    let tb = Vec4::from_array(t);
+    let ((wa3, wb3), (wa7, wb7)) = slerp_weights_series(Vec4::ONE - tb, tb, cos);
+    let near = cos.cmpge(Vec4::splat(0.97));
+    let (wa, wb) = (Vec4::select(near, wa3, wa7), Vec4::select(near, wb3, wb7));
+    let wa = Vec4::select(raw.cmplt(Vec4::ZERO), -wa, wa);
+    let q = [0, 1, 2, 3].map(|c| qa[c] * wa + qb[c] * wb);
+    let len = dot(&q, &q).sqrt();
+    let q = q.map(|c| c / len);
+    let series = cos.cmpge(Vec4::splat(SLERP_SERIES_MIN_COS)).bitmask();
+    let out = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
+    std::array::from_fn(|l| {
+        if series & (1 << l) != 0 {
+            Quat::from_vec4(out.col(l))
+        } else {
+            slerp_exact(a[l], b[l], t[l])
+        }
+    })
+}
+
+/// `a · b` summed as glam's SSE2 dot does, `(x + z) + (y + w)`, on every target, so
+/// that [`slerp`] and [`slerp4`] round alike everywhere.
+#[inline(always)]
+fn dot4(a: Vec4, b: Vec4) -> f32 {
+    (a.x * b.x + a.z * b.z) + (a.y * b.y + a.w * b.w)
+}
+
+/// [`slerp`] by `acos` and `sin`, for keys too far apart for the series.
+#[cold]
+fn slerp_exact(a: Quat, b: Quat, t: f32) -> Quat {
     let mut cos = a.dot(b);
     let a = if cos < 0.0 {
         cos = -cos;
@@ -737,17 +801,6 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
     } else {
         a
     };
-    if cos >= SLERP_SERIES_MIN_COS {
-        // Keys under 28° apart (almost every segment of a sampled clip) need only four.
-        let (wa, wb) = if cos >= 0.97 {
-            slerp_weights_series::<3>(1.0 - t, t, cos)
-        } else {
-            slerp_weights_series::<7>(1.0 - t, t, cos)
-        };
-        // |q| is 1 within a few ulps; the same normalisation as ever rounds it as
-        // before, so a unit result is unit to the same last bit.
-        return Quat::from_vec4(Vec4::from(a) * wa + Vec4::from(b) * wb).normalize();
-    }
     let angle = cos.clamp(-1.0, 1.0).acos();
     let inv = 1.0 / angle.sin();
     let (wa, wb) = (((1.0 - t) * angle).sin() * inv, (t * angle).sin() * inv);
@@ -757,11 +810,12 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
 /// Where [`slerp`] switches from the series to the exact weights.
 const SLERP_SERIES_MIN_COS: f32 = 0.7;
 
-/// `(sin(sa θ) / sin θ, sin(sb θ) / sin θ)` for `cos θ = x`, by `1 + TERMS` terms of
-/// the series in [`slerp`]'s comment (`TERMS` at most 7): within 3·10⁻⁸ for `x ≥ 0.7`
-/// with 7, and within 10⁻⁸ for `x ≥ 0.97` with 3.
+/// `(sin(sa θ) / sin θ, sin(sb θ) / sin θ)` for `cos θ = x`, by the series in
+/// [`slerp`]'s comment: after 1 + 3 terms (within 10⁻⁸ for `x ≥ 0.97`) and after 1 + 7
+/// (within 3·10⁻⁸ for `x ≥ 0.7`). Generic over `f32` and lanes of four, which round
+/// alike because every step is one IEEE operation in the same order.
 #[inline(always)]
-fn slerp_weights_series<const TERMS: usize>(sa: f32, sb: f32, x: f32) -> (f32, f32) {
+fn slerp_weights_series<F: Lane>(sa: F, sb: F, x: F) -> ((F, F), (F, F)) {
     // 1 / (i (2i + 1)) for i = 1..7.
     const INV: [f32; 7] = [
         1.0 / 3.0,
@@ -772,18 +826,51 @@ fn slerp_weights_series<const TERMS: usize>(sa: f32, sb: f32, x: f32) -> (f32, f
         1.0 / 78.0,
         1.0 / 105.0,
     ];
-    let d = x - 1.0;
+    let d = x - F::splat(1.0);
     let (a2, b2) = (sa * sa, sb * sb);
     let (mut ta, mut tb) = (sa, sb);
     let (mut wa, mut wb) = (sa, sb);
-    for (i, inv) in INV.iter().enumerate().take(TERMS) {
+    let mut four = (wa, wb);
+    for (i, inv) in INV.iter().enumerate() {
         let k = (i + 1) as f32;
-        ta *= (a2 - k * k) * inv * d;
-        tb *= (b2 - k * k) * inv * d;
-        wa += ta;
-        wb += tb;
+        let (kk, inv) = (F::splat(k * k), F::splat(*inv));
+        ta = ta * ((a2 - kk) * inv * d);
+        tb = tb * ((b2 - kk) * inv * d);
+        wa = wa + ta;
+        wb = wb + tb;
+        if i == 2 {
+            four = (wa, wb);
+        }
     }
-    (wa, wb)
+    (four, (wa, wb))
+}
+
+/// A number or four lanes of numbers, for arithmetic written once for both.
+trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> {
+    fn splat(v: f32) -> Self;
+}
+
+impl Lane for f32 {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        v
+    }
+}
+
+impl Lane for Vec4 {
+    #[inline(always)]
+    fn splat(v: f32) -> Self {
+        Vec4::splat(v)
+    }
+}
+
+/// What [`QuatSpline::sample_with`] found: a finished rotation, or a slerp still to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum QuatSample {
+    /// The rotation.
+    Value(Quat),
+    /// `slerp(a, b, u)`, left to the caller.
+    Slerp(Quat, Quat, f32),
 }
 
 /// A keyframed rotation channel.
@@ -870,7 +957,24 @@ impl QuatSpline {
 
     /// [`QuatSpline::at`] using and updating a playback cursor.
     pub fn at_with(&self, time: f32, cursor: &mut Cursor) -> Quat {
-        self.eval(self.knots.locate_from(time, cursor), time)
+        match self.sample_with(time, cursor) {
+            QuatSample::Value(q) => q,
+            QuatSample::Slerp(a, b, u) => slerp(a, b, u),
+        }
+    }
+
+    /// [`QuatSpline::at_with`], except that a slerp segment comes back as its keys and
+    /// fraction, so a caller sampling many channels can slerp four at a time
+    /// ([`slerp4`]).
+    #[inline]
+    pub fn sample_with(&self, time: f32, cursor: &mut Cursor) -> QuatSample {
+        let loc = self.knots.locate_from(time, cursor);
+        if let (Location::Segment(k), QuatInterpolation::Slerp) = (loc, self.kind) {
+            let (ts, qs) = (&self.knots.times, &self.knots.values);
+            let u = (time - ts[k]) / (ts[k + 1] - ts[k]);
+            return QuatSample::Slerp(qs[k], qs[k + 1], u);
+        }
+        QuatSample::Value(self.eval(loc, time))
     }
 
     fn eval(&self, loc: Location, time: f32) -> Quat {

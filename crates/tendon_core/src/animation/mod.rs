@@ -46,7 +46,7 @@ pub use player::{
 };
 
 use crate::skeleton::Transform;
-use crate::spline::{Cursor, QuatSpline, Spline};
+use crate::spline::{Cursor, QuatSample, QuatSpline, Spline, slerp, slerp4};
 
 /// Problems with a clip or a pose job.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -162,6 +162,23 @@ impl Clip {
             .iter()
             .map(|t| t.curve.last_key())
             .fold(0.0f32, f32::max);
+        // Of two tracks driving the same part of one joint, sampling in order lets the
+        // later win: keep only it (the sampler's batched slerps rely on one each).
+        let target = |c: &JointCurve| match c {
+            JointCurve::Translation(_) => 0,
+            JointCurve::Rotation(_) | JointCurve::CubicRotation(_) => 1,
+            JointCurve::Scale(_) => 2,
+        };
+        let overridden: Vec<bool> = (0..tracks.len())
+            .map(|i| {
+                tracks[i + 1..]
+                    .iter()
+                    .take_while(|t| t.joint == tracks[i].joint)
+                    .any(|t| target(&t.curve) == target(&tracks[i].curve))
+            })
+            .collect();
+        let mut overridden = overridden.into_iter();
+        tracks.retain(|_| !overridden.next().unwrap_or(false));
         Self {
             name: name.into(),
             duration,
@@ -247,18 +264,59 @@ impl SamplingJob<'_> {
         let tracks = &self.clip.tracks;
         self.cache.cursors.resize(tracks.len(), Cursor::default());
         let t = self.time;
+        let mut slerps = SlerpBatch::default();
         for (track, cursor) in tracks.iter().zip(&mut self.cache.cursors) {
-            let out = &mut self.out[track.joint as usize];
+            let joint = track.joint as usize;
+            let out = &mut self.out[joint];
             match &track.curve {
                 JointCurve::Translation(s) => out.translation = s.at_with(t, cursor),
                 JointCurve::Scale(s) => out.scale = s.at_with(t, cursor),
-                JointCurve::Rotation(s) => out.rotation = s.at_with(t, cursor),
+                JointCurve::Rotation(s) => match s.sample_with(t, cursor) {
+                    QuatSample::Value(q) => out.rotation = q,
+                    QuatSample::Slerp(a, b, u) => slerps.push(joint, a, b, u, self.out),
+                },
                 JointCurve::CubicRotation(s) => {
                     out.rotation = cubic_rotation(s.at_with(t, cursor));
                 }
             }
         }
+        slerps.finish(self.out);
         Ok(())
+    }
+}
+
+/// Up to four rotation channels waiting for their slerp, done together by
+/// [`slerp4`] (the same bits as one at a time). A clip has at most one rotation track
+/// per joint, so a pending write never lands over a later one.
+#[derive(Default)]
+struct SlerpBatch {
+    joints: [usize; 4],
+    a: [Quat; 4],
+    b: [Quat; 4],
+    u: [f32; 4],
+    len: usize,
+}
+
+impl SlerpBatch {
+    #[inline]
+    fn push(&mut self, joint: usize, a: Quat, b: Quat, u: f32, out: &mut [Transform]) {
+        let i = self.len;
+        (self.joints[i], self.a[i], self.b[i], self.u[i]) = (joint, a, b, u);
+        self.len += 1;
+        if self.len == 4 {
+            let q = slerp4(self.a, self.b, self.u);
+            for (j, q) in self.joints.iter().zip(q) {
+                out[*j].rotation = q;
+            }
+            self.len = 0;
+        }
+    }
+
+    #[inline]
+    fn finish(&self, out: &mut [Transform]) {
+        for i in 0..self.len {
+            out[self.joints[i]].rotation = slerp(self.a[i], self.b[i], self.u[i]);
+        }
     }
 }
 
