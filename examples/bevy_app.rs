@@ -25,7 +25,7 @@ pub struct GameTarget;
 
 /// Game code: the hand target circles in front of the human's chest, two seconds a turn.
 pub fn move_target(clock: Res<Clock>, mut targets: Query<&mut Transform, With<GameTarget>>) {
-    let a = clock.elapsed * std::f32::consts::PI;
+    let a = (clock.elapsed * std::f64::consts::PI) as f32;
     for mut t in &mut targets {
         t.translation = Vec3::new(-0.3 + 0.15 * a.cos(), 1.25 + 0.15 * a.sin(), 0.35);
     }

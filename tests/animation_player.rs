@@ -97,6 +97,20 @@ fn loop_modes_map_play_time_into_the_clip() {
     }
 }
 
+#[test]
+fn a_clock_ten_million_seconds_in_still_plays_the_clip_smoothly() {
+    let clips = clips();
+    let mut p = AnimationPlayer::default();
+    p.play(0, LoopMode::Loop);
+    // An f32 time of 10⁷ + 0.25 is 10⁷: the clip would stand still for a second.
+    for (offset, want) in [(0.25, 0.25), (0.5, 0.5), (1.75, 0.75)] {
+        p.set_time(1e7 + offset, LoopMode::Loop, &clips);
+        assert_eq!(p.current().unwrap().clip_time(&clips), want);
+    }
+    p.set_time(1e7 + 1.25, LoopMode::PingPong, &clips);
+    assert_eq!(p.current().unwrap().clip_time(&clips), 0.75);
+}
+
 fn names(p: &mut AnimationPlayer, dt: f32) -> Vec<String> {
     p.advance(dt, &clips(), &steps())
         .iter()

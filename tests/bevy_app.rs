@@ -36,12 +36,10 @@ fn the_bevy_app_matches_headless_frame_by_frame() {
     for frame in 0..90 {
         bevy.update();
         // bevy_time's first frame has no delta; then each frame is its fixed step.
-        let dt = bevy.world().resource::<Time>().delta_secs();
-        assert_eq!(
-            dt,
-            if frame == 0 { 0.0 } else { 1.0 / 60.0 },
-            "frame {frame}"
-        );
+        let dt = bevy.world().resource::<Time>().delta_secs_f64();
+        // (a `Duration` of whole nanoseconds: 1/60 s within 1 ns.)
+        let want = if frame == 0 { 0.0 } else { 1.0 / 60.0 };
+        assert!((dt - want).abs() < 1e-9, "frame {frame}: {dt}");
         headless.tick(dt);
         let got = snapshot(bevy.world_mut());
         let want = snapshot(headless.world_mut());

@@ -48,7 +48,7 @@ fn an_instance_plays_as_the_file_scene_and_the_reference_evaluator_do() {
             );
             // The file's scene follows the clock: it is the reference evaluator's pose.
             let c = asset.clip(clip).unwrap();
-            let world = asset.world(&asset.pose(Some(c), entities.clock().time, false));
+            let world = asset.world(&asset.pose(Some(c), entities.clock().sample_time(), false));
             for (j, &node) in a.skeletons[0].joints.iter().zip(&asset.skins[0].joints) {
                 let want = tendon_core::glam::Mat4::from(world[node]).to_cols_array();
                 assert_eq!(j.world, want, "{clip} tick {tick} {}", j.name);

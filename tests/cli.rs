@@ -173,7 +173,7 @@ fn sample_agrees_with_the_importer(dir: &std::path::Path, file: &str, clip: &str
     ]);
     assert!(o.status.success(), "{file}: {}", stderr(&o));
     let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
-    assert_eq!(snap.time, time);
+    assert_eq!(snap.time as f32, time);
 
     let asset = tendon_io::gltf::load(&path).unwrap();
     let c = asset.clip(clip).unwrap();
@@ -473,7 +473,7 @@ fn runs_past_the_tick_limit_are_refused_at_once() {
     let start = std::time::Instant::now();
     fails_with(
         &tendon(&["run", "human", "--seconds", "1e9"]),
-        "1000000000 s in ticks of 1/60 s is 59999996871 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
+        "1000000000 s in ticks of 1/60 s is 60000000000 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
     );
     fails_with(
         &tendon(&[
@@ -488,12 +488,36 @@ fn runs_past_the_tick_limit_are_refused_at_once() {
     );
     fails_with(
         &tendon(&["sample", "waterfall", "--time", "1e7"]),
-        "10000000 s in ticks of 1/60 s is 599999969 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
+        "10000000 s in ticks of 1/60 s is 600000000 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
     );
     // A fraction is a tick length too.
     let o = tendon(&["run", "human", "--seconds", "1", "--tick", "1/120"]);
     assert!(stdout(&o).starts_with("human: 120 ticks"), "{}", stdout(&o));
     assert!(start.elapsed().as_secs() < 60, "refusals are immediate");
+}
+
+#[test]
+fn n_seconds_of_sixtieths_are_sixty_n_ticks() {
+    // One node and nothing else: ticks cost nothing, so 600 s run in a moment.
+    let file = std::env::temp_dir().join(format!("tendon-cli-node-{}.gltf", std::process::id()));
+    std::fs::write(
+        &file,
+        r#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],"nodes":[{"name":"n"}]}"#,
+    )
+    .unwrap();
+    let name = file.to_str().unwrap();
+    // The f32 clock ran 602 ticks for 10 s and 36,528 for 600 s.
+    for (seconds, ticks) in [("10", "600"), ("600", "36000"), ("1", "1024")] {
+        let tick = if ticks == "1024" { "1/1024" } else { "1/60" };
+        let o = tendon(&["run", name, "--seconds", seconds, "--tick", tick]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(
+            stdout(&o).starts_with(&format!("{name}: {ticks} ticks,")),
+            "{seconds} s: {}",
+            stdout(&o)
+        );
+    }
+    std::fs::remove_file(&file).ok();
 }
 
 #[test]

@@ -200,6 +200,26 @@ fn sample_matches_tendon_core_run_directly_on_the_same_data() {
 }
 
 #[test]
+fn fixed_ticks_land_exactly_and_time_moves_at_ten_million_seconds() {
+    let mut app = Headless::new();
+    assert_eq!(app.run_to(10.0, 1.0 / 60.0).ticks, 600);
+    assert_eq!(app.clock().elapsed, 10.0);
+    assert_eq!(app.run_to(600.0, 1.0 / 60.0).ticks, 35_400);
+    assert_eq!((app.clock().elapsed, app.clock().ticks), (600.0, 36_000));
+    // Where an f32 clock stops moving for ticks of 2⁻¹⁰ (2¹⁴ s), and far past it.
+    for start in [16_384.0, 1e7] {
+        {
+            let mut clock = app.world_mut().resource_mut::<Clock>();
+            (clock.elapsed, clock.time) = (start, start);
+        }
+        assert_eq!(app.run_to(start + 1.0, 1.0 / 1024.0).ticks, 1024);
+        let c = app.clock();
+        assert_eq!((c.elapsed, c.time), (start + 1.0, start + 1.0));
+        assert_eq!(c.delta, 1.0 / 1024.0);
+    }
+}
+
+#[test]
 fn results_are_bit_identical_on_one_and_many_threads() {
     let run = |threads| {
         let mut app = Headless::with_threads(threads).unwrap();

@@ -485,8 +485,8 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
 fn crowd(characters: usize, reps: usize) -> Row {
     let mut app = Headless::new();
     scenes::crowd(app.world_mut(), characters);
-    let dt = 1.0 / 60.0;
-    app.tick(dt);
+    let dt: f32 = 1.0 / 60.0;
+    app.tick(f64::from(dt));
     // The same data, for the same work straight on tendon_core: sample the clip, pose,
     // palette, skin (with scratch allocated once, as the ECS has it).
     type Item = (
@@ -522,10 +522,10 @@ fn crowd(characters: usize, reps: usize) -> Row {
             )
         })
         .collect();
-    let mut time = app.clock().time;
+    let mut time = app.clock().sample_time();
     let t = paired(reps, |tendon| {
         if tendon {
-            app.tick(dt);
+            app.tick(f64::from(dt));
             return;
         }
         time += dt;

@@ -23,8 +23,7 @@ const SCENE_HELP: &str =
     "A built-in scene (default, human, waterfall, crowd) or a .gltf, .glb or .js3d file";
 
 /// Ticks one command may run unless `--max-ticks` says otherwise: 4.6 hours of
-/// simulated time at 60 ticks a second. It bounds the wait a mistyped number can cause,
-/// and keeps the clock inside the range where an `f32` tick still moves it.
+/// simulated time at 60 ticks a second. It bounds the wait a mistyped number can cause.
 const DEFAULT_MAX_TICKS: u64 = 1_000_000;
 
 /// Frame sizes the program accepts, a side.
@@ -60,10 +59,10 @@ struct SceneArgs {
     fade_to: Option<String>,
     /// Seconds at which the cross-fade starts.
     #[arg(long, default_value_t = 0.0, value_parser = seconds, allow_negative_numbers = true)]
-    fade_at: f32,
+    fade_at: f64,
     /// Seconds the cross-fade takes (smoothstep).
     #[arg(long, default_value = "0.5", value_parser = seconds, allow_negative_numbers = true)]
-    fade_time: f32,
+    fade_time: f64,
     /// Blend a file's characters' clips at fixed weights: CLIP:WEIGHT,CLIP:WEIGHT,...
     #[arg(long)]
     blend: Option<String>,
@@ -89,7 +88,7 @@ impl SceneArgs {
 struct Frames {
     /// Seconds to sample, from 0 (frames at 0, 1/fps, ..., up to this time).
     #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
-    seconds: f32,
+    seconds: f64,
     /// Frames per second.
     #[arg(long, default_value_t = 24.0, allow_negative_numbers = true)]
     fps: f32,
@@ -103,10 +102,10 @@ enum Command {
         scene: SceneArgs,
         /// Simulated seconds.
         #[arg(long, default_value = "5", value_parser = seconds, allow_negative_numbers = true)]
-        seconds: f32,
+        seconds: f64,
         /// Seconds per tick (a number or a fraction such as 1/120).
         #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
-        tick: f32,
+        tick: f64,
         /// Worker threads: 0 (the default) for one per core, at most 4 per core.
         #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         threads: i64,
@@ -118,13 +117,13 @@ enum Command {
         /// Time in seconds. A scene without particles is evaluated at it directly (a
         /// pose depends on the time alone); particles are simulated from 0 to it.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
-        time: f32,
+        time: f64,
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
         /// Seconds per tick of the particle simulation (a number or a fraction).
         #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
-        tick: f32,
+        tick: f64,
     },
     /// Prints the particles after simulating for a while.
     Simulate {
@@ -132,13 +131,13 @@ enum Command {
         scene: SceneArgs,
         /// Simulated seconds.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
-        seconds: f32,
+        seconds: f64,
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
         /// Seconds per tick (a number or a fraction such as 1/120).
         #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
-        tick: f32,
+        tick: f64,
     },
     /// Samples a scene's evaluated animation (tracks, IK, skinning, particles) into a
     /// glTF binary (.glb) that other tools open.
@@ -191,7 +190,7 @@ enum Command {
         size: String,
         /// Close after this many seconds and print the frame time.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
-        exit_after: Option<f32>,
+        exit_after: Option<f64>,
     },
     /// Lists what a scene file holds: clips with durations, skins and joints, meshes
     /// and morph targets (for .js3d: skeletons, IK handles, emitters, splines).
@@ -239,8 +238,8 @@ enum CliError {
         tick = fraction(*tick)
     )]
     TooManyTicks {
-        seconds: f32,
-        tick: f32,
+        seconds: f64,
+        tick: f64,
         ticks: f64,
         limit: u64,
     },
@@ -276,10 +275,10 @@ enum CliError {
 type Result<T, E = CliError> = std::result::Result<T, E>;
 
 /// Seconds as a number or a fraction (`1/60`); ranges are checked by each command.
-fn seconds(text: &str) -> std::result::Result<f32, String> {
+fn seconds(text: &str) -> std::result::Result<f64, String> {
     let parse = |s: &str| {
         s.trim()
-            .parse::<f32>()
+            .parse::<f64>()
             .map_err(|_| format!("`{text}` is not a number of seconds"))
     };
     match text.split_once('/') {
@@ -289,8 +288,8 @@ fn seconds(text: &str) -> std::result::Result<f32, String> {
 }
 
 /// `tick` as the user probably wrote it: `1/60` rather than `0.016666668`.
-fn fraction(tick: f32) -> String {
-    let per_second = 1.0 / f64::from(tick);
+fn fraction(tick: f64) -> String {
+    let per_second = 1.0 / tick;
     let whole = per_second.round();
     if whole >= 2.0 && (per_second - whole).abs() < 1e-3 {
         format!("1/{whole}")
@@ -299,7 +298,7 @@ fn fraction(tick: f32) -> String {
     }
 }
 
-fn check_time(flag: &'static str, t: f32) -> Result<()> {
+fn check_time(flag: &'static str, t: f64) -> Result<()> {
     if t.is_finite() && t >= 0.0 {
         Ok(())
     } else {
@@ -311,7 +310,7 @@ fn check_time(flag: &'static str, t: f32) -> Result<()> {
     }
 }
 
-fn check_tick(t: f32) -> Result<()> {
+fn check_tick(t: f64) -> Result<()> {
     if t.is_finite() && t > 0.0 {
         Ok(())
     } else {
@@ -336,8 +335,8 @@ fn check_fps(fps: f32) -> Result<()> {
 }
 
 /// Refuses a run of `seconds` in ticks of `tick` past `limit` ticks.
-fn check_ticks(seconds: f32, tick: f32, limit: u64) -> Result<()> {
-    let ticks = (f64::from(seconds) / f64::from(tick)).ceil();
+fn check_ticks(seconds: f64, tick: f64, limit: u64) -> Result<()> {
+    let ticks = (seconds / tick - 1e-6).ceil().max(0.0);
     if ticks <= limit as f64 {
         Ok(())
     } else {
@@ -457,8 +456,8 @@ fn blend_characters(app: &mut Headless, args: &SceneArgs) -> Result<()> {
             (Some(to), _) => ClockBlend::Fade {
                 from: args.clip.as_deref().map_or(Ok(0), clip)?,
                 to: clip(to)?,
-                at: args.fade_at,
-                seconds: args.fade_time,
+                at: args.fade_at as f32,
+                seconds: args.fade_time as f32,
                 curve: FadeCurve::Smoothstep,
             },
             (None, Some(list)) => {
@@ -510,17 +509,22 @@ fn progress_bar(len: u64, unit: &str) -> ProgressBar {
     bar
 }
 
-/// Runs to `seconds` in ticks of `tick`, with a progress bar on a terminal.
-fn run_with_progress(app: &mut Headless, seconds: f32, tick: f32) -> TickStats {
-    let bar = progress_bar(
-        (f64::from(seconds) / f64::from(tick)).ceil() as u64,
-        "ticks",
-    );
+/// Runs to `seconds` in ticks of `tick`, with a progress bar on a terminal: chunks of
+/// 60 ticks on one grid from 0, so the count is what [`check_ticks`] said (600 for 10 s
+/// of 1/60) and the run ends on `seconds` exactly.
+fn run_with_progress(app: &mut Headless, seconds: f64, tick: f64) -> TickStats {
+    let from = app.clock().elapsed;
+    let total = ((seconds - from) / tick - 1e-6).ceil().max(0.0) as u64;
+    let bar = progress_bar(total, "ticks");
     let start = Instant::now();
     let mut done = 0;
-    let chunk = 60.0 * tick;
-    while app.clock().elapsed < seconds {
-        let to = (app.clock().elapsed + chunk).min(seconds);
+    while done < total {
+        let next = (done + 60).min(total);
+        let to = if next == total {
+            seconds
+        } else {
+            from + next as f64 * tick
+        };
         let ran = app.run_to(to, tick).ticks;
         if ran == 0 {
             // A paused or stopped clock: nothing more will move.
@@ -638,7 +642,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             if json {
                 #[derive(serde::Serialize)]
                 struct Particles {
-                    time: f32,
+                    time: f64,
                     particles: Vec<ParticleState>,
                 }
                 print_json(&Particles {
@@ -656,12 +660,13 @@ fn main_inner(cli: Cli) -> Result<()> {
         }) => {
             check_time("--seconds", seconds)?;
             check_fps(fps)?;
-            check_ticks(seconds, 1.0 / 60.0_f32.max(fps), max_ticks)?;
+            check_ticks(seconds, 1.0 / 60.0_f64.max(f64::from(fps)), max_ticks)?;
             let mut app = load(&scene, None)?;
-            let bar = progress_bar((seconds * fps).floor() as u64 + 1, "frames");
-            let baked = tendon::bake::bake_with_progress(&mut app, seconds, fps, |done, _| {
-                bar.set_position(done as u64)
-            });
+            let bar = progress_bar((seconds * f64::from(fps)).floor() as u64 + 1, "frames");
+            let baked =
+                tendon::bake::bake_with_progress(&mut app, seconds as f32, fps, |done, _| {
+                    bar.set_position(done as u64)
+                });
             bar.finish_and_clear();
             let bytes = tendon_io::export::to_glb(&baked);
             std::fs::write(&out, &bytes).map_err(|source| CliError::Write {
@@ -755,7 +760,7 @@ fn has_display() -> bool {
 
 /// `tendon play`: the window and the editor (whose Save bakes to glTF).
 #[cfg(feature = "render")]
-fn play(args: &SceneArgs, size: &str, exit_after: Option<f32>) -> Result<()> {
+fn play(args: &SceneArgs, size: &str, exit_after: Option<f64>) -> Result<()> {
     use tendon::render::editor::Editor;
     use tendon::render::viewer::{ViewerOptions, run};
     let (w, h) = parse_size(size)?;
@@ -782,7 +787,7 @@ fn play(args: &SceneArgs, size: &str, exit_after: Option<f32>) -> Result<()> {
         ViewerOptions {
             title: format!("Tendon: {scene}"),
             size: [w, h],
-            exit_after,
+            exit_after: exit_after.map(|t| t as f32),
         },
     )?;
     say(format_args!(
@@ -807,7 +812,7 @@ fn render(
     use tendon::render::{Camera, Renderer, bounds};
     check_time("--seconds", seconds)?;
     check_fps(fps)?;
-    check_ticks(seconds, 1.0 / 60.0_f32.max(fps), max_ticks)?;
+    check_ticks(seconds, 1.0 / 60.0_f64.max(f64::from(fps)), max_ticks)?;
     let (w, h) = parse_size(size)?;
     if !matches!(skinning, "auto" | "gpu" | "cpu") {
         return Err(CliError::Range {
@@ -845,7 +850,7 @@ fn render(
         move |source| CliError::Write { path, source }
     };
     std::fs::create_dir_all(out).map_err(write_err(out))?;
-    let frames = (seconds * fps).floor() as u64 + 1;
+    let frames = (seconds * f64::from(fps)).floor() as u64 + 1;
     let bar = progress_bar(frames, "frames");
     let start = Instant::now();
     let encode = |e: tendon::render::image::ImageError| CliError::Encode(e.to_string());
@@ -862,7 +867,7 @@ fn render(
         tendon::render::image::Delay::from_numer_denom_ms(1000, fps.round().max(1.0) as u32);
     for f in 0..frames {
         if f > 0 {
-            app.run_to(f as f32 / fps, 1.0 / 60.0);
+            app.run_to(f as f64 / f64::from(fps), 1.0 / 60.0);
         }
         if let Some(l) = &mut leash {
             camera = l.follow(app.world_mut());

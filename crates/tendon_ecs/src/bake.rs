@@ -203,7 +203,7 @@ pub fn bake_with_progress(
     let start = app.clock().elapsed;
     for f in 0..frames {
         if f > 0 {
-            app.run_to(start + f as f32 / fps, 1.0 / 60.0);
+            app.run_to(start + f as f64 / f64::from(fps), 1.0 / 60.0);
         }
         let world = app.world_mut();
         for (e, skin, source) in &mut list {

@@ -80,7 +80,7 @@ pub enum ClockBlend {
 
 impl ClockBlend {
     /// The weights at elapsed clock time `elapsed`.
-    pub fn weights(&self, elapsed: f32) -> Vec<(usize, f32)> {
+    pub fn weights(&self, elapsed: f64) -> Vec<(usize, f32)> {
         match self {
             ClockBlend::Fixed(w) => w.clone(),
             ClockBlend::Fade {
@@ -91,8 +91,8 @@ impl ClockBlend {
                 curve,
             } => {
                 let s = if *seconds > 0.0 {
-                    curve.at((elapsed - at) / seconds)
-                } else if elapsed >= *at {
+                    curve.at(((elapsed - f64::from(*at)) / f64::from(*seconds)) as f32)
+                } else if elapsed >= f64::from(*at) {
                     1.0
                 } else {
                     0.0
@@ -206,7 +206,7 @@ pub fn animate_characters(
             // exactly on the clock's time.
             let (dt, speed) = if *follows {
                 let step = if clock.speed < 0.0 { -dt } else { dt };
-                player.set_time(clock.time - step, mode);
+                player.set_time(clock.time - f64::from(step), mode, &asset.clips);
                 (dt, if clock.speed < 0.0 { -1.0 } else { 1.0 })
             } else {
                 (dt, player.speed)
@@ -230,7 +230,7 @@ pub fn animate_characters(
                 .collect();
             player.speed = own_speed;
             if *follows {
-                player.set_time(clock.time, mode);
+                player.set_time(clock.time, mode, &asset.clips);
             }
             let n = asset.rig.len();
             pose.local.resize(n, Local::IDENTITY);

@@ -5,13 +5,19 @@ use bevy_ecs::prelude::Resource;
 /// Animation time: what the Animate set samples, and the step the Simulate set advances.
 ///
 /// Each tick the runner calls [`Clock::advance`] with the wall (or fixed) time that
-/// passed; `speed`, `paused` and `loop_range` turn that into animation time.
+/// passed; `speed`, `paused` and `loop_range` turn that into animation time. Time is
+/// kept in `f64` seconds and ticks are counted, so a run of `N` seconds in ticks of
+/// `1/60` is `60·N` ticks and lands on `N` exactly, and a tick still moves time at
+/// 10⁷ s (an `f32` clock stops at 2¹⁴ s for ticks of 2⁻¹⁰). Splines sample the `f32`
+/// of [`Clock::time`] ([`Clock::sample_time`]); looping players wrap the `f64` first.
 #[derive(Resource, Debug, Clone, Copy, PartialEq)]
 pub struct Clock {
     /// Current animation time in seconds (inside `loop_range` when looping).
-    pub time: f32,
+    pub time: f64,
     /// Animation time since the start, never wrapped.
-    pub elapsed: f32,
+    pub elapsed: f64,
+    /// Ticks advanced since the start (zero-length ones included).
+    pub ticks: u64,
     /// Animation seconds per real second (negative plays backwards).
     pub speed: f32,
     /// While paused, time stands still and nothing is simulated.
@@ -29,6 +35,7 @@ impl Default for Clock {
         Self {
             time: 0.0,
             elapsed: 0.0,
+            ticks: 0,
             speed: 1.0,
             paused: false,
             loop_range: None,
@@ -41,7 +48,7 @@ impl Default for Clock {
 impl Clock {
     /// Moves time on by `real_dt` seconds of real time. NaN, infinite or negative
     /// `real_dt` counts as zero.
-    pub fn advance(&mut self, real_dt: f32) {
+    pub fn advance(&mut self, real_dt: f64) {
         let dt = if real_dt.is_finite() && real_dt > 0.0 {
             real_dt
         } else {
@@ -50,43 +57,53 @@ impl Clock {
         let step = if self.paused || !self.speed.is_finite() {
             0.0
         } else {
-            dt * self.speed
+            dt * f64::from(self.speed)
         };
-        self.delta = step.abs();
+        self.delta = step.abs() as f32;
         self.elapsed += step;
         self.time = self.wrap(self.time + step);
+        self.ticks += 1;
     }
 
-    /// Moves on to elapsed time `elapsed` exactly (at speed 1, forward): what a runner
-    /// calls for a last, shortened tick so that it lands on a requested time without
-    /// rounding drift. An earlier or non-finite time changes nothing.
-    pub fn advance_to(&mut self, elapsed: f32) {
+    /// Moves on to elapsed time `elapsed` exactly (forward, whatever the speed): what a
+    /// runner calls to land each tick on its place in a grid of fixed ticks, with no
+    /// drift from summing steps. An earlier or non-finite time, or a paused clock,
+    /// moves nothing (the tick still counts).
+    pub fn advance_to(&mut self, elapsed: f64) {
+        self.ticks += 1;
         if !(elapsed.is_finite() && elapsed > self.elapsed) || self.paused {
             self.delta = 0.0;
             return;
         }
-        self.delta = elapsed - self.elapsed;
+        let step = elapsed - self.elapsed;
+        self.delta = step as f32;
         self.elapsed = elapsed;
-        self.time = self.wrap(elapsed);
+        self.time = self.wrap(self.time + step);
     }
 
     /// Sets the time directly (a scrub); the next tick simulates nothing extra.
-    pub fn seek(&mut self, time: f32) {
+    pub fn seek(&mut self, time: f64) {
         if time.is_finite() {
             self.time = self.wrap(time);
         }
         self.delta = 0.0;
     }
 
+    /// The current time as splines sample it.
+    pub fn sample_time(&self) -> f32 {
+        self.time as f32
+    }
+
     /// The current time in frames at [`Clock::frame_rate`].
-    pub fn frame(&self) -> f32 {
-        self.time * self.frame_rate
+    pub fn frame(&self) -> f64 {
+        self.time * f64::from(self.frame_rate)
     }
 
     /// `t` wrapped into the loop range (unchanged when not looping).
-    pub fn wrap(&self, t: f32) -> f32 {
+    pub fn wrap(&self, t: f64) -> f64 {
         match self.loop_range {
             Some((a, b)) if b > a && a.is_finite() && b.is_finite() => {
+                let (a, b) = (f64::from(a), f64::from(b));
                 a + (t - a).rem_euclid(b - a)
             }
             _ => t,
@@ -113,9 +130,21 @@ mod tests {
         c.advance(1.0);
         assert_eq!((c.time, c.delta), (1.5, 0.0));
         c.paused = false;
-        c.advance(f32::NAN);
+        c.advance(f64::NAN);
         assert_eq!((c.time, c.delta), (1.5, 0.0));
         c.frame_rate = 24.0;
         assert_eq!(c.frame(), 36.0);
+        assert_eq!(c.ticks, 4);
+    }
+
+    #[test]
+    fn time_still_moves_after_ten_million_seconds() {
+        let mut c = Clock::default();
+        c.seek(1e7);
+        c.elapsed = 1e7;
+        let before = c.time;
+        c.advance(1.0 / 1024.0);
+        assert_eq!(c.time - before, 1.0 / 1024.0);
+        assert_eq!(c.delta, 1.0 / 1024.0);
     }
 }

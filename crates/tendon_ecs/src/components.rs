@@ -171,7 +171,7 @@ pub enum KeyUnit {
 impl KeyUnit {
     /// The clock's time in this unit.
     pub fn now(self, clock: &crate::Clock) -> f32 {
-        self.from_seconds(clock.time, clock.frame_rate)
+        self.from_seconds(clock.sample_time(), clock.frame_rate)
     }
 
     /// `seconds` in this unit, at `frame_rate` frames per second.

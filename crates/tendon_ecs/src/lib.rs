@@ -109,7 +109,7 @@ pub struct OwnPropagation(pub bool);
 /// `PreUpdate`: the clock follows bevy_time's `Time` (virtual time: paused and
 /// scaled as the app says), on top of the clock's own speed and pause.
 pub fn advance_clock_from_time(time: Res<Time>, mut clock: ResMut<Clock>) {
-    clock.advance(time.delta_secs());
+    clock.advance(time.delta_secs_f64());
 }
 
 impl Plugin for TendonPlugin {

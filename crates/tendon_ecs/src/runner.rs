@@ -52,12 +52,12 @@ pub struct TickStats {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RealTime {
     /// Seconds of simulation per tick.
-    pub tick: f32,
+    pub tick: f64,
     /// Most ticks one frame runs; the rest of a slow frame is dropped, so that it cannot
     /// snowball into slower and slower frames.
     pub max_ticks: u32,
     /// Real time not yet simulated.
-    pending: f32,
+    pending: f64,
 }
 
 impl Default for RealTime {
@@ -119,8 +119,8 @@ impl Headless {
     }
 
     /// One tick: the clock advances by `dt` real seconds, then every set runs.
-    pub fn tick(&mut self, dt: f32) {
-        self.world_mut().resource_mut::<Clock>().advance(dt);
+    pub fn tick(&mut self, dt: impl Into<f64>) {
+        self.world_mut().resource_mut::<Clock>().advance(dt.into());
         self.update();
     }
 
@@ -137,7 +137,7 @@ impl Headless {
     /// Plays `real_dt` seconds of real time in ticks of `rt.tick` (at most
     /// `rt.max_ticks`); returns the ticks run. Paused, or with less than a tick pending,
     /// one zero tick shows the latest edits.
-    pub fn play_real_time(&mut self, real_dt: f32, rt: &mut RealTime) -> u32 {
+    pub fn play_real_time(&mut self, real_dt: f64, rt: &mut RealTime) -> u32 {
         if self.clock().paused || !(real_dt.is_finite() && real_dt > 0.0) {
             self.tick(0.0);
             return 0;
@@ -203,7 +203,8 @@ impl Headless {
     /// direct.evaluate_at(0.75);
     /// assert_eq!(snapshot(direct.world_mut()), snapshot(ticked.world_mut()));
     /// ```
-    pub fn evaluate_at(&mut self, time: f32) {
+    pub fn evaluate_at(&mut self, time: impl Into<f64>) {
+        let time = time.into();
         if time.is_finite() {
             let mut clock = self.world_mut().resource_mut::<Clock>();
             clock.elapsed = time;
@@ -215,31 +216,39 @@ impl Headless {
         self.update();
     }
 
-    /// Runs ticks of at most `max_dt` until the clock's elapsed time is exactly `time`
-    /// (at speed 1; an earlier or non-finite time runs nothing). The last tick is
-    /// shortened to land on `time`. With a loop range the clock's `time` wraps, but the
-    /// run still ends at elapsed `time`.
-    pub fn run_to(&mut self, time: f32, max_dt: f32) -> TickStats {
+    /// Runs ticks of `max_dt` real seconds until the clock's elapsed time is exactly
+    /// `time` (at a positive speed; an earlier or non-finite time, or a paused clock,
+    /// runs nothing). The ticks lie on a grid from the clock's elapsed time at the call:
+    /// tick `k` lands on `start + k·max_dt·speed`, computed, not summed, so there is no
+    /// drift; the last is shortened to land on `time` (one within a millionth of a tick
+    /// of the grid counts as on it, so 10 s of 1/60 is 600 ticks). With a loop range the
+    /// clock's `time` wraps, but the run still ends at elapsed `time`.
+    pub fn run_to(&mut self, time: impl Into<f64>, max_dt: impl Into<f64>) -> TickStats {
+        let (time, max_dt) = (time.into(), max_dt.into());
         let start = Instant::now();
-        let mut ticks = 0;
         let step = if max_dt.is_finite() && max_dt > 0.0 {
             max_dt
         } else {
             1.0 / 60.0
         };
         let moves = |c: Clock| !c.paused && c.speed > 0.0 && c.speed.is_finite();
-        while time.is_finite() && self.clock().elapsed < time && moves(self.clock()) {
-            let now = self.clock().elapsed;
-            {
-                let mut clock = self.world_mut().resource_mut::<Clock>();
-                if time - now > step * 1.0001 {
-                    clock.advance(step);
-                } else {
-                    clock.advance_to(time);
-                }
-            }
-            self.update();
+        let clock = self.clock();
+        let from = clock.elapsed;
+        if !(time.is_finite() && time > from && moves(clock)) {
+            return self.stats(0, start.elapsed());
+        }
+        let per_tick = step * f64::from(clock.speed);
+        let n = ((time - from) / per_tick - 1e-6).ceil().max(1.0);
+        let mut ticks = 0u64;
+        while (ticks as f64) < n && moves(self.clock()) {
             ticks += 1;
+            let to = if ticks as f64 >= n {
+                time
+            } else {
+                from + ticks as f64 * per_tick
+            };
+            self.world_mut().resource_mut::<Clock>().advance_to(to);
+            self.update();
         }
         self.stats(ticks, start.elapsed())
     }

@@ -14,7 +14,7 @@ use crate::{
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     /// Elapsed clock time (unwrapped when the clock loops).
-    pub time: f32,
+    pub time: f64,
     /// Skeletons in spawn order.
     pub skeletons: Vec<SkeletonState>,
     /// Skinned meshes (after skinning), then rigid meshes, each in spawn order.

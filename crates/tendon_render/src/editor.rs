@@ -101,7 +101,7 @@ impl Default for Editor {
 impl Editor {
     /// Real-time playback: `real_dt` seconds in fixed ticks ([`Headless::play_real_time`]).
     pub fn step(&mut self, app: &mut Headless, real_dt: f32) {
-        app.play_real_time(real_dt, &mut self.playback);
+        app.play_real_time(f64::from(real_dt), &mut self.playback);
     }
 
     /// Sets `prop` of `e` to `value` through [`edit::prop_edit`] and records it.
@@ -329,14 +329,14 @@ impl Editor {
             )
             .labelled_by(rate.id);
             let fps = clock.frame_rate.max(1.0);
-            let mut frame = (clock.time * fps).round();
+            let mut frame = (clock.sample_time() * fps).round();
             let slider = ui.add(
                 egui::Slider::new(&mut frame, 0.0..=(end * fps).ceil())
                     .step_by(1.0)
                     .text("frame"),
             );
             if slider.changed() {
-                clock.seek(frame / fps);
+                clock.seek(f64::from(frame / fps));
             }
             ui.label(format!("{:.2} s", clock.time));
         });
@@ -387,8 +387,8 @@ impl Editor {
                         }
                         painter.line_segment(
                             [
-                                egui::pos2(x(clock.time), rect.top()),
-                                egui::pos2(x(clock.time), rect.bottom()),
+                                egui::pos2(x(clock.sample_time()), rect.top()),
+                                egui::pos2(x(clock.sample_time()), rect.bottom()),
                             ],
                             egui::Stroke::new(1.5, egui::Color32::LIGHT_RED),
                         );
@@ -399,7 +399,7 @@ impl Editor {
                             })
                             && (x(k) - p.x).abs() < 6.0
                         {
-                            clock.seek(k);
+                            clock.seek(f64::from(k));
                         }
                     });
                 }

@@ -493,11 +493,24 @@ impl AnimationPlayer {
     }
 
     /// Drives the base clips from an outside clock: each plays at `time` under `mode`
-    /// (a scrub: no marker is crossed, nothing else moves).
-    pub fn set_time(&mut self, time: f32, mode: LoopMode) {
+    /// (a scrub: no marker is crossed, nothing else moves). A looping clip takes `time`
+    /// reduced by whole periods in `f64` first, so a clock far past `f32`'s precision
+    /// (10⁷ s) still plays the clip smoothly.
+    pub fn set_time(&mut self, time: f64, mode: LoopMode, clips: &[Arc<Clip>]) {
         if time.is_finite() {
             for e in &mut self.base {
-                e.playback.time = time;
+                let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
+                let period = f64::from(match mode {
+                    LoopMode::Loop => d,
+                    LoopMode::PingPong => 2.0 * d,
+                    LoopMode::Once => 0.0,
+                });
+                let t = if period > 0.0 && time.abs() > period {
+                    time.rem_euclid(period)
+                } else {
+                    time
+                };
+                e.playback.time = t as f32;
                 e.playback.mode = mode;
             }
         }
