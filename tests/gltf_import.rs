@@ -447,6 +447,106 @@ fn triangle(edit: impl FnOnce(&mut Value), positions: [f32; 9], indices: [u16; 3
     serde_json::to_vec(&json).unwrap()
 }
 
+/// A skinned triangle of 10 joints with three influence sets (12 influences a vertex):
+/// vertex `v`, influence `k` names joint `(k + v) % 10` at weight `12 - k`; `bad`
+/// puts joint 10 in influence 5 (JOINTS_1) of vertex 2.
+fn twelve_influences(bad: bool) -> Vec<u8> {
+    let mut bytes: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    bytes.extend([0u16, 1, 2, 0].iter().flat_map(|i| i.to_le_bytes()));
+    let mut views = vec![
+        serde_json::json!({"buffer": 0, "byteLength": 36}),
+        serde_json::json!({"buffer": 0, "byteOffset": 36, "byteLength": 6}),
+    ];
+    let mut accessors = vec![];
+    let mut view = |bytes: &mut Vec<u8>, data: Vec<u8>| {
+        views.push(
+            serde_json::json!({"buffer": 0, "byteOffset": bytes.len(), "byteLength": data.len()}),
+        );
+        bytes.extend(data);
+        views.len() - 1
+    };
+    let mut attributes = serde_json::json!({"POSITION": 0});
+    accessors.push(serde_json::json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}));
+    accessors.push(
+        serde_json::json!({"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}),
+    );
+    for set in 0..3 {
+        let joints: Vec<u8> = (0..3)
+            .flat_map(|v| (0..4).map(move |i| ((set * 4 + i + v) % 10) as u8))
+            .enumerate()
+            .map(|(n, j)| {
+                if bad && n == 2 * 4 + 1 && set == 1 {
+                    10
+                } else {
+                    j
+                }
+            })
+            .collect();
+        let weights: Vec<u8> = (0..3)
+            .flat_map(|_| (0..4).map(move |i| 12.0 - (set * 4 + i) as f32))
+            .flat_map(f32::to_le_bytes)
+            .collect();
+        let jv = view(&mut bytes, joints);
+        let wv = view(&mut bytes, weights);
+        accessors.push(serde_json::json!({"bufferView": jv, "componentType": 5121, "count": 3, "type": "VEC4"}));
+        attributes[format!("JOINTS_{set}")] = (accessors.len() - 1).into();
+        accessors.push(serde_json::json!({"bufferView": wv, "componentType": 5126, "count": 3, "type": "VEC4"}));
+        attributes[format!("WEIGHTS_{set}")] = (accessors.len() - 1).into();
+    }
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bytes)
+    );
+    let mut nodes = vec![serde_json::json!({"mesh": 0, "skin": 0})];
+    nodes.extend((0..10).map(|j| serde_json::json!({"name": format!("j{j}")})));
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": (0..11).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "skins": [{"joints": (1..11).collect::<Vec<_>>()}],
+        "meshes": [{"primitives": [{"attributes": attributes, "indices": 1}]}],
+        "buffers": [{"byteLength": bytes.len(), "uri": uri}],
+        "bufferViews": views,
+        "accessors": accessors,
+    });
+    serde_json::to_vec(&json).unwrap()
+}
+
+#[test]
+fn extra_influence_sets_keep_the_largest_eight_and_bad_joints_are_refused() {
+    let at = std::path::Path::new("t.gltf");
+    let asset = gltf::from_slice(&twelve_influences(false), at, None).unwrap();
+    let p = &asset.meshes[0].primitives[0];
+    assert_eq!(
+        p.influences, 8,
+        "JOINTS_2 is read, then the eight largest kept"
+    );
+    let kept: f32 = (5..=12).map(|w| w as f32).sum();
+    for v in 0..3 {
+        let (j, w) = (&p.joints[v * 8..][..8], &p.weights[v * 8..][..8]);
+        for k in 0..8 {
+            assert_eq!(usize::from(j[k]), (k + v) % 10, "vertex {v} influence {k}");
+            assert!((w[k] - (12 - k) as f32 / kept).abs() < 1e-6, "{w:?}");
+        }
+    }
+    assert_eq!(
+        asset.warnings,
+        [
+            "meshes[0].primitives[0]: 12 influences per vertex; each vertex keeps its 8 largest, renormalised"
+        ]
+    );
+    let err = gltf::from_slice(&twelve_influences(true), at, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.ends_with("meshes[0].primitives[0].attributes.JOINTS_1: vertex 2 names joint 10, but skins[0] has 10 joints"),
+        "{err}"
+    );
+}
+
 #[cfg(unix)]
 #[test]
 fn a_buffer_linked_out_of_the_asset_folder_is_refused() {

@@ -99,18 +99,19 @@ pub struct Loaded {
 /// ```
 pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loaded, LoadError> {
     let before = world.entity_count();
+    let mut loaded = Loaded::default();
     match source(scene)? {
         SceneSource::BuiltIn => {
             scenes::spawn(world, scene, clip)?;
-            return Ok(Loaded::default());
+            return Ok(loaded);
         }
         SceneSource::Gltf(path) => {
             let asset = tendon_io::gltf::load(path)?;
             spawn_gltf(world, &asset, scene, clip)?;
+            loaded.warnings.extend(asset.warnings.iter().cloned());
         }
         SceneSource::Js3d(path) => spawn_js3d(world, &tendon_io::js3d::load(path)?),
     }
-    let mut loaded = Loaded::default();
     if world.entity_count() == before {
         loaded
             .warnings

@@ -44,6 +44,13 @@ struct Loader {
     file: PathBuf,
 }
 
+/// Influence sets (`JOINTS_n`/`WEIGHTS_n`) read from a primitive: 32 influences.
+const MAX_INFLUENCE_SETS: usize = 8;
+
+/// Influences per vertex a primitive keeps (what skinning packs): a vertex with more
+/// keeps its largest, renormalised.
+const MAX_INFLUENCES: usize = 8;
+
 /// Validation problems listed in a message: the first ones, then how many more (a file
 /// with a million bad references gets one short line, not 40 MB of them).
 const LISTED_PROBLEMS: usize = 10;
@@ -518,7 +525,19 @@ impl Loader {
             return Err(self.invalid("nodes", "the hierarchy has a cycle"));
         }
 
-        // Meshes.
+        // Meshes. A mesh drawn by skinned nodes must name only joints of their skins:
+        // the fewest joints among them bound its joint indices.
+        let mut joint_limit: Vec<Option<(usize, usize)>> = vec![None; doc.meshes().len()];
+        for n in doc.nodes() {
+            if let (Some(m), Some(skin)) = (n.mesh(), n.skin()) {
+                let joints = skin.joints().len();
+                let limit = &mut joint_limit[m.index()];
+                if limit.is_none_or(|(_, j)| joints < j) {
+                    *limit = Some((skin.index(), joints));
+                }
+            }
+        }
+        let mut warnings = Vec::new();
         let mut meshes = Vec::new();
         for m in doc.meshes() {
             let mut prims = Vec::new();
@@ -527,7 +546,8 @@ impl Loader {
                 if p.mode() != gltf::mesh::Mode::Triangles {
                     continue;
                 }
-                prims.push(self.primitive(&p, &path, buffers)?);
+                let limit = joint_limit[m.index()];
+                prims.push(self.primitive(&p, &path, buffers, limit, &mut warnings)?);
             }
             meshes.push(Mesh {
                 name: m
@@ -635,14 +655,19 @@ impl Loader {
             skins,
             clips,
             order,
+            warnings,
         })
     }
 
+    /// One triangle primitive. `joint_limit` is `(skin, joints)` of the smallest skin
+    /// that draws it, which its joint indices must stay under.
     fn primitive(
         &self,
         p: &gltf::Primitive,
         path: &str,
         buffers: &[Vec<u8>],
+        joint_limit: Option<(usize, usize)>,
+        warnings: &mut Vec<String>,
     ) -> Result<Primitive, IoError> {
         let r = p.reader(source(buffers));
         let positions: Vec<[f32; 3]> = r
@@ -689,28 +714,62 @@ impl Loader {
         let mut joints = Vec::new();
         let mut weights = Vec::new();
         let mut sets = 0;
-        for set in 0..2 {
-            let (Some(j), Some(w)) = (r.read_joints(set), r.read_weights(set)) else {
+        for set in 0..MAX_INFLUENCE_SETS {
+            let (Some(j), Some(w)) = (r.read_joints(set as u32), r.read_weights(set as u32)) else {
                 break;
             };
+            let attribute = format!("{path}.attributes.JOINTS_{set}");
             let j: Vec<[u16; 4]> = j.into_u16().collect();
             let w: Vec<[f32; 4]> = w.into_f32().collect();
-            self.count(&format!("{path}.attributes.JOINTS_{set}"), j.len(), n)?;
+            self.count(&attribute, j.len(), n)?;
             self.count(&format!("{path}.attributes.WEIGHTS_{set}"), w.len(), n)?;
             self.finite(&format!("{path}.attributes.WEIGHTS_{set}"), &w)?;
+            if let Some((skin, limit)) = joint_limit
+                && let Some((v, &bad)) = j.iter().enumerate().find_map(|(v, js)| {
+                    js.iter()
+                        .find(|&&x| usize::from(x) >= limit)
+                        .map(|x| (v, x))
+                })
+            {
+                return Err(self.invalid(
+                    attribute,
+                    format!("vertex {v} names joint {bad}, but skins[{skin}] has {limit} joints"),
+                ));
+            }
             joints.push(j);
             weights.push(w);
             sets += 1;
         }
-        let influences = sets * 4;
+        if sets == MAX_INFLUENCE_SETS && r.read_joints(sets as u32).is_some() {
+            warnings.push(format!(
+                "{path}: influence sets past JOINTS_{} ignored",
+                sets - 1
+            ));
+        }
+        let read = sets * 4;
+        let influences = read.min(MAX_INFLUENCES);
+        if read > influences {
+            warnings.push(format!(
+                "{path}: {read} influences per vertex; each vertex keeps its {influences} largest, renormalised"
+            ));
+        }
         let mut flat_j = Vec::with_capacity(n * influences);
         let mut flat_w = Vec::with_capacity(n * influences);
+        let mut all: Vec<(u16, f32)> = Vec::with_capacity(read);
         for v in 0..n {
-            let start = flat_w.len();
+            all.clear();
             for s in 0..sets {
-                flat_j.extend_from_slice(&joints[s][v]);
-                flat_w.extend(weights[s][v].iter().map(|&x| x.max(0.0)));
+                let pairs = joints[s][v].iter().zip(&weights[s][v]);
+                all.extend(pairs.map(|(&j, &w)| (j, w.max(0.0))));
             }
+            if read > influences {
+                // Largest first; equal weights keep file order.
+                all.sort_by(|a, b| b.1.total_cmp(&a.1));
+                all.truncate(influences);
+            }
+            let start = flat_w.len();
+            flat_j.extend(all.iter().map(|p| p.0));
+            flat_w.extend(all.iter().map(|p| p.1));
             let sum: f32 = flat_w[start..].iter().sum();
             if sum > 0.0 {
                 flat_w[start..].iter_mut().for_each(|x| *x /= sum);

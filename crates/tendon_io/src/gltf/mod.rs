@@ -172,6 +172,8 @@ pub struct Asset {
     pub clips: Vec<Clip>,
     /// Nodes ordered parents first.
     pub order: Vec<usize>,
+    /// What loaded in a reduced form, one line each (influences past the eighth).
+    pub warnings: Vec<String>,
 }
 
 /// Loads a `.gltf` or `.glb` file (external buffers are read from its folder).
