@@ -547,6 +547,34 @@ fn extra_influence_sets_keep_the_largest_eight_and_bad_joints_are_refused() {
     );
 }
 
+#[test]
+fn hierarchies_past_the_depth_limit_are_refused_in_linear_time() {
+    let chain = |n: usize| {
+        let nodes: Vec<Value> = (0..n)
+            .map(|i| match i + 1 < n {
+                true => serde_json::json!({"children": [i + 1]}),
+                false => serde_json::json!({}),
+            })
+            .collect();
+        let json = serde_json::json!({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": nodes});
+        gltf::from_slice(
+            &serde_json::to_vec(&json).unwrap(),
+            std::path::Path::new("t.gltf"),
+            None,
+        )
+    };
+    let limit = tendon_io::MAX_HIERARCHY_DEPTH;
+    assert_eq!(chain(limit).unwrap().nodes.len(), limit);
+    // A million levels (which overflowed the stack when spawned) is refused at once.
+    for n in [limit + 1, 1_000_000] {
+        let err = chain(n).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "t.gltf: nodes[1024]: lies 1025 levels deep, past the limit of 1024 levels"
+        );
+    }
+}
+
 #[cfg(unix)]
 #[test]
 fn a_buffer_linked_out_of_the_asset_folder_is_refused() {

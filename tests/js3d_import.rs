@@ -157,6 +157,23 @@ fn malformed_scenes_get_typed_errors_that_name_the_place() {
             "translation.knots: not time, value pairs",
         ),
         (
+            "a transform chain past the depth limit",
+            edit(&|v| {
+                let chain: serde_json::Map<String, Value> = (0..=tendon_io::MAX_HIERARCHY_DEPTH)
+                    .map(|i| {
+                        let parent = i.checked_sub(1).map(|p| format!("t{p}"));
+                        let t = json!({"parent": parent, "translation": [0, 0.01, 0], "rotation": [0, 0, 0, 1], "scale": [1, 1, 1]});
+                        (format!("t{i}"), t)
+                    })
+                    .collect();
+                v["scene"]["transforms"]
+                    .as_object_mut()
+                    .unwrap()
+                    .extend(chain);
+            }),
+            "scene.transforms.t1024: lies 1025 levels deep, past the limit of 1024 levels",
+        ),
+        (
             "unknown spline type",
             edit(&|v| {
                 v["animator"]["splines"] =

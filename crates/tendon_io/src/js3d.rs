@@ -240,7 +240,14 @@ impl Reader {
             }
         };
         let transforms_raw = section("transforms")?;
-        let index_of = |name: &str| transforms_raw.iter().position(|(n, _)| n == name);
+        // Names to indices once: a lookup per reference would be quadratic in the count.
+        let by_name: std::collections::HashMap<&str, usize> = transforms_raw
+            .iter()
+            .enumerate()
+            .rev()
+            .map(|(i, (n, _))| (n.as_str(), i))
+            .collect();
+        let index_of = |name: &str| by_name.get(name).copied();
         let mut transforms = Vec::new();
         for (name, t) in &transforms_raw {
             let path = format!("scene.transforms.{name}");
@@ -264,19 +271,20 @@ impl Reader {
                 scale: self.vec3(&t["scale"], &format!("{path}.scale"))?,
             });
         }
-        // A parent chain longer than the transform count is a cycle.
-        for (i, _) in transforms.iter().enumerate() {
-            let mut p = transforms[i].parent;
-            let mut steps = 0;
-            while let Some(q) = p {
-                steps += 1;
-                if steps > transforms.len() {
-                    return Err(self.invalid(
-                        format!("scene.transforms.{}", transforms[i].name),
-                        "parents form a cycle",
-                    ));
-                }
-                p = transforms[q].parent;
+        let parents: Vec<Option<usize>> = transforms.iter().map(|t| t.parent).collect();
+        match crate::check_hierarchy(&parents) {
+            Ok(()) => {}
+            Err(crate::HierarchyProblem::Cycle(i)) => {
+                return Err(self.invalid(
+                    format!("scene.transforms.{}", transforms[i].name),
+                    "parents form a cycle",
+                ));
+            }
+            Err(crate::HierarchyProblem::TooDeep(i, depth)) => {
+                return Err(self.invalid(
+                    format!("scene.transforms.{}", transforms[i].name),
+                    crate::too_deep(depth),
+                ));
             }
         }
         let mut meshes = Vec::new();
@@ -627,6 +635,14 @@ impl Reader {
         }
         sk.validate()
             .map_err(|e| self.invalid(path, e.to_string()))?;
+        let parents: Vec<Option<usize>> = sk
+            .bones
+            .iter()
+            .map(|b| b.parent.map(|p| p as usize))
+            .collect();
+        if let Err(crate::HierarchyProblem::TooDeep(i, depth)) = crate::check_hierarchy(&parents) {
+            return Err(self.invalid(format!("{path}.bones[{i}]"), crate::too_deep(depth)));
+        }
         Ok(sk)
     }
 

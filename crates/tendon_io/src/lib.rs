@@ -21,6 +21,63 @@ pub const MAX_BUFFER_BYTES: usize = 1 << 30;
 /// Largest element count of an accessor with no buffer view (all zeros, maybe sparse).
 pub const MAX_IMPLICIT_ELEMENTS: usize = 1 << 24;
 
+/// Deepest node hierarchy accepted (levels, a root being the first): glTF nodes, js3d
+/// transforms and bones. Deeper files are refused at import. Real rigs are tens of
+/// levels deep; the limit keeps hierarchy passes that a runtime may do recursively, or
+/// ancestor by ancestor (Bevy's transform propagation), within stack and time.
+pub const MAX_HIERARCHY_DEPTH: usize = 1024;
+
+/// What is wrong with a parent list.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum HierarchyProblem {
+    /// Following parents from this element comes back to it.
+    Cycle(usize),
+    /// This element lies deeper than [`MAX_HIERARCHY_DEPTH`] (its depth, counting a
+    /// root as 1).
+    TooDeep(usize, usize),
+}
+
+/// The message for an element `depth` levels deep, past [`MAX_HIERARCHY_DEPTH`].
+pub(crate) fn too_deep(depth: usize) -> String {
+    format!("lies {depth} levels deep, past the limit of {MAX_HIERARCHY_DEPTH} levels")
+}
+
+/// Checks `parent` (indices already in range) for cycles and depth in linear time:
+/// each element's depth is found once, by walking up only to the first ancestor whose
+/// depth is known.
+pub(crate) fn check_hierarchy(parent: &[Option<usize>]) -> Result<(), HierarchyProblem> {
+    const UNKNOWN: usize = usize::MAX;
+    const VISITING: usize = usize::MAX - 1;
+    let mut depth = vec![UNKNOWN; parent.len()];
+    let mut path = Vec::new();
+    for i in 0..parent.len() {
+        let mut p = i;
+        let mut next = 1;
+        while depth[p] == UNKNOWN {
+            depth[p] = VISITING;
+            path.push(p);
+            match parent[p] {
+                Some(q) => p = q,
+                None => break,
+            }
+        }
+        match depth[p] {
+            VISITING if parent[p].is_some() => return Err(HierarchyProblem::Cycle(i)),
+            VISITING => {}
+            d => next = d + 1,
+        }
+        for &q in path.iter().rev() {
+            if next > MAX_HIERARCHY_DEPTH {
+                return Err(HierarchyProblem::TooDeep(q, next));
+            }
+            depth[q] = next;
+            next += 1;
+        }
+        path.clear();
+    }
+    Ok(())
+}
+
 /// Why a file could not be imported.
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
@@ -52,4 +109,42 @@ pub enum IoError {
         /// What is wrong.
         message: String,
     },
+}
+
+#[cfg(test)]
+mod hierarchy_tests {
+    use super::*;
+
+    #[test]
+    fn depth_and_cycles_are_found_in_one_pass() {
+        assert_eq!(check_hierarchy(&[None, Some(0), Some(1), Some(0)]), Ok(()));
+        assert_eq!(
+            check_hierarchy(&[Some(2), Some(0), Some(1)]),
+            Err(HierarchyProblem::Cycle(0))
+        );
+        assert_eq!(
+            check_hierarchy(&[None, Some(2), Some(1)]),
+            Err(HierarchyProblem::Cycle(1))
+        );
+        // A chain exactly at the limit passes; one more level does not, whichever end
+        // the walk starts from.
+        let chain = |n: usize| -> Vec<Option<usize>> { (0..n).map(|i| i.checked_sub(1)).collect() };
+        assert_eq!(check_hierarchy(&chain(MAX_HIERARCHY_DEPTH)), Ok(()));
+        assert_eq!(
+            check_hierarchy(&chain(MAX_HIERARCHY_DEPTH + 1)),
+            Err(HierarchyProblem::TooDeep(
+                MAX_HIERARCHY_DEPTH,
+                MAX_HIERARCHY_DEPTH + 1
+            ))
+        );
+        let mut reversed: Vec<Option<usize>> = (0..=MAX_HIERARCHY_DEPTH)
+            .map(|i| (i < MAX_HIERARCHY_DEPTH).then_some(i + 1))
+            .collect();
+        assert_eq!(
+            check_hierarchy(&reversed),
+            Err(HierarchyProblem::TooDeep(0, MAX_HIERARCHY_DEPTH + 1))
+        );
+        reversed[MAX_HIERARCHY_DEPTH] = Some(0);
+        assert_eq!(check_hierarchy(&reversed), Err(HierarchyProblem::Cycle(0)));
+    }
 }

@@ -524,6 +524,10 @@ impl Loader {
         if order.len() != nodes.len() {
             return Err(self.invalid("nodes", "the hierarchy has a cycle"));
         }
+        let parents: Vec<Option<usize>> = nodes.iter().map(|n| n.parent).collect();
+        if let Err(crate::HierarchyProblem::TooDeep(i, depth)) = crate::check_hierarchy(&parents) {
+            return Err(self.invalid(format!("nodes[{i}]"), crate::too_deep(depth)));
+        }
 
         // Meshes. A mesh drawn by skinned nodes must name only joints of their skins:
         // the fewest joints among them bound its joint indices.
