@@ -490,6 +490,33 @@ fn runs_past_the_tick_limit_are_refused_at_once() {
         &tendon(&["sample", "waterfall", "--time", "1e7"]),
         "10000000 s in ticks of 1/60 s is 600000000 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
     );
+    // A bake keeps every frame until it writes: a frame count is bounded too.
+    fails_with(
+        &tendon(&[
+            "bake",
+            "human",
+            "--seconds",
+            "1000",
+            "--fps",
+            "1000",
+            "--out",
+            "/tmp/x.glb",
+        ]),
+        "1000 s at 1000 fps is 1000001 frames, over the limit of 100000 (raise it with --max-frames)",
+    );
+    fails_with(
+        &tendon(&[
+            "render",
+            "human",
+            "--seconds",
+            "10",
+            "--max-frames",
+            "24",
+            "--out",
+            "/tmp/x",
+        ]),
+        "10 s at 24 fps is 241 frames, over the limit of 24 (raise it with --max-frames)",
+    );
     // A fraction is a tick length too.
     let o = tendon(&["run", "human", "--seconds", "1", "--tick", "1/120"]);
     assert!(stdout(&o).starts_with("human: 120 ticks"), "{}", stdout(&o));

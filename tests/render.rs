@@ -547,3 +547,40 @@ fn overlays_show_joints_ik_handles_paths_and_the_grid_where_they_are() {
     println!("{tinted} of {looked} points on the grid's axes have the axis colour");
     assert!(looked >= 8 && tinted as f32 >= 0.9 * looked as f32);
 }
+
+#[test]
+fn device_errors_are_errors_not_panics() {
+    let Some(r) = renderer() else { return };
+    // A texture one pixel past the device's limit: wgpu's default is to panic.
+    let too_big = |r: &Renderer| {
+        r.device()
+            .create_texture(&tendon_render::wgpu::TextureDescriptor {
+                label: None,
+                size: tendon_render::wgpu::Extent3d {
+                    width: r.max_size() + 1,
+                    height: 1,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: tendon_render::wgpu::TextureDimension::D2,
+                format: tendon_render::wgpu::TextureFormat::Rgba8UnormSrgb,
+                usage: tendon_render::wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            })
+    };
+    let err = r.checked(|| too_big(&r)).unwrap_err().to_string();
+    assert!(err.starts_with("the graphics device failed: "), "{err}");
+    assert!(!err.contains('\n'), "one line: {err}");
+    assert!(
+        r.take_error().is_none(),
+        "a checked error is not left behind"
+    );
+    // Outside `checked` (a window's frames) the error is kept for the frame loop.
+    too_big(&r);
+    let kept = r.take_error().expect("kept").to_string();
+    assert!(kept.starts_with("the graphics device failed: "), "{kept}");
+    assert!(r.take_error().is_none(), "taken once");
+    // The device still draws afterwards.
+    assert!(r.checked(|| ()).is_ok());
+}

@@ -26,6 +26,11 @@ const SCENE_HELP: &str =
 /// simulated time at 60 ticks a second. It bounds the wait a mistyped number can cause.
 const DEFAULT_MAX_TICKS: u64 = 1_000_000;
 
+/// Frames one bake or render may make unless `--max-frames` says otherwise: 69 minutes
+/// at 24 fps. The default scene bakes to about 13 KB a frame, so the limit bounds such a
+/// bake near 1.3 GB (1,000 s at 1,000 fps would have needed 13 GB).
+const DEFAULT_MAX_FRAMES: u64 = 100_000;
+
 /// Frame sizes the program accepts, a side.
 const MAX_SIDE: u32 = 8192;
 
@@ -41,6 +46,10 @@ struct Cli {
     /// Most ticks one command may run (a longer run is refused before it starts).
     #[arg(long, global = true, default_value_t = DEFAULT_MAX_TICKS)]
     max_ticks: u64,
+    /// Most frames one bake or render may make (a longer one is refused before it
+    /// starts: a bake keeps every frame in memory until it writes the file).
+    #[arg(long, global = true, default_value_t = DEFAULT_MAX_FRAMES)]
+    max_frames: u64,
 }
 
 /// What to load and how its clip plays: every command that opens a scene takes these.
@@ -243,6 +252,15 @@ enum CliError {
         ticks: f64,
         limit: u64,
     },
+    #[error(
+        "{seconds} s at {fps} fps is {frames:.0} frames, over the limit of {limit} (raise it with --max-frames)"
+    )]
+    TooManyFrames {
+        seconds: f64,
+        fps: f32,
+        frames: f64,
+        limit: u64,
+    },
     /// No display for a window.
     #[error(
         "no display (DISPLAY / WAYLAND_DISPLAY unset): try `tendon render {0} --seconds 5 --out frames` for images"
@@ -330,6 +348,21 @@ fn check_fps(fps: f32) -> Result<()> {
             flag: "--fps",
             range: "in (0, 1000]".into(),
             value: fps.to_string(),
+        })
+    }
+}
+
+/// Refuses a bake or render of `seconds` at `fps` past `limit` frames.
+fn check_frames(seconds: f64, fps: f32, limit: u64) -> Result<()> {
+    let frames = (seconds * f64::from(fps)).floor() + 1.0;
+    if frames <= limit as f64 {
+        Ok(())
+    } else {
+        Err(CliError::TooManyFrames {
+            seconds,
+            fps,
+            frames,
+            limit,
         })
     }
 }
@@ -565,7 +598,7 @@ fn ensure_runtime_dir() {
 }
 
 fn main_inner(cli: Cli) -> Result<()> {
-    let max_ticks = cli.max_ticks;
+    let (max_ticks, max_frames) = (cli.max_ticks, cli.max_frames);
     match cli.command {
         #[cfg(feature = "render")]
         None if has_display() && std::io::IsTerminal::is_terminal(&std::io::stdin()) => {
@@ -660,6 +693,7 @@ fn main_inner(cli: Cli) -> Result<()> {
         }) => {
             check_time("--seconds", seconds)?;
             check_fps(fps)?;
+            check_frames(seconds, fps, max_frames)?;
             check_ticks(seconds, 1.0 / 60.0_f64.max(f64::from(fps)), max_ticks)?;
             let mut app = load(&scene, None)?;
             let bar = progress_bar((seconds * f64::from(fps)).floor() as u64 + 1, "frames");
@@ -694,7 +728,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             fixed_camera,
         }) => render(
             &scene,
-            (&frames, max_ticks),
+            (&frames, max_ticks, max_frames),
             &size,
             (&out, gif.as_deref()),
             (&skinning, fixed_camera),
@@ -802,7 +836,7 @@ fn play(args: &SceneArgs, size: &str, exit_after: Option<f64>) -> Result<()> {
 #[cfg(feature = "render")]
 fn render(
     scene: &SceneArgs,
-    (&Frames { seconds, fps }, max_ticks): (&Frames, u64),
+    (&Frames { seconds, fps }, max_ticks, max_frames): (&Frames, u64, u64),
     size: &str,
     (out, gif): (&Path, Option<&Path>),
     (skinning, fixed_camera): (&str, bool),
@@ -812,6 +846,7 @@ fn render(
     use tendon::render::{Camera, Renderer, bounds};
     check_time("--seconds", seconds)?;
     check_fps(fps)?;
+    check_frames(seconds, fps, max_frames)?;
     check_ticks(seconds, 1.0 / 60.0_f64.max(f64::from(fps)), max_ticks)?;
     let (w, h) = parse_size(size)?;
     if !matches!(skinning, "auto" | "gpu" | "cpu") {

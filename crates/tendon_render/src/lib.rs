@@ -11,6 +11,8 @@
 #![warn(missing_docs)]
 
 pub use image;
+/// The wgpu this renderer draws with (for [`Renderer::device`] and [`Renderer::checked`]).
+pub use wgpu;
 
 use bevy_ecs_reexport::*;
 use glam::Vec3;
@@ -55,6 +57,9 @@ pub enum RenderError {
     /// A size of zero or over the adapter's limit.
     #[error("frame size {0}x{1} is not supported (1 to {2} pixels a side)")]
     Size(u32, u32, u32),
+    /// The device refused work: out of memory, or a call it found invalid.
+    #[error("the graphics device failed: {0}")]
+    Gpu(String),
 }
 
 /// What is drawn and how: colours (linear RGB), light, skinning and overlays.
@@ -107,6 +112,19 @@ pub struct Renderer {
     software: bool,
     /// Buffers of the meshes skinned by the shader, kept between frames.
     skins: std::sync::Mutex<GpuSkins>,
+    /// The first device error outside [`Renderer::checked`] (a window's frames), kept
+    /// for [`Renderer::take_error`] instead of wgpu's default panic.
+    uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+/// A wgpu error as one line: its message, without the multi-line source chain.
+fn gpu_message(e: &wgpu::Error) -> String {
+    let text = e.to_string();
+    let line = text
+        .lines()
+        .find(|l| !l.trim().is_empty())
+        .unwrap_or("unknown error");
+    line.trim().to_owned()
 }
 
 /// The adapter's limits that Tendon asks for: WebGL2-level defaults, with the adapter's
@@ -147,6 +165,28 @@ impl Renderer {
         self.max_size
     }
 
+    /// The first device error raised outside [`Renderer::checked`] since the last call,
+    /// if any (what a window's frame loop checks).
+    pub fn take_error(&self) -> Option<RenderError> {
+        let mut first = self.uncaptured.lock().ok()?;
+        first.take().map(RenderError::Gpu)
+    }
+
+    /// Runs `f`, turning any out-of-memory or validation error it causes on this
+    /// renderer's device into [`RenderError::Gpu`] (wgpu's default is to panic).
+    /// Scopes are per thread: `f`'s wgpu calls must be made on the calling thread.
+    pub fn checked<R>(&self, f: impl FnOnce() -> R) -> Result<R, RenderError> {
+        let memory = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let out = f();
+        let invalid = pollster::block_on(validation.pop());
+        let exhausted = pollster::block_on(memory.pop());
+        match exhausted.or(invalid) {
+            Some(e) => Err(RenderError::Gpu(gpu_message(&e))),
+            None => Ok(out),
+        }
+    }
+
     /// A renderer on a device made from `adapter` (with [`device_limits`]), drawing
     /// into textures of `format` (a window's surface format).
     pub fn with_device(
@@ -161,7 +201,15 @@ impl Renderer {
             .flags
             .contains(wgpu::DownlevelFlags::VERTEX_STORAGE)
             && device.limits().max_storage_buffers_per_shader_stage >= 3;
+        let uncaptured = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let slot = uncaptured.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut first) = slot.lock() {
+                first.get_or_insert_with(|| gpu_message(&e));
+            }
+        }));
         Self {
+            uncaptured,
             pipelines: Pipelines::new(&device, format, vertex_storage),
             max_size: device.limits().max_texture_dimension_2d,
             device,
@@ -214,6 +262,48 @@ impl Renderer {
             height,
             depth_or_array_layers: 1,
         };
+        let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let (_frame, readback) =
+            self.checked(|| self.draw_into_readback(world, camera, style, size, row))?;
+        let slice = readback.slice(..);
+        slice.map_async(wgpu::MapMode::Read, |_| {});
+        d.poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: None,
+        })
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Device(e.to_string()))?;
+        let mut img = image::RgbaImage::new(width, height);
+        let bgra = matches!(
+            self.format,
+            wgpu::TextureFormat::Bgra8UnormSrgb | wgpu::TextureFormat::Bgra8Unorm
+        );
+        for y in 0..height as usize {
+            let src = &data[y * row as usize..y * row as usize + width as usize * 4];
+            let dst = &mut img.as_mut()[y * width as usize * 4..(y + 1) * width as usize * 4];
+            dst.copy_from_slice(src);
+            if bgra {
+                dst.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
+            }
+        }
+        Ok(img)
+    }
+
+    /// [`Renderer::render`]'s GPU work: the frame drawn and copied into a buffer of
+    /// `row`-byte rows, submitted.
+    fn draw_into_readback(
+        &self,
+        world: &mut World,
+        camera: &Camera,
+        style: &Style,
+        size: wgpu::Extent3d,
+        row: u32,
+    ) -> (wgpu::Texture, wgpu::Buffer) {
+        let d = &self.device;
+        let (width, height) = (size.width, size.height);
         let resolved = d.create_texture(&wgpu::TextureDescriptor {
             label: Some("frame"),
             size,
@@ -224,8 +314,6 @@ impl Renderer {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
-        let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let readback = d.create_buffer(&wgpu::BufferDescriptor {
             label: None,
             size: row as u64 * height as u64,
@@ -259,30 +347,7 @@ impl Renderer {
             size,
         );
         self.queue.submit([enc.finish()]);
-        let slice = readback.slice(..);
-        slice.map_async(wgpu::MapMode::Read, |_| {});
-        d.poll(wgpu::PollType::Wait {
-            submission_index: None,
-            timeout: None,
-        })
-        .map_err(|e| RenderError::Device(e.to_string()))?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| RenderError::Device(e.to_string()))?;
-        let mut img = image::RgbaImage::new(width, height);
-        let bgra = matches!(
-            self.format,
-            wgpu::TextureFormat::Bgra8UnormSrgb | wgpu::TextureFormat::Bgra8Unorm
-        );
-        for y in 0..height as usize {
-            let src = &data[y * row as usize..y * row as usize + width as usize * 4];
-            let dst = &mut img.as_mut()[y * width as usize * 4..(y + 1) * width as usize * 4];
-            dst.copy_from_slice(src);
-            if bgra {
-                dst.chunks_exact_mut(4).for_each(|p| p.swap(0, 2));
-            }
-        }
-        Ok(img)
+        (resolved, readback)
     }
 
     /// Records the frame's passes into `enc`, resolving into `target` (a single-sample

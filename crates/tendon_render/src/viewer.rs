@@ -436,6 +436,11 @@ impl ApplicationHandler for Viewer {
             }
             WindowEvent::RedrawRequested => {
                 self.frame();
+                if let Some(e) = self.gpu.as_ref().and_then(|g| g.renderer.take_error()) {
+                    self.error = Some(e);
+                    el.exit();
+                    return;
+                }
                 if let (Some(limit), Some(opened)) = (self.options.exit_after, self.opened)
                     && opened.elapsed().as_secs_f32() >= limit
                 {
