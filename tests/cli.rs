@@ -864,3 +864,32 @@ fn a_file_of_a_hundred_thousand_bad_references_gets_one_short_line() {
         "{err}"
     );
 }
+
+#[test]
+fn emitters_past_the_particle_limits_are_refused_with_the_flag_that_raises_them() {
+    let Some(dir) = shared::dir("scotty3d") else {
+        return;
+    };
+    let mut scene: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("A4-particles.js3d")).unwrap()).unwrap();
+    scene["scene"]["particles"]["Particles"]["rate"] = 1e8.into();
+    let file = std::env::temp_dir().join(format!("tendon-rate-{}.js3d", std::process::id()));
+    std::fs::write(&file, serde_json::to_vec(&scene).unwrap()).unwrap();
+    let name = file.to_str().unwrap();
+    fails_with(
+        &tendon(&["run", name, "--seconds", "0.1"]),
+        "emitter `Particles`: the emitter makes 200000000 particles alive, over the limit of 10000000 (raise ParticleLimits::max_alive, or --max-particles in the program)",
+    );
+    fails_with(
+        &tendon(&[
+            "run",
+            name,
+            "--seconds",
+            "0.1",
+            "--max-particles",
+            "300000000",
+        ]),
+        "emitter `Particles`: the emitter makes 1000000 particles a step, over the limit of 100000 (raise ParticleLimits::max_spawns_per_step, or --max-spawns in the program)",
+    );
+    std::fs::remove_file(&file).ok();
+}

@@ -157,6 +157,18 @@ fn malformed_scenes_get_typed_errors_that_name_the_place() {
             "translation.knots: not time, value pairs",
         ),
         (
+            "two faces on one loop (each would copy it)",
+            edit(&|v| v["scene"]["meshes"]["Square"]["face_halfedges"] = u32s(&[0, 2, 5]).into()),
+            "scene.meshes.Square.face_halfedges: faces 0 and 1 both use halfedge 2",
+        ),
+        (
+            "two vertices on one ring",
+            edit(&|v| {
+                v["scene"]["meshes"]["Square"]["vertex_halfedges"] = u32s(&[0, 0, 4, 8]).into()
+            }),
+            "scene.meshes.Square.vertex_halfedges: vertices 0 and 1 both own halfedge 0",
+        ),
+        (
             "a transform chain past the depth limit",
             edit(&|v| {
                 let chain: serde_json::Map<String, Value> = (0..=tendon_io::MAX_HIERARCHY_DEPTH)

@@ -490,3 +490,66 @@ fn bad_collision_and_emitter_input_is_typed() {
     .unwrap();
     assert_eq!(sys.advance(&empty, &Affine3A::IDENTITY, 1.0), 0);
 }
+
+#[test]
+fn emitters_stay_within_their_particle_limits() {
+    use tendon_core::particles::ParticleLimits;
+    // A file's rate of 10³⁰ (which exhausted memory) and 10⁸ (which never finished).
+    for rate in [1e30, 1e8] {
+        let params = EmitterParams {
+            rate,
+            ..Default::default()
+        };
+        let err = ParticleSystem::new(params).unwrap_err().to_string();
+        assert!(
+            err.contains(
+                "particles alive, over the limit of 10000000 (raise ParticleLimits::max_alive"
+            ),
+            "{err}"
+        );
+    }
+    let fast = EmitterParams {
+        rate: 2e7,
+        lifetime: 0.1,
+        step_size: 0.01,
+        ..Default::default()
+    };
+    let err = ParticleSystem::new(fast).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        "the emitter makes 200000 particles a step, over the limit of 100000 (raise ParticleLimits::max_spawns_per_step, or --max-spawns in the program)"
+    );
+    let raised = ParticleLimits {
+        max_alive: 10_000_000,
+        max_spawns_per_step: 200_000,
+    };
+    assert!(ParticleSystem::with_limits(fast, raised).is_ok());
+    // Parameters changed later are held to the same limits.
+    let mut s = ParticleSystem::new(EmitterParams::default()).unwrap();
+    assert!(s.set_params(fast).is_err());
+    // Particles already alive (a file's saved ones) leave no room: nothing spawns.
+    let small = ParticleLimits {
+        max_alive: 10,
+        max_spawns_per_step: 5,
+    };
+    let params = EmitterParams {
+        rate: 100.0,
+        lifetime: 0.05,
+        step_size: 0.01,
+        ..Default::default()
+    };
+    let mut s = ParticleSystem::with_limits(params, small).unwrap();
+    let empty = StaticCollider::new(&[], &[]).unwrap();
+    for _ in 0..20 {
+        s.step(&empty, &Affine3A::IDENTITY);
+    }
+    assert_eq!(s.particles.len(), 5, "rate × lifetime");
+    let saved = Particle {
+        position: Vec3::ZERO,
+        velocity: Vec3::ZERO,
+        age: 100.0,
+    };
+    s.particles = vec![saved; 12];
+    s.step(&empty, &Affine3A::IDENTITY);
+    assert_eq!(s.particles.len(), 12, "no room, no spawn");
+}

@@ -75,6 +75,12 @@ struct SceneArgs {
     /// Blend a file's characters' clips at fixed weights: CLIP:WEIGHT,CLIP:WEIGHT,...
     #[arg(long)]
     blend: Option<String>,
+    /// Most particles one emitter may keep alive (rate × lifetime; default 10,000,000).
+    #[arg(long)]
+    max_particles: Option<usize>,
+    /// Most particles one emitter may spawn a step (rate × step; default 100,000).
+    #[arg(long)]
+    max_spawns: Option<usize>,
 }
 
 impl SceneArgs {
@@ -88,6 +94,8 @@ impl SceneArgs {
             fade_at: 0.0,
             fade_time: 0.5,
             blend: None,
+            max_particles: None,
+            max_spawns: None,
         }
     }
 }
@@ -432,6 +440,13 @@ fn load(args: &SceneArgs, threads: Option<usize>) -> Result<Headless> {
         Some(n) => Headless::with_threads(n)?,
         None => Headless::new(),
     };
+    let defaults = tendon::core::particles::ParticleLimits::default();
+    app.world_mut().insert_resource(tendon::ecs::EmitterLimits(
+        tendon::core::particles::ParticleLimits {
+            max_alive: args.max_particles.unwrap_or(defaults.max_alive),
+            max_spawns_per_step: args.max_spawns.unwrap_or(defaults.max_spawns_per_step),
+        },
+    ));
     let loaded = tendon::load::spawn(app.world_mut(), &args.scene, args.clip.as_deref())?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");

@@ -40,6 +40,82 @@ pub enum ParticleError {
         /// Its value.
         value: f32,
     },
+    /// The emitter would create more than its [`ParticleLimits`] allow.
+    #[error(
+        "the emitter makes {} {what}, over the limit of {limit} (raise ParticleLimits::{field}, or {flag} in the program)",
+        count_text(*count)
+    )]
+    OverLimit {
+        /// What is counted ("particles alive", "particles a step").
+        what: &'static str,
+        /// How many the parameters make (`rate × lifetime` alive, `rate × step_size` a
+        /// step, rounded up).
+        count: f64,
+        /// The limit.
+        limit: usize,
+        /// The [`ParticleLimits`] field that sets it.
+        field: &'static str,
+        /// The program's flag that sets it.
+        flag: &'static str,
+    },
+}
+
+/// A count as a whole number, or in scientific notation past 10¹⁵ (a rate of 10³⁰).
+fn count_text(count: f64) -> String {
+    if count < 1e15 {
+        format!("{count:.0}")
+    } else {
+        format!("{count:e}")
+    }
+}
+
+/// Caps on what one emitter may create, so a parameter (a file's `rate` of 10³⁰) cannot
+/// exhaust memory or stall a tick: checked against the parameters when a system is made
+/// or its parameters change, and enforced on every spawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParticleLimits {
+    /// Particles alive at once (`rate × lifetime` at steady state): 10 million by
+    /// default, about 300 MB.
+    pub max_alive: usize,
+    /// Particles spawned in one step (`rate × step_size`): 100,000 by default.
+    pub max_spawns_per_step: usize,
+}
+
+impl Default for ParticleLimits {
+    fn default() -> Self {
+        Self {
+            max_alive: 10_000_000,
+            max_spawns_per_step: 100_000,
+        }
+    }
+}
+
+impl ParticleLimits {
+    /// Checks that `params` stay within these limits.
+    pub fn check(&self, params: &EmitterParams) -> Result<(), ParticleError> {
+        let rate = f64::from(params.rate);
+        let alive = (rate * f64::from(params.lifetime.max(0.0))).ceil();
+        let per_step = (rate * f64::from(params.step_size)).ceil();
+        if alive > self.max_alive as f64 {
+            return Err(ParticleError::OverLimit {
+                what: "particles alive",
+                count: alive,
+                limit: self.max_alive,
+                field: "max_alive",
+                flag: "--max-particles",
+            });
+        }
+        if per_step > self.max_spawns_per_step as f64 {
+            return Err(ParticleError::OverLimit {
+                what: "particles a step",
+                count: per_step,
+                limit: self.max_spawns_per_step,
+                field: "max_spawns_per_step",
+                flag: "--max-spawns",
+            });
+        }
+        Ok(())
+    }
 }
 
 /// One particle: world-space position and velocity, and the time it has left.
@@ -250,6 +326,7 @@ pub struct ParticleSystem {
     params: EmitterParams,
     /// Live particles, in spawn order.
     pub particles: Vec<Particle>,
+    limits: ParticleLimits,
     step_accum: f32,
     current_step: u64,
     rng: Mt19937,
@@ -260,11 +337,21 @@ pub struct ParticleSystem {
 const PARTICLE_CHUNK: usize = 1024;
 
 impl ParticleSystem {
-    /// A system with no particles yet.
+    /// A system with no particles yet, within the default [`ParticleLimits`].
     pub fn new(params: EmitterParams) -> Result<Self, ParticleError> {
+        Self::with_limits(params, ParticleLimits::default())
+    }
+
+    /// A system with no particles yet, within `limits`.
+    pub fn with_limits(
+        params: EmitterParams,
+        limits: ParticleLimits,
+    ) -> Result<Self, ParticleError> {
         params.validate()?;
+        limits.check(&params)?;
         Ok(Self {
             params,
+            limits,
             particles: Vec::new(),
             step_accum: 0.0,
             current_step: 0,
@@ -282,6 +369,7 @@ impl ParticleSystem {
     /// effect at the next [`reset`](Self::reset).
     pub fn set_params(&mut self, params: EmitterParams) -> Result<(), ParticleError> {
         params.validate()?;
+        self.limits.check(&params)?;
         self.params = params;
         Ok(())
     }
@@ -337,7 +425,12 @@ impl ParticleSystem {
             let cos = (p.spread_angle.to_radians() / 2.0).cos();
             let begin = (self.current_step as f64 * p.step_size as f64 * p.rate as f64).ceil();
             let end = ((self.current_step + 1) as f64 * p.step_size as f64 * p.rate as f64).ceil();
-            let count = (end.max(0.0) - begin.max(0.0)) as u64;
+            // Within the limits whatever the particles already alive (a file's saved
+            // particles, a rate raised between steps).
+            let room = self.limits.max_alive.saturating_sub(self.particles.len());
+            let count = ((end.max(0.0) - begin.max(0.0)) as u64)
+                .min(self.limits.max_spawns_per_step as u64)
+                .min(room as u64);
             let origin = to_world.transform_point3(Vec3::ZERO);
             for _ in 0..count {
                 let y = cos + (1.0 - cos) * self.rng.unit();

@@ -534,6 +534,11 @@ pub struct Emitter {
     pub system: ParticleSystem,
 }
 
+/// The [`ParticleLimits`](tendon_core::particles::ParticleLimits) that loaders give
+/// the emitters they spawn (the defaults when the world has no such resource).
+#[derive(bevy_ecs::prelude::Resource, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EmitterLimits(pub tendon_core::particles::ParticleLimits);
+
 /// Geometry that particles bounce off.
 #[derive(Component)]
 pub enum Collider {

@@ -522,11 +522,23 @@ impl Reader {
         in_range("halfedge_nexts", &next)?;
         in_range("vertex_halfedges", &vh)?;
         in_range("face_halfedges", &fh)?;
-        // Each halfedge's origin: walk around every vertex (twin of h is h ^ 1).
+        // Each halfedge's origin: walk around every vertex (twin of h is h ^ 1). A
+        // halfedge leaves one vertex only, so every walk claims its own halfedges and
+        // all of them together take at most `h` steps (vertices sharing a ring would
+        // make the walks quadratic).
         let mut origin = vec![u32::MAX; h];
         for (v, &start) in vh.iter().enumerate() {
             let mut e = start as usize;
             for _ in 0..=h {
+                if origin[e] == v as u32 {
+                    break;
+                }
+                if origin[e] != u32::MAX {
+                    return Err(self.invalid(
+                        format!("{path}.vertex_halfedges"),
+                        format!("vertices {} and {v} both own halfedge {e}", origin[e]),
+                    ));
+                }
                 origin[e] = v as u32;
                 e = next[e ^ 1] as usize;
                 if e == start as usize {
@@ -540,12 +552,16 @@ impl Reader {
                 ));
             }
         }
+        // Likewise a halfedge borders one face: faces sharing a loop would copy it once
+        // each (a small file asking for billions of corners).
+        let mut face_of = vec![u32::MAX; h];
         let mut out = TriMesh::default();
+        let mut corners = Vec::new();
         for (f, &start) in fh.iter().enumerate() {
             if boundary[f] {
                 continue;
             }
-            let mut corners = Vec::new();
+            corners.clear();
             let mut e = start as usize;
             loop {
                 if corners.len() > h {
@@ -554,6 +570,19 @@ impl Reader {
                         format!("face {f} does not close"),
                     ));
                 }
+                if face_of[e] == f as u32 {
+                    return Err(self.invalid(
+                        format!("{path}.face_halfedges"),
+                        format!("face {f} does not close"),
+                    ));
+                }
+                if face_of[e] != u32::MAX {
+                    return Err(self.invalid(
+                        format!("{path}.face_halfedges"),
+                        format!("faces {} and {f} both use halfedge {e}", face_of[e]),
+                    ));
+                }
+                face_of[e] = f as u32;
                 corners.push(e);
                 e = next[e] as usize;
                 if e == start as usize {

@@ -7,18 +7,33 @@ use bevy_transform::components::Transform;
 use glam::Affine3A;
 use tendon_core::skin::PackedInfluences;
 
-use crate::{Channel, SkinnedMesh, SplineTrack, TrackTarget};
+use super::LoadError;
+use crate::{Channel, EmitterLimits, SkinnedMesh, SplineTrack, TrackTarget};
 
 /// Spawns a Scotty3D scene: transforms as entities; each instance as a child of its
 /// transform (rigid meshes as [`RigidMesh`](crate::RigidMesh) and, when they collide, colliders: fixed unless
 /// an animator spline moves their transform; skinned meshes with their skeleton, IK
 /// handles and stored weights; particle systems with their live particles); animator
-/// splines as frame-keyed tracks.
-pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) {
+/// splines as frame-keyed tracks. An emitter past the world's [`EmitterLimits`] (the
+/// default limits when it has none) is refused before anything is spawned.
+pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(), LoadError> {
     use crate::{Collider, Emitter, IkHandle, IkSolver, KeyUnit, RigidMesh, Skeleton};
     use tendon_core::particles::ParticleSystem;
     use tendon_core::skin::BoneWeights;
     use tendon_io::js3d::{InstanceKind, Knots};
+
+    let limits = world
+        .get_resource::<EmitterLimits>()
+        .map(|l| l.0)
+        .unwrap_or_default();
+    for (name, p) in &scene.particles {
+        limits
+            .check(&p.params)
+            .map_err(|source| LoadError::Emitter {
+                emitter: name.clone(),
+                source,
+            })?;
+    }
 
     let transforms: Vec<Entity> = scene
         .transforms
@@ -164,8 +179,8 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) {
                 let Some((_, p)) = scene.particles.iter().find(|(n, _)| n == name) else {
                     continue;
                 };
-                // Parameters were validated on import.
-                if let Ok(mut system) = ParticleSystem::new(p.params) {
+                // Parameters were validated on import, and against the limits above.
+                if let Ok(mut system) = ParticleSystem::with_limits(p.params, limits) {
                     system.particles = p.particles.clone();
                     world.entity_mut(id).insert(Emitter { system });
                 }
@@ -255,4 +270,5 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) {
             ),
         }
     }
+    Ok(())
 }

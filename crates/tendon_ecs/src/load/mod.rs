@@ -62,6 +62,14 @@ pub enum LoadError {
         /// Its extension as written (empty when it has none).
         ext: String,
     },
+    /// An emitter would make more particles than the world's [`EmitterLimits`] allow.
+    #[error("emitter `{emitter}`: {source}")]
+    Emitter {
+        /// The emitter's name.
+        emitter: String,
+        /// Which limit, by how much.
+        source: tendon_core::particles::ParticleError,
+    },
     /// Neither a built-in scene nor a path to a file.
     #[error(
         "unknown scene `{0}` (built-in scenes: {builtin}; or a {FILE_TYPES} file)",
@@ -110,7 +118,7 @@ pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loade
             spawn_gltf(world, &asset, scene, clip)?;
             loaded.warnings.extend(asset.warnings.iter().cloned());
         }
-        SceneSource::Js3d(path) => spawn_js3d(world, &tendon_io::js3d::load(path)?),
+        SceneSource::Js3d(path) => spawn_js3d(world, &tendon_io::js3d::load(path)?)?,
     }
     if world.entity_count() == before {
         loaded
