@@ -694,6 +694,23 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             "accessors[0]:",
         ),
         (
+            "zeros far past what the file holds",
+            triangle(
+                |j| {
+                    let a = j["accessors"][0].as_object_mut().unwrap();
+                    a.remove("bufferView");
+                    a.insert("count".into(), 1_000_000.into());
+                    let sparse = serde_json::json!({"count": 1,
+                        "indices": {"bufferView": 1, "componentType": 5123},
+                        "values": {"bufferView": 0}});
+                    a.insert("sparse".into(), sparse);
+                },
+                tri,
+                [0, 1, 2],
+            ),
+            "accessors[0]: 1000000 elements with no buffer view bring such elements to 1000000, over the 65536 that",
+        ),
+        (
             "view past the buffer",
             triangle(
                 |j| j["bufferViews"][1]["byteLength"] = 600.into(),

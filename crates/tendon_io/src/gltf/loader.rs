@@ -19,6 +19,7 @@ use crate::{IoError, MAX_BUFFER_BYTES, MAX_IMPLICIT_ELEMENTS};
 pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset, IoError> {
     let l = Loader {
         file: file.to_owned(),
+        bytes: bytes.len(),
     };
     let parse = |e: gltf::Error| IoError::Parse {
         format: "glTF",
@@ -42,7 +43,14 @@ pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset
 
 struct Loader {
     file: PathBuf,
+    /// The file's size: with its buffers', what bounds the elements it may declare
+    /// without data.
+    bytes: usize,
 }
+
+/// Elements per byte of the file that its accessors without buffer views may declare
+/// in all (a sparse morph target's zeros cost 12 bytes an element, not one).
+const IMPLICIT_ELEMENTS_PER_BYTE: usize = 64;
 
 /// Influence sets (`JOINTS_n`/`WEIGHTS_n`) read from a primitive: 32 influences.
 const MAX_INFLUENCE_SETS: usize = 8;
@@ -282,6 +290,18 @@ impl Loader {
             }
             Ok(v.length())
         };
+        // Accessors with no buffer view (zeros, perhaps with sparse values) cost memory
+        // the file does not hold: all of them together may declare
+        // `IMPLICIT_ELEMENTS_PER_BYTE` elements per byte of the file and its buffers (at least 65,536,
+        // at most MAX_IMPLICIT_ELEMENTS), so a 600-byte file cannot ask for 16M
+        // positions.
+        let held = buffers
+            .iter()
+            .fold(self.bytes, |n, b| n.saturating_add(b.len()));
+        let budget = held
+            .saturating_mul(IMPLICIT_ELEMENTS_PER_BYTE)
+            .clamp(1 << 16, MAX_IMPLICIT_ELEMENTS);
+        let mut implicit = 0usize;
         for a in doc.accessors() {
             let path = format!("accessors[{}]", a.index());
             let size = element_size(&a);
@@ -324,13 +344,18 @@ impl Loader {
                         ));
                     }
                 }
-                None if a.count() > MAX_IMPLICIT_ELEMENTS => {
-                    return Err(self.invalid(
-                        &path,
-                        format!("count {} with no data is over the limit", a.count()),
-                    ));
+                None => {
+                    implicit = implicit.saturating_add(a.count());
+                    if implicit > budget {
+                        return Err(self.invalid(
+                            &path,
+                            format!(
+                                "{} elements with no buffer view bring such elements to {implicit}, over the {budget} that {held} bytes of file and buffers may declare",
+                                a.count()
+                            ),
+                        ));
+                    }
                 }
-                None => {}
             }
             if let Some(s) = a.sparse() {
                 let n = s.count();
