@@ -893,3 +893,44 @@ fn emitters_past_the_particle_limits_are_refused_with_the_flag_that_raises_them(
     );
     std::fs::remove_file(&file).ok();
 }
+
+#[test]
+fn instanced_meshes_count_against_the_vertex_limit() {
+    // One triangle drawn by eleven nodes: 33 vertices once each node has its copy.
+    let dir = std::env::temp_dir().join(format!("tendon-instances-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tri: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    std::fs::write(dir.join("tri.bin"), &tri).unwrap();
+    let nodes: Vec<serde_json::Value> = (0..11)
+        .map(|i| serde_json::json!({"mesh": 0, "translation": [i, 0, 0]}))
+        .collect();
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": (0..11).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
+    });
+    let file = dir.join("instances.gltf");
+    std::fs::write(&file, serde_json::to_vec(&gltf).unwrap()).unwrap();
+    let name = file.to_str().unwrap();
+    fails_with(
+        &tendon(&["sample", name, "--time", "0", "--max-vertices", "30"]),
+        &format!(
+            "{name}: 33 mesh vertices after instancing (each node drawing a mesh gets its own copy), over the limit of 30 (raise LoadLimits::max_vertices, or --max-vertices in the program)"
+        ),
+    );
+    let o = tendon(&["sample", name, "--time", "0", "--max-vertices", "33"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("11 meshes (33 vertices)"),
+        "{}",
+        stdout(&o)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

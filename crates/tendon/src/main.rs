@@ -81,6 +81,9 @@ struct SceneArgs {
     /// Most particles one emitter may spawn a step (rate × step; default 100,000).
     #[arg(long)]
     max_spawns: Option<usize>,
+    /// Most mesh vertices a file may make after instancing (default 10,000,000).
+    #[arg(long)]
+    max_vertices: Option<usize>,
 }
 
 impl SceneArgs {
@@ -96,6 +99,7 @@ impl SceneArgs {
             blend: None,
             max_particles: None,
             max_spawns: None,
+            max_vertices: None,
         }
     }
 }
@@ -440,13 +444,14 @@ fn load(args: &SceneArgs, threads: Option<usize>) -> Result<Headless> {
         Some(n) => Headless::with_threads(n)?,
         None => Headless::new(),
     };
-    let defaults = tendon::core::particles::ParticleLimits::default();
-    app.world_mut().insert_resource(tendon::ecs::EmitterLimits(
-        tendon::core::particles::ParticleLimits {
-            max_alive: args.max_particles.unwrap_or(defaults.max_alive),
-            max_spawns_per_step: args.max_spawns.unwrap_or(defaults.max_spawns_per_step),
+    let d = tendon::ecs::LoadLimits::default();
+    app.world_mut().insert_resource(tendon::ecs::LoadLimits {
+        particles: tendon::core::particles::ParticleLimits {
+            max_alive: args.max_particles.unwrap_or(d.particles.max_alive),
+            max_spawns_per_step: args.max_spawns.unwrap_or(d.particles.max_spawns_per_step),
         },
-    ));
+        max_vertices: args.max_vertices.unwrap_or(d.max_vertices),
+    });
     let loaded = tendon::load::spawn(app.world_mut(), &args.scene, args.clip.as_deref())?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");

@@ -534,10 +534,25 @@ pub struct Emitter {
     pub system: ParticleSystem,
 }
 
-/// The [`ParticleLimits`](tendon_core::particles::ParticleLimits) that loaders give
-/// the emitters they spawn (the defaults when the world has no such resource).
-#[derive(bevy_ecs::prelude::Resource, Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct EmitterLimits(pub tendon_core::particles::ParticleLimits);
+/// What a loaded file may make the runtime create (the defaults when the world has no
+/// such resource): each limit refused at load with the limit's name.
+#[derive(bevy_ecs::prelude::Resource, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoadLimits {
+    /// Given to every emitter a loader spawns.
+    pub particles: tendon_core::particles::ParticleLimits,
+    /// Mesh vertices (morph targets' included) after instancing: every node that draws
+    /// a mesh gets its own copy to skin. 10 million by default, about 1 GB.
+    pub max_vertices: usize,
+}
+
+impl Default for LoadLimits {
+    fn default() -> Self {
+        Self {
+            particles: Default::default(),
+            max_vertices: 10_000_000,
+        }
+    }
+}
 
 /// Geometry that particles bounce off.
 #[derive(Component)]

@@ -48,6 +48,25 @@ pub fn spawn_gltf(
             },
         })?),
     };
+    let limit = world
+        .get_resource::<crate::LoadLimits>()
+        .copied()
+        .unwrap_or_default()
+        .max_vertices;
+    let vertices: u64 = asset
+        .nodes
+        .iter()
+        .filter_map(|n| n.mesh.and_then(|m| asset.meshes.get(m)))
+        .flat_map(|m| &m.primitives)
+        .map(|p| (p.positions.len() * (1 + p.targets.len())) as u64)
+        .sum();
+    if vertices > limit as u64 {
+        return Err(LoadError::TooManyVertices {
+            file: file.to_owned(),
+            vertices,
+            limit,
+        });
+    }
     // Skins play as characters: their joints (and the nodes above them) form each
     // character's rig, posed by one FK job; those nodes get no entity of their own
     // unless something hangs on them (a mesh, morph weights, a node outside the rig).

@@ -8,13 +8,13 @@ use glam::Affine3A;
 use tendon_core::skin::PackedInfluences;
 
 use super::LoadError;
-use crate::{Channel, EmitterLimits, SkinnedMesh, SplineTrack, TrackTarget};
+use crate::{Channel, LoadLimits, SkinnedMesh, SplineTrack, TrackTarget};
 
 /// Spawns a Scotty3D scene: transforms as entities; each instance as a child of its
 /// transform (rigid meshes as [`RigidMesh`](crate::RigidMesh) and, when they collide, colliders: fixed unless
 /// an animator spline moves their transform; skinned meshes with their skeleton, IK
 /// handles and stored weights; particle systems with their live particles); animator
-/// splines as frame-keyed tracks. An emitter past the world's [`EmitterLimits`] (the
+/// splines as frame-keyed tracks. An emitter past the world's [`LoadLimits`] (the
 /// default limits when it has none) is refused before anything is spawned.
 pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(), LoadError> {
     use crate::{Collider, Emitter, IkHandle, IkSolver, KeyUnit, RigidMesh, Skeleton};
@@ -23,9 +23,10 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
     use tendon_io::js3d::{InstanceKind, Knots};
 
     let limits = world
-        .get_resource::<EmitterLimits>()
-        .map(|l| l.0)
-        .unwrap_or_default();
+        .get_resource::<LoadLimits>()
+        .copied()
+        .unwrap_or_default()
+        .particles;
     for (name, p) in &scene.particles {
         limits
             .check(&p.params)

@@ -62,7 +62,19 @@ pub enum LoadError {
         /// Its extension as written (empty when it has none).
         ext: String,
     },
-    /// An emitter would make more particles than the world's [`EmitterLimits`] allow.
+    /// A file would make more vertices than the world's [`LoadLimits`](crate::LoadLimits) allow.
+    #[error(
+        "{file}: {vertices} mesh vertices after instancing (each node drawing a mesh gets its own copy), over the limit of {limit} (raise LoadLimits::max_vertices, or --max-vertices in the program)"
+    )]
+    TooManyVertices {
+        /// The file.
+        file: String,
+        /// How many its nodes would make.
+        vertices: u64,
+        /// The limit.
+        limit: usize,
+    },
+    /// An emitter would make more particles than the world's [`LoadLimits`](crate::LoadLimits) allow.
     #[error("emitter `{emitter}`: {source}")]
     Emitter {
         /// The emitter's name.
