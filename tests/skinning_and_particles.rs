@@ -553,3 +553,67 @@ fn emitters_stay_within_their_particle_limits() {
     s.step(&empty, &Affine3A::IDENTITY);
     assert_eq!(s.particles.len(), 12, "no room, no spawn");
 }
+
+/// Containment at every radius the docs allow and at long steps: 10,000 particles at up
+/// to 20 m/s in all directions, 100 steps (1M particle-steps) per case, under gravity.
+/// Returns the particle-steps found outside.
+fn escapes(scene: &impl RayCast, inside: &dyn Fn(Vec3) -> bool, radius: f32, dt: f32) -> usize {
+    let mut seed = 0x9E37_79B9u32;
+    let mut unit = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    };
+    let mut particles: Vec<Particle> = (0..10_000)
+        .map(|_| {
+            let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::Y);
+            Particle {
+                position: Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.5,
+                velocity: dir * 20.0 * unit(),
+                age: 1e9,
+            }
+        })
+        .collect();
+    let gravity = Vec3::new(0.0, -9.8, 0.0);
+    let mut outside = 0;
+    for _ in 0..100 {
+        for p in &mut particles {
+            p.update(scene, gravity, radius, dt);
+            if !inside(p.position) {
+                outside += 1;
+            }
+        }
+    }
+    outside
+}
+
+#[test]
+fn no_particle_escapes_a_closed_mesh_at_any_radius_or_step() {
+    let half = Vec3::new(1.0, 0.5, 0.75);
+    let (bp, bi) = box_mesh(half);
+    let (sp, si) = uv_sphere(1.0, 24, 48);
+    let in_box = move |x: Vec3| x.abs().cmple(half).all();
+    let in_sphere = |x: Vec3| x.length() <= 1.0;
+    let shapes: [(&str, &[Vec3], &[u32], &dyn Fn(Vec3) -> bool); 2] =
+        [("box", &bp, &bi, &in_box), ("sphere", &sp, &si, &in_sphere)];
+    let mut table =
+        String::from("| mesh | collider | radius | dt | escapes |\n|---|---|---|---|---|\n");
+    let mut total = 0;
+    for (name, p, i, inside) in shapes {
+        let fixed = StaticCollider::new(p, i).unwrap();
+        let mut moving = tendon_core::collide::DeformableCollider::new(p, i).unwrap();
+        moving.refit(p).unwrap();
+        for radius in [0.0, 1e-5, 0.02] {
+            for dt in [1.0 / 60.0, 0.1] {
+                let a = escapes(&fixed, inside, radius, dt);
+                let b = escapes(&moving, inside, radius, dt);
+                table += &format!("| {name} | static | {radius} | {dt:.4} | {a} |\n");
+                table += &format!("| {name} | deformable | {radius} | {dt:.4} | {b} |\n");
+                total += a + b;
+            }
+        }
+    }
+    println!("{table}");
+    assert_eq!(total, 0, "{table}");
+}

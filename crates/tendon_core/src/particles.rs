@@ -133,6 +133,13 @@ pub struct Particle {
 /// step, so a sphere wedged in a crevice can never tunnel.
 const MAX_BOUNCES: u32 = 32;
 
+/// The smallest radius a particle collides with (metres). A smaller sphere (radius 0
+/// included) collides as this one: its centre stops this far from a surface, never on
+/// it, where rounding puts it on either side (95% of radius-0 particles left a closed
+/// sphere), and rays from it to the surface stay longer than the BVH's traversal
+/// epsilon (obvhs's wide BVH skips hits nearer than 10⁻⁴).
+pub const MIN_CONTACT_RADIUS: f32 = 2e-4;
+
 impl Particle {
     /// Advances by `dt` (Scotty3D's step): move along the velocity, colliding on the
     /// way (a sphere of `radius` touches a surface when its ray has gone
@@ -142,7 +149,9 @@ impl Particle {
     /// `velocity += gravity·dt` and `age -= dt`. Returns true while `age > 0`.
     ///
     /// `dt <= 0` or NaN changes nothing. A particle with non-finite state is killed.
+    /// Radii below [`MIN_CONTACT_RADIUS`] collide as it.
     pub fn update(&mut self, scene: &impl RayCast, gravity: Vec3, radius: f32, dt: f32) -> bool {
+        let radius = radius.max(MIN_CONTACT_RADIUS);
         if !(dt > 0.0) {
             return self.age > 0.0;
         }
