@@ -537,3 +537,59 @@ fn the_humans_skin_does_not_tear_when_ik_reaches_anywhere_in_front() {
     );
     assert!(worst.0 < 2.5, "a skinned edge stretched {:.2}×", worst.0);
 }
+
+#[test]
+fn a_moving_closed_collider_keeps_its_particles() {
+    use tendon_core::particles::{EmitterParams, ParticleSystem};
+    use tendon_core::shapes::box_mesh;
+    use tendon_ecs::bevy_transform::components::Transform;
+    let half = Vec3::new(1.0, 0.5, 0.75);
+    let (p, i) = box_mesh(half);
+    let mut app = Headless::new();
+    let world = app.world_mut();
+    let walls = world
+        .spawn((Transform::default(), Collider::moving(&p, &i).unwrap()))
+        .id();
+    let params = EmitterParams {
+        rate: 3000.0,
+        spread_angle: 360.0,
+        initial_velocity: 8.0,
+        radius: 0.01,
+        lifetime: 100.0,
+        step_size: 1.0 / 120.0,
+        ..Default::default()
+    };
+    world.spawn((
+        Transform::default(),
+        Emitter {
+            system: ParticleSystem::new(params).unwrap(),
+        },
+    ));
+    // The box swings ±0.3 m twice a second: its walls outrun the particles' radius
+    // every step, so refitting alone would leave most of them outside.
+    let (mut outside, mut checked) = (0, 0);
+    for k in 1..=120 {
+        let t = k as f32 / 60.0;
+        let pose = Transform::from_xyz(0.3 * (12.0 * t).sin(), 0.2 * (9.0 * t).cos(), 0.0);
+        *app.world_mut().get_mut::<Transform>(walls).unwrap() = pose;
+        app.tick(1.0 / 60.0);
+        let world = app.world_mut();
+        let back = pose.to_matrix().inverse();
+        let mut emitters = world.query::<&Emitter>();
+        for e in emitters.iter(world) {
+            for q in &e.system.particles {
+                checked += 1;
+                if !back
+                    .transform_point3(q.position)
+                    .abs()
+                    .cmple(half * 1.0001)
+                    .all()
+                {
+                    outside += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 100_000, "{checked} particle-ticks");
+    assert_eq!(outside, 0, "of {checked}");
+}

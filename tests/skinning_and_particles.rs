@@ -554,6 +554,31 @@ fn emitters_stay_within_their_particle_limits() {
     assert_eq!(s.particles.len(), 12, "no room, no spawn");
 }
 
+/// A closed mesh, and whether a point of its own space is inside it.
+type ClosedShape = (
+    &'static str,
+    (Vec<Vec3>, Vec<u32>),
+    Box<dyn Fn(Vec3) -> bool>,
+);
+
+/// A closed box and a closed sphere, each with its inside test (sides scaled by
+/// `slack`).
+fn closed_shapes(slack: f32) -> [ClosedShape; 2] {
+    let half = Vec3::new(1.0, 0.5, 0.75);
+    [
+        (
+            "box",
+            box_mesh(half),
+            Box::new(move |x: Vec3| x.abs().cmple(half * slack).all()),
+        ),
+        (
+            "sphere",
+            uv_sphere(1.0, 24, 48),
+            Box::new(move |x: Vec3| x.length() <= slack),
+        ),
+    ]
+}
+
 /// Containment at every radius the docs allow and at long steps: 10,000 particles at up
 /// to 20 m/s in all directions, 100 steps (1M particle-steps) per case, under gravity.
 /// Returns the particle-steps found outside.
@@ -590,20 +615,14 @@ fn escapes(scene: &impl RayCast, inside: &dyn Fn(Vec3) -> bool, radius: f32, dt:
 
 #[test]
 fn no_particle_escapes_a_closed_mesh_at_any_radius_or_step() {
-    let half = Vec3::new(1.0, 0.5, 0.75);
-    let (bp, bi) = box_mesh(half);
-    let (sp, si) = uv_sphere(1.0, 24, 48);
-    let in_box = move |x: Vec3| x.abs().cmple(half).all();
-    let in_sphere = |x: Vec3| x.length() <= 1.0;
-    let shapes: [(&str, &[Vec3], &[u32], &dyn Fn(Vec3) -> bool); 2] =
-        [("box", &bp, &bi, &in_box), ("sphere", &sp, &si, &in_sphere)];
     let mut table =
         String::from("| mesh | collider | radius | dt | escapes |\n|---|---|---|---|---|\n");
     let mut total = 0;
-    for (name, p, i, inside) in shapes {
-        let fixed = StaticCollider::new(p, i).unwrap();
-        let mut moving = tendon_core::collide::DeformableCollider::new(p, i).unwrap();
-        moving.refit(p).unwrap();
+    for (name, (p, i), inside) in closed_shapes(1.0) {
+        let inside = &*inside;
+        let fixed = StaticCollider::new(&p, &i).unwrap();
+        let mut moving = tendon_core::collide::DeformableCollider::new(&p, &i).unwrap();
+        moving.refit(&p).unwrap();
         for radius in [0.0, 1e-5, 0.02] {
             for dt in [1.0 / 60.0, 0.1] {
                 let a = escapes(&fixed, inside, radius, dt);
@@ -615,5 +634,101 @@ fn no_particle_escapes_a_closed_mesh_at_any_radius_or_step() {
         }
     }
     println!("{table}");
+    assert_eq!(total, 0, "{table}");
+}
+
+/// [`escapes`] inside a closed mesh that moves ±0.25 m and scales ±20% twice a second
+/// (its wall moves 0.05 m a step at 1/60, 0.3 m at 1/10): each tick its world BVH is
+/// refitted, and, when `carried`, it first pushes the particles it swept
+/// ([`ParticleSystem::carry`]).
+fn moving_escapes(
+    mesh: (&[Vec3], &[u32]),
+    inside: &dyn Fn(Vec3) -> bool,
+    radius: f32,
+    dt: f32,
+    carried: bool,
+) -> usize {
+    let (local, indices) = mesh;
+    let still = StaticCollider::new(local, indices).unwrap();
+    let mut world_bvh = tendon_core::collide::DeformableCollider::new(local, indices).unwrap();
+    let pose = |t: f32| {
+        let w = std::f32::consts::TAU * 2.0 * t;
+        Affine3A::from_scale_rotation_translation(
+            Vec3::splat(1.0 + 0.2 * (w * 0.7).sin()),
+            Quat::from_rotation_y(0.3 * w.sin()),
+            Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
+        )
+    };
+    let params = EmitterParams {
+        radius,
+        rate: 0.0,
+        step_size: dt,
+        gravity: Vec3::new(0.0, -9.8, 0.0),
+        ..Default::default()
+    };
+    let mut sys = ParticleSystem::new(params).unwrap();
+    let mut seed = 0x2545_F491u32;
+    let mut unit = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    };
+    let start = pose(0.0);
+    sys.particles = (0..10_000)
+        .map(|_| {
+            let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::Y);
+            let at = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.4;
+            Particle {
+                position: start.transform_point3(at),
+                velocity: dir * 20.0 * unit(),
+                age: 1e9,
+            }
+        })
+        .collect();
+    let mut outside = 0;
+    let mut before = start;
+    for k in 1..=100 {
+        let now = pose(k as f32 * dt);
+        let world: Vec<Vec3> = local.iter().map(|&p| now.transform_point3(p)).collect();
+        world_bvh.refit(&world).unwrap();
+        if carried {
+            sys.carry(&still, &before, &now, dt);
+        }
+        sys.step(&world_bvh, &Affine3A::IDENTITY);
+        let back = now.inverse();
+        outside += sys
+            .particles
+            .iter()
+            .filter(|p| !inside(back.transform_point3(p.position)))
+            .count();
+        before = now;
+    }
+    outside
+}
+
+#[test]
+fn no_particle_escapes_a_moving_scaling_closed_mesh() {
+    let mut table = String::from(
+        "| mesh | radius | dt | escapes, refitted only | escapes, carried |\n|---|---|---|---|---|\n",
+    );
+    let mut total = 0;
+    let mut uncarried = 0;
+    for (name, (p, i), inside) in closed_shapes(1.0001) {
+        for radius in [0.0, 1e-5, 0.02] {
+            for dt in [1.0 / 60.0, 0.1] {
+                let before = moving_escapes((&p, &i), &*inside, radius, dt, false);
+                let after = moving_escapes((&p, &i), &*inside, radius, dt, true);
+                table += &format!("| {name} | {radius} | {dt:.4} | {before} | {after} |\n");
+                total += after;
+                uncarried += before;
+            }
+        }
+    }
+    println!("{table}");
+    assert!(
+        uncarried > 0,
+        "the case must be hard enough to lose particles unaided"
+    );
     assert_eq!(total, 0, "{table}");
 }

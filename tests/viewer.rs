@@ -37,24 +37,28 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
         println!("skipped: no {missing:?} (install xvfb imagemagick x11-utils)");
         return;
     }
-    let display = format!(":{}", 200 + std::process::id() % 500);
-    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
-    let _server = Server(
-        Command::new("Xvfb")
-            .args([&display, "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    let start = Instant::now();
-    while !std::path::Path::new(&socket).exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "Xvfb did not start"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    // Xvfb picks a free display and writes its number once it accepts connections (a
+    // fixed number can meet a stale lock left by an earlier run).
+    let mut server = Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "1024x768x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut ready = String::new();
+    let stdout = server.stdout.take().unwrap();
+    let _server = Server(server);
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut ready).unwrap();
+    let display = format!(":{}", ready.trim());
+    assert!(display.len() > 1, "Xvfb did not start");
     let runtime = std::env::temp_dir().join(format!("tendon-xdg-{}", std::process::id()));
     std::fs::create_dir_all(&runtime).unwrap();
     let play = Command::new(env!("CARGO_BIN_EXE_tendon"))

@@ -198,6 +198,57 @@ impl Particle {
     }
 }
 
+/// [`ParticleSystem::carry`] for one particle.
+#[inline]
+fn carry_one(
+    p: &mut Particle,
+    local: &impl RayCast,
+    (from, to): (&Affine3A, &Affine3A),
+    (inv_from, inv_to): (&Affine3A, &Affine3A),
+    radius: f32,
+    dt: f32,
+) {
+    let world = Vec3A::from(p.position);
+    let (q0, q1) = (
+        inv_from.transform_point3a(world),
+        inv_to.transform_point3a(world),
+    );
+    let path = q1 - q0;
+    let length = path.length();
+    if !(length > 0.0) || !length.is_finite() {
+        return;
+    }
+    let dir = path / length;
+    let Some(hit) = local.closest_hit(q0, dir, f32::INFINITY) else {
+        return;
+    };
+    let cos = dir.dot(hit.normal).abs();
+    if !(cos > 0.0) {
+        return;
+    }
+    let contact = hit.distance - radius / cos;
+    if contact > length {
+        return;
+    }
+    // The wall reaches the particle: it ends where the wall leaves it, and bounces
+    // off the wall's motion there.
+    let q = q0 + dir * contact.max(0.0);
+    let now = to.transform_point3a(q);
+    let wall = (now - from.transform_point3a(q)) / dt;
+    let normal = to.matrix3.mul_vec3a(hit.normal).normalize_or_zero();
+    // `dir` runs into the wall, so the wall's side of `normal` is where `dir` points:
+    // a relative velocity that way is reflected, one already leaving is kept.
+    let relative = Vec3A::from(p.velocity) - wall;
+    let into = relative.dot(normal) * dir.dot(hit.normal).signum();
+    let velocity = if into > 0.0 {
+        relative - normal * (2.0 * relative.dot(normal))
+    } else {
+        relative
+    };
+    p.position = now.into();
+    p.velocity = (wall + velocity).into();
+}
+
 /// Emitter parameters (Scotty3D's `Particles` fields).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EmitterParams {
@@ -411,6 +462,42 @@ impl ParticleSystem {
             steps += 1;
         }
         steps
+    }
+
+    /// Lets a rigid collider that moved from `from` to `to` (its local-to-world
+    /// transforms at the last tick and now) push the particles it swept, before they
+    /// step against its new place: each particle, seen from the collider, moved from
+    /// `from⁻¹·p` to `to⁻¹·p`; `local` (the collider's triangles in its own space)
+    /// stops that motion at contact, so a particle the wall reaches is carried to the
+    /// wall's new place, and its velocity relative to the wall is reflected (a moving
+    /// wall hands on its speed). Seen from the collider nothing moves through it, so
+    /// what is contained stays contained however fast the collider moves. `dt` is the
+    /// tick the motion took (for the wall's velocity); a non-finite or degenerate
+    /// transform, or `dt <= 0`, does nothing.
+    pub fn carry(&mut self, local: &impl RayCast, from: &Affine3A, to: &Affine3A, dt: f32) {
+        if !(dt > 0.0) || from == to || !(from.is_finite() && to.is_finite()) {
+            return;
+        }
+        let (inv_from, inv_to) = (from.inverse(), to.inverse());
+        if !(inv_from.is_finite() && inv_to.is_finite()) {
+            return;
+        }
+        // The radius in the collider's space: its smallest scale shrinks the world the
+        // most, so dividing by it keeps the world distance at least `radius`.
+        let scale = to
+            .matrix3
+            .x_axis
+            .length()
+            .min(to.matrix3.y_axis.length())
+            .min(to.matrix3.z_axis.length());
+        let radius = self.params.radius.max(MIN_CONTACT_RADIUS) / scale.max(1e-12);
+        self.particles
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .for_each(|ps| {
+                for p in ps {
+                    carry_one(p, local, (from, to), (&inv_from, &inv_to), radius, dt);
+                }
+            });
     }
 
     /// One step: update every particle (in parallel; each is independent, so the result

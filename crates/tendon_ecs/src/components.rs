@@ -559,7 +559,8 @@ impl Default for LoadLimits {
 pub enum Collider {
     /// World-space triangles that never move (a compressed wide BVH).
     Fixed(StaticCollider),
-    /// Triangles local to the entity, following its transform every tick (refitted).
+    /// Triangles local to the entity, following its transform every tick (refitted);
+    /// particles it sweeps are pushed along ([`ParticleSystem::carry`](tendon_core::particles::ParticleSystem::carry)).
     Moving {
         /// Local positions.
         local: Vec<Vec3>,
@@ -567,6 +568,12 @@ pub enum Collider {
         bvh: DeformableCollider,
         /// World positions this tick.
         world: Vec<Vec3>,
+        /// The triangles in the entity's own space, where its motion is a particle's.
+        still: Box<StaticCollider>,
+        /// Its transform when particles last stepped (`None` before the first step).
+        simulated_at: Option<Affine3A>,
+        /// Its transform now.
+        at: Affine3A,
     },
     /// The entity's own [`SkinnedMesh`], refitted to its skinned positions every tick
     /// (built at the first skin).
@@ -583,8 +590,11 @@ impl Collider {
     pub fn moving(positions: &[Vec3], indices: &[u32]) -> Result<Self, CollideError> {
         Ok(Collider::Moving {
             bvh: DeformableCollider::new(positions, indices)?,
+            still: Box::new(StaticCollider::new(positions, indices)?),
             local: positions.to_vec(),
             world: positions.to_vec(),
+            simulated_at: None,
+            at: Affine3A::IDENTITY,
         })
     }
 

@@ -399,8 +399,16 @@ pub fn skin_meshes(
 /// Skin: moving rigid colliders follow their entity's transform (refitted).
 pub fn move_colliders(mut q: Query<(&GlobalTransform, &mut Collider)>) {
     for (g, mut c) in &mut q {
-        if let Collider::Moving { local, bvh, world } = &mut *c {
+        if let Collider::Moving {
+            local,
+            bvh,
+            world,
+            at,
+            ..
+        } = &mut *c
+        {
             let a = g.affine();
+            *at = a;
             world.clear();
             world.extend(local.iter().map(|&p| a.transform_point3(p)));
             // Same vertex count as at construction, so refit cannot fail.
@@ -409,16 +417,39 @@ pub fn move_colliders(mut q: Query<(&GlobalTransform, &mut Collider)>) {
     }
 }
 
-/// Simulate: advances every emitter by the clock's delta (fixed steps inside each
-/// emitter's accumulator) against every collider as it is this tick.
+/// Simulate: moving rigid colliders first push the particles they swept since the last
+/// simulated tick, then every emitter advances by the clock's delta (fixed steps inside
+/// each emitter's accumulator) against every collider as it is this tick.
 pub fn simulate_particles(
     clock: Res<Clock>,
-    colliders: Query<&Collider>,
+    mut colliders: Query<&mut Collider>,
     mut emitters: Query<(&GlobalTransform, &mut Emitter)>,
 ) {
     if clock.delta <= 0.0 || clock.delta.is_nan() {
         return;
     }
+    for c in colliders.iter() {
+        if let Collider::Moving {
+            still,
+            simulated_at: Some(from),
+            at,
+            ..
+        } = c
+        {
+            for (_, mut e) in &mut emitters {
+                e.system.carry(&**still, from, at, clock.delta);
+            }
+        }
+    }
+    for mut c in &mut colliders {
+        if let Collider::Moving {
+            simulated_at, at, ..
+        } = &mut *c
+        {
+            *simulated_at = Some(*at);
+        }
+    }
+    let colliders = colliders.as_readonly();
     let refs: Vec<&dyn RayCast> = colliders
         .iter()
         .filter_map(|c| match c {
