@@ -580,7 +580,8 @@ fn closed_shapes(slack: f32) -> [ClosedShape; 2] {
 }
 
 /// Containment at every radius the docs allow and at long steps: 10,000 particles at up
-/// to 20 m/s in all directions, 100 steps (1M particle-steps) per case, under gravity.
+/// to 20 m/s in all directions, 100 steps (1M particle-steps) per case, under gravity,
+/// half of them stepping by each [`Integrator`](tendon_core::particles::Integrator).
 /// Returns the particle-steps found outside.
 fn escapes(scene: &impl RayCast, inside: &dyn Fn(Vec3) -> bool, radius: f32, dt: f32) -> usize {
     let mut seed = 0x9E37_79B9u32;
@@ -602,9 +603,14 @@ fn escapes(scene: &impl RayCast, inside: &dyn Fn(Vec3) -> bool, radius: f32, dt:
         .collect();
     let gravity = Vec3::new(0.0, -9.8, 0.0);
     let mut outside = 0;
+    // Half the particles step by Scotty3D's rule, half by the ballistic one.
     for _ in 0..100 {
-        for p in &mut particles {
-            p.update(scene, gravity, radius, dt);
+        for (k, p) in particles.iter_mut().enumerate() {
+            if k % 2 == 0 {
+                p.update(scene, gravity, radius, dt);
+            } else {
+                p.update_ballistic(scene, gravity, radius, dt);
+            }
             if !inside(p.position) {
                 outside += 1;
             }
@@ -731,4 +737,62 @@ fn no_particle_escapes_a_moving_scaling_closed_mesh() {
         "the case must be hard enough to lose particles unaided"
     );
     assert_eq!(total, 0, "{table}");
+}
+
+/// Mean energy per unit mass (kinetic + potential under `g`) of `ps`.
+fn energy(ps: &[Particle], g: Vec3) -> f32 {
+    ps.iter()
+        .map(|p| 0.5 * p.velocity.length_squared() - g.dot(p.position))
+        .sum::<f32>()
+        / ps.len() as f32
+}
+
+#[test]
+fn the_ballistic_step_keeps_energy_where_scotty3ds_gains_it() {
+    use tendon_core::particles::Integrator;
+    let (p, i) = box_mesh(Vec3::new(1.0, 0.5, 0.75));
+    let scene = StaticCollider::new(&p, &i).unwrap();
+    let g = Vec3::new(0.0, -9.8, 0.0);
+    let start: Vec<Particle> = (0..500)
+        .map(|k| {
+            let a = k as f32 * 0.61;
+            Particle {
+                position: Vec3::new(0.3 * a.cos(), 0.1 * (a * 1.7).sin(), 0.3 * a.sin()),
+                velocity: Vec3::new(2.0 * (a * 2.3).cos(), 1.5 * a.sin(), 2.0 * (a * 0.7).sin()),
+                age: 1e9,
+            }
+        })
+        .collect();
+    let e0 = energy(&start, g);
+    let mut gain = |integrator: Integrator, dt: f32| {
+        let params = EmitterParams {
+            rate: 0.0,
+            radius: 0.02,
+            step_size: dt,
+            gravity: g,
+            integrator,
+            ..Default::default()
+        };
+        let mut s = ParticleSystem::new(params).unwrap();
+        s.particles = start.clone();
+        for _ in 0..(60.0 / dt) as usize {
+            s.step(&scene, &Affine3A::IDENTITY);
+        }
+        assert!(
+            s.particles
+                .iter()
+                .all(|q| q.position.abs().cmple(Vec3::new(1.0, 0.5, 0.75)).all())
+        );
+        energy(&s.particles, g) / e0 - 1.0
+    };
+    // A minute of bouncing. Scotty3D's rule gains ½|g|²dt² a free-flight step.
+    let (scotty, ballistic) = (
+        gain(Integrator::Scotty3D, 0.1),
+        gain(Integrator::Ballistic, 0.1),
+    );
+    println!("energy gained in 60 s at dt 1/10: Scotty3D {scotty:+.3}, ballistic {ballistic:+.4}");
+    assert!(scotty > 0.2, "Scotty3D's step gains energy: {scotty}");
+    assert!(ballistic.abs() < 0.01, "ballistic keeps it: {ballistic}");
+    let fine = gain(Integrator::Ballistic, 1.0 / 60.0);
+    assert!(fine.abs() < 0.01, "{fine}");
 }

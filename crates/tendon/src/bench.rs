@@ -440,6 +440,7 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
         rate: 0.0,
         step_size: 1.0 / 60.0,
         seed: 1,
+        integrator: Default::default(),
     };
     let start: Vec<Particle> = (0..count)
         .map(|_| Particle {

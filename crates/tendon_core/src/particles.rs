@@ -196,6 +196,92 @@ impl Particle {
         self.age -= dt;
         self.age > 0.0
     }
+
+    /// [`Particle::update`] with gravity integrated exactly ([`Integrator::Ballistic`]):
+    /// over what is left of the step the particle moves along the chord of its parabola,
+    /// at `v + g·remaining/2`; at a contact its velocity points along `v + g·(time so
+    /// far)` at the speed energy gives there, and is reflected; a step without contact
+    /// gains exactly `g·dt`. Energy is kept in flight and at bounces. The same contact
+    /// rule and [`MIN_CONTACT_RADIUS`] as [`Particle::update`].
+    pub fn update_ballistic(
+        &mut self,
+        scene: &impl RayCast,
+        gravity: Vec3,
+        radius: f32,
+        dt: f32,
+    ) -> bool {
+        let radius = radius.max(MIN_CONTACT_RADIUS);
+        if !(dt > 0.0) {
+            return self.age > 0.0;
+        }
+        if !(self.position.is_finite() && self.velocity.is_finite() && gravity.is_finite()) {
+            self.age = 0.0;
+            return false;
+        }
+        let g = Vec3A::from(gravity);
+        let mut pos = Vec3A::from(self.position);
+        let mut vel = Vec3A::from(self.velocity);
+        let mut remaining = dt;
+        let mut bounces = 0;
+        // The surface (its normal, pointing into it) the particle skims: gravity would
+        // bring it back before the step ends, in hops too small for chords. It moves
+        // along the surface, its speed away from it kept, feeling only gravity's
+        // component along it (so energy is kept there too).
+        let mut skimmed: Option<Vec3A> = None;
+        while remaining > 0.0 {
+            let (felt, chord) = match skimmed {
+                Some(n) => {
+                    let felt = g - n * g.dot(n);
+                    let chord = vel + felt * (0.5 * remaining);
+                    (felt, chord - n * chord.dot(n))
+                }
+                None => (g, vel + g * (0.5 * remaining)),
+            };
+            let speed = chord.length();
+            if !(speed > 0.0) {
+                vel += felt * remaining;
+                break;
+            }
+            let dir = chord / speed;
+            let travel = speed * remaining;
+            if let Some(hit) = scene.closest_hit(pos, dir, f32::INFINITY) {
+                let cos = dir.dot(hit.normal).abs();
+                let contact = hit.distance - radius / cos;
+                if cos > 0.0 && contact <= travel {
+                    if bounces == MAX_BOUNCES {
+                        break;
+                    }
+                    bounces += 1;
+                    let t = contact.max(0.0) / speed;
+                    let moved = dir * contact.max(0.0);
+                    pos += moved;
+                    // The chord runs below the parabola (by g·t·(remaining - t)/2): the
+                    // speed at contact is the one energy gives at this point, so a
+                    // bounce neither gains nor loses.
+                    let speed2 = vel.length_squared() + 2.0 * felt.dot(moved);
+                    vel += felt * t;
+                    if speed2 > 0.0 {
+                        vel = vel.normalize_or_zero() * speed2.sqrt();
+                    }
+                    remaining -= t;
+                    let n = hit.normal * dir.dot(hit.normal).signum();
+                    let into = vel.dot(n);
+                    if into > 0.0 {
+                        vel -= n * (2.0 * into);
+                    }
+                    skimmed = ((vel + g * (0.5 * remaining)).dot(n) > 0.0).then_some(n);
+                    continue;
+                }
+            }
+            pos += chord * remaining;
+            vel += felt * remaining;
+            break;
+        }
+        self.position = pos.into();
+        self.velocity = vel.into();
+        self.age -= dt;
+        self.age > 0.0
+    }
 }
 
 /// [`ParticleSystem::carry`] for one particle.
@@ -268,6 +354,24 @@ pub struct EmitterParams {
     pub step_size: f32,
     /// Seed of the spawn-direction generator.
     pub seed: u32,
+    /// How a step integrates gravity (Scotty3D's rule by default).
+    pub integrator: Integrator,
+}
+
+/// How [`Particle`]s integrate gravity over a step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub enum Integrator {
+    /// Scotty3D's rule ([`Particle::update`]): move with the velocity at the start of
+    /// the step, then add `gravity·dt`. Explicit Euler: each free-flight step gains
+    /// `½|g|²dt²` of energy per unit mass (0.48 J/kg a step at 1/10 s), so bouncing
+    /// particles climb higher over time at long steps.
+    #[default]
+    Scotty3D,
+    /// Ballistic ([`Particle::update_ballistic`]): move along the chord of the
+    /// parabola, at the velocity averaged over the (remaining) step, gravity added up
+    /// to each bounce. Free flight is exact and conserves energy at any step; bounces
+    /// keep the speed of the moment of contact.
+    Ballistic,
 }
 
 impl Default for EmitterParams {
@@ -281,6 +385,7 @@ impl Default for EmitterParams {
             rate: 5.0,
             step_size: 0.01,
             seed: 0,
+            integrator: Integrator::Scotty3D,
         }
     }
 }
@@ -511,7 +616,12 @@ impl ParticleSystem {
             .zip(self.alive.par_chunks_mut(PARTICLE_CHUNK))
             .for_each(|(ps, alive)| {
                 for (q, a) in ps.iter_mut().zip(alive.iter_mut()) {
-                    *a = q.update(scene, p.gravity, p.radius, p.step_size);
+                    *a = match p.integrator {
+                        Integrator::Scotty3D => q.update(scene, p.gravity, p.radius, p.step_size),
+                        Integrator::Ballistic => {
+                            q.update_ballistic(scene, p.gravity, p.radius, p.step_size)
+                        }
+                    };
                 }
             });
         let mut keep = self.alive.iter();

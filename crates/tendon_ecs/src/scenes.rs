@@ -372,6 +372,7 @@ fn emitter(world: &mut World, at: Vec3, seed: u32) {
         rate: 400.0,
         step_size: 1.0 / 120.0,
         seed,
+        integrator: Default::default(),
     };
     // The parameters above are valid.
     if let Ok(system) = ParticleSystem::new(params) {

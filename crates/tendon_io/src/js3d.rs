@@ -686,6 +686,7 @@ impl Reader {
             rate: f("rate")?,
             step_size: f("step_size")?,
             seed: self.u32(&p["seed"], &format!("{path}.seed"))?,
+            integrator: Default::default(),
         };
         params
             .validate()
