@@ -764,7 +764,7 @@ fn the_ballistic_step_keeps_energy_where_scotty3ds_gains_it() {
         })
         .collect();
     let e0 = energy(&start, g);
-    let mut gain = |integrator: Integrator, dt: f32| {
+    let gain = |integrator: Integrator, dt: f32| {
         let params = EmitterParams {
             rate: 0.0,
             radius: 0.02,
