@@ -434,3 +434,41 @@ fn the_animation_player_panel_fades_blends_moves_the_root_and_follows() {
     let step = s.editor.follow_step(s.app.world());
     assert!((step.x - 2.0).abs() < 1e-5 && step.y.abs() < 1e-5, "{step}");
 }
+
+#[test]
+fn the_timeline_ruler_scrubs_and_its_loop_handles_set_the_range() {
+    let mut h = harness("human", Some("walk"));
+    let end = tendon_ecs::edit::animation_end(h.state_mut().app.world_mut());
+    assert!(end > 0.5, "the walk's keys span {end} s");
+    let fps = h.state().app.clock().frame_rate;
+    let ruler = h
+        .get_by_role_and_label(Role::Slider, "timeline ruler")
+        .rect();
+    let at = |f: f32| egui::pos2(ruler.left() + ruler.width() * f, ruler.center().y);
+    // A click a quarter along seeks to the frame there: the ruler spans the animation.
+    h.drag_at(at(0.25));
+    h.run();
+    h.drop_at(at(0.25));
+    h.run();
+    let t = h.state().app.clock().time as f32;
+    assert!(
+        (t - 0.25 * end).abs() <= 0.5 / fps + 1e-4,
+        "{t} vs {}",
+        0.25 * end
+    );
+    // Looping shades 0..end; dragging the end handle to the middle ends the loop there.
+    h.get_by_label("Loop").click();
+    h.run();
+    assert_eq!(h.state().app.clock().loop_range, Some((0.0, end)));
+    h.drag_at(at(1.0) - egui::vec2(1.0, 0.0));
+    h.run();
+    for k in 1..=6 {
+        h.hover_at(at(1.0 - 0.5 * k as f32 / 6.0));
+        h.run();
+    }
+    h.drop_at(at(0.5));
+    h.run();
+    let (a, b) = h.state().app.clock().loop_range.unwrap();
+    assert_eq!(a, 0.0);
+    assert!((b - 0.5 * end).abs() < 0.02 * end, "loop end {b} of {end}");
+}

@@ -47,6 +47,108 @@ pub struct Editor {
     pub player: PlayerControls,
 }
 
+/// Width of the timeline's name column, so every key row's bar lines up under the
+/// ruler.
+const NAME_COLUMN: f32 = 110.0;
+
+/// The timeline's ruler, `width` pixels for `0..end` seconds: ticks labelled in
+/// seconds with their frame at `fps`, the loop range shaded with a handle at each
+/// end (drag to move it), the playhead; a click or drag elsewhere scrubs.
+fn ruler(ui: &mut Ui, clock: &mut Clock, end: f32, width: f32, fps: f32) {
+    let (rect, response) =
+        ui.allocate_exact_size(egui::vec2(width, 28.0), egui::Sense::click_and_drag());
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, "timeline ruler"));
+    let end = end.max(1e-3);
+    let x = |t: f32| rect.left() + rect.width() * (t / end).clamp(0.0, 1.0);
+    let time_at = |px: f32| ((px - rect.left()) / rect.width()).clamp(0.0, 1.0) * end;
+    let painter = ui.painter_at(rect);
+    let visuals = ui.visuals();
+    painter.rect_filled(rect, 2.0, visuals.extreme_bg_color);
+    if let Some((a, b)) = clock.loop_range {
+        let span = egui::Rect::from_x_y_ranges(x(a)..=x(b), rect.y_range());
+        painter.rect_filled(span, 0.0, visuals.selection.bg_fill.gamma_multiply(0.35));
+        for t in [a, b] {
+            let handle = egui::Rect::from_center_size(
+                egui::pos2(x(t), rect.center().y),
+                egui::vec2(4.0, rect.height()),
+            );
+            painter.rect_filled(handle, 1.0, visuals.selection.bg_fill);
+        }
+    }
+    // Ticks at least 60 px apart, at 1, 2 or 5 times a power of ten seconds.
+    let min_step = 60.0 / rect.width() * end;
+    let step = [1.0f32, 2.0, 5.0]
+        .iter()
+        .flat_map(|m| (-3..4).map(move |p| m * 10f32.powi(p)))
+        .filter(|s| *s >= min_step)
+        .fold(f32::INFINITY, f32::min)
+        .min(end);
+    let text = visuals.text_color();
+    let font = egui::FontId::proportional(10.0);
+    let mut k = 0;
+    while k as f32 * step <= end * 1.0001 && k < 1000 {
+        let t = k as f32 * step;
+        let px = x(t);
+        painter.line_segment(
+            [
+                egui::pos2(px, rect.bottom() - 8.0),
+                egui::pos2(px, rect.bottom()),
+            ],
+            egui::Stroke::new(1.0, text),
+        );
+        let label = format!("{} s · {}", trim(t), (t * fps).round());
+        painter.text(
+            egui::pos2(px + 2.0, rect.top() + 1.0),
+            egui::Align2::LEFT_TOP,
+            label,
+            font.clone(),
+            text,
+        );
+        k += 1;
+    }
+    let now = x(clock.sample_time());
+    painter.line_segment(
+        [egui::pos2(now, rect.top()), egui::pos2(now, rect.bottom())],
+        egui::Stroke::new(2.0, egui::Color32::LIGHT_RED),
+    );
+    // Dragging starts on a loop handle (within 5 px) or scrubs.
+    // Which loop handle a drag holds (0 start, 1 end), kept in egui's memory.
+    let held = response.id.with("loop handle");
+    if response.drag_started()
+        && let (Some(p), Some((a, b))) = (ui.input(|i| i.pointer.press_origin()), clock.loop_range)
+    {
+        let handle = [(0u8, a), (1, b)]
+            .into_iter()
+            .find(|(_, t)| (x(*t) - p.x).abs() <= 5.0)
+            .map(|(i, _)| i);
+        ui.data_mut(|d| d.insert_temp(held, handle));
+    }
+    let handle: Option<u8> = ui.data(|d| d.get_temp(held)).flatten();
+    if let Some(p) = response.interact_pointer_pos()
+        && (response.clicked() || response.dragged())
+    {
+        let t = time_at(p.x);
+        match (handle, clock.loop_range) {
+            (Some(0), Some((_, b))) if response.dragged() => {
+                clock.loop_range = Some((t.min(b - 1.0 / fps).max(0.0), b));
+            }
+            (Some(1), Some((a, _))) if response.dragged() => {
+                clock.loop_range = Some((a, t.max(a + 1.0 / fps).min(end)));
+            }
+            _ => clock.seek(f64::from((t * fps).round() / fps)),
+        }
+    }
+    if response.drag_stopped() {
+        ui.data_mut(|d| d.remove::<Option<u8>>(held));
+    }
+}
+
+/// `t` seconds as the ruler writes them: no trailing zeros (`0.5`, `2`).
+fn trim(t: f32) -> String {
+    let s = format!("{t:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
 /// The inspector's controls of a character's
 /// [`AnimationPlayer`](tendon_core::animation::AnimationPlayer). They drive playback,
 /// not the scene: they are not edits and have no undo.
@@ -354,9 +456,16 @@ impl Editor {
             ui.add(egui::DragValue::new(&mut self.move_to_frame).speed(1.0))
                 .labelled_by(to.id);
         });
-        // One row of keyframe markers per animated object; a click on a marker seeks.
+        // A ruler over the key rows, both spanning the scene's animation: seconds and
+        // frames at its ticks, the playhead, the loop range and its handles.
         let rows = keyed_entities(world);
-        let width = ui.available_width().max(50.0);
+        let bar = (ui.available_width() - NAME_COLUMN - 16.0).max(40.0);
+        let fps = clock.frame_rate.max(1.0);
+        ui.horizontal(|ui| {
+            ui.add_space(NAME_COLUMN + ui.spacing().item_spacing.x);
+            ruler(ui, &mut clock, end, bar, fps);
+        });
+        // One row of keyframe markers per animated object; a click on a marker seeks.
         // Many animated objects (a glTF rig) scroll inside a few rows' height.
         egui::ScrollArea::vertical()
             .max_height(120.0)
@@ -365,16 +474,23 @@ impl Editor {
                     let name = name_of(world, e);
                     ui.horizontal(|ui| {
                         let chosen = self.selected == Some(e);
+                        // Long names are cut to the column (the full name on hover).
+                        let short: String = if name.chars().count() > 20 {
+                            name.chars().take(19).chain(['…']).collect()
+                        } else {
+                            name.clone()
+                        };
+                        let label =
+                            egui::Button::selectable(chosen, egui::RichText::new(short).small());
                         if ui
-                            .selectable_label(chosen, egui::RichText::new(&name).small())
+                            .add_sized([NAME_COLUMN, 14.0], label)
+                            .on_hover_text(&name)
                             .clicked()
                         {
                             self.selected = Some(e);
                         }
-                        let (rect, response) = ui.allocate_exact_size(
-                            egui::vec2((width - 120.0).max(40.0), 12.0),
-                            egui::Sense::click(),
-                        );
+                        let (rect, response) =
+                            ui.allocate_exact_size(egui::vec2(bar, 12.0), egui::Sense::click());
                         let painter = ui.painter_at(rect);
                         painter.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
                         let x = |t: f32| rect.left() + rect.width() * (t / end).clamp(0.0, 1.0);
