@@ -472,3 +472,45 @@ fn the_timeline_ruler_scrubs_and_its_loop_handles_set_the_range() {
     assert_eq!(a, 0.0);
     assert!((b - 0.5 * end).abs() < 0.02 * end, "loop end {b} of {end}");
 }
+
+#[test]
+fn selecting_something_does_not_resize_the_viewport() {
+    struct Measured {
+        editor: Editor,
+        app: Headless,
+        viewport: egui::Rect,
+    }
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "default", None).unwrap();
+    app.tick(0.0);
+    let mut h = Harness::builder()
+        .with_size([1280.0, 800.0])
+        .build_ui_state(
+            |ui, s: &mut Measured| {
+                s.editor.ui(ui, &mut s.app);
+                s.viewport = ui.available_rect_before_wrap();
+            },
+            Measured {
+                editor: Editor::default(),
+                app,
+                viewport: egui::Rect::NOTHING,
+            },
+        );
+    h.run();
+    let before = h.state().viewport;
+    assert!(before.width() > 600.0, "{before:?}");
+    for label in ["human (skeleton", "emitter (emitter", "hand target (IK"] {
+        h.get_by_label_contains(label).click();
+        h.run();
+        // The inspector's content grew it by 96 px before its width was fixed; a few
+        // pixels of the parent's own layout still move.
+        let now = h.state().viewport;
+        let moved = (now.min - before.min)
+            .length()
+            .max((now.max - before.max).length());
+        assert!(
+            moved < 5.0,
+            "after selecting {label}: {now:?} was {before:?}"
+        );
+    }
+}

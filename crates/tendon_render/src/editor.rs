@@ -342,13 +342,16 @@ impl Editor {
         }
         egui::Panel::top("tendon toolbar").show(ui, |ui| self.toolbar(ui, app));
         egui::Panel::bottom("tendon timeline").show(ui, |ui| self.timeline(ui, app.world_mut()));
+        // Fixed widths: what is selected never resizes the viewport.
         egui::Panel::left("tendon outliner")
-            .default_size(200.0)
+            .exact_size(200.0)
+            .resizable(false)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.outliner(ui, app.world_mut()))
             });
         egui::Panel::right("tendon inspector")
-            .default_size(280.0)
+            .exact_size(300.0)
+            .resizable(false)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.inspector(ui, app.world_mut()))
             });
