@@ -561,6 +561,29 @@ type ClosedShape = (
     Box<dyn Fn(Vec3) -> bool>,
 );
 
+/// 10,000 particles from `seed`: inside a cube of side `side` around the origin (then
+/// placed by `place`), at up to 20 m/s in every direction.
+fn fast_particles(seed: u32, side: f32, place: impl Fn(Vec3) -> Vec3) -> Vec<Particle> {
+    let mut seed = seed;
+    let mut unit = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    };
+    (0..10_000)
+        .map(|_| {
+            let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::Y);
+            let at = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * side;
+            Particle {
+                position: place(at),
+                velocity: dir * 20.0 * unit(),
+                age: 1e9,
+            }
+        })
+        .collect()
+}
+
 /// A closed box and a closed sphere, each with its inside test (sides scaled by
 /// `slack`).
 fn closed_shapes(slack: f32) -> [ClosedShape; 2] {
@@ -584,23 +607,7 @@ fn closed_shapes(slack: f32) -> [ClosedShape; 2] {
 /// half of them stepping by each [`Integrator`](tendon_core::particles::Integrator).
 /// Returns the particle-steps found outside.
 fn escapes(scene: &impl RayCast, inside: &dyn Fn(Vec3) -> bool, radius: f32, dt: f32) -> usize {
-    let mut seed = 0x9E37_79B9u32;
-    let mut unit = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed as f32 / u32::MAX as f32
-    };
-    let mut particles: Vec<Particle> = (0..10_000)
-        .map(|_| {
-            let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::Y);
-            Particle {
-                position: Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.5,
-                velocity: dir * 20.0 * unit(),
-                age: 1e9,
-            }
-        })
-        .collect();
+    let mut particles = fast_particles(0x9E37_79B9, 0.5, |p| p);
     let gravity = Vec3::new(0.0, -9.8, 0.0);
     let mut outside = 0;
     // Half the particles step by Scotty3D's rule, half by the ballistic one.
@@ -643,7 +650,8 @@ fn no_particle_escapes_a_closed_mesh_at_any_radius_or_step() {
     assert_eq!(total, 0, "{table}");
 }
 
-/// [`escapes`] inside a closed mesh that moves ±0.25 m and scales ±20% twice a second
+/// [`escapes`] inside a closed mesh that moves ±0.25 m, turns and scales unevenly (up
+/// to ±20%) twice a second
 /// (its wall moves 0.05 m a step at 1/60, 0.3 m at 1/10): each tick its world BVH is
 /// refitted, and, when `carried`, it first pushes the particles it swept
 /// ([`ParticleSystem::carry`]).
@@ -660,7 +668,11 @@ fn moving_escapes(
     let pose = |t: f32| {
         let w = std::f32::consts::TAU * 2.0 * t;
         Affine3A::from_scale_rotation_translation(
-            Vec3::splat(1.0 + 0.2 * (w * 0.7).sin()),
+            Vec3::new(
+                1.0 + 0.2 * (w * 0.7).sin(),
+                1.0 + 0.15 * (w * 0.9).cos(),
+                1.0 - 0.1 * (w * 1.1).sin(),
+            ),
             Quat::from_rotation_y(0.3 * w.sin()),
             Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
         )
@@ -673,25 +685,8 @@ fn moving_escapes(
         ..Default::default()
     };
     let mut sys = ParticleSystem::new(params).unwrap();
-    let mut seed = 0x2545_F491u32;
-    let mut unit = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed as f32 / u32::MAX as f32
-    };
     let start = pose(0.0);
-    sys.particles = (0..10_000)
-        .map(|_| {
-            let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::Y);
-            let at = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.4;
-            Particle {
-                position: start.transform_point3(at),
-                velocity: dir * 20.0 * unit(),
-                age: 1e9,
-            }
-        })
-        .collect();
+    sys.particles = fast_particles(0x2545_F491, 0.4, |p| start.transform_point3(p));
     let mut outside = 0;
     let mut before = start;
     for k in 1..=100 {

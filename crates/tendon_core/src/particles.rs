@@ -321,7 +321,12 @@ fn carry_one(
     let q = q0 + dir * contact.max(0.0);
     let now = to.transform_point3a(q);
     let wall = (now - from.transform_point3a(q)) / dt;
-    let normal = to.matrix3.mul_vec3a(hit.normal).normalize_or_zero();
+    // Normals map by the inverse transpose (non-uniform scale tilts them).
+    let normal = inv_to
+        .matrix3
+        .transpose()
+        .mul_vec3a(hit.normal)
+        .normalize_or_zero();
     // `dir` runs into the wall, so the wall's side of `normal` is where `dir` points:
     // a relative velocity that way is reflected, one already leaving is kept.
     let relative = Vec3A::from(p.velocity) - wall;
