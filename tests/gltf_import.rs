@@ -833,3 +833,46 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
         assert!(err.contains(expect), "{what}: {err}");
     }
 }
+
+#[test]
+fn materials_give_base_colours_and_png_textures_decode() {
+    let (Some(boxes), Some(fox), Some(cesium)) = (
+        load("BoxAnimated.glb"),
+        load("Fox.glb"),
+        load("CesiumMan.glb"),
+    ) else {
+        return;
+    };
+    // BoxAnimated: two materials, pink and blue, one per mesh.
+    let colours: Vec<[f32; 4]> = boxes
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .map(|p| boxes.materials[p.material.unwrap()].base_color)
+        .collect();
+    assert_eq!(colours.len(), 2);
+    assert!(
+        colours.contains(&[0.8, 0.415_942, 0.795_292, 1.0]),
+        "{colours:?}"
+    );
+    assert!(
+        colours.contains(&[0.301_604, 0.533_542, 0.8, 1.0]),
+        "{colours:?}"
+    );
+    // Fox: its PNG base colour texture, decoded; a fox is brown (red over green over blue).
+    let m = &fox.materials[fox.meshes[0].primitives[0].material.unwrap()];
+    let image = fox.images[m.base_color_image.unwrap()].as_ref().unwrap();
+    assert_eq!(image.rgba.len(), (image.width * image.height * 4) as usize);
+    let [r, g, b, a] = image.mean_linear();
+    assert!(r > g && g > b && a > 0.99, "mean {:?}", [r, g, b, a]);
+    assert!(fox.warnings.is_empty(), "{:?}", fox.warnings);
+    // CesiumMan's texture is a JPEG: a warning, and the factor alone.
+    assert_eq!(cesium.images.len(), 1);
+    assert!(cesium.images[0].is_none());
+    assert_eq!(
+        cesium.warnings,
+        [
+            "images[0]: a JPEG image (Tendon decodes PNG only); its materials use their base colour factor alone"
+        ]
+    );
+}

@@ -1,6 +1,9 @@
 //! Real renders on whatever adapter the machine has (lavapipe without a GPU), checked
 //! from their pixels.
 
+#[path = "support/shared.rs"]
+mod shared;
+
 use tendon_core::glam::Vec3;
 use tendon_ecs::{Headless, scenes, snapshot};
 use tendon_render::{Camera, Renderer, Style, bounds};
@@ -583,4 +586,54 @@ fn device_errors_are_errors_not_panics() {
     assert!(r.take_error().is_none(), "taken once");
     // The device still draws afterwards.
     assert!(r.checked(|| ()).is_ok());
+}
+
+#[test]
+fn a_files_materials_colour_its_meshes() {
+    let Some(r) = renderer() else { return };
+    let Some(dir) = shared::dir("gltf") else {
+        return;
+    };
+    let style = Style::default();
+    let bg = style.background.map(srgb);
+    let mut app = Headless::new();
+    let file = dir.join("RiggedSimple.glb");
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    let img = r
+        .render(
+            app.world_mut(),
+            &Camera::framing(lo, hi, Vec3::Z),
+            &style,
+            W,
+            H,
+        )
+        .unwrap();
+    // Its material is green (0.28, 0.64, 0.21): every lit mesh pixel is green over red
+    // and blue, where the style's skin colour is not.
+    let mesh: Vec<[u8; 3]> = img
+        .pixels()
+        .map(|p| [p[0], p[1], p[2]])
+        .filter(|p| {
+            (0..3)
+                .map(|i| (p[i] as i32 - bg[i] as i32).abs())
+                .sum::<i32>()
+                > 30
+        })
+        .collect();
+    assert!(mesh.len() > 2_000, "{} mesh pixels", mesh.len());
+    let green = mesh
+        .iter()
+        .filter(|p| p[1] > p[0] + 20 && p[1] > p[2] + 20)
+        .count();
+    assert!(
+        green * 10 >= mesh.len() * 9,
+        "{green} of {} green",
+        mesh.len()
+    );
+    assert!(
+        style.skin[1] < style.skin[0],
+        "the style's own colour is not green"
+    );
 }

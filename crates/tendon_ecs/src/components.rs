@@ -534,6 +534,24 @@ pub struct Emitter {
     pub system: ParticleSystem,
 }
 
+/// The colour a mesh is drawn with, linear RGBA: a glTF primitive's material base
+/// colour factor, times the mean colour of its base colour texture (the renderer does not
+/// sample textures yet). Meshes without one take the renderer's style colour.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct MeshColor(pub [f32; 4]);
+
+impl MeshColor {
+    /// Primitive `p`'s colour in `asset`; `None` for the default material.
+    pub fn of(asset: &tendon_io::gltf::Asset, p: &tendon_io::gltf::Primitive) -> Option<Self> {
+        let m = asset.materials.get(p.material?)?;
+        let texture = m
+            .base_color_image
+            .and_then(|i| asset.images.get(i)?.as_ref())
+            .map_or([1.0; 4], tendon_io::gltf::Image::mean_linear);
+        Some(Self(std::array::from_fn(|c| m.base_color[c] * texture[c])))
+    }
+}
+
 /// What a loaded file may make the runtime create (the defaults when the world has no
 /// such resource): each limit refused at load with the limit's name.
 #[derive(bevy_ecs::prelude::Resource, Debug, Clone, Copy, PartialEq, Eq)]

@@ -111,10 +111,17 @@ impl Renderer {
             Some((_, layout)) if style.gpu_skinning => Some(layout),
             _ => None,
         };
-        let color = [style.skin[0], style.skin[1], style.skin[2], 1.0];
+        let skin = [style.skin[0], style.skin[1], style.skin[2], 1.0];
         let world_id = world.id();
-        let mut q = world.query::<(Entity, &SkinnedMesh, Option<&MorphTargets>)>();
-        for (e, m, targets) in q.iter(world) {
+        let mut q = world.query::<(
+            Entity,
+            &SkinnedMesh,
+            Option<&MorphTargets>,
+            Option<&tendon_ecs::MeshColor>,
+        )>();
+        for (e, m, targets, own) in q.iter(world) {
+            // A material's colour where the mesh has one, the style's otherwise.
+            let color = own.map_or(skin, |c| c.0);
             let on_gpu = shader.is_some_and(|layout| {
                 let morph = targets.map(|t| {
                     let w = world.get::<MorphWeights>(t.weights);
@@ -126,7 +133,12 @@ impl Renderer {
             if on_gpu {
                 s.skinned.push(((world_id, e), color));
             } else {
-                s.push_mesh(&m.positions, &m.normals, &m.indices, style.skin);
+                s.push_mesh(
+                    &m.positions,
+                    &m.normals,
+                    &m.indices,
+                    [color[0], color[1], color[2]],
+                );
             }
         }
         for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {

@@ -22,7 +22,7 @@ pub struct CharacterTemplate {
     /// The character's name.
     pub name: String,
     skin: CharacterSkin,
-    meshes: Vec<(String, SkinnedMesh)>,
+    meshes: Vec<(String, SkinnedMesh, Option<crate::MeshColor>)>,
 }
 
 impl CharacterTemplate {
@@ -58,6 +58,7 @@ impl CharacterTemplate {
                         p.normals.clone(),
                         p.indices.clone(),
                     ),
+                    crate::MeshColor::of(asset, p),
                 ));
             }
         }
@@ -85,10 +86,13 @@ impl CharacterTemplate {
             character: Some(character),
             ..self.skin.clone()
         });
-        for (name, mesh) in &self.meshes {
+        for (name, mesh, color) in &self.meshes {
             let mut mesh = mesh.clone();
             mesh.skeleton = character;
-            world.spawn((Name::new(name.clone()), mesh));
+            let mut e = world.spawn((Name::new(name.clone()), mesh));
+            if let Some(color) = color {
+                e.insert(*color);
+            }
         }
         character
     }

@@ -174,6 +174,9 @@ pub fn spawn_gltf(
                     p.indices.clone(),
                 ),
             ));
+            if let Some(color) = crate::MeshColor::of(asset, p) {
+                e.insert(color);
+            }
             if !p.targets.is_empty() {
                 e.insert(MorphTargets::new(
                     node,

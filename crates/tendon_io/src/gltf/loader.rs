@@ -38,7 +38,7 @@ pub fn from_slice(bytes: &[u8], file: &Path, dir: Option<&Path>) -> Result<Asset
     let buffers = l.buffers(&document, raw.blob.as_deref(), dir)?;
     l.check_accessors(&document, &buffers)?;
     l.check_types(&document)?;
-    l.asset(&document, &buffers)
+    l.asset(&document, &buffers, dir)
 }
 
 struct Loader {
@@ -51,6 +51,26 @@ struct Loader {
 /// Elements per byte of the file that its accessors without buffer views may declare
 /// in all (a sparse morph target's zeros cost 12 bytes an element, not one).
 const IMPLICIT_ELEMENTS_PER_BYTE: usize = 64;
+
+/// A PNG file's bytes as an [`Image`] (within the `image` crate's default memory
+/// limits), or why not.
+fn decode_image(bytes: &[u8]) -> Result<Image, String> {
+    if !bytes.starts_with(b"\x89PNG") {
+        return Err(if bytes.starts_with(&[0xFF, 0xD8]) {
+            "a JPEG image (Tendon decodes PNG only)".to_owned()
+        } else {
+            "not a PNG image".to_owned()
+        });
+    }
+    let decoded = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
+        .map_err(|e| format!("PNG not decoded: {e}"))?
+        .to_rgba8();
+    Ok(Image {
+        width: decoded.width(),
+        height: decoded.height(),
+        rgba: std::sync::Arc::new(decoded.into_raw()),
+    })
+}
 
 /// Influence sets (`JOINTS_n`/`WEIGHTS_n`) read from a primitive: 32 influences.
 const MAX_INFLUENCE_SETS: usize = 8;
@@ -483,7 +503,12 @@ impl Loader {
         }
     }
 
-    fn asset(&self, doc: &Document, buffers: &[Vec<u8>]) -> Result<Asset, IoError> {
+    fn asset(
+        &self,
+        doc: &Document,
+        buffers: &[Vec<u8>],
+        dir: Option<&Path>,
+    ) -> Result<Asset, IoError> {
         let data = source(buffers);
         // Nodes and the hierarchy.
         let mut nodes: Vec<Node> = Vec::new();
@@ -677,6 +702,24 @@ impl Loader {
                 markers,
             });
         }
+        let images = self.images(doc, buffers, dir, &mut warnings);
+        let materials = doc
+            .materials()
+            .map(|m| {
+                let pbr = m.pbr_metallic_roughness();
+                Material {
+                    name: m.name().map_or_else(
+                        || format!("material{}", m.index().unwrap_or(0)),
+                        str::to_owned,
+                    ),
+                    base_color: pbr.base_color_factor().map(|c| c.clamp(0.0, 1.0)),
+                    base_color_image: pbr
+                        .base_color_texture()
+                        .map(|t| t.texture().source().index()),
+                    double_sided: m.double_sided(),
+                }
+            })
+            .collect();
         Ok(Asset {
             nodes,
             roots,
@@ -684,8 +727,47 @@ impl Loader {
             skins,
             clips,
             order,
+            materials,
+            images,
             warnings,
         })
+    }
+
+    /// Every image decoded; one that cannot be (a JPEG, a broken or missing file) is a
+    /// warning and `None`, never a failure to load: its materials keep their factors.
+    fn images(
+        &self,
+        doc: &Document,
+        buffers: &[Vec<u8>],
+        dir: Option<&Path>,
+        warnings: &mut Vec<String>,
+    ) -> Vec<Option<Image>> {
+        doc.images()
+            .map(|img| {
+                let path = format!("images[{}]", img.index());
+                let bytes = match img.source() {
+                    gltf::image::Source::View { view, .. } => buffers
+                        .get(view.buffer().index())
+                        .and_then(|b| {
+                            b.get(view.offset()..view.offset().checked_add(view.length())?)
+                        })
+                        .map(<[u8]>::to_vec)
+                        .ok_or_else(|| "its buffer view runs past its buffer".to_owned()),
+                    gltf::image::Source::Uri { uri, .. } => {
+                        self.uri(uri, dir, &path).map_err(|e| e.to_string())
+                    }
+                };
+                match bytes.and_then(|b| decode_image(&b)) {
+                    Ok(image) => Some(image),
+                    Err(why) => {
+                        warnings.push(format!(
+                            "{path}: {why}; its materials use their base colour factor alone"
+                        ));
+                        None
+                    }
+                }
+            })
+            .collect()
     }
 
     /// One triangle primitive. `joint_limit` is `(skin, joints)` of the smallest skin
@@ -821,6 +903,7 @@ impl Loader {
             });
         }
         Ok(Primitive {
+            material: p.material().index(),
             positions,
             normals,
             uvs,

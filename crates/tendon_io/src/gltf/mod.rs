@@ -69,6 +69,57 @@ pub struct Primitive {
     pub weights: Vec<f32>,
     /// Morph targets.
     pub targets: Vec<MorphTarget>,
+    /// Its material (an index into [`Asset::materials`]; `None`: the default material).
+    pub material: Option<usize>,
+}
+
+/// A glTF metallic-roughness material, as far as Tendon reads it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Material {
+    /// Name.
+    pub name: String,
+    /// Base colour factor, linear RGBA.
+    pub base_color: [f32; 4],
+    /// The base colour texture's image (an index into [`Asset::images`]).
+    pub base_color_image: Option<usize>,
+    /// Whether back faces are drawn.
+    pub double_sided: bool,
+}
+
+/// A decoded image: 8-bit RGBA rows, top first, shared by whatever uses it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height × 4` bytes (sRGB-encoded colour, linear alpha).
+    pub rgba: std::sync::Arc<Vec<u8>>,
+}
+
+impl Image {
+    /// The mean colour, linear RGBA (sRGB decoded before averaging).
+    pub fn mean_linear(&self) -> [f32; 4] {
+        let mut sum = [0f64; 4];
+        let n = (self.rgba.len() / 4).max(1) as f64;
+        for px in self.rgba.chunks_exact(4) {
+            for c in 0..3 {
+                sum[c] += f64::from(srgb_to_linear(px[c]));
+            }
+            sum[3] += f64::from(px[3]) / 255.0;
+        }
+        sum.map(|s| (s / n) as f32)
+    }
+}
+
+/// An 8-bit sRGB channel as linear light.
+pub fn srgb_to_linear(c: u8) -> f32 {
+    let c = f32::from(c) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// A mesh.
@@ -172,7 +223,12 @@ pub struct Asset {
     pub clips: Vec<Clip>,
     /// Nodes ordered parents first.
     pub order: Vec<usize>,
-    /// What loaded in a reduced form, one line each (influences past the eighth).
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Images, decoded (`None` where one could not be: a warning says why).
+    pub images: Vec<Option<Image>>,
+    /// What loaded in a reduced form, one line each (influences past the eighth, an
+    /// image that could not be decoded).
     pub warnings: Vec<String>,
 }
 
