@@ -637,3 +637,37 @@ fn a_files_materials_colour_its_meshes() {
         "the style's own colour is not green"
     );
 }
+
+#[test]
+fn the_ground_lies_under_the_character() {
+    let Some(r) = renderer() else { return };
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", Some("idle")).unwrap();
+    app.tick(0.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    // Looking down at the character from the side: the bottom rows are the floor's.
+    let camera = Camera::framing(lo, hi, Vec3::new(0.0, 0.5, 1.0).normalize());
+    let mut style = Style::default();
+    let bg = style.background.map(srgb);
+    let bare = r.render(app.world_mut(), &camera, &style, W, H).unwrap();
+    style.ground = Some(tendon_render::GROUND);
+    let grounded = r.render(app.world_mut(), &camera, &style, W, H).unwrap();
+    let differs = |p: &image::Rgba<u8>| {
+        (0..3)
+            .map(|i| (p[i] as i32 - bg[i] as i32).abs())
+            .sum::<i32>()
+            > 6
+    };
+    let bottom =
+        |img: &image::RgbaImage| (0..W).filter(|&x| differs(img.get_pixel(x, H - 3))).count();
+    assert_eq!(bottom(&bare), 0, "no ground: the bottom row is background");
+    assert_eq!(
+        bottom(&grounded),
+        W as usize,
+        "the ground fills the bottom row"
+    );
+    // The character is drawn over it (in front), not hidden by it.
+    let skin = |img: &image::RgbaImage| img.pixels().filter(|p| p[0] > p[2] + 40).count();
+    assert!(skin(&grounded) > 1_000);
+    assert!((skin(&grounded) as i64 - skin(&bare) as i64).abs() * 50 < skin(&bare) as i64);
+}

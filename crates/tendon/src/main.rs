@@ -199,6 +199,9 @@ enum Command {
         /// away by root motion, once they move a third of the view from where they began).
         #[arg(long)]
         fixed_camera: bool,
+        /// Draw no ground plane under the scene.
+        #[arg(long)]
+        no_ground: bool,
     },
     /// Opens the viewer and editor: real-time playback in a window, with the timeline,
     /// outliner and inspector.
@@ -746,6 +749,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             overlays,
             skinning,
             fixed_camera,
+            no_ground,
         }) => render(
             &scene,
             (&frames, max_ticks, max_frames),
@@ -758,6 +762,7 @@ fn main_inner(cli: Cli) -> Result<()> {
                 } else {
                     tendon::render::Overlays::NONE
                 },
+                ground: (!no_ground).then_some(tendon::render::GROUND),
                 ..Default::default()
             },
         )?,

@@ -189,6 +189,7 @@ impl Default for Editor {
             history: History::default(),
             style: Style {
                 overlays: crate::Overlays::ALL,
+                ground: Some(crate::GROUND),
                 ..Style::default()
             },
             playback: RealTime::default(),

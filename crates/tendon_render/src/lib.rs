@@ -82,7 +82,14 @@ pub struct Style {
     pub gpu_skinning: bool,
     /// Bones, joints, IK handles, motion paths, grid.
     pub overlays: Overlays,
+    /// A ground plane of this colour under the scene (`None`: none): at y = 0, or just
+    /// under the lowest point when the scene reaches below it, three times the scene's
+    /// size across. `tendon render` and the viewer draw it unless told not to.
+    pub ground: Option<[f32; 3]>,
 }
+
+/// The ground's colour in `tendon render` and the viewer.
+pub const GROUND: [f32; 3] = [0.09, 0.09, 0.1];
 
 impl Default for Style {
     fn default() -> Self {
@@ -95,6 +102,7 @@ impl Default for Style {
             ambient: 0.25,
             gpu_skinning: true,
             overlays: Overlays::NONE,
+            ground: None,
         }
     }
 }

@@ -82,6 +82,18 @@ impl Scene {
     }
 
     /// A mesh with its own vertices, in one colour.
+    /// [`Style::ground`](crate::Style::ground) under a scene of bounds `lo..hi`: a
+    /// square three times the scene's size, at y = 0 or a hair under the lowest point,
+    /// below floors that lie at the same height (so they win the depth test).
+    pub(crate) fn push_ground(&mut self, lo: Vec3, hi: Vec3, color: [f32; 3]) {
+        let extent = (hi - lo).max_element().max(1.0);
+        let y = lo.y.min(0.0) - 2e-3 * extent;
+        let (c, r) = ((lo + hi) * 0.5, 1.5 * extent);
+        let corners =
+            [(-r, -r), (r, -r), (r, r), (-r, r)].map(|(dx, dz)| Vec3::new(c.x + dx, y, c.z + dz));
+        self.push_mesh(&corners, &[Vec3::Y; 4], &[0, 2, 1, 0, 3, 2], color);
+    }
+
     pub(crate) fn push_mesh(&mut self, p: &[Vec3], n: &[Vec3], idx: &[u32], color: [f32; 3]) {
         let base = self.vertices.len() as u32;
         let first = self.indices.len() as u32;
@@ -163,6 +175,9 @@ impl Renderer {
                 e.system.particles.iter().map(|p| (p.position, r, color)),
                 false,
             );
+        }
+        if let (Some(color), Some((lo, hi))) = (style.ground, bounds(world)) {
+            s.push_ground(lo, hi, color);
         }
         overlay::gather(world, &style.overlays, &mut s);
         s
