@@ -207,3 +207,24 @@ fn malformed_scenes_get_typed_errors_that_name_the_place() {
         );
     }
 }
+
+#[test]
+fn instances_carry_their_materials_constant_albedo() {
+    let Some(dir) = scene_dir() else { return };
+    let scene = js3d::load(&dir.join("A4-particles.js3d")).unwrap();
+    let albedo = |name: &str| {
+        scene
+            .instances
+            .iter()
+            .find(|i| i.name == name)
+            .unwrap_or_else(|| panic!("{name}"))
+            .albedo
+    };
+    assert_eq!(albedo("Floor_instance"), Some([1.0, 1.0, 1.0]));
+    let [r, g, b] = albedo("Particles_instance").expect("the particles' material is lam_blue");
+    assert!(
+        (r - 0.380_392).abs() < 1e-5
+            && (g - 0.588_235).abs() < 1e-5
+            && (b - 0.850_980).abs() < 1e-5
+    );
+}

@@ -153,3 +153,19 @@ fn time_zero_shows_the_pose_keyed_at_frame_zero() {
     );
     let _ = std::fs::remove_file(&edited);
 }
+
+#[test]
+fn the_scenes_materials_colour_its_meshes_and_particles() {
+    let Some(dir) = scene_dir() else { return };
+    let mut app = open(&dir.join("A4-particles.js3d"));
+    let world = app.world_mut();
+    // lam_white on the floor and walls, lam_blue on the particles.
+    let mut rigid = world.query::<(&tendon::ecs::RigidMesh, &tendon::ecs::MeshColor)>();
+    let walls: Vec<[f32; 4]> = rigid.iter(world).map(|(_, c)| c.0).collect();
+    assert_eq!(walls, [[1.0; 4]; 3]);
+    let mut emitters = world.query::<(&tendon::ecs::Emitter, &tendon::ecs::MeshColor)>();
+    let [c] = emitters.iter(world).map(|(_, c)| c.0).collect::<Vec<_>>()[..] else {
+        panic!("one coloured emitter");
+    };
+    assert!(c[2] > c[1] && c[1] > c[0], "blue: {c:?}");
+}

@@ -534,9 +534,10 @@ pub struct Emitter {
     pub system: ParticleSystem,
 }
 
-/// The colour a mesh is drawn with, linear RGBA: a glTF primitive's material base
-/// colour factor, times the mean colour of its base colour texture (the renderer does not
-/// sample textures yet). Meshes without one take the renderer's style colour.
+/// The colour a mesh or an emitter's particles are drawn with, linear RGBA: a glTF
+/// primitive's material base colour factor, times the mean colour of its base colour
+/// texture (the renderer does not sample textures yet), or a js3d instance's constant
+/// albedo. Those without one take the renderer's style colour.
 #[derive(Component, Debug, Clone, Copy, PartialEq)]
 pub struct MeshColor(pub [f32; 4]);
 

@@ -67,6 +67,10 @@ pub struct Instance {
     pub kind: InstanceKind,
     /// Whether particles collide with it.
     pub collides: bool,
+    /// Its material's albedo (linear RGB), where the material is Lambertian with a
+    /// constant-colour albedo texture (Scotty3D's `Constant`, colour × scale); `None`
+    /// for no material or one Tendon does not read (an image texture).
+    pub albedo: Option<[f32; 3]>,
 }
 
 /// A skinned mesh: mesh and skeleton.
@@ -321,6 +325,21 @@ impl Reader {
             ));
         }
         let mut instances = Vec::new();
+        // Material name to constant albedo, through the albedo's texture.
+        let albedo_of = |material: &str| -> Option<[f32; 3]> {
+            let m = scene.get("materials")?.get(material)?;
+            let texture = scene.get("textures")?.get(m.get("albedo")?.as_str()?)?;
+            if texture.get("type")?.as_str()? != "Constant" {
+                return None;
+            }
+            let scale = texture.get("scale").and_then(Value::as_f64).unwrap_or(1.0) as f32;
+            let c = texture.get("color")?.as_array()?;
+            let channel = |k: usize| Some(c.get(k)?.as_f64()? as f32 * scale);
+            let rgb = [channel(0)?, channel(1)?, channel(2)?];
+            rgb.iter()
+                .all(|v| v.is_finite())
+                .then(|| rgb.map(|v| v.clamp(0.0, 1.0)))
+        };
         if let Some(inst) = scene.get("instances") {
             for (kind, key) in [("meshes", 0), ("skinned_meshes", 1), ("particles", 2)] {
                 let Some(list) = inst.get(kind) else { continue };
@@ -361,6 +380,10 @@ impl Reader {
                             _ => InstanceKind::Particles(res),
                         },
                         collides: i.get("collides").and_then(Value::as_bool).unwrap_or(false),
+                        albedo: i
+                            .get("material")
+                            .and_then(Value::as_str)
+                            .and_then(albedo_of),
                     });
                 }
             }

@@ -153,7 +153,9 @@ impl Renderer {
                 );
             }
         }
-        for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
+        let mut rigid =
+            world.query::<(&RigidMesh, &GlobalTransform, Option<&tendon_ecs::MeshColor>)>();
+        for (m, g, own) in rigid.iter(world) {
             let a = g.affine();
             let p: Vec<Vec3> = m.positions.iter().map(|&v| a.transform_point3(v)).collect();
             let n: Vec<Vec3> = if m.normals.len() == m.positions.len() {
@@ -164,12 +166,14 @@ impl Renderer {
             } else {
                 tendon_core::shapes::vertex_normals(&p, &m.indices)
             };
-            s.push_mesh(&p, &n, &m.indices, style.rigid);
+            let color = own.map_or(style.rigid, |c| [c.0[0], c.0[1], c.0[2]]);
+            s.push_mesh(&p, &n, &m.indices, color);
         }
         let c = style.particles;
-        let color = [c[0], c[1], c[2], 1.0];
-        let mut emitters = world.query::<&Emitter>();
-        for e in emitters.iter(world) {
+        let particles = [c[0], c[1], c[2], 1.0];
+        let mut emitters = world.query::<(&Emitter, Option<&tendon_ecs::MeshColor>)>();
+        for (e, own) in emitters.iter(world) {
+            let color = own.map_or(particles, |c| c.0);
             let r = e.system.params().radius;
             s.push_spheres(
                 e.system.particles.iter().map(|p| (p.position, r, color)),

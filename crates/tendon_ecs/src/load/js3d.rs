@@ -96,6 +96,9 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
         if let Some(t) = inst.transform {
             e.insert(ChildOf(transforms[t]));
         }
+        if let Some([r, g, b]) = inst.albedo {
+            e.insert(crate::MeshColor([r, g, b, 1.0]));
+        }
         let id = e.id();
         let to_world = inst.transform.map_or(Affine3A::IDENTITY, world_of);
         match &inst.kind {
