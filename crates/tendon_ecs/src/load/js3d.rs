@@ -7,6 +7,8 @@ use bevy_transform::components::Transform;
 use glam::Affine3A;
 use tendon_core::skin::PackedInfluences;
 
+use std::collections::HashMap;
+
 use super::LoadError;
 use crate::{Channel, LoadLimits, SkinnedMesh, SplineTrack, TrackTarget};
 
@@ -91,6 +93,12 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
         .map(|(t, &e)| (t.name.clone(), e))
         .collect();
     let mut handles: Vec<(String, u32, Entity)> = Vec::new();
+    // Resources by name, looked up once per instance (a scan each is quadratic).
+    let (meshes, skinned, emitters) = (
+        by_name(&scene.meshes),
+        by_name(&scene.skinned_meshes),
+        by_name(&scene.particles),
+    );
     for inst in &scene.instances {
         let mut e = world.spawn((Name::new(inst.name.clone()), Transform::default()));
         if let Some(t) = inst.transform {
@@ -103,7 +111,7 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
         let to_world = inst.transform.map_or(Affine3A::IDENTITY, world_of);
         match &inst.kind {
             InstanceKind::Mesh(name) => {
-                let Some((_, m)) = scene.meshes.iter().find(|(n, _)| n == name) else {
+                let Some(&m) = meshes.get(name.as_str()) else {
                     continue;
                 };
                 world.entity_mut(id).insert(RigidMesh {
@@ -129,7 +137,7 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
                 }
             }
             InstanceKind::Skinned(name) => {
-                let Some((_, s)) = scene.skinned_meshes.iter().find(|(n, _)| n == name) else {
+                let Some(&s) = skinned.get(name.as_str()) else {
                     continue;
                 };
                 let rows: Vec<Vec<(u32, f32)>> = s
@@ -180,7 +188,7 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
                 driven.push((name.clone(), id));
             }
             InstanceKind::Particles(name) => {
-                let Some((_, p)) = scene.particles.iter().find(|(n, _)| n == name) else {
+                let Some(&p) = emitters.get(name.as_str()) else {
                     continue;
                 };
                 // Parameters were validated on import, and against the limits above.
@@ -192,8 +200,13 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
             }
         }
     }
+    // The first instance of a resource is what its splines drive.
+    let mut driven_by: HashMap<&str, Entity> = HashMap::new();
+    for (name, e) in &driven {
+        driven_by.entry(name.as_str()).or_insert(*e);
+    }
     for sp in &scene.splines {
-        let Some(&(_, target)) = driven.iter().find(|(n, _)| *n == sp.resource) else {
+        let Some(&target) = driven_by.get(sp.resource.as_str()) else {
             continue;
         };
         let parts: Vec<&str> = sp.channel.split('.').collect();
@@ -275,4 +288,13 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
         }
     }
     Ok(())
+}
+
+/// `list`'s entries by name; the first of a name wins, as a scan finds it.
+fn by_name<T>(list: &[(String, T)]) -> HashMap<&str, &T> {
+    let mut map = HashMap::with_capacity(list.len());
+    for (name, item) in list {
+        map.entry(name.as_str()).or_insert(item);
+    }
+    map
 }
