@@ -96,23 +96,32 @@ impl ParticleLimits {
         let rate = f64::from(params.rate);
         let alive = (rate * f64::from(params.lifetime.max(0.0))).ceil();
         let per_step = (rate * f64::from(params.step_size)).ceil();
-        if alive > self.max_alive as f64 {
-            return Err(ParticleError::OverLimit {
-                what: "particles alive",
-                count: alive,
-                limit: self.max_alive,
-                field: "max_alive",
-                flag: "--max-particles",
-            });
-        }
-        if per_step > self.max_spawns_per_step as f64 {
-            return Err(ParticleError::OverLimit {
-                what: "particles a step",
-                count: per_step,
-                limit: self.max_spawns_per_step,
-                field: "max_spawns_per_step",
-                flag: "--max-spawns",
-            });
+        let limits = [
+            (
+                "particles alive",
+                alive,
+                self.max_alive,
+                "max_alive",
+                "--max-particles",
+            ),
+            (
+                "particles a step",
+                per_step,
+                self.max_spawns_per_step,
+                "max_spawns_per_step",
+                "--max-spawns",
+            ),
+        ];
+        for (what, count, limit, field, flag) in limits {
+            if count > limit as f64 {
+                return Err(ParticleError::OverLimit {
+                    what,
+                    count,
+                    limit,
+                    field,
+                    flag,
+                });
+            }
         }
         Ok(())
     }

@@ -542,14 +542,20 @@ pub struct Emitter {
 pub struct MeshColor(pub [f32; 4]);
 
 impl MeshColor {
-    /// Primitive `p`'s colour in `asset`; `None` for the default material.
-    pub fn of(asset: &tendon_io::gltf::Asset, p: &tendon_io::gltf::Primitive) -> Option<Self> {
-        let m = asset.materials.get(p.material?)?;
-        let texture = m
-            .base_color_image
-            .and_then(|i| asset.images.get(i)?.as_ref())
-            .map_or([1.0; 4], tendon_io::gltf::Image::mean_linear);
-        Some(Self(std::array::from_fn(|c| m.base_color[c] * texture[c])))
+    /// The colour of each of `asset`'s materials, in order: a texture's mean is taken
+    /// once per material, however many primitives share it.
+    pub fn of_materials(asset: &tendon_io::gltf::Asset) -> Vec<Self> {
+        asset
+            .materials
+            .iter()
+            .map(|m| {
+                let texture = m
+                    .base_color_image
+                    .and_then(|i| asset.images.get(i)?.as_ref())
+                    .map_or([1.0; 4], tendon_io::gltf::Image::mean_linear);
+                Self(std::array::from_fn(|c| m.base_color[c] * texture[c]))
+            })
+            .collect()
     }
 }
 
@@ -562,6 +568,13 @@ pub struct LoadLimits {
     /// Mesh vertices (morph targets' included) after instancing: every node that draws
     /// a mesh gets its own copy to skin. 10 million by default, about 1 GB.
     pub max_vertices: usize,
+}
+
+impl LoadLimits {
+    /// The world's limits, or the defaults when it has none.
+    pub fn of(world: &bevy_ecs::world::World) -> Self {
+        world.get_resource::<Self>().copied().unwrap_or_default()
+    }
 }
 
 impl Default for LoadLimits {

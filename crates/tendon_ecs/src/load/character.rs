@@ -36,6 +36,7 @@ impl CharacterTemplate {
         })?;
         let (shared, character_skin) = character_parts(asset, &rig, skin);
         let mut meshes = Vec::new();
+        let colors = crate::MeshColor::of_materials(asset);
         for n in asset.nodes.iter().filter(|n| n.skin == Some(skin)) {
             let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
                 continue;
@@ -58,7 +59,7 @@ impl CharacterTemplate {
                         p.normals.clone(),
                         p.indices.clone(),
                     ),
-                    crate::MeshColor::of(asset, p),
+                    p.material.and_then(|m| colors.get(m).copied()),
                 ));
             }
         }

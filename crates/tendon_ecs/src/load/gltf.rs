@@ -48,11 +48,7 @@ pub fn spawn_gltf(
             },
         })?),
     };
-    let limit = world
-        .get_resource::<crate::LoadLimits>()
-        .copied()
-        .unwrap_or_default()
-        .max_vertices;
+    let limit = crate::LoadLimits::of(world).max_vertices;
     let vertices: u64 = asset
         .nodes
         .iter()
@@ -139,6 +135,7 @@ pub fn spawn_gltf(
             world.entity_mut(e).insert(ChildOf(parent));
         }
     }
+    let colors = crate::MeshColor::of_materials(asset);
     for (i, n) in asset.nodes.iter().enumerate() {
         let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
             continue;
@@ -174,7 +171,7 @@ pub fn spawn_gltf(
                     p.indices.clone(),
                 ),
             ));
-            if let Some(color) = crate::MeshColor::of(asset, p) {
+            if let Some(&color) = p.material.and_then(|m| colors.get(m)) {
                 e.insert(color);
             }
             if !p.targets.is_empty() {

@@ -24,11 +24,7 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
     use tendon_core::skin::BoneWeights;
     use tendon_io::js3d::{InstanceKind, Knots};
 
-    let limits = world
-        .get_resource::<LoadLimits>()
-        .copied()
-        .unwrap_or_default()
-        .particles;
+    let limits = LoadLimits::of(world).particles;
     for (name, p) in &scene.particles {
         limits
             .check(&p.params)
