@@ -77,6 +77,23 @@ proptest! {
     }
 
     #[test]
+    fn unmasked_layers_blend_as_per_joint_masks_of_ones_do_bit_for_bit(
+        (poses, rest) in (1usize..10).prop_flat_map(|n| (prop::collection::vec(pose(n), 1..5), pose(n))),
+        weights in prop::collection::vec(prop_oneof![Just(0.0f32), 0.0f32..0.2, 0.2f32..3.0], 4),
+    ) {
+        // Unmasked layers take the job's whole-pose path (two layers: a cross-fade's
+        // own loop); all-ones masks take the joint-by-joint one. Same sums, same bits,
+        // whether the rest pose fills in below the threshold or not.
+        let ones = vec![1.0f32; rest.len()];
+        let plain: Vec<BlendLayer> = poses.iter().zip(&weights).map(|(p, &w)| BlendLayer::new(p, w)).collect();
+        let masked: Vec<BlendLayer> = plain.iter().map(|l| l.masked(&ones)).collect();
+        let (fast, slow) = (blend(&plain, &[], &rest), blend(&masked, &[], &rest));
+        for (j, (f, s)) in fast.iter().zip(&slow).enumerate() {
+            prop_assert_eq!(bits(f), bits(s), "joint {}", j);
+        }
+    }
+
+    #[test]
     fn half_and_half_is_the_normalised_hemisphere_corrected_sum(
         (a, b, rest) in (1usize..12).prop_flat_map(|n| (pose(n), pose(n), pose(n))),
         flip in any::<bool>(),

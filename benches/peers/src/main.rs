@@ -39,15 +39,31 @@ fn main() {
             "--count" => count = value(),
             "--threads" => threads = value(),
             "--ticks" => ticks = value(),
-            // For a profiler: only Tendon's side, cross-fading, for `ticks` ticks.
-            "--profile-tendon-fade" => {
+            // For a profiler: only Tendon's side, cross-fading or not, for `ticks` ticks.
+            "--profile-tendon-fade" | "--profile-tendon-one" => {
                 let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
-                let mut tendon = tendon_foxes(&assets, count, threads, true);
+                let fade = a == "--profile-tendon-fade";
+                let mut tendon = tendon_foxes(&assets, count, threads, fade);
                 (0..ticks).for_each(|_| tendon.tick());
                 return;
             }
+            // Tendon's one clip against its cross-fade, each ticked twice in a row so
+            // the second tick finds its world in cache: compute alone, no eviction.
+            "--tendon-warm" => {
+                let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+                let mut one = Warm(tendon_foxes(&assets, count, threads, false));
+                let mut fade = Warm(tendon_foxes(&assets, count, threads, true));
+                let t = round_robin(ticks, &mut [&mut one, &mut fade]);
+                println!(
+                    "Tendon in cache, {threads} threads: one clip {:.3} ms, cross-fade {:.3} ms: {:.3}x",
+                    t[0].ms,
+                    t[1].ms,
+                    t[1].ms / t[0].ms
+                );
+                return;
+            }
             _ => panic!(
-                "usage: tendon_peers [--count N] [--threads N] [--ticks N] [--profile-tendon-fade]"
+                "usage: tendon_peers [--count N] [--threads N] [--ticks N] [--profile-tendon-fade | --profile-tendon-one] [--tendon-warm]"
             ),
         }
     }
@@ -110,6 +126,8 @@ fn main() {
 /// One side of the comparison.
 trait Side {
     fn tick(&mut self);
+    /// Runs before each timed tick, untimed (nothing, unless the side wants warm caches).
+    fn untimed(&mut self) {}
 }
 
 struct Timing {
@@ -127,6 +145,7 @@ fn round_robin(ticks: usize, sides: &mut [&mut dyn Side]) -> Vec<Timing> {
     let mut cpu = vec![0.0; sides.len()];
     for _ in 0..ticks {
         for (i, side) in sides.iter_mut().enumerate() {
+            side.untimed();
             let (c, s) = (tendon_ecs::threads::process_cpu_seconds(), Instant::now());
             side.tick();
             ms[i].push(s.elapsed().as_secs_f64() * 1e3);
@@ -144,6 +163,18 @@ fn round_robin(ticks: usize, sides: &mut [&mut dyn Side]) -> Vec<Timing> {
             }
         })
         .collect()
+}
+
+/// A side whose timed tick follows an untimed one, so its world is in cache.
+struct Warm(TendonFoxes);
+
+impl Side for Warm {
+    fn tick(&mut self) {
+        self.0.tick();
+    }
+    fn untimed(&mut self) {
+        self.0.tick();
+    }
 }
 
 struct BevyFoxes(App);

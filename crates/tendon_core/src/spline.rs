@@ -736,8 +736,11 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
     if cos >= SLERP_SERIES_MIN_COS {
         let (s, t) = (1.0 - t, t);
         // Keys under 28° apart (almost every segment of a sampled clip) need only four.
-        let ((wa3, wb3), (wa7, wb7)) = slerp_weights_series(s, t, cos);
-        let (wa, wb) = if cos >= 0.97 { (wa3, wb3) } else { (wa7, wb7) };
+        let (wa, wb) = if cos >= SLERP_FOUR_TERMS_MIN_COS {
+            slerp_weights_series::<f32, 3>(s, t, cos)
+        } else {
+            slerp_weights_series::<f32, 7>(s, t, cos)
+        };
         // Flipping `a` into `b`'s hemisphere is flipping its weight.
         let wa = if raw < 0.0 { -wa } else { wa };
         let q = a4 * wa + b4 * wb;
@@ -766,9 +769,15 @@ pub fn slerp4(a: [Quat; 4], b: [Quat; 4], t: [f32; 4]) -> [Quat; 4] {
     let raw = dot(&qa, &qb);
     let cos = raw.abs();
     let tb = Vec4::from_array(t);
-    let ((wa3, wb3), (wa7, wb7)) = slerp_weights_series(Vec4::ONE - tb, tb, cos);
-    let near = cos.cmpge(Vec4::splat(0.97));
-    let (wa, wb) = (Vec4::select(near, wa3, wa7), Vec4::select(near, wb3, wb7));
+    let near = cos.cmpge(Vec4::splat(SLERP_FOUR_TERMS_MIN_COS));
+    // Most batches are all near: their four terms alone, not the long chain of eight.
+    let (wa, wb) = if near.all() {
+        slerp_weights_series::<Vec4, 3>(Vec4::ONE - tb, tb, cos)
+    } else {
+        let (wa3, wb3) = slerp_weights_series::<Vec4, 3>(Vec4::ONE - tb, tb, cos);
+        let (wa7, wb7) = slerp_weights_series::<Vec4, 7>(Vec4::ONE - tb, tb, cos);
+        (Vec4::select(near, wa3, wa7), Vec4::select(near, wb3, wb7))
+    };
     let wa = Vec4::select(raw.cmplt(Vec4::ZERO), -wa, wa);
     let q = [0, 1, 2, 3].map(|c| qa[c] * wa + qb[c] * wb);
     let len = dot(&q, &q).sqrt();
@@ -810,12 +819,16 @@ fn slerp_exact(a: Quat, b: Quat, t: f32) -> Quat {
 /// Where [`slerp`] switches from the series to the exact weights.
 const SLERP_SERIES_MIN_COS: f32 = 0.7;
 
+/// From here up, [`slerp`] sums 1 + 3 terms of its series instead of 1 + 7.
+const SLERP_FOUR_TERMS_MIN_COS: f32 = 0.97;
+
 /// `(sin(sa θ) / sin θ, sin(sb θ) / sin θ)` for `cos θ = x`, by the series in
-/// [`slerp`]'s comment: after 1 + 3 terms (within 10⁻⁸ for `x ≥ 0.97`) and after 1 + 7
-/// (within 3·10⁻⁸ for `x ≥ 0.7`). Generic over `f32` and lanes of four, which round
-/// alike because every step is one IEEE operation in the same order.
+/// [`slerp`]'s comment, after 1 + `TERMS` terms: 3 are within 10⁻⁸ for `x ≥ 0.97`, 7
+/// within 3·10⁻⁸ for `x ≥ 0.7`. Generic over `f32` and lanes of four, which round
+/// alike because every step is one IEEE operation in the same order; the first terms
+/// of the longer sum are the shorter sum.
 #[inline(always)]
-fn slerp_weights_series<F: Lane>(sa: F, sb: F, x: F) -> ((F, F), (F, F)) {
+fn slerp_weights_series<F: Lane, const TERMS: usize>(sa: F, sb: F, x: F) -> (F, F) {
     // 1 / (i (2i + 1)) for i = 1..7.
     const INV: [f32; 7] = [
         1.0 / 3.0,
@@ -830,19 +843,15 @@ fn slerp_weights_series<F: Lane>(sa: F, sb: F, x: F) -> ((F, F), (F, F)) {
     let (a2, b2) = (sa * sa, sb * sb);
     let (mut ta, mut tb) = (sa, sb);
     let (mut wa, mut wb) = (sa, sb);
-    let mut four = (wa, wb);
-    for (i, inv) in INV.iter().enumerate() {
+    for (i, inv) in INV.iter().enumerate().take(TERMS) {
         let k = (i + 1) as f32;
         let (kk, inv) = (F::splat(k * k), F::splat(*inv));
         ta = ta * ((a2 - kk) * inv * d);
         tb = tb * ((b2 - kk) * inv * d);
         wa = wa + ta;
         wb = wb + tb;
-        if i == 2 {
-            four = (wa, wb);
-        }
     }
-    (four, (wa, wb))
+    (wa, wb)
 }
 
 /// A number or four lanes of numbers, for arithmetic written once for both.

@@ -10,7 +10,9 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat};
 use rayon::prelude::*;
-use tendon_core::animation::{AnimationPlayer, Clip, Crossing, FadeCurve, LoopMode, Marker};
+use tendon_core::animation::{
+    AnimationPlayer, Clip, Crossing, FadeCurve, LoopMode, Marker, PoseScratch,
+};
 use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
 
 use crate::{Clock, Warnings};
@@ -168,6 +170,11 @@ pub struct AnimationEvent {
     pub time: f32,
 }
 
+thread_local! {
+    /// The blend buffers of every character a worker thread poses: one set, kept hot.
+    static POSE_SCRATCH: std::cell::RefCell<PoseScratch> = Default::default();
+}
+
 /// Animate: every animator advances by the clock's step and samples its character's
 /// local pose, characters in parallel; root motion moves the character's `Transform`;
 /// crossed markers become [`AnimationEvent`]s.
@@ -234,9 +241,11 @@ pub fn animate_characters(
             }
             let n = asset.rig.len();
             pose.local.resize(n, Local::IDENTITY);
-            let ok = player
-                .pose(&asset.clips, &asset.rig.rest, &mut pose.local)
-                .is_ok();
+            let ok = POSE_SCRATCH.with_borrow_mut(|scratch| {
+                player
+                    .pose_with(&asset.clips, &asset.rig.rest, &mut pose.local, scratch)
+                    .is_ok()
+            });
             let d = player.root_delta;
             if d.translation != glam::Vec3::ZERO || d.turn != 0.0 {
                 let t = &mut **transform;

@@ -42,7 +42,7 @@ mod player;
 
 pub use player::{
     AnimationPlayer, ClipPlayback, Crossing, FadeCurve, Layer, LayerKind, LoopMode,
-    MAX_CROSSINGS_PER_TICK, Marker, RootDelta, RootMotion,
+    MAX_CROSSINGS_PER_TICK, Marker, PoseScratch, RootDelta, RootMotion,
 };
 
 use crate::skeleton::Transform;
@@ -313,9 +313,21 @@ impl SlerpBatch {
     }
 
     #[inline]
-    fn finish(&self, out: &mut [Transform]) {
-        for i in 0..self.len {
-            out[self.joints[i]].rotation = slerp(self.a[i], self.b[i], self.u[i]);
+    fn finish(&mut self, out: &mut [Transform]) {
+        match self.len {
+            0 => {}
+            1 => out[self.joints[0]].rotation = slerp(self.a[0], self.b[0], self.u[0]),
+            n => {
+                // Two or three left: one batch with its empty lanes repeating lane 0
+                // costs less than slerps one by one.
+                for i in n..4 {
+                    (self.a[i], self.b[i], self.u[i]) = (self.a[0], self.b[0], self.u[0]);
+                }
+                let q = slerp4(self.a, self.b, self.u);
+                for (j, q) in self.joints[..n].iter().zip(q) {
+                    out[*j].rotation = q;
+                }
+            }
         }
     }
 }
@@ -462,6 +474,17 @@ impl BlendingJob<'_> {
             return;
         }
         let inv = 1.0 / total;
+        if let (2, None) = (m, fill) {
+            // A cross-fade: two poses, nothing to fill.
+            let (a, b) = (poses[0], poses[1]);
+            let (wa, wb) = (weights[0], weights[1]);
+            for (((out, rest), a), b) in self.out.iter_mut().zip(self.rest).zip(a).zip(b) {
+                let mut sums = BlendSums::first(a, wa);
+                sums.add(b, wb);
+                *out = sums.normalised(inv, rest.rotation);
+            }
+            return;
+        }
         let (poses, weights) = (&poses[..m], &weights[..m]);
         for (j, (out, rest)) in self.out.iter_mut().zip(self.rest).enumerate() {
             let mut sums = BlendSums::default();
@@ -485,10 +508,22 @@ struct BlendSums {
 }
 
 impl BlendSums {
+    /// The sums of `t` alone at weight `w`: what `default()` then `add(t, w)` gives,
+    /// bit for bit (nothing accumulated yet, so no hemisphere to flip into).
+    #[inline]
+    fn first(t: &Transform, w: f32) -> Self {
+        Self {
+            translation: Vec3::ZERO + t.translation * w,
+            scale: Vec3::ZERO + t.scale * w,
+            rotation: Vec4::ZERO + Vec4::from(t.rotation) * w,
+        }
+    }
+
     /// Adds `t` at weight `w`, its rotation flipped into the hemisphere of what is
     /// accumulated, so opposite signs do not cancel.
     #[inline]
     fn add(&mut self, t: &Transform, w: f32) {
+        // Four lanes instead of three scalars: the same IEEE operations per component.
         self.translation += t.translation * w;
         self.scale += t.scale * w;
         let q = Vec4::from(t.rotation);

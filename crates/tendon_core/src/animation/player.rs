@@ -346,9 +346,18 @@ pub struct AnimationPlayer {
     base: Vec<Entry>,
     fade: Option<Fade>,
     space: Option<BlendSpace>,
-    scratch: Vec<Vec<Transform>>,
-    layer_scratch: LayerScratch,
+    scratch: PoseScratch,
     crossed: Vec<Crossing>,
+}
+
+/// Buffers [`AnimationPlayer::pose_with`] blends in: the sampled pose of each clip and
+/// layer, and a layer's intermediate results. Nothing in them lasts from one call to
+/// the next, so one scratch can serve every player a thread poses (it then stays in
+/// cache, where a scratch per player would not).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PoseScratch {
+    poses: Vec<Vec<Transform>>,
+    layers: LayerScratch,
 }
 
 impl AnimationPlayer {
@@ -640,7 +649,22 @@ impl AnimationPlayer {
         rest: &[Transform],
         out: &mut [Transform],
     ) -> Result<(), AnimationError> {
-        self.blend(clips, rest, out)?;
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let posed = self.pose_with(clips, rest, out, &mut scratch);
+        self.scratch = scratch;
+        posed
+    }
+
+    /// [`pose`](Self::pose) blending in `scratch` instead of the player's own buffers:
+    /// what a system posing many players on one thread uses, one scratch for all.
+    pub fn pose_with(
+        &mut self,
+        clips: &[Arc<Clip>],
+        rest: &[Transform],
+        out: &mut [Transform],
+        scratch: &mut PoseScratch,
+    ) -> Result<(), AnimationError> {
+        self.blend(clips, rest, out, scratch)?;
         if let Some(rm) = self.root_motion
             && let Some(root) = out.get_mut(rm.joint as usize)
         {
@@ -675,13 +699,14 @@ impl AnimationPlayer {
         clips: &[Arc<Clip>],
         rest: &[Transform],
         out: &mut [Transform],
+        scratch: &mut PoseScratch,
     ) -> Result<(), AnimationError> {
         let n = rest.len();
         if self.base.len() == 1 && self.layers.is_empty() {
             return sample(&mut self.base[0].playback, clips, rest, out);
         }
         let sources = self.base.len() + self.layers.len();
-        let s = &mut self.scratch;
+        let s = &mut scratch.poses;
         s.resize_with(sources, Vec::new);
         for pose in s.iter_mut() {
             pose.resize(n, Transform::IDENTITY);
@@ -717,7 +742,7 @@ impl AnimationPlayer {
             out,
         }
         .run()?;
-        let t = &mut self.layer_scratch;
+        let t = &mut scratch.layers;
         for (l, pose) in self.layers.iter_mut().zip(layer_poses.iter_mut()) {
             sample(&mut l.playback, clips, rest, pose)?;
             let w = if l.weight.is_finite() {
