@@ -861,7 +861,9 @@ fn materials_give_base_colours_and_png_textures_decode() {
     );
     // Fox: its PNG base colour texture, decoded; a fox is brown (red over green over blue).
     let m = &fox.materials[fox.meshes[0].primitives[0].material.unwrap()];
-    let image = fox.images[m.base_color_image.unwrap()].as_ref().unwrap();
+    let image = fox.images[m.base_color_texture.unwrap().image]
+        .as_ref()
+        .unwrap();
     assert_eq!(image.rgba.len(), (image.width * image.height * 4) as usize);
     let [r, g, b, a] = image.mean_linear();
     assert!(r > g && g > b && a > 0.99, "mean {:?}", [r, g, b, a]);

@@ -202,6 +202,11 @@ enum Command {
         /// Draw no ground plane under the scene.
         #[arg(long)]
         no_ground: bool,
+        /// How surfaces are shaded: `standard` (glTF materials and textures, sun with
+        /// shadows, sky, tone mapping) or `flat` (one colour per mesh, Lambert, no
+        /// shadows: fast previews).
+        #[arg(long, default_value = "standard", value_parser = ["standard", "flat"])]
+        look: String,
     },
     /// Opens the viewer and editor: real-time playback in a window, with the timeline,
     /// outliner and inspector.
@@ -215,6 +220,9 @@ enum Command {
         /// Close after this many seconds and print the frame time.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         exit_after: Option<f64>,
+        /// How surfaces are shaded: `standard` or `flat` (as for `render`).
+        #[arg(long, default_value = "standard", value_parser = ["standard", "flat"])]
+        look: String,
     },
     /// Lists what a scene file holds: clips with durations, skins and joints, meshes
     /// and morph targets (for .js3d: skeletons, IK handles, emitters, splines).
@@ -624,9 +632,12 @@ fn main_inner(cli: Cli) -> Result<()> {
     let (max_ticks, max_frames) = (cli.max_ticks, cli.max_frames);
     match cli.command {
         #[cfg(feature = "render")]
-        None if has_display() && std::io::IsTerminal::is_terminal(&std::io::stdin()) => {
-            play(&SceneArgs::named("default"), "1280x800", None)?
-        }
+        None if has_display() && std::io::IsTerminal::is_terminal(&std::io::stdin()) => play(
+            &SceneArgs::named("default"),
+            "1280x800",
+            None,
+            Default::default(),
+        )?,
         None => {
             // No display (or not interactive): the default scene runs headless.
             let mut app = load(&SceneArgs::named("default"), None)?;
@@ -750,6 +761,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             skinning,
             fixed_camera,
             no_ground,
+            look,
         }) => render(
             &scene,
             (&frames, max_ticks, max_frames),
@@ -763,6 +775,7 @@ fn main_inner(cli: Cli) -> Result<()> {
                     tendon::render::Overlays::NONE
                 },
                 ground: (!no_ground).then_some(tendon::render::GROUND),
+                look: parse_look(&look),
                 ..Default::default()
             },
         )?,
@@ -771,7 +784,8 @@ fn main_inner(cli: Cli) -> Result<()> {
             scene,
             size,
             exit_after,
-        }) => play(&scene, &size, exit_after)?,
+            look,
+        }) => play(&scene, &size, exit_after, parse_look(&look))?,
         Some(Command::Info { scene, json }) => {
             let inventory = info::info(&scene)?;
             if json {
@@ -817,9 +831,24 @@ fn has_display() -> bool {
     set("DISPLAY") || set("WAYLAND_DISPLAY")
 }
 
+/// A `--look` value (clap has checked it is one of the two).
+#[cfg(feature = "render")]
+fn parse_look(look: &str) -> tendon::render::Look {
+    if look == "flat" {
+        tendon::render::Look::Flat
+    } else {
+        tendon::render::Look::Standard
+    }
+}
+
 /// `tendon play`: the window and the editor (whose Save bakes to glTF).
 #[cfg(feature = "render")]
-fn play(args: &SceneArgs, size: &str, exit_after: Option<f64>) -> Result<()> {
+fn play(
+    args: &SceneArgs,
+    size: &str,
+    exit_after: Option<f64>,
+    look: tendon::render::Look,
+) -> Result<()> {
     use tendon::render::editor::Editor;
     use tendon::render::viewer::{ViewerOptions, run};
     let (w, h) = parse_size(size)?;
@@ -831,7 +860,7 @@ fn play(args: &SceneArgs, size: &str, exit_after: Option<f64>) -> Result<()> {
     if !has_display() {
         return Err(CliError::NoDisplay(scene.to_owned()));
     }
-    let editor = Editor {
+    let mut editor = Editor {
         save_path: format!(
             "{}-edited.glb",
             Path::new(scene)
@@ -840,6 +869,7 @@ fn play(args: &SceneArgs, size: &str, exit_after: Option<f64>) -> Result<()> {
         ),
         ..Editor::default()
     };
+    editor.style.look = look;
     let stats = run(
         app,
         editor,

@@ -550,10 +550,56 @@ impl MeshColor {
             .iter()
             .map(|m| {
                 let texture = m
-                    .base_color_image
-                    .and_then(|i| asset.images.get(i)?.as_ref())
+                    .base_color_texture
+                    .and_then(|t| asset.images.get(t.image)?.as_ref())
                     .map_or([1.0; 4], tendon_io::gltf::Image::mean_linear);
                 Self(std::array::from_fn(|c| m.base_color[c] * texture[c]))
+            })
+            .collect()
+    }
+}
+
+/// How a mesh's surface looks beyond its [`MeshColor`]: its glTF material and the
+/// images the material reads (shared by every mesh and instance of one file), and the
+/// mesh's texture coordinates and vertex colours, one per vertex (shared by the
+/// instances of one mesh; empty when the file has none). A renderer uploads each image
+/// once however many meshes use it.
+#[derive(Component, Debug, Clone)]
+pub struct Surface {
+    /// The material.
+    pub material: std::sync::Arc<tendon_io::gltf::Material>,
+    /// The file's images, as the material's texture references index them (`None`
+    /// for one that could not be decoded: its factor alone applies).
+    pub images: std::sync::Arc<[Option<tendon_io::gltf::Image>]>,
+    /// TEXCOORD_0 per vertex.
+    pub uvs: std::sync::Arc<[glam::Vec2]>,
+    /// COLOR_0 per vertex, linear RGBA.
+    pub colors: std::sync::Arc<[[f32; 4]]>,
+}
+
+impl Surface {
+    /// The surface of every primitive of `asset` that has a material, per mesh and
+    /// primitive (`None` without one): materials and images shared between them.
+    pub fn of_primitives(asset: &tendon_io::gltf::Asset) -> Vec<Vec<Option<Self>>> {
+        use std::sync::Arc;
+        let images: Arc<[Option<tendon_io::gltf::Image>]> = asset.images.clone().into();
+        let materials: Vec<Arc<tendon_io::gltf::Material>> =
+            asset.materials.iter().cloned().map(Arc::new).collect();
+        asset
+            .meshes
+            .iter()
+            .map(|m| {
+                m.primitives
+                    .iter()
+                    .map(|p| {
+                        Some(Self {
+                            material: materials.get(p.material?)?.clone(),
+                            images: images.clone(),
+                            uvs: p.uvs.clone().into(),
+                            colors: p.colors.clone().into(),
+                        })
+                    })
+                    .collect()
             })
             .collect()
     }

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use glam::Vec3;
 use tendon_ecs::bevy_ecs::prelude::Entity;
 use tendon_ecs::bevy_ecs::world::WorldId;
-use tendon_ecs::{MorphTargets, SkinnedMesh};
+use tendon_ecs::{MorphTargets, SkinnedMesh, Surface};
 use wgpu::util::DeviceExt;
 
 use crate::vertex::Vertex;
@@ -53,6 +53,23 @@ struct Source {
     joint_count: usize,
     morph_positions: Vec<Vec<Vec3>>,
     morph_normals: Vec<Vec<Vec3>>,
+    /// The surface's texture coordinates and colours (shared and immutable, so the
+    /// same allocation is the same data; held, so its address is not reused).
+    surface: Option<VertexLook>,
+}
+
+/// A surface's texture coordinates and vertex colours.
+type VertexLook = (std::sync::Arc<[glam::Vec2]>, std::sync::Arc<[[f32; 4]]>);
+
+/// Whether `held` is the per-vertex data of `s`.
+fn same_surface(held: &Option<VertexLook>, s: Option<&Surface>) -> bool {
+    match (held, s) {
+        (None, None) => true,
+        (Some((uvs, colors)), Some(s)) => {
+            std::sync::Arc::ptr_eq(uvs, &s.uvs) && std::sync::Arc::ptr_eq(colors, &s.colors)
+        }
+        _ => false,
+    }
 }
 
 fn same<T: bytemuck::Pod>(a: &[T], b: &[T]) -> bool {
@@ -64,7 +81,7 @@ fn same_targets(a: &[Vec<Vec3>], b: &[Vec<Vec3>]) -> bool {
 }
 
 impl Source {
-    fn new(m: &SkinnedMesh, morph: Option<&MorphTargets>) -> Self {
+    fn new(m: &SkinnedMesh, morph: Option<&MorphTargets>, surface: Option<&Surface>) -> Self {
         Self {
             positions: m.bind_positions.clone(),
             normals: m.bind_normals.clone(),
@@ -75,12 +92,19 @@ impl Source {
             joint_count: m.palette().len(),
             morph_positions: morph.map(|t| t.positions.clone()).unwrap_or_default(),
             morph_normals: morph.map(|t| t.normals.clone()).unwrap_or_default(),
+            surface: surface.map(|s| (s.uvs.clone(), s.colors.clone())),
         }
     }
 
-    fn matches(&self, m: &SkinnedMesh, morph: Option<&MorphTargets>) -> bool {
+    fn matches(
+        &self,
+        m: &SkinnedMesh,
+        morph: Option<&MorphTargets>,
+        surface: Option<&Surface>,
+    ) -> bool {
         let empty: &[Vec<Vec3>] = &[];
-        self.joint_count == m.palette().len()
+        same_surface(&self.surface, surface)
+            && self.joint_count == m.palette().len()
             && self.influences == m.weights.influences()
             && same(&self.positions, &m.bind_positions)
             && same(&self.normals, &m.bind_normals)
@@ -103,6 +127,7 @@ fn build(
     layout: &wgpu::BindGroupLayout,
     m: &SkinnedMesh,
     morph: Option<&MorphTargets>,
+    surface: Option<&Surface>,
 ) -> Option<MeshBuffers> {
     let n = m.bind_positions.len();
     let joints = m.palette().len();
@@ -114,7 +139,7 @@ fn build(
     if w.max_joint().is_some_and(|j| j as usize >= joints) {
         return None;
     }
-    let source = Source::new(m, morph);
+    let source = Source::new(m, morph, surface);
     let targets = source.targets();
     // Deltas of every target, each padded with zeros (or cut) to the vertex count: the
     // CPU blend applies a short delta list to the first vertices only, and so does this.
@@ -139,13 +164,16 @@ fn build(
     {
         return None;
     }
+    let (uvs, colors) = surface.map_or((&[][..], &[][..]), |s| (&s.uvs[..], &s.colors[..]));
     let vertices: Vec<Vertex> = m
         .bind_positions
         .iter()
-        .zip(m.bind_normals.iter().chain(std::iter::repeat(&Vec3::Y)))
-        .map(|(p, n)| Vertex {
+        .enumerate()
+        .map(|(i, p)| Vertex {
             position: p.to_array(),
-            normal: n.to_array(),
+            normal: m.bind_normals.get(i).copied().unwrap_or(Vec3::Y).to_array(),
+            uv: uvs.get(i).map_or([0.0; 2], |uv| uv.to_array()),
+            color: colors.get(i).copied().unwrap_or([1.0; 4]),
         })
         .collect();
     let indices: Vec<u32> = m
@@ -211,7 +239,9 @@ impl GpuSkins {
     }
 
     /// Brings mesh `key`'s buffers up to date and queues this frame's palette and morph
-    /// `weights`; false when the mesh cannot be skinned by the shader.
+    /// `weights`; false when the mesh cannot be skinned by the shader. A `surface`
+    /// gives the vertices their texture coordinates and colours.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn prepare(
         &mut self,
         d: &wgpu::Device,
@@ -220,14 +250,15 @@ impl GpuSkins {
         key: SkinKey,
         m: &SkinnedMesh,
         morph: Option<(&MorphTargets, &[f32])>,
+        surface: Option<&Surface>,
     ) -> bool {
         let targets = morph.map(|(t, _)| t);
         let fresh = self
             .meshes
             .get(&key)
-            .is_some_and(|b| b.source.matches(m, targets));
+            .is_some_and(|b| b.source.matches(m, targets, surface));
         if !fresh {
-            match build(d, layout, m, targets) {
+            match build(d, layout, m, targets, surface) {
                 Some(b) => self.meshes.insert(key, b),
                 None => {
                     self.meshes.remove(&key);

@@ -5,8 +5,10 @@
 //! It draws what the world holds after a tick: skinned meshes (skinned in the vertex
 //! shader from the joint palette and morph weights, or as the Skin set left them on the
 //! CPU), rigid meshes at their transforms, particles as instanced spheres, and the
-//! [`Overlays`] an animator needs; depth-tested, 4× MSAA, sRGB, one directional light
-//! plus ambient.
+//! [`Overlays`] an animator needs; depth-tested, 4× MSAA, sRGB. The standard
+//! [`Look`] shades glTF metallic-roughness materials (textures, normal maps, alpha
+//! masks and blending) under a sun with a shadow map and a sky, tone-mapped; the flat
+//! look is Lambert and ambient, without shadows.
 
 #![warn(missing_docs)]
 
@@ -20,6 +22,7 @@ use glam::Vec3;
 mod camera;
 pub mod editor;
 mod gpu_skin;
+mod materials;
 mod overlay;
 mod pipelines;
 mod scene;
@@ -30,7 +33,7 @@ pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
 pub use scene::{CameraLeash, bounds, clear_view, subject_center};
 
-use pipelines::{COLOR, DEPTH, Pipelines, SAMPLES};
+use pipelines::{COLOR, DEPTH, Pipelines, SAMPLES, SHADOW_SIZE};
 use vertex::{FrameUniform, Instance, Vertex};
 
 use gpu_skin::GpuSkins;
@@ -73,10 +76,19 @@ pub struct Style {
     pub rigid: [f32; 3],
     /// Particles.
     pub particles: [f32; 3],
-    /// Direction towards the light.
+    /// How surfaces are shaded.
+    pub look: Look,
+    /// Direction towards the light (the sun).
     pub light: Vec3,
-    /// Ambient share of the colour (0 to 1).
+    /// The flat look's ambient share of the colour (0 to 1).
     pub ambient: f32,
+    /// The sun's light, linear RGB (the standard look).
+    pub sun: [f32; 3],
+    /// The sky's light from above, linear RGB (the standard look; from below, the
+    /// ground's colour lit by the sun and sky).
+    pub sky: [f32; 3],
+    /// Whether the sun casts shadows (the standard look).
+    pub shadows: bool,
     /// Skin meshes in the vertex shader from their palettes (where the adapter has
     /// storage buffers in the vertex stage); otherwise the CPU-skinned positions are drawn.
     pub gpu_skinning: bool,
@@ -91,6 +103,20 @@ pub struct Style {
 /// The ground's colour in `tendon render` and the viewer.
 pub const GROUND: [f32; 3] = [0.09, 0.09, 0.1];
 
+/// How a frame shades surfaces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Look {
+    /// glTF metallic-roughness materials (base colour, metallic-roughness, normal,
+    /// occlusion and emissive textures; alpha mask and blend; double-sidedness) lit by
+    /// the glTF specification's BRDF under a sun with a filtered shadow map and a
+    /// sky, then Khronos PBR Neutral tone mapping.
+    #[default]
+    Standard,
+    /// Each mesh in one colour (its material's base colour times its texture's mean),
+    /// Lambert plus ambient, no shadows: fast, and simple colours for tests.
+    Flat,
+}
+
 impl Default for Style {
     fn default() -> Self {
         Self {
@@ -98,8 +124,12 @@ impl Default for Style {
             skin: [0.8, 0.45, 0.3],
             rigid: [0.55, 0.55, 0.55],
             particles: [0.1, 0.35, 1.0],
+            look: Look::Standard,
             light: Vec3::new(0.4, 1.0, 0.6),
             ambient: 0.25,
+            sun: [2.6, 2.5, 2.3],
+            sky: [0.32, 0.36, 0.44],
+            shadows: true,
             gpu_skinning: true,
             overlays: Overlays::NONE,
             ground: None,
@@ -120,6 +150,10 @@ pub struct Renderer {
     software: bool,
     /// Buffers of the meshes skinned by the shader, kept between frames.
     skins: std::sync::Mutex<GpuSkins>,
+    /// Textures and materials, uploaded once, kept between frames.
+    materials: std::sync::Mutex<materials::Materials>,
+    /// The sun's shadow map (sampled) and its comparison sampler.
+    shadow: (wgpu::Texture, wgpu::Sampler),
     /// The first device error outside [`Renderer::checked`] (a window's frames), kept
     /// for [`Renderer::take_error`] instead of wgpu's default panic.
     uncaptured: std::sync::Arc<std::sync::Mutex<Option<String>>>,
@@ -216,8 +250,34 @@ impl Renderer {
                 first.get_or_insert_with(|| gpu_message(&e));
             }
         }));
+        let shadow = (
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("shadow map"),
+                size: wgpu::Extent3d {
+                    width: SHADOW_SIZE,
+                    height: SHADOW_SIZE,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            }),
+            device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("shadow"),
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                compare: Some(wgpu::CompareFunction::LessEqual),
+                ..Default::default()
+            }),
+        );
         Self {
             uncaptured,
+            materials: std::sync::Mutex::new(materials::Materials::new(&device, &queue)),
+            shadow,
             pipelines: Pipelines::new(&device, format, vertex_storage),
             max_size: device.limits().max_texture_dimension_2d,
             device,
@@ -359,9 +419,10 @@ impl Renderer {
     }
 
     /// Records the frame's passes into `enc`, resolving into `target` (a single-sample
-    /// view of this renderer's format and `size`): the scene, then the overlays over it.
-    /// Skinned meshes' palettes are queued with `Queue::write_buffer`, so submit `enc`
-    /// before encoding the same world again at another pose.
+    /// view of this renderer's format and `size`): the sun's shadow map (standard look),
+    /// the scene, then the overlays over it. Skinned meshes' palettes are queued with
+    /// `Queue::write_buffer`, so submit `enc` before encoding the same world again at
+    /// another pose.
     pub fn encode(
         &self,
         world: &mut World,
@@ -374,8 +435,10 @@ impl Renderer {
         use wgpu::util::DeviceExt;
         // A poisoned lock only means an earlier frame panicked; the buffers are whole.
         let mut skins = self.skins.lock().unwrap_or_else(|e| e.into_inner());
+        let mut materials = self.materials.lock().unwrap_or_else(|e| e.into_inner());
         skins.begin_frame();
-        let scene = self.gather(world, style, &mut skins);
+        materials.begin_frame();
+        let scene = self.gather(world, style, &mut skins, &mut materials);
         let d = &self.device;
         let (width, height) = (size.0.max(1), size.1.max(1));
         let texture = |format, label| {
@@ -397,10 +460,37 @@ impl Renderer {
         };
         let msaa = texture(self.format, "msaa");
         let depth = texture(DEPTH, "depth");
+        let standard = style.look == Look::Standard;
+        let light = style.light.normalize_or(Vec3::Y);
+        let sun = scene
+            .casters
+            .filter(|_| standard && style.shadows)
+            .map(|(lo, hi)| sun_view(light, lo, hi));
+        let (light_view_proj, texel) = sun.unwrap_or((glam::Mat4::IDENTITY, 0.0));
+        let ground = style.ground.unwrap_or(GROUND);
         let uniform = FrameUniform {
             view_proj: camera.view_proj(width, height).to_cols_array(),
-            light_dir: style.light.normalize_or(Vec3::Y).extend(0.0).to_array(),
-            ambient: [style.ambient; 4],
+            light_view_proj: light_view_proj.to_cols_array(),
+            light_dir: light
+                .extend(if sun.is_some() { 1.0 } else { 0.0 })
+                .to_array(),
+            ambient: [style.ambient, style.ambient, style.ambient, texel],
+            sun: [
+                style.sun[0],
+                style.sun[1],
+                style.sun[2],
+                if standard { 0.0 } else { 1.0 },
+            ],
+            sky: [style.sky[0], style.sky[1], style.sky[2], 0.0],
+            // Light from below: the ground's colour lit by the sun and sky.
+            ground: std::array::from_fn(|c| {
+                if c < 3 {
+                    ground[c] * (style.sun[c] * light.y.max(0.0) + style.sky[c])
+                } else {
+                    0.0
+                }
+            }),
+            eye: camera.eye.extend(1.0 / SHADOW_SIZE as f32).to_array(),
         };
         let init = |bytes: &[u8], usage| {
             d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -411,24 +501,35 @@ impl Renderer {
             })
         };
         let ubuf = init(bytemuck::bytes_of(&uniform), wgpu::BufferUsages::UNIFORM);
+        let shadow_view = self.shadow.0.create_view(&Default::default());
         let frame = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
             layout: &self.pipelines.frame,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: ubuf.as_entire_binding(),
-            }],
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: ubuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&shadow_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&self.shadow.1),
+                },
+            ],
         });
         // One sphere mesh after the scene's vertices, instanced for both passes.
-        let (sp, si) = tendon_core::shapes::uv_sphere(1.0, 6, 8);
+        let (sp, si) = tendon_core::shapes::uv_sphere(1.0, 8, 12);
         let mut vertices = scene.vertices;
         let mut indices = scene.indices;
         let sphere_base = vertices.len() as i32;
         let sphere_first = indices.len() as u32;
-        vertices.extend(sp.iter().map(|p| Vertex {
-            position: p.to_array(),
-            normal: p.normalize_or(Vec3::Y).to_array(),
-        }));
+        vertices.extend(
+            sp.iter()
+                .map(|&p| Vertex::plain(p, p.normalize_or(Vec3::Y))),
+        );
         indices.extend(&si);
         let sphere = sphere_first..sphere_first + si.len() as u32;
         let mut instances = scene.instances;
@@ -439,10 +540,10 @@ impl Renderer {
             instances.len() as u32..(instances.len() + scene.over.spheres.len()) as u32;
         instances.extend(&scene.over.spheres);
         let skin_instances = instances.len() as u32;
-        instances.extend(scene.skinned.iter().map(|&(_, color)| Instance {
+        instances.extend(scene.skinned.iter().map(|s| Instance {
             offset: [0.0; 3],
             scale: 1.0,
-            color,
+            color: s.tint,
         }));
         let vbuf = init(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX);
         let ibuf = init(bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX);
@@ -452,6 +553,75 @@ impl Renderer {
         lines.extend(&scene.over_lines);
         let over_lines = scene_lines.end..lines.len() as u32;
         let lbuf = init(bytemuck::cast_slice(&lines), wgpu::BufferUsages::VERTEX);
+        if sun.is_some() {
+            let shadow_frame = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: None,
+                layout: &self.pipelines.shadow_frame,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: ubuf.as_entire_binding(),
+                }],
+            });
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("shadow"),
+                color_attachments: &[],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &shadow_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &shadow_frame, &[]);
+            pass.set_pipeline(&self.pipelines.shadow);
+            pass.set_vertex_buffer(0, vbuf.slice(..));
+            pass.set_vertex_buffer(1, instbuf.slice(..));
+            pass.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
+            for draw in scene.scene.draws.iter().filter(|d| d.casts && !d.blend) {
+                pass.draw_indexed(
+                    draw.first..draw.first + draw.count,
+                    0,
+                    draw.instance..draw.instance + 1,
+                );
+            }
+            if !scene_spheres.is_empty() {
+                pass.draw_indexed(sphere.clone(), sphere_base, scene_spheres.clone());
+            }
+            if let Some((_, shadow, _)) = &self.pipelines.skinned {
+                let empty = d.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: None,
+                    layout: &self.pipelines.empty,
+                    entries: &[],
+                });
+                pass.set_pipeline(shadow);
+                pass.set_bind_group(1, &empty, &[]);
+                for (k, s) in scene.skinned.iter().enumerate().filter(|(_, s)| !s.blend) {
+                    let Some(b) = skins.get(&s.key).filter(|b| b.index_count > 0) else {
+                        continue;
+                    };
+                    pass.set_bind_group(2, &b.bind, &[]);
+                    pass.set_vertex_buffer(0, b.vertices.slice(..));
+                    pass.set_index_buffer(b.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    let inst = skin_instances + k as u32;
+                    pass.draw_indexed(0..b.index_count, 0, inst..inst + 1);
+                }
+            }
+        }
+        // Blended draws after the opaque ones, the farthest first.
+        let far_first = |draws: &[scene::Draw]| {
+            let mut order: Vec<scene::Draw> = draws.to_vec();
+            order.sort_by(|a, b| {
+                let key = |d: &scene::Draw| (d.blend, -(d.center - camera.eye).length_squared());
+                let (ka, kb) = (key(a), key(b));
+                ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+            });
+            order
+        };
         for over in [false, true] {
             if over
                 && scene.over.draws.is_empty()
@@ -502,34 +672,98 @@ impl Renderer {
             } else {
                 (&scene.scene, scene_spheres.clone(), scene_lines.clone())
             };
-            pass.set_pipeline(&self.pipelines.lit);
-            pass.set_vertex_buffer(0, vbuf.slice(..));
-            pass.set_vertex_buffer(1, instbuf.slice(..));
-            pass.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
-            for &(first, count, inst) in &p.draws {
-                pass.draw_indexed(first..first + count, 0, inst..inst + 1);
-            }
-            if !spheres.is_empty() {
-                pass.draw_indexed(sphere.clone(), sphere_base, spheres);
-            }
-            if !over && let Some((pipeline, _)) = &self.pipelines.skinned {
-                pass.set_pipeline(pipeline);
-                for (k, (key, _)) in scene.skinned.iter().enumerate() {
-                    let Some(b) = skins.get(key).filter(|b| b.index_count > 0) else {
+            let sphere_material = if over {
+                materials::MaterialKey::Flat
+            } else {
+                materials::MaterialKey::Plain
+            };
+            let draws = far_first(&p.draws);
+            let opaque = draws.iter().take_while(|d| !d.blend).count();
+            let (opaque_draws, blended_draws) = draws.split_at(opaque);
+            let mesh_buffers = |pass: &mut wgpu::RenderPass| {
+                pass.set_vertex_buffer(0, vbuf.slice(..));
+                pass.set_vertex_buffer(1, instbuf.slice(..));
+                pass.set_index_buffer(ibuf.slice(..), wgpu::IndexFormat::Uint32);
+            };
+            let run = |pass: &mut wgpu::RenderPass, list: &[scene::Draw]| {
+                for draw in list {
+                    let Some(m) = materials.bind(draw.material) else {
                         continue;
                     };
-                    pass.set_bind_group(1, &b.bind, &[]);
+                    pass.set_bind_group(1, m, &[]);
+                    pass.draw_indexed(
+                        draw.first..draw.first + draw.count,
+                        0,
+                        draw.instance..draw.instance + 1,
+                    );
+                }
+            };
+            pass.set_pipeline(&self.pipelines.lit.opaque);
+            mesh_buffers(&mut pass);
+            run(&mut pass, opaque_draws);
+            if !spheres.is_empty()
+                && let Some(m) = materials.bind(sphere_material)
+            {
+                pass.set_bind_group(1, m, &[]);
+                pass.draw_indexed(sphere.clone(), sphere_base, spheres);
+            }
+            let skinned = |pass: &mut wgpu::RenderPass, blend: bool| {
+                let Some((lit, _, _)) = &self.pipelines.skinned else {
+                    return;
+                };
+                pass.set_pipeline(if blend { &lit.blend } else { &lit.opaque });
+                for (k, s) in scene
+                    .skinned
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.blend == blend)
+                {
+                    let (Some(b), Some(m)) = (
+                        skins.get(&s.key).filter(|b| b.index_count > 0),
+                        materials.bind(s.material),
+                    ) else {
+                        continue;
+                    };
+                    pass.set_bind_group(1, m, &[]);
+                    pass.set_bind_group(2, &b.bind, &[]);
                     pass.set_vertex_buffer(0, b.vertices.slice(..));
                     pass.set_index_buffer(b.indices.slice(..), wgpu::IndexFormat::Uint32);
                     let inst = skin_instances + k as u32;
                     pass.draw_indexed(0..b.index_count, 0, inst..inst + 1);
                 }
+            };
+            if !over {
+                skinned(&mut pass, false);
             }
             if !line_range.is_empty() {
                 pass.set_pipeline(&self.pipelines.lines);
                 pass.set_vertex_buffer(0, lbuf.slice(..));
                 pass.draw(line_range, 0..1);
             }
+            if !blended_draws.is_empty() {
+                pass.set_pipeline(&self.pipelines.lit.blend);
+                mesh_buffers(&mut pass);
+                run(&mut pass, blended_draws);
+            }
+            if !over {
+                skinned(&mut pass, true);
+            }
         }
     }
+}
+
+/// The sun's view of casters in `lo..hi` from direction `light` (unit, towards the
+/// sun): an orthographic box around their bounding sphere, and one shadow-map texel's
+/// size in metres.
+fn sun_view(light: Vec3, lo: Vec3, hi: Vec3) -> (glam::Mat4, f32) {
+    let center = (lo + hi) * 0.5;
+    let r = ((hi - lo).length() * 0.5).max(1e-3);
+    let up = if light.y.abs() > 0.99 {
+        Vec3::Z
+    } else {
+        Vec3::Y
+    };
+    let view = glam::camera::rh::view::look_at_mat4(center + light * (2.0 * r), center, up);
+    let proj = glam::camera::rh::proj::directx::orthographic(-r, r, -r, r, 0.01 * r, 6.0 * r);
+    (proj * view, 2.0 * r / SHADOW_SIZE as f32)
 }

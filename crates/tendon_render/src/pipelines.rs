@@ -1,17 +1,34 @@
-//! The render pipelines (lit meshes, skinned meshes, lines) and the formats they draw.
+//! The render pipelines (lit meshes opaque and blended, skinned meshes, lines, and the
+//! sun's depth-only shadow pass) and the formats and layouts they use.
 
 use crate::vertex::{Instance, LineVertex, Vertex};
 
 pub(crate) const COLOR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub(crate) const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 pub(crate) const SAMPLES: u32 = 4;
+/// The sun's shadow map: this many texels a side.
+pub(crate) const SHADOW_SIZE: u32 = 2048;
+
+/// A lit pipeline's opaque and blended variants.
+pub(crate) struct Lit {
+    pub(crate) opaque: wgpu::RenderPipeline,
+    pub(crate) blend: wgpu::RenderPipeline,
+}
 
 pub(crate) struct Pipelines {
-    pub(crate) lit: wgpu::RenderPipeline,
+    pub(crate) lit: Lit,
     pub(crate) lines: wgpu::RenderPipeline,
-    /// Absent where the vertex stage cannot read storage buffers.
-    pub(crate) skinned: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    pub(crate) shadow: wgpu::RenderPipeline,
+    /// Absent where the vertex stage cannot read storage buffers: the skinned
+    /// pipelines, their shadow pipeline and the skin's layout.
+    pub(crate) skinned: Option<(Lit, wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
+    /// The frame: its uniform, the shadow map and its comparison sampler.
     pub(crate) frame: wgpu::BindGroupLayout,
+    /// The shadow pass's frame: its uniform alone (the map is being drawn).
+    pub(crate) shadow_frame: wgpu::BindGroupLayout,
+    pub(crate) material: wgpu::BindGroupLayout,
+    /// An empty group, where the shadow pass has no material.
+    pub(crate) empty: wgpu::BindGroupLayout,
 }
 
 impl Pipelines {
@@ -30,11 +47,59 @@ impl Pipelines {
             },
             count: None,
         };
+        let fragment = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty,
+            count: None,
+        };
+        let uniform = entry(0, wgpu::BufferBindingType::Uniform);
         let frame = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("frame"),
-            entries: &[entry(0, wgpu::BufferBindingType::Uniform)],
+            entries: &[
+                uniform,
+                fragment(
+                    1,
+                    wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                ),
+                fragment(
+                    2,
+                    wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                ),
+            ],
         });
-        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+        let shadow_frame = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("shadow frame"),
+            entries: &[uniform],
+        });
+        let empty = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("empty"),
+            entries: &[],
+        });
+        let mut material_entries = vec![entry(0, wgpu::BufferBindingType::Uniform)];
+        for t in 0..5 {
+            material_entries.push(fragment(
+                1 + 2 * t,
+                wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            ));
+            material_entries.push(fragment(
+                2 + 2 * t,
+                wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+            ));
+        }
+        let material = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("material"),
+            entries: &material_entries,
+        });
+        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 5 => Float32x2, 6 => Float32x4];
         let instance_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32, 4 => Float32x4];
         let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
         let mesh_buffers = [
@@ -54,17 +119,32 @@ impl Pipelines {
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &line_attrs,
         })];
+        /// How a pipeline draws.
+        #[derive(Clone, Copy)]
+        enum Kind {
+            Opaque,
+            Blend,
+            Shadow,
+        }
         let pipeline = |label,
                         layouts: &[Option<&wgpu::BindGroupLayout>],
                         vs,
-                        fs,
+                        fs: Option<&str>,
                         buffers: &[Option<wgpu::VertexBufferLayout>],
-                        topology| {
+                        topology,
+                        kind: Kind| {
             let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
                 bind_group_layouts: layouts,
                 immediate_size: 0,
             });
+            let blend = matches!(kind, Kind::Blend);
+            let shadow = matches!(kind, Kind::Shadow);
+            let targets = [Some(wgpu::ColorTargetState {
+                format,
+                blend: blend.then_some(wgpu::BlendState::ALPHA_BLENDING),
+                write_mask: wgpu::ColorWrites::ALL,
+            })];
             d.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&layout),
@@ -80,41 +160,74 @@ impl Pipelines {
                 },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH,
-                    depth_write_enabled: Some(true),
+                    // Blended surfaces hide nothing behind them.
+                    depth_write_enabled: Some(!blend),
                     depth_compare: Some(wgpu::CompareFunction::LessEqual),
                     stencil: Default::default(),
-                    bias: Default::default(),
+                    // The sun's depths a little further away, more so on slopes: no acne.
+                    bias: if shadow {
+                        wgpu::DepthBiasState {
+                            constant: 2,
+                            slope_scale: 2.0,
+                            clamp: 0.0,
+                        }
+                    } else {
+                        Default::default()
+                    },
                 }),
                 multisample: wgpu::MultisampleState {
-                    count: SAMPLES,
+                    count: if shadow { 1 } else { SAMPLES },
                     ..Default::default()
                 },
-                fragment: Some(wgpu::FragmentState {
+                fragment: fs.map(|fs| wgpu::FragmentState {
                     module: &shader,
                     entry_point: Some(fs),
                     compilation_options: Default::default(),
-                    targets: &[Some(format.into())],
+                    targets: &targets,
                 }),
                 multiview_mask: None,
                 cache: None,
             })
         };
         let tri = wgpu::PrimitiveTopology::TriangleList;
-        let lit = pipeline(
-            "lit",
-            &[Some(&frame)],
-            "vs_main",
-            "fs_main",
+        let lit_layouts = [Some(&frame), Some(&material)];
+        let lit = Lit {
+            opaque: pipeline(
+                "lit",
+                &lit_layouts,
+                "vs_main",
+                Some("fs_main"),
+                &mesh_buffers,
+                tri,
+                Kind::Opaque,
+            ),
+            blend: pipeline(
+                "lit blend",
+                &lit_layouts,
+                "vs_main",
+                Some("fs_main"),
+                &mesh_buffers,
+                tri,
+                Kind::Blend,
+            ),
+        };
+        let shadow = pipeline(
+            "shadow",
+            &[Some(&shadow_frame)],
+            "vs_shadow",
+            None,
             &mesh_buffers,
             tri,
+            Kind::Shadow,
         );
         let lines = pipeline(
             "lines",
             &[Some(&frame)],
             "vs_line",
-            "fs_line",
+            Some("fs_line"),
             &line_buffers,
             wgpu::PrimitiveTopology::LineList,
+            Kind::Opaque,
         );
         let skinned = vertex_storage.then(|| {
             let storage = wgpu::BufferBindingType::Storage { read_only: true };
@@ -131,21 +244,47 @@ impl Pipelines {
                     vertex_only(entry(3, storage)),
                 ],
             });
-            let p = pipeline(
-                "skinned",
-                &[Some(&frame), Some(&skin)],
-                "vs_skinned",
-                "fs_main",
+            let layouts = [Some(&frame), Some(&material), Some(&skin)];
+            let lit = Lit {
+                opaque: pipeline(
+                    "skinned",
+                    &layouts,
+                    "vs_skinned",
+                    Some("fs_main"),
+                    &mesh_buffers,
+                    tri,
+                    Kind::Opaque,
+                ),
+                blend: pipeline(
+                    "skinned blend",
+                    &layouts,
+                    "vs_skinned",
+                    Some("fs_main"),
+                    &mesh_buffers,
+                    tri,
+                    Kind::Blend,
+                ),
+            };
+            let shadow = pipeline(
+                "skinned shadow",
+                &[Some(&shadow_frame), Some(&empty), Some(&skin)],
+                "vs_shadow_skinned",
+                None,
                 &mesh_buffers,
                 tri,
+                Kind::Shadow,
             );
-            (p, skin)
+            (lit, shadow, skin)
         });
         Self {
             lit,
             lines,
+            shadow,
             skinned,
             frame,
+            shadow_frame,
+            material,
+            empty,
         }
     }
 }

@@ -1,21 +1,69 @@
 //! A world gathered for drawing: every mesh, particle and overlay as vertex, index and
 //! instance runs, and the bounds of what is drawn.
 
-use glam::Vec3;
-use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh};
+use glam::{Vec2, Vec3};
+use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh, Surface};
 
 use crate::bevy_ecs_reexport::*;
 use crate::gpu_skin::{GpuSkins, SkinKey};
+use crate::materials::{MaterialKey, Materials};
 use crate::vertex::{Instance, LineVertex, Vertex};
-use crate::{Renderer, Style, overlay};
+use crate::{Look, Renderer, Style, overlay};
 
-/// instances, and a run of line vertices.
-/// Draws of one pass: `(first index, index count, instance)` per mesh, a run of sphere
-/// instances, and a run of line vertices.
+/// One indexed draw: its indices, its instance (placement and tint), its material,
+/// whether it is blended (drawn after the opaque ones, far to near) and whether it
+/// casts a shadow; `center` orders blended draws.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Draw {
+    pub(crate) first: u32,
+    pub(crate) count: u32,
+    pub(crate) instance: u32,
+    pub(crate) material: MaterialKey,
+    pub(crate) blend: bool,
+    pub(crate) casts: bool,
+    pub(crate) center: Vec3,
+}
+
+/// Draws of one pass, and a run of sphere instances.
 #[derive(Default)]
 pub(crate) struct Pass {
-    pub(crate) draws: Vec<(u32, u32, u32)>,
+    pub(crate) draws: Vec<Draw>,
     pub(crate) spheres: Vec<Instance>,
+}
+
+/// A mesh shaded by the shader's skinning: its buffers (in [`GpuSkins`]), tint and
+/// material, and whether it is blended.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SkinnedDraw {
+    pub(crate) key: SkinKey,
+    pub(crate) tint: [f32; 4],
+    pub(crate) material: MaterialKey,
+    pub(crate) blend: bool,
+}
+
+/// How a mesh is shaded: a tint, a material, per-vertex texture coordinates and colours
+/// (empty: none), blending, shadow casting.
+pub(crate) struct Shading<'a> {
+    pub(crate) tint: [f32; 4],
+    pub(crate) material: MaterialKey,
+    pub(crate) uvs: &'a [Vec2],
+    pub(crate) colors: &'a [[f32; 4]],
+    pub(crate) blend: bool,
+    pub(crate) casts: bool,
+}
+
+impl Shading<'_> {
+    /// A plain mesh in one colour, casting shadows.
+    pub(crate) fn plain(color: [f32; 3]) -> Self {
+        Shading {
+            tint: [color[0], color[1], color[2], 1.0],
+            material: MaterialKey::Plain,
+            uvs: &[],
+            colors: &[],
+            blend: false,
+            casts: true,
+        }
+    }
 }
 
 /// Everything of a world that is drawn, gathered on the CPU. The first pass is the scene
@@ -27,10 +75,12 @@ pub(crate) struct Scene {
     pub(crate) instances: Vec<Instance>,
     pub(crate) scene: Pass,
     pub(crate) over: Pass,
-    /// Meshes skinned by the shader (their buffers are in [`GpuSkins`]), and colours.
-    pub(crate) skinned: Vec<(SkinKey, [f32; 4])>,
+    /// Meshes skinned by the shader.
+    pub(crate) skinned: Vec<SkinnedDraw>,
     pub(crate) lines: Vec<LineVertex>,
     pub(crate) over_lines: Vec<LineVertex>,
+    /// The bounds of what casts shadows (`None`: nothing does).
+    pub(crate) casters: Option<(Vec3, Vec3)>,
 }
 
 impl Scene {
@@ -42,36 +92,82 @@ impl Scene {
         }
     }
 
-    /// A draw of the indices from `first` to the end, in one colour.
+    /// Grows the shadow casters' bounds by `p`.
+    fn cast(&mut self, p: Vec3) {
+        if p.is_finite() {
+            let (lo, hi) = self.casters.get_or_insert((p, p));
+            *lo = lo.min(p);
+            *hi = hi.max(p);
+        }
+    }
+
+    /// A draw of the indices from `first` to the end, in one colour: flat in the
+    /// overlay pass, plain in the scene.
     pub(crate) fn push_draw(&mut self, first: u32, color: [f32; 4], over: bool) {
+        let material = if over {
+            MaterialKey::Flat
+        } else {
+            MaterialKey::Plain
+        };
+        let shading = Shading {
+            tint: color,
+            material,
+            uvs: &[],
+            colors: &[],
+            blend: false,
+            casts: !over,
+        };
+        self.push_shaded_draw(first, &shading, over);
+    }
+
+    fn push_shaded_draw(&mut self, first: u32, shading: &Shading, over: bool) {
         let count = self.indices.len() as u32 - first;
         self.instances.push(Instance {
             offset: [0.0; 3],
             scale: 1.0,
-            color,
+            color: shading.tint,
         });
-        let inst = self.instances.len() as u32 - 1;
-        if count > 0 {
-            self.pass(over).draws.push((first, count, inst));
+        let instance = self.instances.len() as u32 - 1;
+        if count == 0 {
+            return;
         }
+        let used = &self.indices[first as usize..];
+        let center = used
+            .iter()
+            .map(|&i| Vec3::from(self.vertices[i as usize].position))
+            .sum::<Vec3>()
+            / count as f32;
+        if shading.casts {
+            for k in first..first + count {
+                let p = Vec3::from(self.vertices[self.indices[k as usize] as usize].position);
+                self.cast(p);
+            }
+        }
+        self.pass(over).draws.push(Draw {
+            first,
+            count,
+            instance,
+            material: shading.material,
+            blend: shading.blend,
+            casts: shading.casts,
+            center,
+        });
     }
 
     /// A flat triangle (its own three vertices).
     pub(crate) fn push_triangle(&mut self, p: [Vec3; 3], n: Vec3) {
         let base = self.vertices.len() as u32;
-        self.vertices.extend(p.iter().map(|p| Vertex {
-            position: p.to_array(),
-            normal: n.to_array(),
-        }));
+        self.vertices.extend(p.iter().map(|&p| Vertex::plain(p, n)));
         self.indices.extend([base, base + 1, base + 2]);
     }
 
-    /// Spheres `(centre, radius, colour)`.
+    /// Spheres `(centre, radius, colour)`; those of the scene cast shadows.
     pub(crate) fn push_spheres(
         &mut self,
         spheres: impl Iterator<Item = (Vec3, f32, [f32; 4])>,
         over: bool,
     ) {
+        let start = self.pass(over).spheres.len();
         self.pass(over)
             .spheres
             .extend(spheres.map(|(p, r, color)| Instance {
@@ -79,78 +175,149 @@ impl Scene {
                 scale: r,
                 color,
             }));
+        if !over {
+            for k in start..self.scene.spheres.len() {
+                let i = self.scene.spheres[k];
+                let (c, r) = (Vec3::from(i.offset), i.scale.abs());
+                if r.is_finite() {
+                    self.cast(c - Vec3::splat(r));
+                    self.cast(c + Vec3::splat(r));
+                }
+            }
+        }
     }
 
-    /// A mesh with its own vertices, in one colour.
     /// [`Style::ground`](crate::Style::ground) under a scene of bounds `lo..hi`: a
     /// square three times the scene's size, at y = 0 or a hair under the lowest point,
-    /// below floors that lie at the same height (so they win the depth test).
+    /// below floors that lie at the same height (so they win the depth test). It
+    /// receives shadows and casts none.
     pub(crate) fn push_ground(&mut self, lo: Vec3, hi: Vec3, color: [f32; 3]) {
         let extent = (hi - lo).max_element().max(1.0);
         let y = lo.y.min(0.0) - 2e-3 * extent;
         let (c, r) = ((lo + hi) * 0.5, 1.5 * extent);
         let corners =
             [(-r, -r), (r, -r), (r, r), (-r, r)].map(|(dx, dz)| Vec3::new(c.x + dx, y, c.z + dz));
-        self.push_mesh(&corners, &[Vec3::Y; 4], &[0, 2, 1, 0, 3, 2], color);
+        let shading = Shading {
+            material: MaterialKey::Ground,
+            casts: false,
+            ..Shading::plain(color)
+        };
+        self.push_mesh(&corners, &[Vec3::Y; 4], &[0, 2, 1, 0, 3, 2], &shading);
     }
 
-    pub(crate) fn push_mesh(&mut self, p: &[Vec3], n: &[Vec3], idx: &[u32], color: [f32; 3]) {
+    /// A mesh with its own vertices (missing normals point up; missing texture
+    /// coordinates are 0, missing colours white).
+    pub(crate) fn push_mesh(&mut self, p: &[Vec3], n: &[Vec3], idx: &[u32], shading: &Shading) {
         let base = self.vertices.len() as u32;
         let first = self.indices.len() as u32;
-        self.vertices.extend(
-            p.iter()
-                .zip(n.iter().chain(std::iter::repeat(&Vec3::Y)))
-                .map(|(p, n)| Vertex {
-                    position: p.to_array(),
-                    normal: n.to_array(),
-                }),
-        );
+        self.vertices
+            .extend(p.iter().enumerate().map(|(i, &p)| Vertex {
+                position: p.to_array(),
+                normal: n.get(i).copied().unwrap_or(Vec3::Y).to_array(),
+                uv: shading.uvs.get(i).copied().unwrap_or(Vec2::ZERO).to_array(),
+                color: shading.colors.get(i).copied().unwrap_or([1.0; 4]),
+            }));
         self.indices.extend(
             idx.iter()
                 .filter(|&&i| (i as usize) < p.len())
                 .map(|&i| base + i),
         );
-        self.push_draw(first, [color[0], color[1], color[2], 1.0], false);
+        self.push_shaded_draw(first, shading, false);
     }
+}
+
+/// The corners of the box `lo..hi`.
+fn corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
+    std::array::from_fn(|k| {
+        Vec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
 }
 
 impl Renderer {
     /// What `world` draws in `style`; meshes the shader skins get their buffers in
-    /// `skins`.
-    pub(crate) fn gather(&self, world: &mut World, style: &Style, skins: &mut GpuSkins) -> Scene {
+    /// `skins`, materials theirs in `materials`.
+    pub(crate) fn gather(
+        &self,
+        world: &mut World,
+        style: &Style,
+        skins: &mut GpuSkins,
+        materials: &mut Materials,
+    ) -> Scene {
         let mut s = Scene::default();
+        let (d, q, layout) = (&self.device, &self.queue, &self.pipelines.material);
         let shader = match &self.pipelines.skinned {
-            Some((_, layout)) if style.gpu_skinning => Some(layout),
+            Some((_, _, layout)) if style.gpu_skinning => Some(layout),
             _ => None,
         };
+        let standard = style.look == Look::Standard;
+        for key in [MaterialKey::Plain, MaterialKey::Ground, MaterialKey::Flat] {
+            materials.builtin(d, layout, key);
+        }
         let skin = [style.skin[0], style.skin[1], style.skin[2], 1.0];
         let world_id = world.id();
-        let mut q = world.query::<(
+        let mut query = world.query::<(
             Entity,
             &SkinnedMesh,
             Option<&MorphTargets>,
             Option<&tendon_ecs::MeshColor>,
+            Option<&Surface>,
         )>();
-        for (e, m, targets, own) in q.iter(world) {
-            // A material's colour where the mesh has one, the style's otherwise.
+        for (e, m, targets, own, surface) in query.iter(world) {
+            // A material's colour where the mesh has one, the style's otherwise; in the
+            // standard look a file's material shades it all.
             let color = own.map_or(skin, |c| c.0);
-            let on_gpu = shader.is_some_and(|layout| {
+            let file = surface.filter(|_| standard);
+            let (tint, material, blend) = match file {
+                Some(f) => (
+                    [1.0; 4],
+                    materials.surface(d, q, layout, f),
+                    f.material.alpha == tendon_io::gltf::AlphaMode::Blend,
+                ),
+                None => (color, MaterialKey::Plain, false),
+            };
+            let on_gpu = shader.is_some_and(|skin_layout| {
                 let morph = targets.map(|t| {
                     let w = world.get::<MorphWeights>(t.weights);
                     (t, w.map_or(&[][..], |w| &w.0[..]))
                 });
                 let key = (world_id, e);
-                skins.prepare(&self.device, &self.queue, layout, key, m, morph)
+                skins.prepare(d, q, skin_layout, key, m, morph, file)
             });
             if on_gpu {
-                s.skinned.push(((world_id, e), color));
+                s.skinned.push(SkinnedDraw {
+                    key: (world_id, e),
+                    tint,
+                    material,
+                    blend,
+                });
+                // Bounds for the sun: the bind box carried by every joint's transform.
+                let bind = m
+                    .bind_positions
+                    .iter()
+                    .fold(None, |b: Option<(Vec3, Vec3)>, &p| {
+                        Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
+                    });
+                if let Some((lo, hi)) = bind {
+                    for a in m.palette() {
+                        for c in corners(lo, hi) {
+                            s.cast(a.transform_point3(c));
+                        }
+                    }
+                }
             } else {
-                s.push_mesh(
-                    &m.positions,
-                    &m.normals,
-                    &m.indices,
-                    [color[0], color[1], color[2]],
-                );
+                let shading = Shading {
+                    tint,
+                    material,
+                    uvs: file.map_or(&[][..], |f| &f.uvs[..]),
+                    colors: file.map_or(&[][..], |f| &f.colors[..]),
+                    blend,
+                    casts: true,
+                };
+                s.push_mesh(&m.positions, &m.normals, &m.indices, &shading);
             }
         }
         let mut rigid =
@@ -167,7 +334,7 @@ impl Renderer {
                 tendon_core::shapes::vertex_normals(&p, &m.indices)
             };
             let color = own.map_or(style.rigid, |c| [c.0[0], c.0[1], c.0[2]]);
-            s.push_mesh(&p, &n, &m.indices, color);
+            s.push_mesh(&p, &n, &m.indices, &Shading::plain(color));
         }
         let c = style.particles;
         let particles = [c[0], c[1], c[2], 1.0];

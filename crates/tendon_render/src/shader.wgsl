@@ -1,47 +1,220 @@
-// Lit, depth-tested triangles in world space: Lambert from one directional light plus
-// ambient. Instances place and scale a shared mesh (identity for plain meshes, one per
-// sphere for particles and joint dots). `vs_skinned` deforms bind-pose vertices by the
-// joint palette and morph targets; `vs_line` draws unlit coloured lines.
+// Depth-tested triangles in world space, lit one of two ways:
+// - the standard look: glTF 2.0 metallic-roughness materials (the specification's
+//   appendix B BRDF: GGX distribution, height-correlated Smith visibility, Schlick
+//   Fresnel, metals and dielectrics mixed by metalness) under one directional sun with
+//   a percentage-closer-filtered shadow map, hemisphere ambient light with an analytic
+//   specular term, then Khronos PBR Neutral tone mapping (the sRGB target encodes);
+// - the flat look (and flat materials, such as overlays): Lambert from the sun plus an
+//   ambient share of the colour, no shadows, no tone mapping.
+// Instances place and scale a shared mesh (identity for plain meshes, one per sphere for
+// particles and joint dots) and tint it. `vs_skinned` deforms bind-pose vertices by the
+// joint palette and morph targets; `vs_line` draws unlit coloured lines; `vs_shadow*`
+// draw depth only, from the sun.
 
 struct Frame {
     view_proj: mat4x4<f32>,
-    light_dir: vec4<f32>,   // towards the light, world space
-    ambient: vec4<f32>,
+    light_view_proj: mat4x4<f32>,
+    light_dir: vec4<f32>,   // towards the sun, world space; w: 1 with a shadow map
+    ambient: vec4<f32>,     // rgb: the flat look's ambient share; w: a shadow-map texel in metres
+    sun: vec4<f32>,         // linear radiance; w: 1 for the flat look
+    sky: vec4<f32>,
+    ground: vec4<f32>,
+    eye: vec4<f32>,         // w: a shadow-map texel in uv units
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var shadow_map: texture_depth_2d;
+@group(0) @binding(2) var shadow_sampler: sampler_comparison;
+
+struct Material {
+    base_color: vec4<f32>,
+    emissive: vec4<f32>,    // w: 1 with a normal map
+    pbr: vec4<f32>,         // metallic, roughness, normal scale, occlusion strength
+    mode: vec4<f32>,        // alpha mode (0 opaque, 1 mask, 2 blend), cutoff, double-sided, flat
+};
+
+@group(1) @binding(0) var<uniform> material: Material;
+@group(1) @binding(1) var base_texture: texture_2d<f32>;
+@group(1) @binding(2) var base_sampler: sampler;
+@group(1) @binding(3) var mr_texture: texture_2d<f32>;
+@group(1) @binding(4) var mr_sampler: sampler;
+@group(1) @binding(5) var normal_texture: texture_2d<f32>;
+@group(1) @binding(6) var normal_sampler: sampler;
+@group(1) @binding(7) var occlusion_texture: texture_2d<f32>;
+@group(1) @binding(8) var occlusion_sampler: sampler;
+@group(1) @binding(9) var emissive_texture: texture_2d<f32>;
+@group(1) @binding(10) var emissive_sampler: sampler;
 
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) offset: vec3<f32>,
     @location(3) scale: f32,
-    @location(4) color: vec4<f32>,
+    @location(4) tint: vec4<f32>,
+    @location(5) uv: vec2<f32>,
+    @location(6) color: vec4<f32>,
 };
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
     @location(1) color: vec4<f32>,
+    @location(2) world: vec3<f32>,
+    @location(3) uv: vec2<f32>,
 };
 
-@vertex
-fn vs_main(v: VertexIn) -> VertexOut {
+fn vertex_out(world: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> VertexOut {
     var out: VertexOut;
-    let world = v.position * v.scale + v.offset;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
-    out.normal = v.normal;
-    out.color = v.color;
+    out.normal = normal;
+    out.color = v.tint * v.color;
+    out.world = world;
+    out.uv = v.uv;
     return out;
 }
 
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    return vertex_out(v.position * v.scale + v.offset, v.normal, v);
+}
+
+const PI: f32 = 3.14159265;
+
+// Khronos PBR Neutral: colours up to about 0.8 pass unchanged (base colours stay
+// themselves), brighter ones roll off towards white without shifting hue.
+fn pbr_neutral(c_in: vec3<f32>) -> vec3<f32> {
+    let start = 0.8 - 0.04;
+    let desaturation = 0.15;
+    let x = min(c_in.r, min(c_in.g, c_in.b));
+    let offset = select(0.04, x - 6.25 * x * x, x < 0.08);
+    let c = c_in - offset;
+    let peak = max(c.r, max(c.g, c.b));
+    if (peak < start) {
+        return c;
+    }
+    let d = 1.0 - start;
+    let new_peak = 1.0 - d * d / (peak + d - start);
+    let scaled = c * (new_peak / peak);
+    let g = 1.0 - 1.0 / (desaturation * (peak - new_peak) + 1.0);
+    return mix(scaled, vec3<f32>(new_peak), g);
+}
+
+// The share of the sun reaching `world` (1 in full light): 3x3 bilinear comparisons of
+// the shadow map around its texel, offset along the normal against acne.
+fn sunlight(world: vec3<f32>, n: vec3<f32>) -> f32 {
+    if (frame.light_dir.w < 0.5) {
+        return 1.0;
+    }
+    let texel = frame.eye.w;
+    let p = frame.light_view_proj * vec4<f32>(world + n * (frame.ambient.w * 1.5), 1.0);
+    let ndc = p.xyz / p.w;
+    let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    if (any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z > 1.0) {
+        return 1.0;
+    }
+    var lit = 0.0;
+    for (var y = -1; y <= 1; y++) {
+        for (var x = -1; x <= 1; x++) {
+            let o = vec2<f32>(f32(x), f32(y)) * texel;
+            lit += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, ndc.z - 0.0015);
+        }
+    }
+    return lit / 9.0;
+}
+
+// The normal map's normal, with a tangent frame from the screen-space derivatives of
+// position and texture coordinates (no tangents needed).
+fn mapped_normal(n: vec3<f32>, world: vec3<f32>, uv: vec2<f32>) -> vec3<f32> {
+    let dp1 = dpdx(world);
+    let dp2 = dpdy(world);
+    let duv1 = dpdx(uv);
+    let duv2 = dpdy(uv);
+    let dp2perp = cross(dp2, n);
+    let dp1perp = cross(n, dp1);
+    let t = dp2perp * duv1.x + dp1perp * duv2.x;
+    let b = dp2perp * duv1.y + dp1perp * duv2.y;
+    let scale = max(dot(t, t), dot(b, b));
+    let m = textureSample(normal_texture, normal_sampler, uv).xyz * 2.0 - 1.0;
+    if (!(scale > 0.0)) {
+        return n;
+    }
+    let inv = inverseSqrt(scale);
+    let k = material.pbr.z;
+    let mapped = t * inv * (m.x * k) + b * inv * (m.y * k) + n * m.z;
+    let len2 = dot(mapped, mapped);
+    return select(n, mapped * inverseSqrt(len2), len2 > 0.0);
+}
+
+// Light from the sky and the ground for a direction, blended by its height.
+fn hemisphere(d: vec3<f32>) -> vec3<f32> {
+    return mix(frame.ground.rgb, frame.sky.rgb, clamp(d.y * 0.5 + 0.5, 0.0, 1.0));
+}
+
 @fragment
-fn fs_main(f: VertexOut) -> @location(0) vec4<f32> {
-    let n = normalize(f.normal);
-    // Two-sided: a triangle seen from behind is lit as if it faced the camera.
-    let lambert = abs(dot(n, frame.light_dir.xyz));
-    let lit = f.color.rgb * (frame.ambient.rgb + (1.0 - frame.ambient.rgb) * lambert);
-    return vec4<f32>(lit, 1.0);
+fn fs_main(f: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let base = textureSample(base_texture, base_sampler, f.uv);
+    var albedo = material.base_color * base * f.color;
+    let mode = material.mode;
+    if (mode.x > 0.5 && mode.x < 1.5 && albedo.a < mode.y) {
+        discard;
+    }
+    if (mode.z < 0.5 && !front) {
+        discard;
+    }
+    let alpha = select(1.0, albedo.a, mode.x > 1.5);
+    var n = normalize(f.normal);
+    if (!front) {
+        n = -n;
+    }
+    let l = frame.light_dir.xyz;
+    if (frame.sun.w > 0.5 || mode.w > 0.5) {
+        // Flat: two-sided Lambert plus ambient, no shadow.
+        let lambert = abs(dot(normalize(f.normal), l));
+        let lit = albedo.rgb * (frame.ambient.rgb + (1.0 - frame.ambient.rgb) * lambert);
+        return vec4<f32>(lit, alpha);
+    }
+    if (material.emissive.w > 0.5) {
+        n = mapped_normal(n, f.world, f.uv);
+    }
+    let mr = textureSample(mr_texture, mr_sampler, f.uv);
+    let metallic = clamp(material.pbr.x * mr.b, 0.0, 1.0);
+    let roughness = clamp(material.pbr.y * mr.g, 0.045, 1.0);
+    let occlusion = 1.0 + material.pbr.w * (textureSample(occlusion_texture, occlusion_sampler, f.uv).r - 1.0);
+    let emissive = material.emissive.rgb * textureSample(emissive_texture, emissive_sampler, f.uv).rgb;
+
+    let v = normalize(frame.eye.xyz - f.world);
+    let n_dot_v = max(dot(n, v), 1e-4);
+    let c_diff = mix(albedo.rgb, vec3<f32>(0.0), metallic);
+    let f0 = mix(vec3<f32>(0.04), albedo.rgb, metallic);
+    let a = roughness * roughness;
+    let a2 = a * a;
+
+    var color = emissive;
+    let n_dot_l = dot(n, l);
+    if (n_dot_l > 0.0) {
+        let h = normalize(l + v);
+        let n_dot_h = max(dot(n, h), 0.0);
+        let v_dot_h = max(dot(v, h), 0.0);
+        let fresnel = f0 + (1.0 - f0) * pow(1.0 - v_dot_h, 5.0);
+        let dd = n_dot_h * n_dot_h * (a2 - 1.0) + 1.0;
+        let distribution = a2 / (PI * dd * dd);
+        let vis = 0.5 / (n_dot_l * sqrt(n_dot_v * n_dot_v * (1.0 - a2) + a2)
+                       + n_dot_v * sqrt(n_dot_l * n_dot_l * (1.0 - a2) + a2));
+        let specular = fresnel * distribution * vis;
+        let diffuse = (1.0 - fresnel) * c_diff / PI;
+        color += (diffuse + specular) * frame.sun.rgb * n_dot_l * sunlight(f.world, n);
+    }
+    // Ambient: the hemisphere around the normal for diffuse; towards the reflection, with
+    // Karis's analytic fit of the split-sum BRDF, for specular.
+    let c0 = vec4<f32>(-1.0, -0.0275, -0.572, 0.022);
+    let c1 = vec4<f32>(1.0, 0.0425, 1.04, -0.04);
+    let r = roughness * c0 + c1;
+    let a004 = min(r.x * r.x, exp2(-9.28 * n_dot_v)) * r.x + r.y;
+    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
+    let reflected = reflect(-v, n);
+    let glossy = mix(hemisphere(reflected), hemisphere(n), roughness);
+    color += (c_diff * hemisphere(n) + (f0 * ab.x + ab.y) * glossy) * occlusion;
+    return vec4<f32>(pbr_neutral(color), alpha);
 }
 
 // Skinning, the same rule as tendon_core's linear blend: morph the bind vertex (the order
@@ -56,17 +229,21 @@ struct Skin {
     joints: u32,
 };
 
-@group(1) @binding(0) var<uniform> skin: Skin;
+@group(2) @binding(0) var<uniform> skin: Skin;
 // Three rows per joint (world · P_j · B_j^-1, row-major 3x4), then the morph weights,
 // four per vec4.
-@group(1) @binding(1) var<storage, read> pose: array<vec4<f32>>;
+@group(2) @binding(1) var<storage, read> pose: array<vec4<f32>>;
 // Per vertex: `influences` joint indices, then as many weights as f32 bits.
-@group(1) @binding(2) var<storage, read> influences: array<u32>;
+@group(2) @binding(2) var<storage, read> influences: array<u32>;
 // Per target: position deltas of every vertex, then normal deltas.
-@group(1) @binding(3) var<storage, read> morph: array<vec4<f32>>;
+@group(2) @binding(3) var<storage, read> morph: array<vec4<f32>>;
 
-@vertex
-fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
+struct Skinned {
+    world: vec3<f32>,
+    normal: vec3<f32>,
+};
+
+fn skinned(v: VertexIn, vi: u32) -> Skinned {
     var p = v.position;
     var n = v.normal;
     let weights_at = skin.joints * 3u;
@@ -93,11 +270,12 @@ fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
             r2 += pose[j + 2u] * w;
         }
     }
-    var world = p;
-    var normal = n;
+    var out: Skinned;
+    out.world = p;
+    out.normal = n;
     if (any) {
         let h = vec4<f32>(p, 1.0);
-        world = vec3<f32>(dot(r0, h), dot(r1, h), dot(r2, h));
+        out.world = vec3<f32>(dot(r0, h), dot(r1, h), dot(r2, h));
         let x = vec3<f32>(r0.x, r1.x, r2.x);
         let y = vec3<f32>(r0.y, r1.y, r2.y);
         let z = vec3<f32>(r0.z, r1.z, r2.z);
@@ -108,14 +286,27 @@ fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
         let r = (cx * n.x + cy * n.y + cz * n.z) * sign;
         let len2 = dot(r, r);
         if (len2 > 0.0) {
-            normal = r * inverseSqrt(len2);
+            out.normal = r * inverseSqrt(len2);
         }
     }
-    var out: VertexOut;
-    out.clip = frame.view_proj * vec4<f32>(world, 1.0);
-    out.normal = normal;
-    out.color = v.color;
     return out;
+}
+
+@vertex
+fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
+    let s = skinned(v, vi);
+    return vertex_out(s.world, s.normal, v);
+}
+
+// Depth from the sun (the shadow pass reads only the frame's `light_view_proj`).
+@vertex
+fn vs_shadow(v: VertexIn) -> @builtin(position) vec4<f32> {
+    return frame.light_view_proj * vec4<f32>(v.position * v.scale + v.offset, 1.0);
+}
+
+@vertex
+fn vs_shadow_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
+    return frame.light_view_proj * vec4<f32>(skinned(v, vi).world, 1.0);
 }
 
 struct LineIn {

@@ -7,6 +7,22 @@ use glam::Vec3;
 pub(crate) struct Vertex {
     pub(crate) position: [f32; 3],
     pub(crate) normal: [f32; 3],
+    /// Texture coordinates (0 without any).
+    pub(crate) uv: [f32; 2],
+    /// Vertex colour, linear RGBA (white without any).
+    pub(crate) color: [f32; 4],
+}
+
+impl Vertex {
+    /// A vertex without texture coordinates or colour.
+    pub(crate) fn plain(position: Vec3, normal: Vec3) -> Self {
+        Self {
+            position: position.to_array(),
+            normal: normal.to_array(),
+            uv: [0.0; 2],
+            color: [1.0; 4],
+        }
+    }
 }
 
 #[repr(C)]
@@ -37,6 +53,31 @@ impl LineVertex {
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 pub(crate) struct FrameUniform {
     pub(crate) view_proj: [f32; 16],
+    /// World to the sun's shadow map clip space.
+    pub(crate) light_view_proj: [f32; 16],
+    /// Towards the sun, world space; w: 1 where the shadow map is drawn.
     pub(crate) light_dir: [f32; 4],
+    /// The flat look's ambient share (rgb); w: a shadow-map texel, metres.
     pub(crate) ambient: [f32; 4],
+    /// The sun's linear colour times its intensity; w: 1 for the flat look.
+    pub(crate) sun: [f32; 4],
+    /// Ambient light from the sky (above) and the ground (below), linear.
+    pub(crate) sky: [f32; 4],
+    pub(crate) ground: [f32; 4],
+    /// The eye, world space; w: one shadow-map texel in its uv units.
+    pub(crate) eye: [f32; 4],
+}
+
+/// A material's factors as the fragment shader reads them.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct MaterialUniform {
+    pub(crate) base_color: [f32; 4],
+    /// Emitted light (rgb); w: 1 with a normal map.
+    pub(crate) emissive: [f32; 4],
+    /// Metallic, roughness, normal scale, occlusion strength.
+    pub(crate) pbr: [f32; 4],
+    /// Alpha mode (0 opaque, 1 mask, 2 blend), cutoff, double-sided (1), flat (1: lit
+    /// as the flat look, unshadowed, whatever the frame's look).
+    pub(crate) mode: [f32; 4],
 }

@@ -22,7 +22,12 @@ pub struct CharacterTemplate {
     /// The character's name.
     pub name: String,
     skin: CharacterSkin,
-    meshes: Vec<(String, SkinnedMesh, Option<crate::MeshColor>)>,
+    meshes: Vec<(
+        String,
+        SkinnedMesh,
+        Option<crate::MeshColor>,
+        Option<crate::Surface>,
+    )>,
 }
 
 impl CharacterTemplate {
@@ -37,6 +42,7 @@ impl CharacterTemplate {
         let (shared, character_skin) = character_parts(asset, &rig, skin);
         let mut meshes = Vec::new();
         let colors = crate::MeshColor::of_materials(asset);
+        let surfaces = crate::Surface::of_primitives(asset);
         for n in asset.nodes.iter().filter(|n| n.skin == Some(skin)) {
             let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
                 continue;
@@ -60,6 +66,7 @@ impl CharacterTemplate {
                         p.indices.clone(),
                     ),
                     p.material.and_then(|m| colors.get(m).copied()),
+                    n.mesh.and_then(|m| surfaces.get(m)?.get(k)?.clone()),
                 ));
             }
         }
@@ -87,12 +94,15 @@ impl CharacterTemplate {
             character: Some(character),
             ..self.skin.clone()
         });
-        for (name, mesh, color) in &self.meshes {
+        for (name, mesh, color, surface) in &self.meshes {
             let mut mesh = mesh.clone();
             mesh.skeleton = character;
             let mut e = world.spawn((Name::new(name.clone()), mesh));
             if let Some(color) = color {
                 e.insert(*color);
+            }
+            if let Some(surface) = surface {
+                e.insert(surface.clone());
             }
         }
         character

@@ -136,6 +136,7 @@ pub fn spawn_gltf(
         }
     }
     let colors = crate::MeshColor::of_materials(asset);
+    let surfaces = crate::Surface::of_primitives(asset);
     for (i, n) in asset.nodes.iter().enumerate() {
         let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
             continue;
@@ -173,6 +174,9 @@ pub fn spawn_gltf(
             ));
             if let Some(&color) = p.material.and_then(|m| colors.get(m)) {
                 e.insert(color);
+            }
+            if let Some(Some(surface)) = n.mesh.and_then(|m| surfaces.get(m)?.get(k)) {
+                e.insert(surface.clone());
             }
             if !p.targets.is_empty() {
                 e.insert(MorphTargets::new(

@@ -705,20 +705,7 @@ impl Loader {
         let images = self.images(doc, buffers, dir, &mut warnings);
         let materials = doc
             .materials()
-            .map(|m| {
-                let pbr = m.pbr_metallic_roughness();
-                Material {
-                    name: m.name().map_or_else(
-                        || format!("material{}", m.index().unwrap_or(0)),
-                        str::to_owned,
-                    ),
-                    base_color: pbr.base_color_factor().map(|c| c.clamp(0.0, 1.0)),
-                    base_color_image: pbr
-                        .base_color_texture()
-                        .map(|t| t.texture().source().index()),
-                    double_sided: m.double_sided(),
-                }
-            })
+            .map(|m| material(&m, &mut warnings))
             .collect();
         Ok(Asset {
             nodes,
@@ -822,6 +809,17 @@ impl Loader {
             }
             None => Vec::new(),
         };
+        let colors = match r.read_colors(0) {
+            Some(it) => {
+                let v: Vec<[f32; 4]> = it.into_rgba_f32().collect();
+                self.finite(&format!("{path}.attributes.COLOR_0"), &v)?;
+                self.count(&format!("{path}.attributes.COLOR_0"), v.len(), n)?;
+                v.into_iter()
+                    .map(|c| c.map(|x| x.clamp(0.0, 1.0)))
+                    .collect()
+            }
+            None => Vec::new(),
+        };
         let mut joints = Vec::new();
         let mut weights = Vec::new();
         let mut sets = 0;
@@ -907,6 +905,7 @@ impl Loader {
             positions,
             normals,
             uvs,
+            colors,
             indices,
             influences,
             joints: flat_j,
@@ -1068,4 +1067,106 @@ fn percent_decode(uri: &str) -> String {
         }
     }
     String::from_utf8_lossy(&out).into_owned()
+}
+
+/// A file's material, its factors clamped to their ranges; a texture on a texture
+/// coordinate set other than 0 is read on set 0, with a warning.
+fn material(m: &gltf::Material, warnings: &mut Vec<String>) -> Material {
+    let path = format!("materials[{}]", m.index().unwrap_or(0));
+    let mut texture = |what: &str, info: Option<(gltf::Texture, u32)>| {
+        let (t, set) = info?;
+        if set != 0 {
+            warnings.push(format!(
+                "{path}.{what}: reads TEXCOORD_{set}; Tendon reads TEXCOORD_0 for it"
+            ));
+        }
+        Some(TextureRef {
+            image: t.source().index(),
+            sampler: sampler(&t.sampler()),
+        })
+    };
+    let pbr = m.pbr_metallic_roughness();
+    let unit = |x: f32| {
+        if x.is_finite() {
+            x.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    };
+    Material {
+        name: m.name().map_or_else(
+            || format!("material{}", m.index().unwrap_or(0)),
+            str::to_owned,
+        ),
+        base_color: pbr.base_color_factor().map(unit),
+        base_color_texture: texture(
+            "baseColorTexture",
+            pbr.base_color_texture()
+                .map(|t| (t.texture(), t.tex_coord())),
+        ),
+        metallic: unit(pbr.metallic_factor()),
+        roughness: unit(pbr.roughness_factor()),
+        metallic_roughness_texture: texture(
+            "metallicRoughnessTexture",
+            pbr.metallic_roughness_texture()
+                .map(|t| (t.texture(), t.tex_coord())),
+        ),
+        normal_texture: texture(
+            "normalTexture",
+            m.normal_texture().map(|t| (t.texture(), t.tex_coord())),
+        ),
+        normal_scale: m
+            .normal_texture()
+            .map_or(1.0, |t| t.scale())
+            .clamp(-16.0, 16.0),
+        occlusion_texture: texture(
+            "occlusionTexture",
+            m.occlusion_texture().map(|t| (t.texture(), t.tex_coord())),
+        ),
+        occlusion_strength: unit(m.occlusion_texture().map_or(1.0, |t| t.strength())),
+        emissive: m.emissive_factor().map(|x| {
+            if x.is_finite() {
+                x.clamp(0.0, 1e3)
+            } else {
+                0.0
+            }
+        }),
+        emissive_texture: texture(
+            "emissiveTexture",
+            m.emissive_texture().map(|t| (t.texture(), t.tex_coord())),
+        ),
+        alpha: match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => {
+                AlphaMode::Mask(unit(m.alpha_cutoff().unwrap_or(0.5)))
+            }
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        },
+        double_sided: m.double_sided(),
+    }
+}
+
+/// A glTF sampler's modes.
+fn sampler(s: &gltf::texture::Sampler) -> Sampler {
+    use gltf::texture::{MagFilter, MinFilter, WrappingMode};
+    let wrap = |w: WrappingMode| match w {
+        WrappingMode::ClampToEdge => Wrap::ClampToEdge,
+        WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+        WrappingMode::Repeat => Wrap::Repeat,
+    };
+    let min = s.min_filter();
+    Sampler {
+        wrap_u: wrap(s.wrap_s()),
+        wrap_v: wrap(s.wrap_t()),
+        mag_nearest: matches!(s.mag_filter(), Some(MagFilter::Nearest)),
+        min_nearest: matches!(
+            min,
+            Some(
+                MinFilter::Nearest
+                    | MinFilter::NearestMipmapNearest
+                    | MinFilter::NearestMipmapLinear
+            )
+        ),
+        mipmaps: !matches!(min, Some(MinFilter::Nearest | MinFilter::Linear)),
+    }
 }

@@ -59,6 +59,8 @@ pub struct Primitive {
     pub normals: Vec<Vec3>,
     /// First texture coordinates (empty when absent).
     pub uvs: Vec<Vec2>,
+    /// Vertex colours (COLOR_0), linear RGBA (empty when absent; RGB files get alpha 1).
+    pub colors: Vec<[f32; 4]>,
     /// Triangles (`0..n` when the file has no indices).
     pub indices: Vec<u32>,
     /// Influences per vertex in `joints`/`weights`: 0, 4 or 8.
@@ -73,17 +75,120 @@ pub struct Primitive {
     pub material: Option<usize>,
 }
 
-/// A glTF metallic-roughness material, as far as Tendon reads it.
+/// A glTF metallic-roughness material: factors, the textures that multiply them, alpha
+/// and sidedness. Every factor is clamped to its range when read.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
     /// Name.
     pub name: String,
     /// Base colour factor, linear RGBA.
     pub base_color: [f32; 4],
-    /// The base colour texture's image (an index into [`Asset::images`]).
-    pub base_color_image: Option<usize>,
-    /// Whether back faces are drawn.
+    /// The base colour texture (sRGB colour, linear alpha).
+    pub base_color_texture: Option<TextureRef>,
+    /// Metalness, 0 (dielectric) to 1 (metal).
+    pub metallic: f32,
+    /// Perceptual roughness, 0 (mirror) to 1.
+    pub roughness: f32,
+    /// Its blue channel multiplies metalness, its green roughness (linear).
+    pub metallic_roughness_texture: Option<TextureRef>,
+    /// A tangent-space normal map (linear).
+    pub normal_texture: Option<TextureRef>,
+    /// Scales the normal map's x and y.
+    pub normal_scale: f32,
+    /// Ambient occlusion in its red channel (linear).
+    pub occlusion_texture: Option<TextureRef>,
+    /// How much of the occlusion applies, 0 to 1.
+    pub occlusion_strength: f32,
+    /// Emitted light, linear RGB.
+    pub emissive: [f32; 3],
+    /// Multiplies `emissive` (sRGB).
+    pub emissive_texture: Option<TextureRef>,
+    /// How alpha is used.
+    pub alpha: AlphaMode,
+    /// Whether back faces are drawn (lit as seen); otherwise they are culled.
     pub double_sided: bool,
+}
+
+impl Default for Material {
+    /// glTF's default material: white, fully metallic, fully rough, opaque, one-sided.
+    fn default() -> Self {
+        Self {
+            name: String::new(),
+            base_color: [1.0; 4],
+            base_color_texture: None,
+            metallic: 1.0,
+            roughness: 1.0,
+            metallic_roughness_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
+            occlusion_texture: None,
+            occlusion_strength: 1.0,
+            emissive: [0.0; 3],
+            emissive_texture: None,
+            alpha: AlphaMode::Opaque,
+            double_sided: false,
+        }
+    }
+}
+
+/// A material's use of alpha (glTF `alphaMode`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AlphaMode {
+    /// Alpha is ignored.
+    Opaque,
+    /// Fully opaque at or above the cutoff, invisible below it.
+    Mask(f32),
+    /// Blended over what is behind.
+    Blend,
+}
+
+/// A material's use of a texture: the image, how it is sampled, and which texture
+/// coordinates it reads (Tendon reads TEXCOORD_0; a texture on another set warns and
+/// reads set 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TextureRef {
+    /// An index into [`Asset::images`].
+    pub image: usize,
+    /// Wrap and filter modes.
+    pub sampler: Sampler,
+}
+
+/// How a texture is sampled (glTF samplers; no sampler is repeat and linear).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Sampler {
+    /// Along u.
+    pub wrap_u: Wrap,
+    /// Along v.
+    pub wrap_v: Wrap,
+    /// Magnification by nearest texel instead of linear.
+    pub mag_nearest: bool,
+    /// Minification by nearest texel instead of linear.
+    pub min_nearest: bool,
+    /// Minification reads mipmaps.
+    pub mipmaps: bool,
+}
+
+impl Default for Sampler {
+    fn default() -> Self {
+        Self {
+            wrap_u: Wrap::Repeat,
+            wrap_v: Wrap::Repeat,
+            mag_nearest: false,
+            min_nearest: false,
+            mipmaps: true,
+        }
+    }
+}
+
+/// A texture's wrap mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Wrap {
+    /// Tiles.
+    Repeat,
+    /// Holds the edge texel.
+    ClampToEdge,
+    /// Tiles, every other tile mirrored.
+    MirroredRepeat,
 }
 
 /// A decoded image: 8-bit RGBA rows, top first, shared by whatever uses it.
