@@ -861,6 +861,14 @@ fn materials_give_base_colours_and_png_textures_decode() {
     );
     // Fox: its PNG base colour texture, decoded; a fox is brown (red over green over blue).
     let m = &fox.materials[fox.meshes[0].primitives[0].material.unwrap()];
+    // Its factors and sampler as the file gives them (metallic 0, roughness 0.58,
+    // linear filtering with mipmaps, repeat), opaque and one-sided by default.
+    assert_eq!((m.metallic, m.roughness), (0.0, 0.58));
+    assert_eq!(m.alpha, tendon_io::gltf::AlphaMode::Opaque);
+    assert!(!m.double_sided && m.normal_texture.is_none());
+    let sampler = m.base_color_texture.unwrap().sampler;
+    assert!(sampler.mipmaps && !sampler.mag_nearest && !sampler.min_nearest);
+    assert_eq!(sampler.wrap_u, tendon_io::gltf::Wrap::Repeat);
     let image = fox.images[m.base_color_texture.unwrap().image]
         .as_ref()
         .unwrap();

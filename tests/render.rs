@@ -671,3 +671,491 @@ fn the_ground_lies_under_the_character() {
     assert!(skin(&grounded) > 1_000);
     assert!((skin(&grounded) as i64 - skin(&bare) as i64).abs() * 50 < skin(&bare) as i64);
 }
+
+/// An sRGB texel's hue class: white-ish (all channels high and close) or orange (red
+/// well over green over blue); `None` for anything between.
+fn texel_class(p: [u8; 4]) -> Option<&'static str> {
+    let [r, g, b] = [p[0], p[1], p[2]].map(i32::from);
+    if r.min(g).min(b) > 190 && r.max(g).max(b) - r.min(g).min(b) < 30 {
+        Some("white")
+    } else if r > g + 70 && g > b + 20 && r > 150 {
+        Some("orange")
+    } else {
+        None
+    }
+}
+
+#[test]
+fn a_textured_models_triangles_carry_their_texels_hue() {
+    use tendon_core::collide::{RayCast, StaticCollider};
+    let Some(r) = renderer() else { return };
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), file, Some("Survey")).unwrap();
+    app.tick(0.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    // From the front and low (the Fox faces +x), where its white chest and belly and
+    // its orange head show.
+    let camera = Camera::framing(lo, hi, Vec3::new(1.0, 0.02, 0.45).normalize());
+    let style = Style::default();
+    let (w, h) = (480, 360);
+    let img = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    img.save(std::env::temp_dir().join("tendon-fox-textured.png"))
+        .unwrap();
+    let flat_style = Style {
+        look: tendon_render::Look::Flat,
+        ..style
+    };
+    let flat = r
+        .render(app.world_mut(), &camera, &flat_style, w, h)
+        .unwrap();
+    let world = app.world_mut();
+    let mut q = world.query::<(&tendon_ecs::SkinnedMesh, &tendon_ecs::Surface)>();
+    let (mesh, surface) = q.single(world).unwrap();
+    let texture = surface.material.base_color_texture.unwrap();
+    let image = surface.images[texture.image].as_ref().unwrap();
+    let texel = |uv: tendon_core::glam::Vec2| {
+        let x = (uv.x.rem_euclid(1.0) * image.width as f32) as usize;
+        let y = (uv.y.rem_euclid(1.0) * image.height as f32) as usize;
+        let i = (y.min(image.height as usize - 1) * image.width as usize
+            + x.min(image.width as usize - 1))
+            * 4;
+        [0, 1, 2, 3].map(|c| image.rgba[i + c])
+    };
+    let occluders = StaticCollider::new(&mesh.positions, &mesh.indices).unwrap();
+    let light = style.light.normalize();
+    let (mut checked, mut right, mut flat_right) = (
+        std::collections::BTreeMap::new(),
+        std::collections::BTreeMap::new(),
+        0,
+    );
+    for t in mesh.indices.chunks_exact(3) {
+        let [a, b, c] = [0, 1, 2].map(|k| t[k] as usize);
+        let p = [a, b, c].map(|i| mesh.positions[i]);
+        let uv = [a, b, c].map(|i| surface.uvs[i]);
+        let centroid = (p[0] + p[1] + p[2]) / 3.0;
+        let classes = [
+            texel((uv[0] + uv[1] + uv[2]) / 3.0),
+            texel(uv[0]),
+            texel(uv[1]),
+            texel(uv[2]),
+        ]
+        .map(texel_class);
+        let Some(class) = classes[0].filter(|c| classes.iter().all(|x| *x == Some(c))) else {
+            continue;
+        };
+
+        let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        let to_eye = (camera.eye - centroid).normalize();
+        // Facing the eye; lit by the sun, or for white (which the sky alone shows) not.
+        if n.dot(to_eye) < 0.3 || (class == "orange" && n.dot(light) < 0.15) {
+            continue;
+        }
+        // Big enough on screen: every corner at least 3 px from the centroid's pixel.
+        let Some(px) = camera.project(centroid, w, h) else {
+            continue;
+        };
+        let corners: Vec<_> = p.iter().filter_map(|&q| camera.project(q, w, h)).collect();
+        if corners.len() < 3
+            || corners
+                .iter()
+                .any(|q| ((q.0 - px.0).powi(2) + (q.1 - px.1).powi(2)).sqrt() < 3.0)
+        {
+            continue;
+        }
+        // Seen: the first thing the eye's ray meets is this triangle.
+        let d = centroid - camera.eye;
+        let hit = occluders.closest_hit(camera.eye.into(), d.normalize().into(), d.length() + 1.0);
+        if hit.is_none_or(|hit| (hit.distance - d.length()).abs() > 1e-3 * d.length()) {
+            continue;
+        }
+        let pixel = img.get_pixel(px.0 as u32, px.1 as u32).0;
+        let got = texel_class_lit(pixel);
+        *checked.entry(class).or_insert(0) += 1;
+        if got == Some(class) {
+            *right.entry(class).or_insert(0) += 1;
+        }
+        if texel_class_lit(flat.get_pixel(px.0 as u32, px.1 as u32).0) == Some(class) {
+            flat_right += 1;
+        }
+    }
+    println!("checked {checked:?}, right {right:?}, flat look right {flat_right}");
+    for class in ["white", "orange"] {
+        let (n, ok) = (
+            checked.get(class).copied().unwrap_or(0),
+            right.get(class).copied().unwrap_or(0),
+        );
+        assert!(n >= 5, "{n} visible {class} triangles");
+        assert!(
+            ok * 10 >= n * 9,
+            "{ok} of {n} {class} triangles show their texel's hue"
+        );
+    }
+    // The flat look paints the texture's mean (a brown): not white, and not its orange.
+    let total: usize = checked.values().sum();
+    assert!(
+        flat_right * 2 < total,
+        "{flat_right} of {total} in the flat look"
+    );
+}
+
+/// A lit pixel's hue class: white-ish (bright, unsaturated) or orange (red over green
+/// over blue, saturated).
+fn texel_class_lit(p: [u8; 4]) -> Option<&'static str> {
+    let [r, g, b] = [p[0], p[1], p[2]].map(i32::from);
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    if max > 100 && (max - min) * 4 < max {
+        Some("white")
+    } else if r > g + 40 && g > b && (max - min) * 2 > max {
+        Some("orange")
+    } else {
+        None
+    }
+}
+
+#[test]
+fn the_sun_shadows_the_ground_under_a_walking_character_and_the_shadow_follows() {
+    let Some(r) = renderer() else { return };
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", Some("walk")).unwrap();
+    app.tick(0.0);
+    let style = Style {
+        ground: Some(tendon_render::GROUND),
+        ..Style::default()
+    };
+    let light = style.light.normalize();
+    // Where the sun throws the shadow of a point: along -light down to the ground.
+    let shadow_of = |p: Vec3| p - light * (p.y / light.y);
+    let head = |app: &mut Headless| {
+        let world = app.world_mut();
+        let mut q = world.query::<&tendon_ecs::SkinnedMesh>();
+        let m = q.iter(world).next().unwrap();
+        // The body's highest vertex: the top of the head.
+        m.positions
+            .iter()
+            .copied()
+            .max_by(|a, b| a.y.total_cmp(&b.y))
+            .unwrap()
+    };
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    let camera = Camera::framing(
+        lo - Vec3::new(1.5, 0.0, 1.5),
+        hi + Vec3::new(0.5, 0.0, 1.6),
+        Vec3::new(0.2, 0.7, 1.0).normalize(),
+    );
+    let (w, h) = (480, 360);
+    let ground_at = |img: &image::RgbaImage, p: Vec3| {
+        let (x, y) = camera.project(p, w, h).unwrap();
+        // A 5x5 mean, away from edges of the shadow's soft rim.
+        let mut sum = 0u32;
+        for dy in -2..=2 {
+            for dx in -2..=2 {
+                let q = img.get_pixel((x as i32 + dx) as u32, (y as i32 + dy) as u32);
+                sum += u32::from(q[0]) + u32::from(q[1]) + u32::from(q[2]);
+            }
+        }
+        sum as f32 / 75.0
+    };
+    let before = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    let s0 = shadow_of(head(&mut app) - Vec3::Y * 0.1);
+    app.run_to(1.0, 1.0 / 60.0);
+    let after = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    let s1 = shadow_of(head(&mut app) - Vec3::Y * 0.1);
+    before
+        .save(std::env::temp_dir().join("tendon-shadow-0.png"))
+        .unwrap();
+    after
+        .save(std::env::temp_dir().join("tendon-shadow-1.png"))
+        .unwrap();
+    let s0 = Vec3::new(s0.x, 0.0, s0.z);
+    let s1 = Vec3::new(s1.x, 0.0, s1.z);
+    assert!(
+        (s1 - s0).length() > 0.8,
+        "the head moved {:?} -> {:?}",
+        s0,
+        s1
+    );
+    // Open ground: beside the walk, where no shadow falls.
+    let open = Vec3::new(s0.x + 1.6, 0.0, (s0.z + s1.z) * 0.5);
+    let (shade0, lit0, open0) = (
+        ground_at(&before, s0),
+        ground_at(&before, s1),
+        ground_at(&before, open),
+    );
+    let (lit1, shade1, open1) = (
+        ground_at(&after, s0),
+        ground_at(&after, s1),
+        ground_at(&after, open),
+    );
+    println!(
+        "before: shadow {shade0} / ahead {lit0} / open {open0}; after: behind {lit1} / shadow {shade1} / open {open1}"
+    );
+    assert!(
+        shade0 < 0.75 * open0,
+        "the head's shadow darkens the ground"
+    );
+    assert!(shade1 < 0.75 * open1, "and again where the head is now");
+    assert!(
+        lit0 > 0.9 * open0 && lit1 > 0.9 * open1,
+        "the shadow moved: where it was, and will be, is lit"
+    );
+    // The flat look has no shadows at all.
+    let flat = Style {
+        look: tendon_render::Look::Flat,
+        ..style
+    };
+    let img = r.render(app.world_mut(), &camera, &flat, w, h).unwrap();
+    assert!(ground_at(&img, s1) > 0.9 * ground_at(&img, open));
+}
+
+/// One primitive of a test glTF: positions, normals, texture coordinates, triangles and
+/// its material (glTF JSON).
+struct TestPrimitive {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    uvs: Vec<[f32; 2]>,
+    indices: Vec<u32>,
+    material: String,
+}
+
+/// Writes `name.gltf` (one node per primitive), its `name.bin` and `images` (PNG files
+/// named `name-<i>.png`) into a fresh folder; returns the .gltf's path.
+fn write_gltf(
+    name: &str,
+    prims: &[TestPrimitive],
+    images: &[image::RgbaImage],
+) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("tendon-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut bin: Vec<u8> = Vec::new();
+    let (mut views, mut accessors, mut meshes, mut nodes, mut materials) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    let mut push = |bin: &mut Vec<u8>,
+                    bytes: &[u8],
+                    count: usize,
+                    ty: &str,
+                    component: u32,
+                    bounds: String| {
+        let offset = bin.len();
+        bin.extend_from_slice(bytes);
+        views.push(format!(
+            r#"{{"buffer":0,"byteOffset":{offset},"byteLength":{}}}"#,
+            bytes.len()
+        ));
+        accessors.push(format!(
+            r#"{{"bufferView":{},"componentType":{component},"count":{count},"type":"{ty}"{bounds}}}"#,
+            views.len() - 1
+        ));
+        accessors.len() - 1
+    };
+    for (i, p) in prims.iter().enumerate() {
+        let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let lo = p
+            .positions
+            .iter()
+            .fold(Vec3::splat(f32::MAX), |a, &b| a.min(b));
+        let hi = p
+            .positions
+            .iter()
+            .fold(Vec3::splat(f32::MIN), |a, &b| a.max(b));
+        let pos: Vec<f32> = p.positions.iter().flat_map(|v| v.to_array()).collect();
+        let nor: Vec<f32> = p.normals.iter().flat_map(|v| v.to_array()).collect();
+        let uv: Vec<f32> = p.uvs.iter().flatten().copied().collect();
+        let n = p.positions.len();
+        let bounds = format!(
+            r#","min":[{},{},{}],"max":[{},{},{}]"#,
+            lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+        );
+        let a_pos = push(&mut bin, &f(&pos), n, "VEC3", 5126, bounds);
+        let a_nor = push(&mut bin, &f(&nor), n, "VEC3", 5126, String::new());
+        let a_uv = push(&mut bin, &f(&uv), n, "VEC2", 5126, String::new());
+        let idx: Vec<u8> = p.indices.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let a_idx = push(
+            &mut bin,
+            &idx,
+            p.indices.len(),
+            "SCALAR",
+            5125,
+            String::new(),
+        );
+        materials.push(p.material.clone());
+        meshes.push(format!(
+            r#"{{"primitives":[{{"attributes":{{"POSITION":{a_pos},"NORMAL":{a_nor},"TEXCOORD_0":{a_uv}}},"indices":{a_idx},"material":{i}}}]}}"#
+        ));
+        nodes.push(format!(r#"{{"mesh":{i}}}"#));
+    }
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).unwrap();
+    let mut image_json = vec![];
+    for (i, img) in images.iter().enumerate() {
+        let file = format!("{name}-{i}.png");
+        img.save(dir.join(&file)).unwrap();
+        image_json.push(format!(r#"{{"uri":"{file}"}}"#));
+    }
+    let textures: Vec<String> = (0..images.len())
+        .map(|i| format!(r#"{{"source":{i},"sampler":0}}"#))
+        .collect();
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[{}]}}],"nodes":[{}],"meshes":[{}],"materials":[{}],"accessors":[{}],"bufferViews":[{}],"buffers":[{{"uri":"{name}.bin","byteLength":{}}}],"images":[{}],"textures":[{}],"samplers":[{{"magFilter":9728,"minFilter":9728,"wrapS":33071,"wrapT":33071}}]}}"#,
+        (0..nodes.len())
+            .map(|i| i.to_string())
+            .collect::<Vec<_>>()
+            .join(","),
+        nodes.join(","),
+        meshes.join(","),
+        materials.join(","),
+        accessors.join(","),
+        views.join(","),
+        bin.len(),
+        image_json.join(","),
+        textures.join(","),
+    );
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, json).unwrap();
+    path
+}
+
+/// A square facing +z at depth `z`, spanning `lo..hi` in x and y, texture v down.
+fn quad(lo: (f32, f32), hi: (f32, f32), z: f32, material: &str) -> TestPrimitive {
+    TestPrimitive {
+        positions: vec![
+            Vec3::new(lo.0, hi.1, z),
+            Vec3::new(hi.0, hi.1, z),
+            Vec3::new(hi.0, lo.1, z),
+            Vec3::new(lo.0, lo.1, z),
+        ],
+        normals: vec![Vec3::Z; 4],
+        uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+        indices: vec![0, 3, 2, 0, 2, 1],
+        material: material.to_owned(),
+    }
+}
+
+#[test]
+fn an_alpha_mask_hole_shows_the_background_and_blending_shows_what_is_behind() {
+    let Some(r) = renderer() else { return };
+    // A red texture whose right half is transparent, masked at 0.5; in front of its
+    // lower half, a half-transparent blue square, blended.
+    let mut texture = image::RgbaImage::new(2, 2);
+    for (x, _, p) in texture.enumerate_pixels_mut() {
+        *p = image::Rgba(if x == 0 {
+            [230, 40, 30, 255]
+        } else {
+            [230, 40, 30, 0]
+        });
+    }
+    let masked = r#"{"pbrMetallicRoughness":{"baseColorTexture":{"index":0},"metallicFactor":0,"roughnessFactor":0.8},"alphaMode":"MASK","alphaCutoff":0.5,"doubleSided":true}"#;
+    let blended = r#"{"pbrMetallicRoughness":{"baseColorFactor":[0.1,0.2,1.0,0.5],"metallicFactor":0,"roughnessFactor":0.8},"alphaMode":"BLEND","doubleSided":true}"#;
+    let file = write_gltf(
+        "alpha",
+        &[
+            quad((-1.0, -1.0), (1.0, 1.0), 0.0, masked),
+            quad((-1.0, -1.0), (1.0, -0.2), 0.4, blended),
+        ],
+        &[texture],
+    );
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let camera = Camera {
+        eye: Vec3::new(0.0, 0.0, 4.0),
+        target: Vec3::ZERO,
+        fov_y: 40f32.to_radians(),
+    };
+    let style = Style::default();
+    let bg = style.background.map(srgb);
+    let (w, h) = (200, 200);
+    let img = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    img.save(std::env::temp_dir().join("tendon-alpha.png"))
+        .unwrap();
+    let at = |p: Vec3| {
+        let (x, y) = camera.project(p, w, h).unwrap();
+        img.get_pixel(x as u32, y as u32).0
+    };
+    let (red, hole) = (at(Vec3::new(-0.5, 0.5, 0.0)), at(Vec3::new(0.5, 0.5, 0.0)));
+    let (over_red, over_hole) = (
+        at(Vec3::new(-0.5, -0.6, 0.4)),
+        at(Vec3::new(0.5, -0.6, 0.4)),
+    );
+    println!(
+        "red {red:?}, hole {hole:?}, blue over red {over_red:?}, blue over the hole {over_hole:?}"
+    );
+    assert!(
+        red[0] > 100 && red[0] > 3 * red[2],
+        "the opaque half is red"
+    );
+    assert_eq!(
+        &hole[..3],
+        &bg,
+        "the masked half is a hole to the background"
+    );
+    // Blended blue over red: both show; over the hole: blue over the background.
+    assert!(
+        over_red[0] > bg[0] + 30 && over_red[2] > bg[2] + 30,
+        "{over_red:?}"
+    );
+    assert!(
+        over_hole[2] > over_hole[0] + 30 && over_hole[0] < red[0] / 2,
+        "{over_hole:?}"
+    );
+}
+
+#[test]
+fn a_smooth_metal_sphere_has_a_small_bright_highlight_and_a_rough_one_a_broad_dim_one() {
+    let Some(r) = renderer() else { return };
+    let (sp, si) = tendon_core::shapes::uv_sphere(1.0, 48, 64);
+    let sphere = |x: f32, material: &str| TestPrimitive {
+        positions: sp.iter().map(|&p| p + Vec3::X * x).collect(),
+        normals: sp.iter().map(|p| p.normalize()).collect(),
+        uvs: vec![[0.0; 2]; sp.len()],
+        indices: si.clone(),
+        material: material.to_owned(),
+    };
+    let smooth = r#"{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1],"metallicFactor":1,"roughnessFactor":0.15}}"#;
+    let rough = r#"{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1],"metallicFactor":0,"roughnessFactor":0.9}}"#;
+    let file = write_gltf("brdf", &[sphere(-1.25, smooth), sphere(1.25, rough)], &[]);
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let camera = Camera {
+        eye: Vec3::new(0.0, 0.0, 8.0),
+        target: Vec3::ZERO,
+        fov_y: 40f32.to_radians(),
+    };
+    let style = Style::default();
+    let (w, h) = (320, 200);
+    let img = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    img.save(std::env::temp_dir().join("tendon-brdf.png"))
+        .unwrap();
+    // Each sphere's pixels (inside its projected disc, a margin from the rim): the
+    // brightest, and the share within 10% of it.
+    let disc = |x: f32| {
+        let c = camera.project(Vec3::X * x, w, h).unwrap();
+        let e = camera.project(Vec3::new(x, 1.0, 0.0), w, h).unwrap();
+        let radius = (c.1 - e.1).abs() * 0.9;
+        let luma: Vec<f32> = img
+            .enumerate_pixels()
+            .filter(|(px, py, _)| {
+                ((*px as f32 - c.0).powi(2) + (*py as f32 - c.1).powi(2)).sqrt() < radius
+            })
+            .map(|(_, _, p)| {
+                0.2126 * f32::from(p[0]) + 0.7152 * f32::from(p[1]) + 0.0722 * f32::from(p[2])
+            })
+            .collect();
+        let peak = luma.iter().copied().fold(0.0, f32::max);
+        let near = luma.iter().filter(|&&l| l >= 0.9 * peak).count() as f32 / luma.len() as f32;
+        (peak, near)
+    };
+    let (smooth_peak, smooth_share) = disc(-1.25);
+    let (rough_peak, rough_share) = disc(1.25);
+    println!(
+        "smooth metal: peak {smooth_peak}, {smooth_share} near it; rough dielectric: peak {rough_peak}, {rough_share}"
+    );
+    assert!(
+        smooth_peak > rough_peak + 20.0,
+        "the smooth metal's highlight is brighter"
+    );
+    assert!(
+        smooth_share * 4.0 < rough_share,
+        "and a smaller share of the sphere"
+    );
+}

@@ -439,3 +439,59 @@ fn bind_group(
         entries: &entries,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::MaterialKey;
+    use crate::{Camera, Renderer, Style};
+    use tendon_ecs::Headless;
+    use tendon_ecs::bevy_transform::components::Transform;
+
+    #[test]
+    fn instances_of_one_file_share_one_texture_and_one_material() {
+        let r = match Renderer::new() {
+            Ok(r) => r,
+            Err(e) => {
+                assert!(
+                    std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
+                    "{e}"
+                );
+                println!("skipped: {e}");
+                return;
+            }
+        };
+        let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+        let asset = tendon_io::gltf::load(std::path::Path::new(file)).unwrap();
+        let template =
+            tendon_ecs::load::CharacterTemplate::from_gltf(&asset, "Fox.glb", 0).unwrap();
+        let mut app = Headless::new();
+        for i in 0..5 {
+            template.spawn(
+                app.world_mut(),
+                Transform::from_xyz(i as f32 * 80.0, 0.0, 0.0),
+                0,
+            );
+        }
+        app.tick(0.0);
+        let camera = Camera {
+            eye: glam::Vec3::new(160.0, 150.0, 500.0),
+            target: glam::Vec3::new(160.0, 40.0, 0.0),
+            fov_y: 0.8,
+        };
+        let img = r
+            .render(app.world_mut(), &camera, &Style::default(), 64, 32)
+            .unwrap();
+        assert!(
+            img.pixels().any(|p| p[0] > p[2] + 40),
+            "the Foxes are drawn"
+        );
+        let m = r.materials.lock().unwrap();
+        assert_eq!(m.textures.len(), 1, "one texture for five Foxes");
+        let files = m
+            .groups
+            .keys()
+            .filter(|k| matches!(k, MaterialKey::Surface(..)))
+            .count();
+        assert_eq!(files, 1, "one material for five Foxes");
+    }
+}
