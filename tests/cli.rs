@@ -934,3 +934,158 @@ fn instanced_meshes_count_against_the_vertex_limit() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn render_video_pipes_every_frame_to_the_encoder_or_says_there_is_none() {
+    let base = std::env::temp_dir().join(format!("tendon-cli-video-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    std::fs::create_dir_all(&base).unwrap();
+    let (frames, video) = (base.join("frames"), base.join("out.mp4"));
+    let args = |video: &std::path::Path| {
+        [
+            "render",
+            "waterfall",
+            "--seconds",
+            "0.5",
+            "--fps",
+            "4",
+            "--size",
+            "64x48",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([
+            frames.display().to_string(),
+            "--video".into(),
+            video.display().to_string(),
+        ])
+        .collect::<Vec<_>>()
+    };
+    let run = |encoder: &std::path::Path, video: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_tendon"))
+            .env("TENDON_FFMPEG", encoder)
+            .args(args(video))
+            .output()
+            .unwrap()
+    };
+    // No encoder: one line naming what to install, before any frame is drawn.
+    let missing = base.join("no-such-ffmpeg");
+    let o = run(&missing, &video);
+    fails_with(
+        &o,
+        &format!(
+            "--video {}: no video encoder found (looked for `{}`); install ffmpeg (Debian: `apt-get install ffmpeg`) or point TENDON_FFMPEG at one; the PNG frames and --gif need nothing",
+            video.display(),
+            missing.display()
+        ),
+    );
+    assert!(!frames.exists(), "nothing rendered");
+    fails_with(
+        &run(&missing, &base.join("out.avi")),
+        &format!(
+            "--video {}: the file must end in .mp4 (H.264) or .webm (VP9)",
+            base.join("out.avi").display()
+        ),
+    );
+    // A stand-in encoder that answers -version, keeps its arguments and counts the
+    // bytes it is sent: every frame arrives, whole, as raw RGBA.
+    let fake = base.join("ffmpeg");
+    let log = base.join("args.txt");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\nif [ \"$1\" = -version ]; then echo fake; exit 0; fi\necho \"$@\" > {log}\nwc -c | tr -d ' ' > {log}.bytes\n",
+            log = log.display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let o = run(&fake, &video);
+    if no_adapter(&o) {
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        said.contains("-f rawvideo -pix_fmt rgba -s 64x48 -framerate 4 -i -")
+            && said.contains("-c:v libx264")
+            && said.contains("-pix_fmt yuv420p")
+            && said.trim_end().ends_with(&video.display().to_string()),
+        "{said}"
+    );
+    let bytes: usize = std::fs::read_to_string(format!("{}.bytes", log.display()))
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert_eq!(bytes, 3 * 64 * 48 * 4, "three frames of 64x48 RGBA");
+    // An encoder that fails: its last line is the error.
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\nif [ \"$1\" = -version ]; then exit 0; fi\ncat > /dev/null\necho 'Unknown encoder libx264' >&2\nexit 1\n",
+    )
+    .unwrap();
+    let o = run(&fake, &video);
+    fails_with(
+        &o,
+        &format!(
+            "--video {}: {} failed: Unknown encoder libx264",
+            video.display(),
+            fake.display()
+        ),
+    );
+}
+
+#[test]
+fn render_looks_standard_by_default_and_flat_on_request() {
+    let dir = std::env::temp_dir().join(format!("tendon-cli-look-{}", std::process::id()));
+    let frame = |look: &str| {
+        let out = dir.join(look);
+        let o = tendon(&[
+            "render",
+            "human",
+            "--seconds",
+            "0",
+            "--size",
+            "96x72",
+            "--look",
+            look,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        (o, out.join("frame_00000.png"))
+    };
+    let (o, standard) = frame("standard");
+    if no_adapter(&o) {
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (o, flat) = frame("flat");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (
+        tendon::render::image::open(standard).unwrap().to_rgba8(),
+        tendon::render::image::open(flat).unwrap().to_rgba8(),
+    );
+    let differing = a.pixels().zip(b.pixels()).filter(|(p, q)| p != q).count();
+    assert!(
+        differing > 500,
+        "the two looks differ in {differing} pixels"
+    );
+    let o = tendon(&[
+        "render",
+        "human",
+        "--seconds",
+        "0",
+        "--look",
+        "shiny",
+        "--out",
+        "/tmp/x",
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("shiny"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -13,6 +13,8 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 
 mod info;
+#[cfg(feature = "render")]
+mod video;
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon::bench;
 use tendon::ecs::{Emitter, Headless, ParticleState, TickStats, snapshot};
@@ -188,6 +190,11 @@ enum Command {
         /// Also write the frames as an animated GIF.
         #[arg(long)]
         gif: Option<PathBuf>,
+        /// Also write the frames as a video a browser plays: H.264 in MP4 (`.mp4`) or VP9
+        /// in WebM (`.webm`), encoded by the `ffmpeg` found on PATH (or named by
+        /// `TENDON_FFMPEG`); without one, the render is refused before it starts.
+        #[arg(long)]
+        video: Option<PathBuf>,
         /// Draw bones, joints, IK handles, motion paths and the ground grid.
         #[arg(long)]
         overlays: bool,
@@ -304,6 +311,10 @@ enum CliError {
     /// Output could not be encoded.
     #[error("{0}")]
     Encode(String),
+    /// `--video` without an encoder, or one that failed.
+    #[cfg(feature = "render")]
+    #[error("{0}")]
+    Video(#[from] video::VideoError),
     /// The renderer failed.
     #[cfg(feature = "render")]
     #[error(transparent)]
@@ -757,6 +768,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             size,
             out,
             gif,
+            video,
             overlays,
             skinning,
             fixed_camera,
@@ -766,7 +778,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             &scene,
             (&frames, max_ticks, max_frames),
             &size,
-            (&out, gif.as_deref()),
+            (&out, gif.as_deref(), video.as_deref()),
             (&skinning, fixed_camera),
             tendon::render::Style {
                 overlays: if overlays {
@@ -893,7 +905,7 @@ fn render(
     scene: &SceneArgs,
     (&Frames { seconds, fps }, max_ticks, max_frames): (&Frames, u64, u64),
     size: &str,
-    (out, gif): (&Path, Option<&Path>),
+    (out, gif, video): (&Path, Option<&Path>, Option<&Path>),
     (skinning, fixed_camera): (&str, bool),
     mut style: tendon::render::Style,
 ) -> Result<()> {
@@ -911,6 +923,11 @@ fn render(
             value: format!("`{skinning}`"),
         });
     }
+    // Found before anything is rendered: a missing encoder is one line, at once.
+    let video = match video {
+        Some(p) => Some((p, video::encoder(p, w, h)?)),
+        None => None,
+    };
     let mut app = load(scene, None)?;
     let renderer = Renderer::new()?;
     if w > renderer.max_size() || h > renderer.max_size() {
@@ -955,6 +972,10 @@ fn render(
     };
     let delay =
         tendon::render::image::Delay::from_numer_denom_ms(1000, fps.round().max(1.0) as u32);
+    let mut video = match video {
+        Some((path, encoder)) => Some(video::Video::start(encoder, path, w, h, fps)?),
+        None => None,
+    };
     for f in 0..frames {
         if f > 0 {
             app.run_to(f as f64 / f64::from(fps), 1.0 / 60.0);
@@ -965,6 +986,9 @@ fn render(
         let img = renderer.render(app.world_mut(), &camera, &style, w, h)?;
         let path = out.join(format!("frame_{f:05}.png"));
         img.save(&path).map_err(encode)?;
+        if let Some(v) = &mut video {
+            v.frame(&img)?;
+        }
         if let Some(e) = &mut encoder {
             e.encode_frame(tendon::render::image::Frame::from_parts(img, 0, 0, delay))
                 .map_err(encode)?;
@@ -972,6 +996,9 @@ fn render(
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let Some(v) = video {
+        v.finish()?;
+    }
     let ms = start.elapsed().as_secs_f64() * 1e3 / frames as f64;
     say(format_args!(
         "{}: {frames} frames of {w}x{h} on {}, {} skinning, {ms:.1} ms per frame (simulation included)",
