@@ -535,7 +535,7 @@ fn the_humans_skin_does_not_tear_when_ik_reaches_anywhere_in_front() {
         "largest edge stretch {:.2}× (an edge of {:.3} m at bind) reaching for {}",
         worst.0, worst.1, worst.2
     );
-    assert!(worst.0 < 2.5, "a skinned edge stretched {:.2}×", worst.0);
+    assert!(worst.0 < 2.0, "a skinned edge stretched {:.2}×", worst.0);
 }
 
 #[test]
@@ -592,4 +592,56 @@ fn a_moving_closed_collider_keeps_its_particles() {
     }
     assert!(checked > 100_000, "{checked} particle-ticks");
     assert_eq!(outside, 0, "of {checked}");
+}
+
+#[test]
+fn the_human_s_skin_does_not_tear_wherever_ik_takes_the_hand() {
+    use tendon_ecs::bevy_transform::components::Transform;
+    let mut app = Headless::new();
+    scenes::human(app.world_mut(), Vec3::ZERO, true, false);
+    app.tick(0.0);
+    let w = app.world_mut();
+    let (body, target) = (named(w, "human"), named(w, "hand target"));
+    // The target goes where this test puts it, not round its circle.
+    w.entity_mut(target).remove::<SplineTrack>();
+    let shoulder = world_tip(w, body, "clavicle_r");
+    let mesh_entity = w
+        .query_filtered::<Entity, With<SkinnedMesh>>()
+        .single(w)
+        .unwrap();
+    let (mut worst, mut at, mut reached) = (0.0f32, Vec3::ZERO, 0);
+    let mut tried = 0;
+    // Every direction of a 5x5x5 lattice around the shoulder, at three reaches up to
+    // the arm's length (0.62 m): in front, behind, up, down, across the body, out.
+    for x in -2..=2 {
+        for y in -2..=2 {
+            for z in -2..=2 {
+                let d = Vec3::new(x as f32, y as f32, z as f32);
+                if d == Vec3::ZERO {
+                    continue;
+                }
+                for reach in [0.3, 0.45, 0.58] {
+                    let goal = shoulder + d.normalize() * reach;
+                    let w = app.world_mut();
+                    w.get_mut::<Transform>(target).unwrap().translation = goal;
+                    app.tick(TICK);
+                    tried += 1;
+                    let w = app.world_mut();
+                    if (world_tip(w, body, "hand_r") - goal).length() < 0.02 {
+                        reached += 1;
+                    }
+                    let (s, _) = worst_stretch(w.get::<SkinnedMesh>(mesh_entity).unwrap());
+                    if s > worst {
+                        (worst, at) = (s, goal);
+                    }
+                }
+            }
+        }
+    }
+    println!("{reached} of {tried} targets reached; worst edge stretch {worst:.3} (target {at})");
+    assert!(reached * 2 > tried, "IK reaches most of them");
+    assert!(
+        worst < 2.0,
+        "an edge stretched {worst}x its bind length (target {at})"
+    );
 }

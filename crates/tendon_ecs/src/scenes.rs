@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::Transform;
 use glam::{Affine3A, Quat, Vec3};
 use tendon_core::particles::{EmitterParams, ParticleSystem};
-use tendon_core::shapes::{box_mesh, tube};
+use tendon_core::shapes::box_mesh;
 use tendon_core::skeleton::{Bone, JointLimits};
 use tendon_core::skin::{BoneWeights, PackedInfluences};
 use tendon_core::spline::{Interpolation, Spline};
@@ -168,50 +168,279 @@ pub fn character_skeleton(fingers_and_toes: bool) -> Skeleton {
     }
 }
 
-/// Rings of each of the body's tubes, base to tip.
-const BODY_RINGS: u32 = 7;
+/// The body's parts: each a chain of bones (each starting where the one before ends)
+/// that one smooth surface follows, an anchor bone the chain's start blends into (the
+/// clavicle for an arm, the hip for a leg), and its half-widths (across, front to
+/// back) at fractions of the chain's length.
+struct BodyPart {
+    bones: &'static [&'static str],
+    anchor: Option<&'static str>,
+    profile: &'static [(f32, f32, f32)],
+}
 
-/// A body of tubes, one along each bone in the bind pose (7 rings × 12 segments each):
-/// positions, normals, triangles (skeleton-local) and bone weights. Each tube is skinned
-/// to its own bone, its first two rings blended with the parent bone (½, then ¼) so
-/// joints bend smoothly. Weights from bone radii (`assign_bone_weights`) tore this body:
-/// the hanging arms lie inside the chest's and hips' radii, so reaching pulled arm
-/// vertices out of the torso as a sheet (edges stretched 15×).
+/// The mannequin: a trunk from the pelvis to the crown, two arms from the shoulders,
+/// two legs from the hips. Arms and legs are surfaces of their own that start inside
+/// the trunk, so hanging arms are not welded to the chest (which tore the old body when
+/// the arm reached).
+const BODY: [BodyPart; 5] = [
+    BodyPart {
+        bones: &["spine", "chest", "neck", "head"],
+        anchor: None,
+        // Pelvis, waist, chest, shoulders, neck, jaw, skull, crown (the spine is
+        // 0-0.27 of the chain, the chest to 0.6, the neck to 0.73, the head on).
+        profile: &[
+            (0.0, 0.15, 0.105),
+            (0.2, 0.13, 0.09),
+            (0.4, 0.145, 0.1),
+            (0.57, 0.165, 0.1),
+            (0.63, 0.055, 0.05),
+            (0.71, 0.048, 0.048),
+            (0.77, 0.08, 0.09),
+            (0.87, 0.1, 0.11),
+            (0.95, 0.09, 0.1),
+            (1.0, 0.055, 0.06),
+        ],
+    },
+    BodyPart {
+        bones: &["upper_arm_l", "forearm_l", "hand_l", "fingers_l"],
+        anchor: Some("clavicle_l"),
+        profile: &[
+            (0.0, 0.05, 0.05),
+            (0.45, 0.04, 0.04),
+            (0.55, 0.038, 0.038),
+            (0.9, 0.03, 0.028),
+            (1.0, 0.035, 0.018),
+        ],
+    },
+    BodyPart {
+        bones: &["upper_arm_r", "forearm_r", "hand_r", "fingers_r"],
+        anchor: Some("clavicle_r"),
+        profile: &[
+            (0.0, 0.05, 0.05),
+            (0.45, 0.04, 0.04),
+            (0.55, 0.038, 0.038),
+            (0.9, 0.03, 0.028),
+            (1.0, 0.035, 0.018),
+        ],
+    },
+    BodyPart {
+        bones: &["thigh_l", "shin_l", "foot_l", "toes_l"],
+        anchor: Some("hip_l"),
+        profile: &[
+            (0.0, 0.08, 0.08),
+            (0.42, 0.055, 0.055),
+            (0.5, 0.05, 0.052),
+            (0.85, 0.04, 0.042),
+            (0.9, 0.045, 0.05),
+            (1.0, 0.04, 0.03),
+        ],
+    },
+    BodyPart {
+        bones: &["thigh_r", "shin_r", "foot_r", "toes_r"],
+        anchor: Some("hip_r"),
+        profile: &[
+            (0.0, 0.08, 0.08),
+            (0.42, 0.055, 0.055),
+            (0.5, 0.05, 0.052),
+            (0.85, 0.04, 0.042),
+            (0.9, 0.045, 0.05),
+            (1.0, 0.04, 0.03),
+        ],
+    },
+];
+
+/// Vertices around each ring of the body.
+const BODY_SEGMENTS: usize = 16;
+
+/// Rings along each part, per metre of its length (more at the joints, below).
+const BODY_RINGS_PER_METRE: f32 = 40.0;
+
+/// A part's half-widths at fraction `t` of its length (linear between the profile's
+/// stations).
+fn profile_at(profile: &[(f32, f32, f32)], t: f32) -> (f32, f32) {
+    let i = profile
+        .partition_point(|p| p.0 <= t)
+        .clamp(1, profile.len() - 1);
+    let (a, b) = (profile[i - 1], profile[i]);
+    let f = if b.0 > a.0 {
+        ((t - a.0) / (b.0 - a.0)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a.1 + (b.1 - a.1) * f, a.2 + (b.2 - a.2) * f)
+}
+
+/// The body in the bind pose: one smooth surface per part (trunk, arms, legs; the bones a
+/// skeleton lacks, such as fingers, are left out of their chain), each a sweep of
+/// elliptical rings along its chain, closed by rounded caps: positions, normals,
+/// triangles (skeleton-local) and bone weights. A ring takes its bone's weight, blended
+/// smoothly with the next bone over a few centimetres around each joint (and with the
+/// anchor at the chain's start), so joints bend like skin; every ring of a part is
+/// weighted only to its chain, so no part drags another.
 pub fn character_body(skeleton: &Skeleton) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>, BoneWeights) {
     let bones = &skeleton.rig.bones;
     let mut bind = vec![Affine3A::IDENTITY; bones.len()];
     skeleton.rig.bind_pose_into(&mut bind);
-    let has_tube = |b: &Bone| b.extent.length() >= 1e-4;
+    let index = |name: &str| skeleton.names.iter().position(|n| n == name);
     let (mut p, mut n, mut idx) = (Vec::new(), Vec::new(), Vec::new());
     let mut rows: Vec<Vec<(u32, f32)>> = Vec::new();
-    for (i, (bone, at)) in bones.iter().zip(&bind).enumerate() {
-        if !has_tube(bone) {
+    for part in &BODY {
+        let chain: Vec<usize> = part.bones.iter().filter_map(|b| index(b)).collect();
+        let anchor = part.anchor.and_then(index);
+        // The chain's polyline: each bone from its base to its tip.
+        let mut points = Vec::new();
+        for &b in &chain {
+            let base = bind[b].transform_point3(Vec3::ZERO);
+            if points.is_empty() {
+                points.push(base);
+            }
+            points.push(base + bind[b].transform_vector3(bones[b].extent));
+        }
+        let lengths: Vec<f32> = points.windows(2).map(|w| (w[1] - w[0]).length()).collect();
+        let total: f32 = lengths.iter().sum();
+        if chain.is_empty() || total.is_nan() || total <= 1e-4 {
             continue;
         }
-        let len = bone.extent.length();
-        let (tp, tn, ti) = tube(BODY_RINGS, 12, len, bone.radius * 0.7);
-        let turn = Quat::from_rotation_arc(Vec3::Y, bone.extent / len);
-        let base = at.transform_point3(Vec3::ZERO);
-        let first = p.len() as u32;
-        p.extend(tp.iter().map(|&v| base + turn * v));
-        n.extend(tn.iter().map(|&v| turn * v));
-        idx.extend(ti.iter().map(|&i| first + i));
-        let parent = bone
-            .parent
-            .filter(|&j| bones.get(j as usize).is_some_and(has_tube));
-        let segments = tp.len() / BODY_RINGS as usize;
-        rows.extend((0..tp.len()).map(|v| {
-            let own = match (v / segments, parent) {
-                (0, Some(_)) => 0.5,
-                (1, Some(_)) => 0.75,
-                _ => 1.0,
-            };
-            let mut row = vec![(i as u32, own)];
-            if let Some(j) = parent.filter(|_| own < 1.0) {
-                row.push((j, 1.0 - own));
+        // Where each joint lies along the chain.
+        let joints: Vec<f32> = lengths
+            .iter()
+            .scan(0.0, |acc, l| {
+                *acc += l;
+                Some(*acc)
+            })
+            .collect();
+        let at = |s: f32| {
+            let mut start = 0.0;
+            for (k, &l) in lengths.iter().enumerate() {
+                if s <= start + l || k + 1 == lengths.len() {
+                    let f = if l > 0.0 {
+                        ((s - start) / l).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    return (k, points[k] + (points[k + 1] - points[k]) * f);
+                }
+                start += l;
             }
-            row
-        }));
+            (0, points[0])
+        };
+        // The tangent at `s`: the segment's, turned smoothly into the next one's near a
+        // joint (so a bent chain, such as an ankle, sweeps round the corner).
+        let blend = 0.05f32;
+        let tangent = |s: f32| {
+            let dir = |k: usize| (points[k + 1] - points[k]).normalize_or(Vec3::Y);
+            let (k, _) = at(s);
+            let mut t = dir(k);
+            if k + 1 < lengths.len() && s > joints[k] - blend {
+                let f = ((s - (joints[k] - blend)) / (2.0 * blend)).clamp(0.0, 1.0);
+                t = t.lerp(dir(k + 1), f * 0.5);
+            }
+            if k > 0 && s < joints[k - 1] + blend {
+                let f = ((joints[k - 1] + blend - s) / (2.0 * blend)).clamp(0.0, 1.0);
+                t = t.lerp(dir(k - 1), f * 0.5);
+            }
+            t.normalize_or(Vec3::Y)
+        };
+        // The weights at `s`: the bone there, blended with its neighbour (or the
+        // anchor) within `blend` of a joint: the share of the bone past the joint rises
+        // smoothly from 0 to 1 across the window, half-and-half at the joint.
+        let smooth = |x: f32| {
+            let x = x.clamp(0.0, 1.0);
+            x * x * (3.0 - 2.0 * x)
+        };
+        let weights = |s: f32| -> Vec<(u32, f32)> {
+            let (k, _) = at(s);
+            let own = chain[k] as u32;
+            if k + 1 < chain.len() && s > joints[k] - blend {
+                let g = smooth((s - (joints[k] - blend)) / (2.0 * blend));
+                return vec![(own, 1.0 - g), (chain[k + 1] as u32, g)];
+            }
+            let start = if k == 0 { 0.0 } else { joints[k - 1] };
+            let previous = if k == 0 { anchor } else { Some(chain[k - 1]) };
+            match previous {
+                Some(prev) if s < start + blend => {
+                    let g = smooth((s - (start - blend)) / (2.0 * blend));
+                    vec![(own, g), (prev as u32, 1.0 - g)]
+                }
+                _ => vec![(own, 1.0)],
+            }
+        };
+        // Ring stations: evenly along the chain, plus a cap at each end.
+        let rings = ((total * BODY_RINGS_PER_METRE).ceil() as usize).max(4);
+        let mut stations: Vec<(f32, f32, f32)> = Vec::new(); // (s, radius scale, shift)
+        let (r0, rz0) = profile_at(part.profile, 0.0);
+        let (r1, rz1) = profile_at(part.profile, 1.0);
+        let (cap0, cap1) = (r0.min(rz0), r1.min(rz1));
+        for c in (1..4).rev() {
+            let a = c as f32 / 4.0 * std::f32::consts::FRAC_PI_2;
+            stations.push((0.0, a.cos(), -cap0 * a.sin()));
+        }
+        for r in 0..=rings {
+            stations.push((total * r as f32 / rings as f32, 1.0, 0.0));
+        }
+        for c in 1..4 {
+            let a = c as f32 / 4.0 * std::f32::consts::FRAC_PI_2;
+            stations.push((total, a.cos(), cap1 * a.sin()));
+        }
+        let first = p.len() as u32;
+        for &(s, scale, shift) in &stations {
+            let (_, centre) = at(s);
+            let t = tangent(s);
+            let side = (Vec3::X - t * t.dot(Vec3::X)).normalize_or(Vec3::Z);
+            let up = t.cross(side);
+            let (rx, rz) = profile_at(part.profile, s / total);
+            let c = centre + t * shift;
+            let w = weights(s);
+            for k in 0..BODY_SEGMENTS {
+                let a = k as f32 / BODY_SEGMENTS as f32 * std::f32::consts::TAU;
+                let (sin, cos) = a.sin_cos();
+                p.push(c + side * (rx * scale * cos) + up * (rz * scale * sin));
+                // The ellipse's outward normal, leaning along the chain on the caps.
+                let around = (side * (cos / rx) + up * (sin / rz)).normalize_or(side);
+                let lean = if shift == 0.0 {
+                    0.0
+                } else {
+                    shift.signum() * (1.0 - scale * scale).max(0.0).sqrt()
+                };
+                n.push((around * scale.max(0.05) + t * lean).normalize_or(around));
+                rows.push(w.clone());
+            }
+        }
+        // Quads between consecutive rings, then a fan to a pole at each end.
+        let ring = |i: usize, k: usize| first + (i * BODY_SEGMENTS + k % BODY_SEGMENTS) as u32;
+        for i in 0..stations.len() - 1 {
+            for k in 0..BODY_SEGMENTS {
+                let (a, b, c, d) = (
+                    ring(i, k),
+                    ring(i, k + 1),
+                    ring(i + 1, k),
+                    ring(i + 1, k + 1),
+                );
+                // Counter-clockwise seen from outside.
+                idx.extend_from_slice(&[a, b, c, b, d, c]);
+            }
+        }
+        for (end, station, sign) in [
+            (0usize, stations[0], -1.0f32),
+            (stations.len() - 1, stations[stations.len() - 1], 1.0),
+        ] {
+            let (s, _, _) = station;
+            let t = tangent(s);
+            let (_, centre) = at(s);
+            let cap = if end == 0 { cap0 } else { cap1 };
+            let pole = p.len() as u32;
+            p.push(centre + t * (sign * cap));
+            n.push(t * sign);
+            rows.push(weights(s));
+            for k in 0..BODY_SEGMENTS {
+                let (a, b) = (ring(end, k), ring(end, k + 1));
+                if end == 0 {
+                    idx.extend_from_slice(&[pole, b, a]);
+                } else {
+                    idx.extend_from_slice(&[pole, a, b]);
+                }
+            }
+        }
     }
     // Rows of finite weights on existing bones: always valid.
     let weights = BoneWeights::from_rows(&rows).unwrap_or_default();
@@ -416,7 +645,7 @@ pub fn default_scene(world: &mut World) {
     human(world, Vec3::new(0.6, 0.0, 0.0), true, false);
 }
 
-/// `n` walking characters of 24 joints (about 2,000 vertices each) on a grid, phases
+/// `n` walking characters of 24 joints (about 3,400 vertices each) on a grid, phases
 /// staggered: for performance work (no IK, no particles).
 pub fn crowd(world: &mut World, n: usize) {
     let skeleton = character_skeleton(true);
