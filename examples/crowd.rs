@@ -1,4 +1,4 @@
-//! The `crowd` scene through the public API: N walkers (24 joints, about 3,400 vertices
+//! The `crowd` scene through the public API: N walkers (24 joints, 2,474 vertices
 //! each) animated, posed and skinned every tick. Prints the time per tick.
 //!
 //! `cargo run --release -p tendon --example crowd -- 1000`

@@ -250,10 +250,10 @@ const BODY: [BodyPart; 5] = [
 ];
 
 /// Vertices around each ring of the body.
-const BODY_SEGMENTS: usize = 16;
+const BODY_SEGMENTS: usize = 14;
 
 /// Rings along each part, per metre of its length (more at the joints, below).
-const BODY_RINGS_PER_METRE: f32 = 40.0;
+const BODY_RINGS_PER_METRE: f32 = 32.0;
 
 /// A part's half-widths at fraction `t` of its length (linear between the profile's
 /// stations).
@@ -645,7 +645,7 @@ pub fn default_scene(world: &mut World) {
     human(world, Vec3::new(0.6, 0.0, 0.0), true, false);
 }
 
-/// `n` walking characters of 24 joints (about 3,400 vertices each) on a grid, phases
+/// `n` walking characters of 24 joints (2,474 vertices each) on a grid, phases
 /// staggered: for performance work (no IK, no particles).
 pub fn crowd(world: &mut World, n: usize) {
     let skeleton = character_skeleton(true);

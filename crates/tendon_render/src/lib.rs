@@ -698,7 +698,13 @@ impl Renderer {
                     );
                 }
             };
-            pass.set_pipeline(&self.pipelines.lit.opaque);
+            // The flat look draws its scene with its own lean stages.
+            let flat_scene = !standard && !over;
+            pass.set_pipeline(if flat_scene {
+                &self.pipelines.lit.flat
+            } else {
+                &self.pipelines.lit.opaque
+            });
             mesh_buffers(&mut pass);
             run(&mut pass, opaque_draws);
             if !spheres.is_empty()
@@ -711,7 +717,13 @@ impl Renderer {
                 let Some((lit, _, _)) = &self.pipelines.skinned else {
                     return;
                 };
-                pass.set_pipeline(if blend { &lit.blend } else { &lit.opaque });
+                pass.set_pipeline(if blend {
+                    &lit.blend
+                } else if flat_scene {
+                    &lit.flat
+                } else {
+                    &lit.opaque
+                });
                 for (k, s) in scene
                     .skinned
                     .iter()

@@ -9,10 +9,11 @@ pub(crate) const SAMPLES: u32 = 4;
 /// The sun's shadow map: this many texels a side.
 pub(crate) const SHADOW_SIZE: u32 = 2048;
 
-/// A lit pipeline's opaque and blended variants.
+/// A lit pipeline's opaque and blended variants, and the flat look's.
 pub(crate) struct Lit {
     pub(crate) opaque: wgpu::RenderPipeline,
     pub(crate) blend: wgpu::RenderPipeline,
+    pub(crate) flat: wgpu::RenderPipeline,
 }
 
 pub(crate) struct Pipelines {
@@ -210,6 +211,15 @@ impl Pipelines {
                 tri,
                 Kind::Blend,
             ),
+            flat: pipeline(
+                "flat",
+                &lit_layouts,
+                "vs_flat",
+                Some("fs_flat"),
+                &mesh_buffers,
+                tri,
+                Kind::Opaque,
+            ),
         };
         let shadow = pipeline(
             "shadow",
@@ -263,6 +273,15 @@ impl Pipelines {
                     &mesh_buffers,
                     tri,
                     Kind::Blend,
+                ),
+                flat: pipeline(
+                    "skinned flat",
+                    &layouts,
+                    "vs_skinned_flat",
+                    Some("fs_flat"),
+                    &mesh_buffers,
+                    tri,
+                    Kind::Opaque,
                 ),
             };
             let shadow = pipeline(

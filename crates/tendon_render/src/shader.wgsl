@@ -152,9 +152,18 @@ fn hemisphere(d: vec3<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_main(f: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let mode = material.mode;
+    let l = frame.light_dir.xyz;
+    if (frame.sun.w > 0.5 || mode.w > 0.5) {
+        // Flat: the tint alone (flat draws carry no textures), two-sided Lambert plus
+        // ambient, no shadow.
+        let albedo = material.base_color * f.color;
+        let lambert = abs(dot(normalize(f.normal), l));
+        let lit = albedo.rgb * (frame.ambient.rgb + (1.0 - frame.ambient.rgb) * lambert);
+        return vec4<f32>(lit, select(1.0, albedo.a, mode.x > 1.5));
+    }
     let base = textureSample(base_texture, base_sampler, f.uv);
     var albedo = material.base_color * base * f.color;
-    let mode = material.mode;
     if (mode.x > 0.5 && mode.x < 1.5 && albedo.a < mode.y) {
         discard;
     }
@@ -165,13 +174,6 @@ fn fs_main(f: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec
     var n = normalize(f.normal);
     if (!front) {
         n = -n;
-    }
-    let l = frame.light_dir.xyz;
-    if (frame.sun.w > 0.5 || mode.w > 0.5) {
-        // Flat: two-sided Lambert plus ambient, no shadow.
-        let lambert = abs(dot(normalize(f.normal), l));
-        let lit = albedo.rgb * (frame.ambient.rgb + (1.0 - frame.ambient.rgb) * lambert);
-        return vec4<f32>(lit, alpha);
     }
     if (material.emissive.w > 0.5) {
         n = mapped_normal(n, f.world, f.uv);
@@ -215,6 +217,34 @@ fn fs_main(f: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec
     let glossy = mix(hemisphere(reflected), hemisphere(n), roughness);
     color += (c_diff * hemisphere(n) + (f0 * ab.x + ab.y) * glossy) * occlusion;
     return vec4<f32>(pbr_neutral(color), alpha);
+}
+
+// The flat look's own lean stages: no texture coordinates, no world position, no
+// material textures; Lambert plus ambient.
+struct FlatOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) normal: vec3<f32>,
+    @location(1) color: vec4<f32>,
+};
+
+fn flat_out(world: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> FlatOut {
+    var out: FlatOut;
+    out.clip = frame.view_proj * vec4<f32>(world, 1.0);
+    out.normal = normal;
+    out.color = v.tint * v.color;
+    return out;
+}
+
+@vertex
+fn vs_flat(v: VertexIn) -> FlatOut {
+    return flat_out(v.position * v.scale + v.offset, v.normal, v);
+}
+
+@fragment
+fn fs_flat(f: FlatOut) -> @location(0) vec4<f32> {
+    let lambert = abs(dot(normalize(f.normal), frame.light_dir.xyz));
+    let lit = f.color.rgb * (frame.ambient.rgb + (1.0 - frame.ambient.rgb) * lambert);
+    return vec4<f32>(lit, 1.0);
 }
 
 // Skinning, the same rule as tendon_core's linear blend: morph the bind vertex (the order
@@ -296,6 +326,12 @@ fn skinned(v: VertexIn, vi: u32) -> Skinned {
 fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
     let s = skinned(v, vi);
     return vertex_out(s.world, s.normal, v);
+}
+
+@vertex
+fn vs_skinned_flat(v: VertexIn, @builtin(vertex_index) vi: u32) -> FlatOut {
+    let s = skinned(v, vi);
+    return flat_out(s.world, s.normal, v);
 }
 
 // Depth from the sun (the shadow pass reads only the frame's `light_view_proj`).
