@@ -1159,3 +1159,41 @@ fn a_smooth_metal_sphere_has_a_small_bright_highlight_and_a_rough_one_a_broad_di
         "and a smaller share of the sphere"
     );
 }
+
+#[test]
+fn the_sky_backdrop_is_palest_at_the_horizon_and_lies_behind_everything() {
+    let Some(r) = renderer() else { return };
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "human", Some("idle")).unwrap();
+    app.tick(0.0);
+    // Looking level at the body from 4 m: the horizon runs through the middle row.
+    let camera = Camera {
+        eye: Vec3::new(0.0, 1.0, 4.0),
+        target: Vec3::new(0.0, 1.0, 0.0),
+        fov_y: 60f32.to_radians(),
+    };
+    let plain = Style::default();
+    let sky = Style {
+        sky_backdrop: Some(tendon_render::SKY),
+        ..plain
+    };
+    let (w, h) = (160, 120);
+    let a = r.render(app.world_mut(), &camera, &plain, w, h).unwrap();
+    let b = r.render(app.world_mut(), &camera, &sky, w, h).unwrap();
+    let luma = |img: &image::RgbaImage, x: u32, y: u32| {
+        let p = img.get_pixel(x, y);
+        u32::from(p[0]) + u32::from(p[1]) + u32::from(p[2])
+    };
+    let (top, horizon, bottom) = (luma(&b, 5, 2), luma(&b, 5, h / 2), luma(&b, 5, h - 3));
+    println!("sky: top {top}, horizon {horizon}, bottom {bottom}");
+    assert!(
+        top + 30 < horizon && bottom + 20 < horizon,
+        "palest at the horizon"
+    );
+    // The body is drawn over it, the same pixels either way.
+    let (cx, cy) = camera.project(Vec3::new(0.0, 1.2, 0.0), w, h).unwrap();
+    assert_eq!(
+        a.get_pixel(cx as u32, cy as u32),
+        b.get_pixel(cx as u32, cy as u32)
+    );
+}

@@ -787,6 +787,7 @@ fn main_inner(cli: Cli) -> Result<()> {
                     tendon::render::Overlays::NONE
                 },
                 ground: (!no_ground).then_some(tendon::render::GROUND),
+                sky_backdrop: Some(tendon::render::SKY),
                 look: parse_look(&look),
                 ..Default::default()
             },

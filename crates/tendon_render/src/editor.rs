@@ -190,6 +190,7 @@ impl Default for Editor {
             style: Style {
                 overlays: crate::Overlays::ALL,
                 ground: Some(crate::GROUND),
+                sky_backdrop: Some(crate::SKY),
                 ..Style::default()
             },
             playback: RealTime::default(),

@@ -68,8 +68,12 @@ pub enum RenderError {
 /// What is drawn and how: colours (linear RGB), light, skinning and overlays.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Style {
-    /// Background.
+    /// Background (where `sky` is `None`).
     pub background: [f64; 3],
+    /// A sky backdrop instead of the plain background: its colours at the horizon and
+    /// straight up (linear RGB), darker below the horizon. `tendon render` and the
+    /// viewer use [`SKY`].
+    pub sky_backdrop: Option<([f32; 3], [f32; 3])>,
     /// Skinned meshes.
     pub skin: [f32; 3],
     /// Rigid meshes.
@@ -103,6 +107,10 @@ pub struct Style {
 /// The ground's colour in `tendon render` and the viewer.
 pub const GROUND: [f32; 3] = [0.09, 0.09, 0.1];
 
+/// The sky backdrop of `tendon render` and the viewer: a pale horizon under a deeper
+/// blue-grey zenith.
+pub const SKY: ([f32; 3], [f32; 3]) = ([0.1, 0.11, 0.13], [0.018, 0.024, 0.04]);
+
 /// How a frame shades surfaces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Look {
@@ -121,6 +129,7 @@ impl Default for Style {
     fn default() -> Self {
         Self {
             background: [0.02, 0.02, 0.03],
+            sky_backdrop: None,
             skin: [0.8, 0.45, 0.3],
             rigid: [0.55, 0.55, 0.55],
             particles: [0.1, 0.35, 1.0],
@@ -491,6 +500,13 @@ impl Renderer {
                 }
             }),
             eye: camera.eye.extend(1.0 / SHADOW_SIZE as f32).to_array(),
+            inverse_view_proj: camera.view_proj(width, height).inverse().to_cols_array(),
+            horizon: style
+                .sky_backdrop
+                .map_or([0.0; 4], |(h, _)| [h[0], h[1], h[2], 0.0]),
+            zenith: style
+                .sky_backdrop
+                .map_or([0.0; 4], |(_, z)| [z[0], z[1], z[2], 0.0]),
         };
         let init = |bytes: &[u8], usage| {
             d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -667,6 +683,10 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &frame, &[]);
+            if !over && style.sky_backdrop.is_some() {
+                pass.set_pipeline(&self.pipelines.sky);
+                pass.draw(0..3, 0..1);
+            }
             let (p, spheres, line_range) = if over {
                 (&scene.over, over_spheres.clone(), over_lines.clone())
             } else {

@@ -19,6 +19,8 @@ pub(crate) struct Lit {
 pub(crate) struct Pipelines {
     pub(crate) lit: Lit,
     pub(crate) lines: wgpu::RenderPipeline,
+    /// The sky backdrop, drawn first, behind everything.
+    pub(crate) sky: wgpu::RenderPipeline,
     pub(crate) shadow: wgpu::RenderPipeline,
     /// Absent where the vertex stage cannot read storage buffers: the skinned
     /// pipelines, their shadow pipeline and the skin's layout.
@@ -126,6 +128,8 @@ impl Pipelines {
             Opaque,
             Blend,
             Shadow,
+            /// Behind everything: no depth test, no depth written.
+            Backdrop,
         }
         let pipeline = |label,
                         layouts: &[Option<&wgpu::BindGroupLayout>],
@@ -141,6 +145,7 @@ impl Pipelines {
             });
             let blend = matches!(kind, Kind::Blend);
             let shadow = matches!(kind, Kind::Shadow);
+            let backdrop = matches!(kind, Kind::Backdrop);
             let targets = [Some(wgpu::ColorTargetState {
                 format,
                 blend: blend.then_some(wgpu::BlendState::ALPHA_BLENDING),
@@ -162,8 +167,12 @@ impl Pipelines {
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH,
                     // Blended surfaces hide nothing behind them.
-                    depth_write_enabled: Some(!blend),
-                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                    depth_write_enabled: Some(!blend && !backdrop),
+                    depth_compare: Some(if backdrop {
+                        wgpu::CompareFunction::Always
+                    } else {
+                        wgpu::CompareFunction::LessEqual
+                    }),
                     stencil: Default::default(),
                     // The sun's depths a little further away, more so on slopes: no acne.
                     bias: if shadow {
@@ -229,6 +238,15 @@ impl Pipelines {
             &mesh_buffers,
             tri,
             Kind::Shadow,
+        );
+        let sky = pipeline(
+            "sky",
+            &[Some(&frame)],
+            "vs_sky",
+            Some("fs_sky"),
+            &[],
+            tri,
+            Kind::Backdrop,
         );
         let lines = pipeline(
             "lines",
@@ -298,6 +316,7 @@ impl Pipelines {
         Self {
             lit,
             lines,
+            sky,
             shadow,
             skinned,
             frame,

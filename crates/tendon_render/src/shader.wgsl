@@ -20,6 +20,9 @@ struct Frame {
     sky: vec4<f32>,
     ground: vec4<f32>,
     eye: vec4<f32>,         // w: a shadow-map texel in uv units
+    inverse_view_proj: mat4x4<f32>,
+    horizon: vec4<f32>,     // the sky backdrop's colour at the horizon
+    zenith: vec4<f32>,      // and straight up
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -366,4 +369,31 @@ fn vs_line(v: LineIn) -> LineOut {
 @fragment
 fn fs_line(f: LineOut) -> @location(0) vec4<f32> {
     return f.color;
+}
+
+// The sky backdrop: one triangle over the whole frame, behind everything, coloured by
+// how high its view ray points (the horizon's colour at and below the horizon, darker
+// further down; the zenith's straight up).
+struct SkyOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) ndc: vec2<f32>,
+};
+
+@vertex
+fn vs_sky(@builtin(vertex_index) i: u32) -> SkyOut {
+    let xy = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
+    var out: SkyOut;
+    out.clip = vec4<f32>(xy, 1.0, 1.0);
+    out.ndc = xy;
+    return out;
+}
+
+@fragment
+fn fs_sky(f: SkyOut) -> @location(0) vec4<f32> {
+    let far = frame.inverse_view_proj * vec4<f32>(f.ndc, 1.0, 1.0);
+    let d = normalize(far.xyz / far.w - frame.eye.xyz);
+    let up = smoothstep(0.0, 0.65, d.y);
+    let down = smoothstep(0.0, -0.4, d.y);
+    let c = mix(frame.horizon.rgb, frame.zenith.rgb, up) * (1.0 - 0.45 * down);
+    return vec4<f32>(c, 1.0);
 }

@@ -66,6 +66,11 @@ pub(crate) struct FrameUniform {
     pub(crate) ground: [f32; 4],
     /// The eye, world space; w: one shadow-map texel in its uv units.
     pub(crate) eye: [f32; 4],
+    /// Clip space back to world space, for the sky's view rays.
+    pub(crate) inverse_view_proj: [f32; 16],
+    /// The sky backdrop's colour at the horizon and straight up (linear).
+    pub(crate) horizon: [f32; 4],
+    pub(crate) zenith: [f32; 4],
 }
 
 /// A material's factors as the fragment shader reads them.
