@@ -791,3 +791,141 @@ fn the_ballistic_step_keeps_energy_where_scotty3ds_gains_it() {
     let fine = gain(Integrator::Ballistic, 1.0 / 60.0);
     assert!(fine.abs() < 0.01, "{fine}");
 }
+
+/// The nearest hit of a ray against every triangle, one by one (no BVH).
+fn brute_force_hit(p: &[Vec3], idx: &[u32], origin: Vec3, dir: Vec3, t_max: f32) -> Option<f32> {
+    let mut best: Option<f32> = None;
+    for t in idx.chunks_exact(3) {
+        let [a, b, c] = [0, 1, 2].map(|k| p[t[k] as usize]);
+        let (e1, e2) = (b - a, c - a);
+        let q = dir.cross(e2);
+        let det = e1.dot(q);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let s = origin - a;
+        let u = s.dot(q) / det;
+        let v = dir.dot(s.cross(e1)) / det;
+        let d = e2.dot(s.cross(e1)) / det;
+        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && d > 0.0 && d < t_max {
+            best = Some(best.map_or(d, |b: f32| b.min(d)));
+        }
+    }
+    best
+}
+
+#[test]
+fn coincident_and_nested_triangles_build_at_once_and_still_collide() {
+    // 100,000 copies of one triangle, 100,000 distinct triangles with one box, and a fan
+    // of 100,000 nested slivers: the BVH builder took minutes (quadratic) and
+    // overflowed the stack on such files.
+    for kind in ["copies", "one box", "nested fan"] {
+        let n = 100_000;
+        let (mut p, mut idx) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            let f = (i % 1000) as f32 / 1000.0;
+            let base = p.len() as u32;
+            p.extend(match kind {
+                "copies" => [
+                    Vec3::ZERO,
+                    Vec3::new(1.0, 0.5, 0.0),
+                    Vec3::new(0.0, 1.0, 1.0),
+                ],
+                "one box" => [Vec3::ZERO, Vec3::new(1.0, f, 0.0), Vec3::new(0.0, 1.0, 1.0)],
+                _ => [
+                    Vec3::new(i as f32 / n as f32, 0.0, 0.0),
+                    Vec3::new(-1.0, 1.0, 0.0),
+                    Vec3::new(0.0, 0.0, 1.0),
+                ],
+            });
+            idx.extend([base, base + 1, base + 2]);
+        }
+        let distinct = kind;
+        let start = std::time::Instant::now();
+        let fixed = StaticCollider::new(&p, &idx).unwrap();
+        let moving = DeformableCollider::new(&p, &idx).unwrap();
+        println!("{distinct}: built both in {:?}", start.elapsed());
+        assert!(
+            start.elapsed().as_secs_f32() < 30.0,
+            "built in {:?}",
+            start.elapsed()
+        );
+        for (x, y) in [
+            (0.2f32, 0.2f32),
+            (0.5, 0.4),
+            (0.1, 0.7),
+            (0.9, 0.9),
+            (-0.2, 0.3),
+        ] {
+            let (o, d) = (Vec3::new(x, y, 5.0), Vec3::NEG_Z);
+            let want = brute_force_hit(&p, &idx, o, d, 100.0);
+            for got in [
+                fixed.closest_hit(o.into(), d.into(), 100.0),
+                moving.closest_hit(o.into(), d.into(), 100.0),
+            ] {
+                match (got, want) {
+                    (Some(h), Some(w)) => {
+                        assert!((h.distance - w).abs() < 1e-4, "{} vs {w}", h.distance)
+                    }
+                    (None, None) => {}
+                    other => panic!("({x}, {y}): {other:?}"),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn collider_vertices_past_the_coordinate_limit_are_refused() {
+    let far = [Vec3::ZERO, Vec3::new(2e15, 0.0, 0.0), Vec3::Y];
+    let e = StaticCollider::new(&far, &[0, 1, 2]).err().unwrap();
+    assert_eq!(
+        e.to_string(),
+        "vertex 1 has a coordinate of 2e15 m, past the ±1e15 m colliders take"
+    );
+    assert!(DeformableCollider::new(&far, &[0, 1, 2]).is_err());
+    let near = [Vec3::ZERO, Vec3::new(1e15, 0.0, 0.0), Vec3::Y];
+    let mut moving = DeformableCollider::new(&near, &[0, 1, 2]).unwrap();
+    assert!(matches!(
+        moving.refit(&far),
+        Err(CollideError::FarVertex { index: 1, .. })
+    ));
+}
+
+proptest::proptest! {
+    #[test]
+    fn colliders_with_repeated_triangles_hit_what_brute_force_hits(
+        tris in proptest::collection::vec(proptest::array::uniform9(-1.0f32..1.0), 1..40),
+        repeats in proptest::collection::vec(0usize..4, 40),
+        rays in proptest::collection::vec((proptest::array::uniform3(-1.5f32..1.5), proptest::array::uniform3(-1.0f32..1.0)), 16),
+    ) {
+        // Each triangle 1 to 4 times, some copies with their corners turned round (the
+        // same box, the same geometry), shuffled in among the others.
+        let (mut p, mut idx) = (Vec::new(), Vec::new());
+        for (k, t) in tris.iter().enumerate() {
+            for r in 0..=repeats[k] {
+                let base = p.len() as u32;
+                let v = [Vec3::new(t[0], t[1], t[2]), Vec3::new(t[3], t[4], t[5]), Vec3::new(t[6], t[7], t[8])];
+                p.extend([v[r % 3], v[(r + 1) % 3], v[(r + 2) % 3]]);
+                idx.extend([base, base + 1, base + 2]);
+            }
+        }
+        let fixed = StaticCollider::new(&p, &idx).unwrap();
+        let mut moving = DeformableCollider::new(&p, &idx).unwrap();
+        moving.refit(&p).unwrap();
+        for (o, d) in &rays {
+            let (o, d) = (Vec3::from(*o) * 3.0, Vec3::from(*d));
+            let Some(d) = d.try_normalize() else { continue };
+            let want = brute_force_hit(&p, &idx, o, d, 10.0);
+            for got in [fixed.closest_hit(o.into(), d.into(), 10.0), moving.closest_hit(o.into(), d.into(), 10.0)] {
+                match (got, want) {
+                    (Some(h), Some(w)) => proptest::prop_assert!((h.distance - w).abs() < 1e-3, "{} vs {}", h.distance, w),
+                    (None, None) => {}
+                    // Grazing hits within the colliders' edge slack may differ.
+                    (Some(h), None) => proptest::prop_assert!(h.distance > 0.0),
+                    (None, Some(w)) => proptest::prop_assert!(false, "missed a hit at {}", w),
+                }
+            }
+        }
+    }
+}

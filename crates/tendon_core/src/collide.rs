@@ -7,8 +7,9 @@
 use glam::{Vec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
-    bvh2::{Bvh2, builder::build_bvh2_from_tris},
-    cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
+    aabb::Aabb,
+    bvh2::{Bvh2, builder::build_bvh2, node::Bvh2Node},
+    cwbvh::{CwBvh, builder::build_cwbvh, bvh2_to_cwbvh::bvh2_to_cwbvh},
     ray::{Ray, RayHit},
     triangle::Triangle,
 };
@@ -33,6 +34,17 @@ pub enum CollideError {
     /// A vertex has a NaN or infinite coordinate.
     #[error("vertex {0} is not finite")]
     NonFiniteVertex(usize),
+    /// A vertex lies farther out than colliders take ([`MAX_COORDINATE`]): box areas
+    /// past it overflow and the BVH builder fails on them.
+    #[error(
+        "vertex {index} has a coordinate of {value:e} m, past the ±{MAX_COORDINATE:e} m colliders take"
+    )]
+    FarVertex {
+        /// The vertex.
+        index: usize,
+        /// Its largest coordinate, in magnitude.
+        value: f32,
+    },
     /// A refit was given a different vertex count than the collider was built with.
     #[error("refit with {got} vertices, collider has {expected}")]
     VertexCount {
@@ -134,14 +146,30 @@ impl RtTri {
     }
 }
 
+/// The largest coordinate magnitude a collider's vertices may have, metres: areas of
+/// boxes within it stay finite.
+pub const MAX_COORDINATE: f32 = 1e15;
+
+/// The first vertex that is not finite, or lies past [`MAX_COORDINATE`].
+fn check_vertices(positions: &[Vec3]) -> Result<(), CollideError> {
+    for (i, p) in positions.iter().enumerate() {
+        if !p.is_finite() {
+            return Err(CollideError::NonFiniteVertex(i));
+        }
+        let value = p.abs().max_element();
+        if value > MAX_COORDINATE {
+            return Err(CollideError::FarVertex { index: i, value });
+        }
+    }
+    Ok(())
+}
+
 /// Validates a mesh and returns its non-degenerate triangles and their source indices.
 fn triangles(positions: &[Vec3], indices: &[u32]) -> Result<(Vec<RtTri>, Vec<u32>), CollideError> {
     if !indices.len().is_multiple_of(3) {
         return Err(CollideError::IndexCount(indices.len()));
     }
-    if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-        return Err(CollideError::NonFiniteVertex(i));
-    }
+    check_vertices(positions)?;
     let mut tris = Vec::with_capacity(indices.len() / 3);
     let mut source = Vec::with_capacity(indices.len() / 3);
     for (t, c) in indices.chunks_exact(3).enumerate() {
@@ -163,36 +191,207 @@ fn triangles(positions: &[Vec3], indices: &[u32]) -> Result<(Vec<RtTri>, Vec<u32
     Ok((tris, source))
 }
 
+/// Triangles grouped by bit-identical bounds, each group's members contiguous: the
+/// BVHs are built over one box per group. obvhs's PLOC builder takes time quadratic in
+/// the number of equal boxes (coincident triangles: 20,000 took 13 s, and 100,000
+/// overflowed the stack), which a small hostile file can ask for; a group is one box
+/// whatever its size, and a ray that reaches it tests its members one by one.
+struct Groups {
+    tris: Vec<RtTri>,
+    /// The mesh triangle of each entry of `tris`.
+    source: Vec<u32>,
+    /// Group `g` is `tris[starts[g]..starts[g + 1]]`.
+    starts: Vec<u32>,
+    /// Each group's box.
+    boxes: Vec<Aabb>,
+}
+
+impl Groups {
+    /// `tris` (with their mesh triangles `source`) grouped, groups in order of first
+    /// appearance, members in mesh order: a mesh without equal boxes keeps its order.
+    fn new(tris: Vec<RtTri>, source: Vec<u32>) -> Self {
+        let key = |b: &Aabb| {
+            let (lo, hi) = (b.min.to_array(), b.max.to_array());
+            [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]].map(f32::to_bits)
+        };
+        let mut index: std::collections::HashMap<[u32; 6], u32> =
+            std::collections::HashMap::with_capacity(tris.len());
+        let mut boxes = Vec::new();
+        let group_of: Vec<u32> = tris
+            .iter()
+            .map(|t| {
+                let b = t.to_obvhs().aabb();
+                *index.entry(key(&b)).or_insert_with(|| {
+                    boxes.push(b);
+                    boxes.len() as u32 - 1
+                })
+            })
+            .collect();
+        Self::ordered(&tris, &source, &group_of, boxes, None)
+    }
+
+    /// The triangles laid out group by group, groups in `order` (all, each once) or
+    /// their own order.
+    fn ordered(
+        tris: &[RtTri],
+        source: &[u32],
+        group_of: &[u32],
+        boxes: Vec<Aabb>,
+        order: Option<&[u32]>,
+    ) -> Self {
+        let groups = boxes.len();
+        let mut counts = vec![0u32; groups + 1];
+        for &g in group_of {
+            counts[g as usize + 1] += 1;
+        }
+        let own: Vec<u32> = (0..groups as u32).collect();
+        let order = order.unwrap_or(&own);
+        // Where each group starts in the new layout.
+        let mut at = vec![0u32; groups];
+        let mut starts = Vec::with_capacity(groups + 1);
+        let mut next = 0u32;
+        for &g in order {
+            at[g as usize] = next;
+            starts.push(next);
+            next += counts[g as usize + 1];
+        }
+        starts.push(next);
+        let mut slots: Vec<Option<(RtTri, u32)>> = vec![None; tris.len()];
+        for ((t, &s), &g) in tris.iter().zip(source).zip(group_of) {
+            slots[at[g as usize] as usize] = Some((*t, s));
+            at[g as usize] += 1;
+        }
+        let (tris, source) = slots.into_iter().flatten().unzip();
+        let boxes = order.iter().map(|&g| boxes[g as usize]).collect();
+        Self {
+            tris,
+            source,
+            starts,
+            boxes,
+        }
+    }
+
+    /// Group `g`'s triangles.
+    #[inline(always)]
+    fn members(starts: &[u32], g: usize) -> std::ops::Range<usize> {
+        starts[g] as usize..starts[g + 1] as usize
+    }
+}
+
+/// Boxes below this many always go to obvhs's PLOC builder (fast whatever they are).
+const CROWDED_MIN_BOXES: usize = 4096;
+
+/// True when `boxes` overlap so much that PLOC would take time quadratic in their
+/// number: their mean half-area is over 1% of their union's (a mesh's triangles cover a
+/// small share of its bounds each; a fan of 20,000 nested slivers took PLOC 10 s and
+/// 100,000 overflowed the stack), or their union's area is not finite.
+fn crowded(boxes: &[Aabb]) -> bool {
+    if boxes.len() < CROWDED_MIN_BOXES {
+        return false;
+    }
+    let all = boxes.iter().fold(Aabb::empty(), |a, b| a.union(b));
+    let total = f64::from(all.half_area());
+    if !total.is_finite() || total <= 0.0 {
+        return true;
+    }
+    let mean = boxes.iter().map(|b| f64::from(b.half_area())).sum::<f64>() / boxes.len() as f64;
+    !mean.is_finite() || mean > 0.01 * total
+}
+
+/// Boxes per leaf of [`median_split`] (obvhs's conversion to a wide BVH takes one).
+const MEDIAN_SPLIT_LEAF: usize = 1;
+
+/// A binary BVH over `boxes` by median splits of their centres along the widest axis
+/// (at the middle index where the centres coincide): depth about log₂(n), time
+/// O(n log n) whatever the boxes, built with a stack of ranges (no recursion). The
+/// fallback for [`crowded`] boxes; PLOC's trees are better for ordinary meshes.
+fn median_split(boxes: &[Aabb]) -> Bvh2 {
+    let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
+    let centre = |i: u32| boxes[i as usize].center();
+    let mut nodes = vec![Bvh2Node::default()];
+    let mut pending = vec![(0usize, 0usize, boxes.len(), 1usize)];
+    let mut depth = 1;
+    while let Some((node, lo, hi, d)) = pending.pop() {
+        depth = depth.max(d);
+        let range = &mut order[lo..hi];
+        let aabb = range
+            .iter()
+            .fold(Aabb::empty(), |a, &i| a.union(&boxes[i as usize]));
+        if range.len() <= MEDIAN_SPLIT_LEAF {
+            nodes[node] = Bvh2Node::new(aabb, range.len() as u32, lo as u32);
+            continue;
+        }
+        let mut centres = Aabb::empty();
+        for &i in range.iter() {
+            centres.extend(centre(i));
+        }
+        let axis = (centres.max - centres.min).max_position();
+        let mid = range.len() / 2;
+        range.select_nth_unstable_by(mid, |&a, &b| {
+            centre(a)[axis].total_cmp(&centre(b)[axis]).then(a.cmp(&b))
+        });
+        let left = nodes.len();
+        nodes.extend([Bvh2Node::default(); 2]);
+        nodes[node] = Bvh2Node::new(aabb, 0, left as u32);
+        pending.push((left, lo, lo + mid, d + 1));
+        pending.push((left + 1, lo + mid, hi, d + 1));
+    }
+    Bvh2 {
+        nodes,
+        primitive_indices: order,
+        children_are_ordered_after_parents: true,
+        max_depth: depth + 1,
+        ..Default::default()
+    }
+}
+
 /// A mesh that never moves, in a compressed wide BVH. Triangles are stored in BVH
-/// order so a leaf's primitive index is the triangle itself.
+/// order, triangles with bit-identical bounds together behind one box (the builder is
+/// quadratic in equal boxes), so a leaf's primitive index is a run of consecutive
+/// triangles. Boxes that overlap heavily (a fan of nested slivers) are split at the
+/// median instead of by obvhs's PLOC, for the same reason.
 pub struct StaticCollider {
     bvh: CwBvh,
     tris: Vec<RtTri>,
+    starts: Vec<u32>,
 }
 
 impl StaticCollider {
     /// Builds from world-space positions and a triangle index list. Degenerate
     /// triangles are dropped; an empty mesh gives a collider nothing hits.
     pub fn new(positions: &[Vec3], indices: &[u32]) -> Result<Self, CollideError> {
-        let (tris, _) = triangles(positions, indices)?;
+        let (tris, source) = triangles(positions, indices)?;
         if tris.is_empty() {
             return Ok(Self {
                 bvh: CwBvh::default(),
                 tris,
+                starts: vec![0],
             });
         }
-        let prims: Vec<Triangle> = tris.iter().map(|t| t.to_obvhs()).collect();
-        let bvh = build_cwbvh_from_tris(
-            &prims,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
-        let ordered = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| tris[i as usize])
+        let groups = Groups::new(tris, source);
+        let params = BvhBuildParams::medium_build();
+        let bvh = if crowded(&groups.boxes) {
+            let leaf = params.max_prims_per_leaf.clamp(1, 3);
+            bvh2_to_cwbvh(&median_split(&groups.boxes), leaf, true, false)
+        } else {
+            build_cwbvh(&groups.boxes, params, &mut Duration::default())
+        };
+        // Lay the groups out in the BVH's order: primitive `i` is group `i`.
+        let group_of: Vec<u32> = (0..groups.boxes.len())
+            .flat_map(|g| std::iter::repeat_n(g as u32, Groups::members(&groups.starts, g).len()))
             .collect();
-        Ok(Self { bvh, tris: ordered })
+        let laid = Groups::ordered(
+            &groups.tris,
+            &groups.source,
+            &group_of,
+            groups.boxes,
+            Some(&bvh.primitive_indices),
+        );
+        Ok(Self {
+            bvh,
+            tris: laid.tris,
+            starts: laid.starts,
+        })
     }
 
     /// Number of triangles kept (after dropping degenerate ones and any BVH splits).
@@ -212,6 +411,7 @@ impl RayCast for StaticCollider {
         nearest_hit(
             &self.bvh,
             &self.tris,
+            &self.starts,
             |id| id,
             Ray::new(origin, dir, 0.0, t_max),
         )
@@ -237,25 +437,48 @@ impl Traverse for Bvh2 {
     }
 }
 
-/// The nearest of `tris` along `ray`, through `bvh` whose primitive `id` is triangle
-/// `slot(id)`.
+/// The nearest of `tris` along `ray`, through `bvh` whose primitive `id` is group
+/// `slot(id)` of `starts` (see [`Groups`]).
 #[inline]
 fn nearest_hit(
     bvh: &impl Traverse,
     tris: &[RtTri],
+    starts: &[u32],
     slot: impl Fn(usize) -> usize,
     ray: Ray,
 ) -> Option<Hit> {
     if tris.is_empty() {
         return None;
     }
+    // The nearest member of a group, and its distance.
+    let nearest = |g: usize, r: &Ray| {
+        let mut best = (f32::INFINITY, 0);
+        for i in Groups::members(starts, g) {
+            let t = tris[i].intersect(r.origin, r.direction, r.tmax.min(best.0));
+            if t < best.0 {
+                best = (t, i);
+            }
+        }
+        best
+    };
     let mut hit = RayHit::none();
+    let mut last = 0;
     bvh.traverse(ray, &mut hit, |r, id| {
-        tris[slot(id)].intersect(r.origin, r.direction, r.tmax)
+        let (t, i) = nearest(slot(id), r);
+        if t < r.tmax {
+            // The traversal keeps this hit only if it is its nearest so far.
+            last = i;
+        }
+        t
     })
     .then(|| Hit {
         distance: hit.t,
-        normal: tris[slot(hit.primitive_id as usize)].normal,
+        normal: tris[if tris[last].intersect(ray.origin, ray.direction, f32::INFINITY) == hit.t {
+            last
+        } else {
+            nearest(slot(hit.primitive_id as usize), &ray).1
+        }]
+        .normal,
     })
 }
 
@@ -265,7 +488,10 @@ pub struct DeformableCollider {
     indices: Vec<u32>,
     /// Triangle number in `indices` for each entry of `tris`.
     source: Vec<u32>,
+    /// Grouped by equal bounds at build; a group's box is refitted to the union of its
+    /// members.
     tris: Vec<RtTri>,
+    starts: Vec<u32>,
     vertex_count: usize,
 }
 
@@ -273,13 +499,15 @@ impl DeformableCollider {
     /// Builds from positions and triangle indices (topology is fixed from now on).
     pub fn new(positions: &[Vec3], indices: &[u32]) -> Result<Self, CollideError> {
         let (tris, source) = triangles(positions, indices)?;
-        let prims: Vec<Triangle> = tris.iter().map(|t| t.to_obvhs()).collect();
-        let bvh = if prims.is_empty() {
+        let groups = Groups::new(tris, source);
+        let bvh = if groups.boxes.is_empty() {
             Bvh2::default()
+        } else if crowded(&groups.boxes) {
+            median_split(&groups.boxes)
         } else {
-            // No spatial splits: refitting needs one leaf per triangle.
-            build_bvh2_from_tris(
-                &prims,
+            // No spatial splits: refitting needs each group in one leaf.
+            build_bvh2(
+                &groups.boxes,
                 BvhBuildParams::fast_build(),
                 &mut Duration::default(),
             )
@@ -287,8 +515,9 @@ impl DeformableCollider {
         Ok(Self {
             bvh,
             indices: indices.to_vec(),
-            source,
-            tris,
+            source: groups.source,
+            tris: groups.tris,
+            starts: groups.starts,
             vertex_count: positions.len(),
         })
     }
@@ -302,9 +531,7 @@ impl DeformableCollider {
                 got: positions.len(),
             });
         }
-        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(CollideError::NonFiniteVertex(i));
-        }
+        check_vertices(positions)?;
         for (tri, &t) in self.tris.iter_mut().zip(&self.source) {
             let c = &self.indices[3 * t as usize..3 * t as usize + 3];
             let v = |i: u32| Vec3A::from(positions[i as usize]);
@@ -318,11 +545,13 @@ impl DeformableCollider {
                 }
             }
         }
-        let (tris, prim) = (&self.tris, &self.bvh.primitive_indices);
+        let (tris, prim, starts) = (&self.tris, &self.bvh.primitive_indices, &self.starts);
         for node in self.bvh.nodes.iter_mut().filter(|n| n.is_leaf()) {
-            let mut aabb = obvhs::aabb::Aabb::empty();
+            let mut aabb = Aabb::empty();
             for k in node.first_index..node.first_index + node.prim_count {
-                aabb = aabb.union(&tris[prim[k as usize] as usize].to_obvhs().aabb());
+                for i in Groups::members(starts, prim[k as usize] as usize) {
+                    aabb = aabb.union(&tris[i].to_obvhs().aabb());
+                }
             }
             node.set_aabb(aabb);
         }
@@ -338,6 +567,7 @@ impl RayCast for DeformableCollider {
         nearest_hit(
             &self.bvh,
             &self.tris,
+            &self.starts,
             |id| prim[id] as usize,
             Ray::new(origin, dir, 0.0, t_max),
         )
