@@ -450,35 +450,31 @@ fn nearest_hit(
     if tris.is_empty() {
         return None;
     }
-    // The nearest member of a group, and its distance.
-    let nearest = |g: usize, r: &Ray| {
-        let mut best = (f32::INFINITY, 0);
-        for i in Groups::members(starts, g) {
-            let t = tris[i].intersect(r.origin, r.direction, r.tmax.min(best.0));
-            if t < best.0 {
-                best = (t, i);
+    let mut hit = RayHit::none();
+    let mut nearest = 0;
+    bvh.traverse(ray, &mut hit, |r, id| {
+        let members = Groups::members(starts, slot(id));
+        let (mut t, mut at) = (f32::INFINITY, members.start);
+        if members.len() == 1 {
+            t = tris[at].intersect(r.origin, r.direction, r.tmax);
+        } else {
+            for i in members {
+                let ti = tris[i].intersect(r.origin, r.direction, r.tmax.min(t));
+                if ti < t {
+                    (t, at) = (ti, i);
+                }
             }
         }
-        best
-    };
-    let mut hit = RayHit::none();
-    let mut last = 0;
-    bvh.traverse(ray, &mut hit, |r, id| {
-        let (t, i) = nearest(slot(id), r);
+        // Both obvhs traversals keep a hit, and shorten the ray to it, exactly when it
+        // is nearer than the ray's end: the last one kept is the nearest.
         if t < r.tmax {
-            // The traversal keeps this hit only if it is its nearest so far.
-            last = i;
+            nearest = at;
         }
         t
     })
     .then(|| Hit {
         distance: hit.t,
-        normal: tris[if tris[last].intersect(ray.origin, ray.direction, f32::INFINITY) == hit.t {
-            last
-        } else {
-            nearest(slot(hit.primitive_id as usize), &ray).1
-        }]
-        .normal,
+        normal: tris[nearest].normal,
     })
 }
 
