@@ -178,6 +178,25 @@ struct BodyPart {
     profile: &'static [(f32, f32, f32)],
 }
 
+/// An arm's half-widths: shoulder, elbow, wrist, palm, fingertips.
+const ARM: &[(f32, f32, f32)] = &[
+    (0.0, 0.05, 0.05),
+    (0.45, 0.04, 0.04),
+    (0.55, 0.038, 0.038),
+    (0.9, 0.03, 0.028),
+    (1.0, 0.035, 0.018),
+];
+
+/// A leg's half-widths: thigh, knee, calf, ankle, heel, toes.
+const LEG: &[(f32, f32, f32)] = &[
+    (0.0, 0.08, 0.08),
+    (0.42, 0.055, 0.055),
+    (0.5, 0.05, 0.052),
+    (0.85, 0.04, 0.042),
+    (0.9, 0.045, 0.05),
+    (1.0, 0.04, 0.03),
+];
+
 /// The mannequin: a trunk from the pelvis to the crown, two arms from the shoulders,
 /// two legs from the hips. Arms and legs are surfaces of their own that start inside
 /// the trunk, so hanging arms are not welded to the chest (which tore the old body when
@@ -204,48 +223,22 @@ const BODY: [BodyPart; 5] = [
     BodyPart {
         bones: &["upper_arm_l", "forearm_l", "hand_l", "fingers_l"],
         anchor: Some("clavicle_l"),
-        profile: &[
-            (0.0, 0.05, 0.05),
-            (0.45, 0.04, 0.04),
-            (0.55, 0.038, 0.038),
-            (0.9, 0.03, 0.028),
-            (1.0, 0.035, 0.018),
-        ],
+        profile: ARM,
     },
     BodyPart {
         bones: &["upper_arm_r", "forearm_r", "hand_r", "fingers_r"],
         anchor: Some("clavicle_r"),
-        profile: &[
-            (0.0, 0.05, 0.05),
-            (0.45, 0.04, 0.04),
-            (0.55, 0.038, 0.038),
-            (0.9, 0.03, 0.028),
-            (1.0, 0.035, 0.018),
-        ],
+        profile: ARM,
     },
     BodyPart {
         bones: &["thigh_l", "shin_l", "foot_l", "toes_l"],
         anchor: Some("hip_l"),
-        profile: &[
-            (0.0, 0.08, 0.08),
-            (0.42, 0.055, 0.055),
-            (0.5, 0.05, 0.052),
-            (0.85, 0.04, 0.042),
-            (0.9, 0.045, 0.05),
-            (1.0, 0.04, 0.03),
-        ],
+        profile: LEG,
     },
     BodyPart {
         bones: &["thigh_r", "shin_r", "foot_r", "toes_r"],
         anchor: Some("hip_r"),
-        profile: &[
-            (0.0, 0.08, 0.08),
-            (0.42, 0.055, 0.055),
-            (0.5, 0.05, 0.052),
-            (0.85, 0.04, 0.042),
-            (0.9, 0.045, 0.05),
-            (1.0, 0.04, 0.03),
-        ],
+        profile: LEG,
     },
 ];
 

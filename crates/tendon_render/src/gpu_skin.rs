@@ -319,16 +319,8 @@ mod tests {
 
     #[test]
     fn buffers_are_kept_while_the_mesh_is_unchanged_and_dropped_when_it_is_gone() {
-        let r = match Renderer::new() {
-            Ok(r) => r,
-            Err(e) => {
-                assert!(
-                    std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
-                    "{e}"
-                );
-                println!("skipped: {e}");
-                return;
-            }
+        let Some(r) = crate::test_renderer() else {
+            return;
         };
         if !r.gpu_skinning() {
             println!("skipped: {} cannot skin in the vertex shader", r.adapter);

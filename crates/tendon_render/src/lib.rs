@@ -784,6 +784,23 @@ impl Renderer {
     }
 }
 
+/// A renderer for this crate's unit tests, or `None` (printed) without an adapter;
+/// with `TENDON_REQUIRE_GPU=1` (CI) a missing adapter fails instead.
+#[cfg(test)]
+pub(crate) fn test_renderer() -> Option<Renderer> {
+    match Renderer::new() {
+        Ok(r) => Some(r),
+        Err(e) => {
+            assert!(
+                std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
+                "{e}"
+            );
+            println!("skipped: {e}");
+            None
+        }
+    }
+}
+
 /// The sun's view of casters in `lo..hi` from direction `light` (unit, towards the
 /// sun): an orthographic box around their bounding sphere, and one shadow-map texel's
 /// size in metres.

@@ -443,22 +443,14 @@ fn bind_group(
 #[cfg(test)]
 mod tests {
     use super::MaterialKey;
-    use crate::{Camera, Renderer, Style};
+    use crate::{Camera, Style};
     use tendon_ecs::Headless;
     use tendon_ecs::bevy_transform::components::Transform;
 
     #[test]
     fn instances_of_one_file_share_one_texture_and_one_material() {
-        let r = match Renderer::new() {
-            Ok(r) => r,
-            Err(e) => {
-                assert!(
-                    std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
-                    "{e}"
-                );
-                println!("skipped: {e}");
-                return;
-            }
+        let Some(r) = crate::test_renderer() else {
+            return;
         };
         let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
         let asset = tendon_io::gltf::load(std::path::Path::new(file)).unwrap();
