@@ -12,7 +12,8 @@ use crate::{Look, Renderer, Style, overlay};
 
 /// One indexed draw: its indices, its instance (placement and tint), its material,
 /// whether it is blended (drawn after the opaque ones, far to near) and whether it
-/// casts a shadow; `center` orders blended draws.
+/// casts a shadow; `center` (of a blended draw only; zero otherwise) orders blended
+/// draws.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Draw {
     pub(crate) first: u32,
@@ -131,12 +132,16 @@ impl Scene {
         if count == 0 {
             return;
         }
-        let used = &self.indices[first as usize..];
-        let center = used
-            .iter()
-            .map(|&i| Vec3::from(self.vertices[i as usize].position))
-            .sum::<Vec3>()
-            / count as f32;
+        // Only blended draws are ordered by their centre: opaque ones skip the sum.
+        let center = if shading.blend {
+            let used = &self.indices[first as usize..];
+            used.iter()
+                .map(|&i| Vec3::from(self.vertices[i as usize].position))
+                .sum::<Vec3>()
+                / count as f32
+        } else {
+            Vec3::ZERO
+        };
         if shading.casts {
             for k in first..first + count {
                 let p = Vec3::from(self.vertices[self.indices[k as usize] as usize].position);
