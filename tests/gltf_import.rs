@@ -835,7 +835,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
 }
 
 #[test]
-fn materials_give_base_colours_and_png_textures_decode() {
+fn materials_give_base_colours_and_png_and_jpeg_textures_decode() {
     let (Some(boxes), Some(fox), Some(cesium)) = (
         load("BoxAnimated.glb"),
         load("Fox.glb"),
@@ -876,13 +876,85 @@ fn materials_give_base_colours_and_png_textures_decode() {
     let [r, g, b, a] = image.mean_linear();
     assert!(r > g && g > b && a > 0.99, "mean {:?}", [r, g, b, a]);
     assert!(fox.warnings.is_empty(), "{:?}", fox.warnings);
-    // CesiumMan's texture is a JPEG: a warning, and the factor alone.
+    // CesiumMan's texture is a JPEG: decoded too.
     assert_eq!(cesium.images.len(), 1);
-    assert!(cesium.images[0].is_none());
-    assert_eq!(
-        cesium.warnings,
-        [
-            "images[0]: a JPEG image (Tendon decodes PNG only); its materials use their base colour factor alone"
-        ]
+    let image = cesium.images[0].as_ref().expect("CesiumMan's JPEG decodes");
+    assert!(image.width >= 64 && image.height >= 64);
+    assert_eq!(image.rgba.len(), (image.width * image.height * 4) as usize);
+    // Opaque, and not one flat colour: its texels vary.
+    let texels: Vec<&[u8]> = image.rgba.chunks_exact(4).collect();
+    assert!(texels.iter().all(|t| t[3] == 255));
+    let (lo, hi) = texels
+        .iter()
+        .fold((255u8, 0u8), |(lo, hi), t| (lo.min(t[0]), hi.max(t[0])));
+    assert!(hi - lo > 100, "red ranges {lo}..{hi}");
+    assert!(cesium.warnings.is_empty(), "{:?}", cesium.warnings);
+}
+
+/// A triangle whose material's base colour texture is `image` in a data URI.
+fn textured_triangle(mime: &str, image: &[u8]) -> Vec<u8> {
+    let uri = format!(
+        "data:{mime};base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(image)
     );
+    triangle(
+        |j| {
+            j["meshes"][0]["primitives"][0]["material"] = 0.into();
+            j["materials"] = serde_json::json!([{
+                "pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 1.0, 1.0], "baseColorTexture": {"index": 0}}
+            }]);
+            j["textures"] = serde_json::json!([{"source": 0}]);
+            j["images"] = serde_json::json!([{"uri": uri}]);
+        },
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0, 1, 2],
+    )
+}
+
+#[test]
+fn broken_or_unknown_images_are_warnings_and_the_factor_alone() {
+    let dir = std::env::temp_dir().join(format!("tendon-images-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases: [(&str, &str, Vec<u8>, &str); 3] = [
+        (
+            "a JPEG cut after its header",
+            "image/jpeg",
+            vec![
+                0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x10, b'J', b'F', b'I', b'F', 0,
+            ],
+            "images[0]: JPEG not decoded: ",
+        ),
+        (
+            "a PNG signature and nothing else",
+            "image/png",
+            b"\x89PNG\r\n\x1a\n".to_vec(),
+            "images[0]: PNG not decoded: ",
+        ),
+        (
+            "a GIF",
+            "image/gif",
+            b"GIF89a\x01\x00\x01\x00".to_vec(),
+            "images[0]: neither a PNG nor a JPEG image",
+        ),
+    ];
+    for (what, mime, image, expect) in cases {
+        let path = dir.join("t.gltf");
+        std::fs::write(&path, textured_triangle(mime, &image)).unwrap();
+        let asset = gltf::load(&path).unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert!(asset.images[0].is_none(), "{what}");
+        assert_eq!(asset.warnings.len(), 1, "{what}: {:?}", asset.warnings);
+        let w = &asset.warnings[0];
+        assert!(w.starts_with(expect), "{what}: {w}");
+        assert!(
+            w.ends_with("; its materials use their base colour factor alone"),
+            "{what}: {w}"
+        );
+        // The material keeps its factor.
+        assert_eq!(
+            asset.materials[0].base_color,
+            [0.5, 0.25, 1.0, 1.0],
+            "{what}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -52,18 +52,19 @@ struct Loader {
 /// in all (a sparse morph target's zeros cost 12 bytes an element, not one).
 const IMPLICIT_ELEMENTS_PER_BYTE: usize = 64;
 
-/// A PNG file's bytes as an [`Image`] (within the `image` crate's default memory
-/// limits), or why not.
+/// A PNG or JPEG file's bytes as an [`Image`] (within the `image` crate's default
+/// memory limits, so a header declaring a huge image is refused, not allocated), or why
+/// not. The format is told by the bytes, not by the file's `mimeType`, which may lie.
 fn decode_image(bytes: &[u8]) -> Result<Image, String> {
-    if !bytes.starts_with(b"\x89PNG") {
-        return Err(if bytes.starts_with(&[0xFF, 0xD8]) {
-            "a JPEG image (Tendon decodes PNG only)".to_owned()
-        } else {
-            "not a PNG image".to_owned()
-        });
-    }
-    let decoded = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)
-        .map_err(|e| format!("PNG not decoded: {e}"))?
+    let (format, name) = if bytes.starts_with(b"\x89PNG") {
+        (image::ImageFormat::Png, "PNG")
+    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        (image::ImageFormat::Jpeg, "JPEG")
+    } else {
+        return Err("neither a PNG nor a JPEG image".to_owned());
+    };
+    let decoded = image::load_from_memory_with_format(bytes, format)
+        .map_err(|e| format!("{name} not decoded: {e}"))?
         .to_rgba8();
     Ok(Image {
         width: decoded.width(),
@@ -720,7 +721,7 @@ impl Loader {
         })
     }
 
-    /// Every image decoded; one that cannot be (a JPEG, a broken or missing file) is a
+    /// Every image decoded; one that cannot be (another format, a broken or missing file) is a
     /// warning and `None`, never a failure to load: its materials keep their factors.
     fn images(
         &self,
