@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p tendon --example human`
 
-use tendon::ecs::{Headless, IkSolver, Skeleton, SkeletonPose, scenes};
+use tendon::ecs::{CharacterPose, Headless, IkSolver, Skeleton, scenes};
 
 fn main() {
     let mut app = Headless::new();
@@ -13,7 +13,7 @@ fn main() {
         app.run_to(half as f32 * 0.5, 1.0 / 60.0);
         let world = app.world_mut();
         let (skeleton, pose, solver) = world
-            .query::<(&Skeleton, &SkeletonPose, &IkSolver)>()
+            .query::<(&Skeleton, &CharacterPose, &IkSolver)>()
             .single(world)
             .expect("one human");
         let tip = |name: &str| {

@@ -29,7 +29,7 @@ fn world_tip(world: &mut World, skeleton: Entity, bone: &str) -> Vec3 {
     let s = world.get::<Skeleton>(skeleton).unwrap();
     let i = s.names.iter().position(|n| n == bone).unwrap();
     let extent = s.rig.bones[i].extent;
-    let pose = world.get::<SkeletonPose>(skeleton).unwrap();
+    let pose = world.get::<CharacterPose>(skeleton).unwrap();
     pose.joint_world(i).unwrap().transform_point3(extent)
 }
 
@@ -344,21 +344,83 @@ fn a_pose_depends_on_the_time_not_the_tick_size() {
 }
 
 #[test]
+fn a_scotty3d_skeleton_is_a_character_of_one_skeleton_model() {
+    let mut app = scene("human", None);
+    app.run_to(0.5, TICK);
+    let w = app.world_mut();
+    let body = named(w, "human");
+    let skeleton = w.get::<Skeleton>(body).unwrap().clone();
+    let solved = w.get::<IkSolver>(body).unwrap().solved.clone();
+    let asset = w.get::<Character>(body).unwrap().0.clone();
+    let n = skeleton.rig.bones.len();
+    // Its rig is the bone model's joint rig: the same parents and names.
+    assert_eq!(asset.rig.parents, skeleton.rig.parents());
+    assert_eq!(asset.rig.names, skeleton.names);
+    // Its pose is the solved bone model's FK, bit for bit: one FK for both models.
+    let mut current = vec![Affine3A::IDENTITY; n];
+    solved.current_pose_into(&mut current);
+    let pose = w.get::<CharacterPose>(body).unwrap().clone();
+    assert_eq!(pose.model, current);
+    let mut local = vec![tendon_core::skeleton::Transform::IDENTITY; n];
+    solved.current_local_pose_into(&mut local);
+    assert_eq!(pose.local, local);
+    // Its skin names every bone with the inverse of its bind transform.
+    let skin = w.get::<CharacterSkin>(body).unwrap().clone();
+    assert_eq!(skin.character, Some(body));
+    assert_eq!(skin.joints, (0..n as u32).collect::<Vec<_>>());
+    let mut bind = vec![Affine3A::IDENTITY; n];
+    skeleton.rig.bind_pose_into(&mut bind);
+    for (b, ibm) in bind.iter().zip(&skin.inverse_bind) {
+        assert_eq!(*ibm, b.inverse());
+    }
+    // No edit, no new rig: the asset stays the one shared `Arc`.
+    app.run_to(0.6, TICK);
+    let w = app.world_mut();
+    assert!(std::sync::Arc::ptr_eq(
+        &asset,
+        &w.get::<Character>(body).unwrap().0
+    ));
+    // An edit that adds a bone (and renames one) rebuilds the rig on the next tick.
+    {
+        let mut s = w.get_mut::<Skeleton>(body).unwrap();
+        s.rig
+            .add_bone(Some(3), Vec3::new(0.0, 0.1, 0.0))
+            .expect("a bone on bone 3");
+        s.names.push("antenna".into());
+        s.names[0] = "pelvis renamed".into();
+    }
+    app.run_to(0.7, TICK);
+    let w = app.world_mut();
+    let rebuilt = w.get::<Character>(body).unwrap().0.clone();
+    assert!(!std::sync::Arc::ptr_eq(&asset, &rebuilt));
+    assert_eq!(rebuilt.rig.len(), n + 1);
+    assert_eq!(rebuilt.rig.parents[n], 3);
+    assert_eq!(rebuilt.rig.names[0], "pelvis renamed");
+    assert_eq!(rebuilt.rig.names[n], "antenna");
+    let pose = w.get::<CharacterPose>(body).unwrap();
+    assert_eq!(pose.model.len(), n + 1);
+    // The new bone hangs off bone 3's tip.
+    let tip3 = pose.model[3].transform_point3(w.get::<Skeleton>(body).unwrap().rig.bones[3].extent);
+    assert!((Vec3::from(pose.model[n].translation) - tip3).length() < 1e-5);
+    assert_eq!(w.get::<CharacterSkin>(body).unwrap().joints.len(), n + 1);
+}
+
+#[test]
 fn a_joint_follower_sits_on_its_bone() {
     let mut app = scene("human", None);
     let body = named(app.world_mut(), "human");
     let prop = app
         .world_mut()
         .spawn(Joint {
-            skeleton: body,
-            bone: 15, // hand_r
+            character: body,
+            joint: 15, // hand_r
         })
         .id();
     app.run_to(0.8, TICK);
     let w = app.world_mut();
     assert_eq!(w.get::<Skeleton>(body).unwrap().names[15], "hand_r");
     let expect = w
-        .get::<SkeletonPose>(body)
+        .get::<CharacterPose>(body)
         .unwrap()
         .joint_world(15)
         .unwrap();

@@ -408,7 +408,7 @@ fn morph_targets_are_blended_on_the_gpu() {
 
 #[test]
 fn overlays_show_joints_ik_handles_paths_and_the_grid_where_they_are() {
-    use tendon_ecs::{IkHandle, Skeleton, SkeletonPose};
+    use tendon_ecs::{CharacterPose, IkHandle, Skeleton};
     use tendon_render::Overlays;
     let Some(r) = renderer() else { return };
     let mut app = Headless::new();
@@ -469,10 +469,10 @@ fn overlays_show_joints_ik_handles_paths_and_the_grid_where_they_are() {
     // Joints are over the body, at the bones' bases.
     let world = app.world_mut();
     let joints: Vec<Vec3> = world
-        .query::<&SkeletonPose>()
+        .query_filtered::<&CharacterPose, tendon_ecs::bevy_ecs::query::With<Skeleton>>()
         .iter(world)
         .flat_map(|p| {
-            (0..p.current.len())
+            (0..p.model.len())
                 .filter_map(|i| p.joint_world(i))
                 .map(|m| Vec3::from(m.translation))
                 .collect::<Vec<_>>()

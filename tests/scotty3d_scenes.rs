@@ -5,7 +5,7 @@ mod shared;
 
 use std::path::PathBuf;
 
-use tendon::ecs::{Headless, Skeleton, SkeletonPose, snapshot};
+use tendon::ecs::{CharacterPose, Headless, Skeleton, snapshot};
 use tendon_core::glam::{Affine3A, Mat4, Vec3};
 use tendon_core::spline::{Interpolation, Spline};
 
@@ -92,7 +92,7 @@ fn the_human_rests_in_its_bind_pose_and_poses_under_its_skeleton() {
     app.run_to(0.75, 1.0 / 60.0);
     let world = app.world_mut();
     let (skeleton, _) = world
-        .query::<(&Skeleton, &SkeletonPose)>()
+        .query::<(&Skeleton, &CharacterPose)>()
         .single(world)
         .unwrap();
     let mut rig = skeleton.rig.clone();

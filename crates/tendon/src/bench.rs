@@ -14,7 +14,7 @@ use tendon_core::shapes::uv_sphere;
 use tendon_core::skeleton::LocalToModelJob;
 use tendon_core::skin::{Palette, SkinningJob};
 use tendon_core::spline::{BakedTracks, Cursor, Interpolation, Spline};
-use tendon_ecs::{Headless, SkeletonClips, SkeletonPose, SkinnedMesh, scenes};
+use tendon_ecs::{Headless, SkeletonClips, SkinnedMesh, scenes};
 
 /// One benchmark and its same-run baseline.
 #[derive(Debug, Clone, Serialize)]
@@ -490,36 +490,56 @@ fn crowd(characters: usize, reps: usize) -> Row {
     app.tick(f64::from(dt));
     // The same data, for the same work straight on tendon_core: sample the clip, pose,
     // palette, skin (with scratch allocated once, as the ECS has it).
+    /// FK's buffers: parents, locals, models, and each bone's inverse bind.
+    #[derive(Clone)]
+    struct Fk {
+        parents: Vec<u32>,
+        locals: Vec<Affine3A>,
+        models: Vec<Affine3A>,
+        inverse_bind: Vec<Affine3A>,
+    }
     type Item = (
         SkeletonClips,
         tendon_ecs::Skeleton,
-        SkeletonPose,
+        Affine3A,
         SkinnedMesh,
         Vec<Cursor>,
         Vec<Vec3>,
         Vec<Affine3A>,
+        Fk,
     );
     let world = app.world_mut();
     let mut items: Vec<Item> = world
         .query::<(
             &SkeletonClips,
             &tendon_ecs::Skeleton,
-            &SkeletonPose,
+            &tendon_ecs::CharacterPose,
             &SkinnedMesh,
         )>()
         .iter(world)
         .map(|(c, s, p, m)| {
             let n = c.0[0].bones.len();
-            let palette = vec![Affine3A::IDENTITY; s.rig.bones.len()];
-            let scratch = (vec![Cursor::default(); n], vec![Vec3::ZERO; n], palette);
+            let bones = s.rig.bones.len();
+            let palette = vec![Affine3A::IDENTITY; bones];
+            let mut fk = Fk {
+                parents: s.rig.parents(),
+                locals: vec![Affine3A::IDENTITY; bones],
+                models: vec![Affine3A::IDENTITY; bones],
+                inverse_bind: vec![Affine3A::IDENTITY; bones],
+            };
+            s.rig.bind_pose_into(&mut fk.inverse_bind);
+            for b in &mut fk.inverse_bind {
+                *b = b.inverse();
+            }
             (
                 c.clone(),
                 s.clone(),
-                p.clone(),
+                p.world,
                 m.clone(),
-                scratch.0,
-                scratch.1,
-                scratch.2,
+                vec![Cursor::default(); n],
+                vec![Vec3::ZERO; n],
+                palette,
+                fk,
             )
         })
         .collect();
@@ -530,19 +550,24 @@ fn crowd(characters: usize, reps: usize) -> Row {
             return;
         }
         time += dt;
-        items
-            .par_iter_mut()
-            .for_each(|(clips, skeleton, pose, mesh, cursors, poses, palette)| {
+        items.par_iter_mut().for_each(
+            |(clips, skeleton, world, mesh, cursors, poses, palette, fk)| {
                 let clip = &clips.0[0];
                 let t = (time - clip.start).rem_euclid(clip.length);
                 clip.poses.sample_all(t, cursors, poses);
                 for (&b, &p) in clip.bones.iter().zip(poses.iter()) {
                     skeleton.rig.bones[b as usize].pose = p;
                 }
-                let world = pose.world;
-                pose.update(&skeleton.rig, world);
-                for (o, s) in palette.iter_mut().zip(&pose.skin) {
-                    *o = world * *s;
+                skeleton.rig.current_locals_into(&mut fk.locals);
+                let _ = LocalToModelJob {
+                    parents: &fk.parents,
+                    locals: &fk.locals,
+                    root: Affine3A::IDENTITY,
+                    models: &mut fk.models,
+                }
+                .run();
+                for ((o, m), ibm) in palette.iter_mut().zip(&fk.models).zip(&fk.inverse_bind) {
+                    *o = *world * (*m * *ibm);
                 }
                 let job = SkinningJob {
                     palette: Palette::Linear(palette),
@@ -553,7 +578,8 @@ fn crowd(characters: usize, reps: usize) -> Row {
                     out_normals: &mut mesh.normals,
                 };
                 let _ = black_box(job.run());
-            });
+            },
+        );
     });
     let joints = items.first().map_or(0, |i| i.1.rig.bones.len());
     let verts = items.first().map_or(0, |i| i.3.bind_positions.len());

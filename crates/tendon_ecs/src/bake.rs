@@ -10,17 +10,15 @@ use std::path::{Path, PathBuf};
 
 use crate::{
     Character, CharacterPose, CharacterSkin, Emitter, Headless, JointSkin, MorphTargets,
-    MorphWeights, RigidMesh, Skeleton, SkeletonPose, SkinnedMesh,
+    MorphWeights, RigidMesh, SkinnedMesh,
 };
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
 
 /// Where a skinned mesh's joints come from.
 enum Source {
-    /// A Scotty3D skeleton entity.
-    Bones(Entity),
     /// Joint entities (glTF skins), with their parents among them.
     Joints(Vec<Entity>),
-    /// A character and the rig joints of its skin.
+    /// A character (a Scotty3D skeleton is one) and the rig joints of its skin.
     Character(Entity, Vec<u32>),
 }
 
@@ -56,29 +54,7 @@ pub fn bake_with_progress(
         let name = world
             .get::<Name>(e)
             .map_or_else(|| format!("mesh{}", e.index()), |n| n.as_str().to_owned());
-        let (joint_names, parents, inverse_bind, source) = if let (Some(s), Some(p)) = (
-            world.get::<Skeleton>(m.skeleton),
-            world.get::<SkeletonPose>(m.skeleton),
-        ) {
-            let n = s.rig.bones.len();
-            (
-                (0..n)
-                    .map(|i| {
-                        s.names
-                            .get(i)
-                            .cloned()
-                            .unwrap_or_else(|| format!("bone{i}"))
-                    })
-                    .collect(),
-                s.rig
-                    .bones
-                    .iter()
-                    .map(|b| b.parent.map(|p| p as usize).filter(|&p| p < n))
-                    .collect(),
-                p.bind.iter().map(|b| Mat4::from(b.inverse())).collect(),
-                Source::Bones(m.skeleton),
-            )
-        } else if let (Some(cs), Some(c)) = (
+        let (joint_names, parents, inverse_bind, source) = if let (Some(cs), Some(c)) = (
             world.get::<CharacterSkin>(m.skeleton),
             world
                 .get::<CharacterSkin>(m.skeleton)
@@ -208,17 +184,6 @@ pub fn bake_with_progress(
         let world = app.world_mut();
         for (e, skin, source) in &mut list {
             let frame: Vec<Mat4> = match source {
-                Source::Bones(s) => {
-                    let pose = world.get::<SkeletonPose>(*s);
-                    (0..skin.joint_names.len())
-                        .map(|j| {
-                            Mat4::from(
-                                pose.and_then(|p| p.joint_world(j))
-                                    .unwrap_or(Affine3A::IDENTITY),
-                            )
-                        })
-                        .collect()
-                }
                 Source::Character(c, joints) => {
                     let pose = world.get::<CharacterPose>(*c);
                     joints

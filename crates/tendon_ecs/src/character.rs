@@ -1,8 +1,12 @@
 //! Characters: one entity per animated skeleton, playing its own clips through an
 //! [`Animator`] (tendon_core's [`AnimationPlayer`]), posed by one FK job over its joint
 //! rig. No joint entities and no per-joint transform propagation on the hot path;
-//! [`CharacterJoint`] entities follow joints where game code wants them (a sword in a
-//! hand). Clips, rig and markers are shared between instances through an `Arc`.
+//! [`Joint`](crate::Joint) entities follow joints where game code wants them (a sword in
+//! a hand). Clips, rig and markers are shared between instances through an `Arc`.
+//!
+//! A Scotty3D [`Skeleton`](crate::Skeleton) is a character too: its bone model is the
+//! source of its local pose ([`pose_skeletons`]), and from there on FK, IK's write-back,
+//! skinning and joint followers are the same code for both.
 
 use std::sync::Arc;
 
@@ -13,9 +17,9 @@ use rayon::prelude::*;
 use tendon_core::animation::{
     AnimationPlayer, Clip, Crossing, FadeCurve, LoopMode, Marker, PoseScratch,
 };
-use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
+use tendon_core::skeleton::{JointRig, LocalToModelJob, NO_PARENT, Transform as Local};
 
-use crate::{Clock, Warnings};
+use crate::{Clock, Joint, Skeleton, Warnings};
 
 /// What every instance of a character shares: its rig, clips and markers.
 #[derive(Debug, Clone, Default)]
@@ -40,7 +44,7 @@ impl CharacterAsset {
 
 /// A character's shared asset. With an [`Animator`] it animates; with a
 /// [`CharacterPose`] its pose is computed every tick.
-#[derive(Component, Debug, Clone)]
+#[derive(Component, Debug, Clone, Default)]
 #[require(CharacterPose, Transform)]
 pub struct Character(pub Arc<CharacterAsset>);
 
@@ -130,6 +134,30 @@ impl CharacterPose {
     pub fn joint_world(&self, j: usize) -> Option<Affine3A> {
         self.model.get(j).map(|m| self.world * *m)
     }
+
+    /// FK: the model-space pose of `rig` from the local pose (one [`LocalToModelJob`];
+    /// a local pose of another length starts again from the rest pose), placed at
+    /// `world`. What the FK set runs for every character, and IK after its solve.
+    pub fn run_fk(&mut self, rig: &JointRig, world: Affine3A) {
+        let n = rig.len();
+        if self.local.len() != n {
+            self.local.clone_from(&rig.rest);
+        }
+        self.locals.resize(n, Affine3A::IDENTITY);
+        self.model.resize(n, Affine3A::IDENTITY);
+        for (l, t) in self.locals.iter_mut().zip(&self.local) {
+            *l = t.to_affine();
+        }
+        // A rig that fails validation keeps its last model pose.
+        let _ = LocalToModelJob {
+            parents: &rig.parents,
+            locals: &self.locals,
+            root: Affine3A::IDENTITY,
+            models: &mut self.model,
+        }
+        .run();
+        self.world = world;
+    }
 }
 
 /// The skin of a mesh on a character: a [`SkinnedMesh`](crate::SkinnedMesh) whose
@@ -143,17 +171,6 @@ pub struct CharacterSkin {
     pub joints: Vec<u32>,
     /// One inverse bind matrix per skin joint.
     pub inverse_bind: Vec<Affine3A>,
-}
-
-/// An entity that follows joint `joint` of `character` (after IK): its `Transform` and
-/// `GlobalTransform` become that joint's world transform. Give it no parent.
-#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
-#[require(Transform)]
-pub struct CharacterJoint {
-    /// The character entity.
-    pub character: Entity,
-    /// The rig joint.
-    pub joint: u32,
 }
 
 /// A marker of a clip crossed by a character's animator: once per crossing, in the
@@ -264,43 +281,69 @@ pub fn animate_characters(
     }
 }
 
-/// FK: every character's model-space pose from its local pose (one
-/// [`LocalToModelJob`] each), characters in parallel.
-pub fn pose_characters(mut characters: Query<(&Character, &GlobalTransform, &mut CharacterPose)>) {
-    let mut items: Vec<_> = characters.iter_mut().collect();
-    items.par_iter_mut().for_each(|(c, g, pose)| {
-        let rig = &c.0.rig;
-        let n = rig.len();
-        let pose = &mut **pose;
-        if pose.local.len() != n {
-            pose.local.clone_from(&rig.rest);
-        }
-        pose.locals.resize(n, Affine3A::IDENTITY);
-        pose.model.resize(n, Affine3A::IDENTITY);
-        for (l, t) in pose.locals.iter_mut().zip(&pose.local) {
-            *l = t.to_affine();
-        }
-        // A rig that fails validation keeps its last model pose.
-        let _ = LocalToModelJob {
-            parents: &rig.parents,
-            locals: &pose.locals,
-            root: Affine3A::IDENTITY,
-            models: &mut pose.model,
-        }
-        .run();
-        pose.world = g.affine();
-    });
+/// Animate (last): every Scotty3D skeleton's bone model becomes its character's local
+/// pose, skeletons in parallel. Its [`Character`]'s rig is rebuilt only when the bones'
+/// parents or names change (an edit), and its [`CharacterSkin`] names every bone with
+/// the inverse of its bind transform (a translation, so always invertible).
+#[allow(clippy::type_complexity)]
+pub fn pose_skeletons(
+    mut skeletons: Query<(
+        Entity,
+        &Skeleton,
+        &mut Character,
+        &mut CharacterPose,
+        &mut CharacterSkin,
+    )>,
+) {
+    let mut items: Vec<_> = skeletons.iter_mut().collect();
+    items
+        .par_iter_mut()
+        .for_each(|(e, skeleton, character, pose, skin)| {
+            let bones = &skeleton.rig;
+            let n = bones.bones.len();
+            let rig = &character.0.rig;
+            let same = rig.len() == n
+                && (0..n).all(|i| {
+                    rig.parents[i] == bones.parent_of(i).map_or(NO_PARENT, |p| p as u32)
+                        && skeleton.names.get(i).map_or_else(
+                            || rig.names[i] == format!("bone{i}"),
+                            |name| rig.names[i] == *name,
+                        )
+                });
+            if !same {
+                character.0 = Arc::new(CharacterAsset {
+                    rig: bones.joint_rig(&skeleton.names),
+                    ..Default::default()
+                });
+            }
+            pose.local.resize(n, Local::IDENTITY);
+            bones.current_local_pose_into(&mut pose.local);
+            let skin = &mut **skin;
+            skin.character = Some(*e);
+            if skin.joints.len() != n {
+                skin.joints = (0..n as u32).collect();
+            }
+            skin.inverse_bind.resize(n, Affine3A::IDENTITY);
+            bones.bind_pose_into(&mut skin.inverse_bind);
+            for b in &mut skin.inverse_bind {
+                *b = b.inverse();
+            }
+        });
 }
 
-/// Skin (first): [`CharacterJoint`] entities take their joint's world transform.
-pub fn follow_character_joints(
+/// FK: every character's model-space pose from its local pose
+/// ([`CharacterPose::run_fk`]), characters in parallel.
+pub fn pose_characters(mut characters: Query<(&Character, &GlobalTransform, &mut CharacterPose)>) {
+    let mut items: Vec<_> = characters.iter_mut().collect();
+    items
+        .par_iter_mut()
+        .for_each(|(c, g, pose)| pose.run_fk(&c.0.rig, g.affine()));
+}
+
+/// Skin (first): [`Joint`] entities take their joint's world transform.
+pub fn follow_joints(
     poses: Query<&CharacterPose>,
-    mut joints: Query<(
-        Entity,
-        &CharacterJoint,
-        &mut Transform,
-        &mut GlobalTransform,
-    )>,
+    mut joints: Query<(Entity, &Joint, &mut Transform, &mut GlobalTransform)>,
     mut warnings: ResMut<Warnings>,
 ) {
     for (e, joint, mut t, mut g) in &mut joints {
@@ -313,7 +356,7 @@ pub fn follow_character_joints(
                 *t = Transform::from_matrix(world.into());
                 *g = GlobalTransform::from(world);
             }
-            None => warnings.once(e, "character joint's character or joint is missing"),
+            None => warnings.once(e, "joint's character or joint is missing"),
         }
     }
 }

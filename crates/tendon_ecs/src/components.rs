@@ -7,9 +7,8 @@ use bevy_transform::components::Transform;
 use glam::{Affine3A, Quat, Vec3, Vec4};
 use tendon_core::collide::{CollideError, DeformableCollider, StaticCollider};
 use tendon_core::particles::ParticleSystem;
-use tendon_core::skeleton::{IkReport, IkWorkspace, LmOptions, LocalToModelJob, NO_PARENT};
+use tendon_core::skeleton::{IkReport, IkWorkspace, LmOptions};
 use tendon_core::skin::PackedInfluences;
-use tendon_core::skin::skinning_palette;
 use tendon_core::spline::{BakedTracks, Cursor, QuatSpline, Spline, StepSpline};
 
 /// Per-vertex joint influences of a skinned mesh (1 to 8 per vertex).
@@ -279,10 +278,25 @@ impl SkeletonClip {
     }
 }
 
-/// A Scotty3D skeleton (bones, base, and handles rebuilt each tick from [`IkHandle`]
+/// A Scotty3D skeleton: the bone model (bones with extents, rolls and Euler pose
+/// angles, the base and its offset; handles are rebuilt each tick from the [`IkHandle`]
 /// entities that point at it), with joint names for output.
+///
+/// It is a character like any other: its entity also holds a
+/// [`Character`](crate::Character) whose rig is the bone model's
+/// [`joint_rig`](tendon_core::skeleton::BoneRig::joint_rig) (kept in step with the bones'
+/// parents and names), a [`CharacterPose`](crate::CharacterPose) that the Animate set
+/// fills from the bones' current pose, and a [`CharacterSkin`](crate::CharacterSkin) of
+/// every bone with the inverse of its bind transform. FK, IK's write-back, skinning,
+/// [`Joint`] followers, snapshots and export then all read one pose of one skeleton
+/// model, whichever file it came from.
 #[derive(Component, Debug, Clone, Default)]
-#[require(SkeletonPose, Transform)]
+#[require(
+    crate::Character,
+    crate::CharacterPose,
+    crate::CharacterSkin,
+    Transform
+)]
 pub struct Skeleton {
     /// The bones and base.
     pub rig: tendon_core::skeleton::BoneRig,
@@ -290,66 +304,17 @@ pub struct Skeleton {
     pub names: Vec<String>,
 }
 
-/// Joint transforms computed by the FK set (and corrected by the IK set).
-#[derive(Component, Debug, Clone, Default)]
-pub struct SkeletonPose {
-    /// Each bone's bind-pose transform, skeleton-local.
-    pub bind: Vec<Affine3A>,
-    /// Each bone's current transform, skeleton-local.
-    pub current: Vec<Affine3A>,
-    /// Each bone's skinning transform `P_j · B_j⁻¹`, skeleton-local.
-    pub skin: Vec<Affine3A>,
-    /// The skeleton entity's world transform this tick.
-    pub world: Affine3A,
-    /// FK's scratch: parent indices and local transforms of the current pose.
-    parents: Vec<u32>,
-    locals: Vec<Affine3A>,
-}
-
-impl SkeletonPose {
-    /// Poses `rig` placed at `world`: bind and current bone transforms (FK through
-    /// [`LocalToModelJob`] over the rig's local transforms), skinning transforms, and the
-    /// world transform. What the FK and IK sets run for every skeleton.
-    pub fn update(&mut self, rig: &tendon_core::skeleton::BoneRig, world: Affine3A) {
-        let n = rig.bones.len();
-        self.bind.resize(n, Affine3A::IDENTITY);
-        self.current.resize(n, Affine3A::IDENTITY);
-        self.skin.resize(n, Affine3A::IDENTITY);
-        self.locals.resize(n, Affine3A::IDENTITY);
-        self.parents.resize(n, NO_PARENT);
-        rig.bind_pose_into(&mut self.bind);
-        rig.parents_into(&mut self.parents);
-        rig.current_locals_into(&mut self.locals);
-        // Every buffer was just sized to the rig, and `parents_into` writes parents
-        // first: FK cannot fail. Bind transforms are translations (Scotty3D's model),
-        // so always invertible: neither can the palette.
-        let _ = LocalToModelJob {
-            parents: &self.parents,
-            locals: &self.locals,
-            root: Affine3A::IDENTITY,
-            models: &mut self.current,
-        }
-        .run();
-        let _ = skinning_palette(&self.bind, &self.current, &mut self.skin);
-        self.world = world;
-    }
-
-    /// Bone `i`'s world transform.
-    pub fn joint_world(&self, i: usize) -> Option<Affine3A> {
-        self.current.get(i).map(|c| self.world * *c)
-    }
-}
-
-/// An entity that follows bone `bone` of `skeleton` (to attach props, cameras, sounds):
-/// after IK, its `Transform` and `GlobalTransform` become that joint's world transform.
-/// Give it no parent, since the transform it gets is already world space.
+/// An entity that follows joint `joint` of `character` (to attach a sword, a camera, a
+/// sound; a Scotty3D [`Skeleton`] is a character whose joints are its bones): after IK,
+/// its `Transform` and `GlobalTransform` become that joint's world transform. Give it
+/// no parent, since the transform it gets is already world space.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
 #[require(Transform)]
 pub struct Joint {
-    /// The skeleton entity.
-    pub skeleton: Entity,
-    /// The bone followed.
-    pub bone: u32,
+    /// The character (or skeleton) entity.
+    pub character: Entity,
+    /// The joint (bone) followed, an index into the character's rig.
+    pub joint: u32,
 }
 
 /// How a skeleton's IK handles are solved each tick.
@@ -364,7 +329,8 @@ pub enum IkMethod {
 /// Puts a skeleton under IK; also reports the last solve.
 ///
 /// Each tick IK starts from the animated pose (the [`Skeleton`]'s bones as the Animate
-/// set left them) and writes its result to [`SkeletonPose`] and [`IkSolver::solved`]
+/// set left them) and writes its result to the entity's
+/// [`CharacterPose`](crate::CharacterPose) and [`IkSolver::solved`]
 /// only, so a pose depends on the time alone, not on the ticks before it.
 #[derive(Component, Debug, Clone)]
 pub struct IkSolver {
@@ -406,9 +372,9 @@ pub struct IkHandle {
 /// and `normals` from the bind data. The bind data is in the skeleton's space.
 #[derive(Component, Debug, Clone)]
 pub struct SkinnedMesh {
-    /// The skeleton entity: one with [`Skeleton`] and [`SkeletonPose`], or with a
-    /// [`JointSkin`], or any entity with a transform (the mesh then follows it rigidly
-    /// through joint 0).
+    /// The skeleton entity: one with a [`CharacterSkin`](crate::CharacterSkin) (a
+    /// Scotty3D [`Skeleton`] has one, naming its bones), or with a [`JointSkin`], or any
+    /// entity with a transform (the mesh then follows it rigidly through joint 0).
     pub skeleton: Entity,
     /// Influences per vertex (indices are bones of the skeleton).
     pub weights: SkinWeights,
@@ -448,7 +414,7 @@ impl SkinnedMesh {
 }
 
 impl SkinnedMesh {
-    /// The world-space palette (`world · P_j · B_j⁻¹` per joint) of the last skin, for
+    /// The world-space palette (`world · model_j · inverse_bind_j` per joint) of the last skin, for
     /// skinning on a GPU.
     pub fn palette(&self) -> &[Affine3A] {
         &self.palette

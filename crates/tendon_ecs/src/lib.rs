@@ -37,17 +37,16 @@ use bevy_transform::systems::{
 
 pub use bevy_transform::TransformSystems;
 pub use character::{
-    AnimationEvent, Animator, Character, CharacterAsset, CharacterJoint, CharacterPose,
-    CharacterSkin, ClockBlend, FollowClock, animate_characters, follow_character_joints,
-    pose_characters,
+    AnimationEvent, Animator, Character, CharacterAsset, CharacterPose, CharacterSkin, ClockBlend,
+    FollowClock, animate_characters, follow_joints, pose_characters, pose_skeletons,
 };
 pub use clock::Clock;
 pub use components::*;
 pub use runner::{Headless, RealTime, TickStats};
 pub use snapshot::{JointState, MeshState, ParticleState, SkeletonState, Snapshot, snapshot};
 pub use systems::{
-    ActiveClip, Warnings, animate_setters, animate_skeleton_clips, animate_tracks, follow_joints,
-    forward_kinematics, inverse_kinematics, move_colliders, simulate_particles, skin_meshes,
+    ActiveClip, Warnings, animate_setters, animate_skeleton_clips, animate_tracks,
+    inverse_kinematics, move_colliders, simulate_particles, skin_meshes,
 };
 
 pub use bevy_app;
@@ -142,20 +141,17 @@ impl Plugin for TendonPlugin {
                 animate_characters,
                 animate_tracks,
                 animate_setters,
+                // Last: the bones as clips, tracks and setters left them.
+                pose_skeletons,
             )
                 .chain()
                 .in_set(Animate),
         )
-        .add_systems(PostUpdate, (forward_kinematics, pose_characters).in_set(Fk))
+        .add_systems(PostUpdate, pose_characters.in_set(Fk))
         .add_systems(PostUpdate, inverse_kinematics.in_set(Ik))
         .add_systems(
             PostUpdate,
-            (
-                follow_joints,
-                follow_character_joints,
-                skin_meshes,
-                move_colliders,
-            )
+            (follow_joints, skin_meshes, move_colliders)
                 .chain()
                 .in_set(Skin),
         )

@@ -6,8 +6,7 @@ use bevy_transform::components::GlobalTransform;
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    Character, CharacterPose, CharacterSkin, Clock, Emitter, JointSkin, RigidMesh, Skeleton,
-    SkeletonPose, SkinnedMesh,
+    Character, CharacterPose, CharacterSkin, Clock, Emitter, JointSkin, RigidMesh, SkinnedMesh,
 };
 
 /// Everything a scene shows at one time, world space.
@@ -77,31 +76,7 @@ fn sorted<T>(mut v: Vec<(Entity, T)>) -> Vec<T> {
 /// The world's state now (after the last tick).
 pub fn snapshot(world: &mut World) -> Snapshot {
     let time = world.resource::<Clock>().elapsed;
-    let skeletons: Vec<(Entity, SkeletonState)> = world
-        .query::<(Entity, &Skeleton, &SkeletonPose, Option<&Name>)>()
-        .iter(world)
-        .map(|(e, s, pose, name)| {
-            let joints = (0..pose.current.len())
-                .map(|i| JointState {
-                    name: s
-                        .names
-                        .get(i)
-                        .cloned()
-                        .unwrap_or_else(|| format!("bone{i}")),
-                    world: glam::Mat4::from(pose.joint_world(i).unwrap_or_default())
-                        .to_cols_array(),
-                })
-                .collect();
-            (
-                e,
-                SkeletonState {
-                    name: name_of(name, e),
-                    joints,
-                },
-            )
-        })
-        .collect();
-    let mut skeletons: Vec<(Entity, SkeletonState)> = skeletons;
+    let mut skeletons: Vec<(Entity, SkeletonState)> = Vec::new();
     let joint_skins: Vec<(Entity, Vec<Entity>, Vec<String>, String)> = world
         .query::<(Entity, &JointSkin, Option<&Name>)>()
         .iter(world)
@@ -121,7 +96,8 @@ pub fn snapshot(world: &mut World) -> Snapshot {
             .collect();
         skeletons.push((e, SkeletonState { name, joints }));
     }
-    // Character skins: their joints in skin order, as joint-entity skins list them.
+    // Character skins (a Scotty3D skeleton's lists its bones): their joints in skin
+    // order, as joint-entity skins list them.
     let character_skins: Vec<(Entity, SkeletonState)> = world
         .query::<(Entity, &CharacterSkin, Option<&Name>)>()
         .iter(world)

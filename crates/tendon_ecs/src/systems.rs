@@ -183,16 +183,10 @@ pub fn animate_skeleton_clips(
     });
 }
 
-/// FK: every skeleton's bone transforms from its pose, skeletons in parallel.
-pub fn forward_kinematics(mut q: Query<(&Skeleton, &GlobalTransform, &mut SkeletonPose)>) {
-    let mut items: Vec<_> = q.iter_mut().collect();
-    items
-        .par_iter_mut()
-        .for_each(|(s, g, pose)| pose.update(&s.rig, g.affine()));
-}
-
 /// IK: gathers each skeleton's [`IkHandle`]s (targets into skeleton space), solves from
-/// the animated pose, and redoes the FK the solve invalidated. Skeletons in parallel.
+/// the animated pose, writes the solved bones into the skeleton's
+/// [`CharacterPose`](crate::CharacterPose) and redoes the FK the solve invalidated.
+/// Skeletons in parallel.
 pub fn inverse_kinematics(
     handles: Query<(Entity, &IkHandle, &GlobalTransform)>,
     mut skeletons: Query<(
@@ -200,7 +194,8 @@ pub fn inverse_kinematics(
         &Skeleton,
         &mut IkSolver,
         &GlobalTransform,
-        &mut SkeletonPose,
+        &crate::Character,
+        &mut crate::CharacterPose,
     )>,
     mut warnings: ResMut<Warnings>,
 ) {
@@ -218,7 +213,7 @@ pub fn inverse_kinematics(
     let mut items: Vec<_> = skeletons.iter_mut().collect();
     items
         .par_iter_mut()
-        .for_each(|(e, skeleton, solver, g, pose)| {
+        .for_each(|(e, skeleton, solver, g, character, pose)| {
             let Some(list) = by_skeleton.get(e) else {
                 return;
             };
@@ -241,36 +236,16 @@ pub fn inverse_kinematics(
                 }
                 IkMethod::GradientDescent(steps) => rig.solve_ik_with(steps, &mut solver.workspace),
             };
-            pose.update(rig, g.affine());
+            // The Animate set sized the local pose to the bones.
+            rig.current_local_pose_into(&mut pose.local);
+            pose.run_fk(&character.0.rig, g.affine());
         });
 }
 
-/// Skin (first): [`Joint`] entities take their joint's world transform.
-pub fn follow_joints(
-    poses: Query<&SkeletonPose>,
-    mut joints: Query<(Entity, &Joint, &mut Transform, &mut GlobalTransform)>,
-    mut warnings: ResMut<Warnings>,
-) {
-    for (e, joint, mut t, mut g) in &mut joints {
-        match poses
-            .get(joint.skeleton)
-            .ok()
-            .and_then(|p| p.joint_world(joint.bone as usize))
-        {
-            Some(world) => {
-                *t = Transform::from_matrix(world.into());
-                *g = GlobalTransform::from(world);
-            }
-            None => warnings.once(e, "joint's skeleton or bone is missing"),
-        }
-    }
-}
-
-/// What a skinned mesh's `skeleton` can be: a Scotty3D skeleton, a skin of joint
-/// entities, a character's skin, or any entity with a transform.
+/// What a skinned mesh's `skeleton` can be: a character's skin (a Scotty3D skeleton
+/// included), a skin of joint entities, or any entity with a transform.
 #[derive(bevy_ecs::system::SystemParam)]
 pub struct PaletteSources<'w, 's> {
-    poses: Query<'w, 's, &'static SkeletonPose>,
     joint_skins: Query<'w, 's, &'static JointSkin>,
     character_skins: Query<'w, 's, &'static crate::CharacterSkin>,
     character_poses: Query<'w, 's, &'static crate::CharacterPose>,
@@ -278,10 +253,10 @@ pub struct PaletteSources<'w, 's> {
 }
 
 /// Skin: every skinned mesh's world positions and normals, meshes in parallel. The
-/// palette is `W · P_j · B_j⁻¹` for a Scotty3D skeleton, `world(joint) · IBM_j` for a
-/// [`JointSkin`], `world(character) · model(joint) · IBM_j` for a
-/// [`CharacterSkin`](crate::CharacterSkin), and the entity's world transform (one joint) for any other entity
-/// with a transform; morph targets are blended in first; skinned colliders are refitted to
+/// palette is `world(character) · (model(joint) · IBM_j)` for a
+/// [`CharacterSkin`](crate::CharacterSkin) (for a Scotty3D skeleton `W · P_j · B_j⁻¹`),
+/// `world(joint) · IBM_j` for a [`JointSkin`], and the entity's world transform (one
+/// joint) for any other entity with a transform; morph targets are blended in first; skinned colliders are refitted to
 /// the result.
 #[allow(clippy::type_complexity)]
 pub fn skin_meshes(
@@ -297,7 +272,6 @@ pub fn skin_meshes(
     mut warnings: ResMut<Warnings>,
 ) {
     let PaletteSources {
-        poses,
         joint_skins,
         character_skins,
         character_poses,
@@ -310,10 +284,7 @@ pub fn skin_meshes(
         .filter_map(|(e, mesh, morph, collider)| {
             let mesh = &mut **mesh;
             mesh.palette.clear();
-            if let Ok(pose) = poses.get(mesh.skeleton) {
-                mesh.palette
-                    .extend(pose.skin.iter().map(|s| pose.world * *s));
-            } else if let Ok(skin) = joint_skins.get(mesh.skeleton) {
+            if let Ok(skin) = joint_skins.get(mesh.skeleton) {
                 for (j, ibm) in skin.joints.iter().zip(&skin.inverse_bind) {
                     let Ok(g) = globals.get(*j) else {
                         return Some((*e, "skin joint entity is gone"));
@@ -328,7 +299,7 @@ pub fn skin_meshes(
                     let Some(m) = pose.model.get(j as usize) else {
                         return Some((*e, "character skin names a joint its rig lacks"));
                     };
-                    mesh.palette.push(pose.world * *m * *ibm);
+                    mesh.palette.push(pose.world * (*m * *ibm));
                 }
             } else if let Ok(g) = globals.get(mesh.skeleton) {
                 // Bound to a plain entity: the mesh follows it rigidly (joint 0).

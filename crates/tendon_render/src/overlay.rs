@@ -5,7 +5,7 @@
 use glam::Vec3;
 use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
 use tendon_ecs::{
-    ActiveClip, Channel, IkHandle, JointSkin, Skeleton, SkeletonPose, SplineTrack, TrackTarget,
+    ActiveClip, Channel, CharacterPose, IkHandle, JointSkin, Skeleton, SplineTrack, TrackTarget,
 };
 
 use crate::bevy_ecs_reexport::*;
@@ -94,7 +94,7 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
         let mean = bones.iter().map(|(a, b)| (*b - *a).length()).sum::<f32>() / n;
         if mean > 0.0 { r.min(0.12 * mean) } else { r }
     };
-    for (sk, pose) in world.query::<(&Skeleton, &SkeletonPose)>().iter(world) {
+    for (sk, pose) in world.query::<(&Skeleton, &CharacterPose)>().iter(world) {
         let first = bones.len();
         let mut points = Vec::new();
         for (i, b) in sk.rig.bones.iter().enumerate() {
@@ -112,13 +112,13 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
         let size = dot(&bones[first..]);
         joints.extend(points.into_iter().map(|p| (p, size)));
     }
-    // Characters: their skin's joints, each to its parent where that is a skin joint
-    // too (as for joint-entity skins); every rig joint without a skin.
-    let mut characters = world.query::<(
+    // Other characters: their skin's joints, each to its parent where that is a skin
+    // joint too (as for joint-entity skins); every rig joint without a skin.
+    let mut characters = world.query_filtered::<(
         &tendon_ecs::Character,
-        &tendon_ecs::CharacterPose,
+        &CharacterPose,
         Option<&tendon_ecs::CharacterSkin>,
-    )>();
+    ), Without<Skeleton>>();
     for (c, pose, skin) in characters.iter(world) {
         let first = bones.len();
         let mut points = Vec::new();
@@ -175,7 +175,7 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
     if o.ik {
         let mut handles = Vec::new();
         let mut q = world.query::<(&IkHandle, &GlobalTransform)>();
-        let mut poses = world.query::<(&Skeleton, &SkeletonPose)>();
+        let mut poses = world.query::<(&Skeleton, &CharacterPose)>();
         for (h, g) in q.iter(world) {
             let target = g.translation();
             let c = if h.enabled {

@@ -476,10 +476,10 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
     best.2
 }
 
-/// Where the animated bodies are: the mean world position of every skeleton's and every
-/// character's root joint (`None` without any). Independent of where skinning runs.
+/// Where the animated bodies are: the mean world position of every character's root
+/// joint (Scotty3D skeletons included) (`None` without any). Independent of where skinning runs.
 pub fn subject_center(world: &mut World) -> Option<Vec3> {
-    use tendon_ecs::{CharacterPose, SkeletonPose};
+    use tendon_ecs::CharacterPose;
     let (mut sum, mut n) = (Vec3::ZERO, 0usize);
     let mut add = |root: Option<glam::Affine3A>| {
         if let Some(p) = root
@@ -490,10 +490,6 @@ pub fn subject_center(world: &mut World) -> Option<Vec3> {
             n += 1;
         }
     };
-    world
-        .query::<&SkeletonPose>()
-        .iter(world)
-        .for_each(|p| add(p.joint_world(0)));
     world
         .query::<&CharacterPose>()
         .iter(world)

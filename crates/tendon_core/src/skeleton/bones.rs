@@ -263,9 +263,10 @@ impl BoneRig {
         Ok(())
     }
 
-    /// Parent index of bone `i` for FK, with invalid parents treated as roots.
+    /// Parent index of bone `i` for FK, with invalid parents (not an earlier bone)
+    /// treated as roots.
     #[inline]
-    pub(super) fn parent_of(&self, i: usize) -> Option<usize> {
+    pub fn parent_of(&self, i: usize) -> Option<usize> {
         match self.bones[i].parent {
             Some(p) if (p as usize) < i => Some(p as usize),
             _ => None,

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use tendon_core::animation::AnimationPlayer;
 
 use crate::{
-    ActiveClip, Animator, Channel, Character, CharacterJoint, CharacterSkin, Clock, FollowClock,
+    ActiveClip, Animator, Channel, Character, CharacterSkin, Clock, FollowClock, Joint,
     MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
@@ -21,7 +21,7 @@ use crate::{
 /// nodes above them as one rig, every clip of the file as its clips, following the
 /// [`Clock`]); every other node becomes an entity (parented as in the file), and a rig
 /// node that carries something (a mesh, morph weights, a child outside the rig) gets a
-/// [`CharacterJoint`] entity that follows its joint. Channels on other nodes, and morph
+/// [`Joint`] entity that follows its joint. Channels on other nodes, and morph
 /// weights, become [`SplineTrack`]s in their clip. Each triangle primitive becomes a
 /// [`SkinnedMesh`]: on its skin's character when the node has a skin, else following
 /// its node rigidly.
@@ -117,7 +117,7 @@ pub fn spawn_gltf(
             let mut e = world.spawn((Name::new(n.name.clone()), t));
             if let Some((r, j)) = in_rig[i] {
                 // Follows its joint: world space, no parent.
-                e.insert(CharacterJoint {
+                e.insert(Joint {
                     character: characters[r],
                     joint: j,
                 });
