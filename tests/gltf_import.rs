@@ -956,5 +956,59 @@ fn broken_or_unknown_images_are_warnings_and_the_factor_alone() {
             "{what}"
         );
     }
+    // An image in a bufferView without its (required) mimeType: the gltf crate's own
+    // accessor unwraps that (found by fuzzing); the bytes tell the format, so it
+    // decodes. One with neither a uri nor a bufferView is a warning.
+    let mut png = Vec::new();
+    image::RgbaImage::from_pixel(2, 2, image::Rgba([10, 200, 30, 255]))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    let png_uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&png)
+    );
+    let path = dir.join("t.gltf");
+    for (what, image, expect) in [
+        (
+            "a bufferView without mimeType",
+            serde_json::json!({"bufferView": 2}),
+            None,
+        ),
+        (
+            "neither a uri nor a bufferView",
+            serde_json::json!({}),
+            Some(
+                "images[0]: has neither a uri nor a bufferView; its materials use their base colour factor alone",
+            ),
+        ),
+    ] {
+        let mut doc: Value = serde_json::from_slice(&textured_triangle("image/png", &png)).unwrap();
+        doc["images"][0] = image;
+        doc["buffers"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"byteLength": png.len(), "uri": png_uri}));
+        doc["bufferViews"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"buffer": 1, "byteLength": png.len()}));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+        let asset = gltf::load(&path).unwrap_or_else(|e| panic!("{what}: {e}"));
+        match expect {
+            None => {
+                let img = asset.images[0]
+                    .as_ref()
+                    .unwrap_or_else(|| panic!("{what}: {:?}", asset.warnings));
+                assert_eq!((img.width, img.height), (2, 2), "{what}");
+                assert_eq!(&img.rgba[..4], &[10, 200, 30, 255], "{what}");
+                assert!(asset.warnings.is_empty(), "{what}: {:?}", asset.warnings);
+            }
+            Some(w) => {
+                assert!(asset.images[0].is_none(), "{what}");
+                assert_eq!(asset.warnings, [w], "{what}");
+            }
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -733,17 +733,26 @@ impl Loader {
         doc.images()
             .map(|img| {
                 let path = format!("images[{}]", img.index());
-                let bytes = match img.source() {
-                    gltf::image::Source::View { view, .. } => buffers
-                        .get(view.buffer().index())
-                        .and_then(|b| {
-                            b.get(view.offset()..view.offset().checked_add(view.length())?)
-                        })
-                        .map(<[u8]>::to_vec)
-                        .ok_or_else(|| "its buffer view runs past its buffer".to_owned()),
-                    gltf::image::Source::Uri { uri, .. } => {
-                        self.uri(uri, dir, &path).map_err(|e| e.to_string())
-                    }
+                // From the JSON, not `Image::source`, which unwraps a bufferView's
+                // `mimeType` and a missing `uri` (found by fuzzing): the format is told
+                // by the bytes anyway.
+                let json = &doc.as_json().images[img.index()];
+                let bytes = match (&json.buffer_view, &json.uri) {
+                    (Some(v), _) => doc
+                        .views()
+                        .nth(v.value())
+                        .ok_or_else(|| format!("bufferView {} does not exist", v.value()))
+                        .and_then(|view| {
+                            buffers
+                                .get(view.buffer().index())
+                                .and_then(|b| {
+                                    b.get(view.offset()..view.offset().checked_add(view.length())?)
+                                })
+                                .map(<[u8]>::to_vec)
+                                .ok_or_else(|| "its buffer view runs past its buffer".to_owned())
+                        }),
+                    (None, Some(uri)) => self.uri(uri, dir, &path).map_err(|e| e.to_string()),
+                    (None, None) => Err("has neither a uri nor a bufferView".to_owned()),
                 };
                 match bytes.and_then(|b| decode_image(&b)) {
                     Ok(image) => Some(image),
