@@ -734,6 +734,225 @@ fn no_particle_escapes_a_moving_scaling_closed_mesh() {
     assert_eq!(total, 0, "{table}");
 }
 
+/// Twice the signed solid angle of the triangle `a b c` seen from the origin.
+fn solid_angle(a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let det = a.dot(b.cross(c));
+    let div = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    2.0 * det.atan2(div)
+}
+
+/// Whether `x` is inside the closed mesh `(positions, indices)`: its winding number (the
+/// triangles' solid angles summed, over 4π) is about 1 inside and 0 outside, with no
+/// trouble at edges and vertices.
+fn inside_mesh(x: Vec3, positions: &[Vec3], indices: &[u32]) -> bool {
+    let total: f32 = indices
+        .chunks_exact(3)
+        .map(|t| {
+            let v = |i: u32| positions[i as usize] - x;
+            solid_angle(v(t[0]), v(t[1]), v(t[2]))
+        })
+        .sum();
+    (total / (4.0 * std::f32::consts::PI)).abs() > 0.5
+}
+
+/// [`escapes`] inside a closed mesh whose vertices move on their own, as a skinned mesh's
+/// do: `shape(t)` gives the vertices at time `t` and `inside(t, x)` whether `x` is
+/// inside then. Each tick the world BVH is refitted and, when `carried`, the particles
+/// its triangles swept are pushed first ([`ParticleSystem::carry_deforming`]).
+fn deforming_escapes(
+    indices: &[u32],
+    shape: &dyn Fn(f32) -> Vec<Vec3>,
+    inside: &dyn Fn(f32, Vec3, &[Vec3]) -> bool,
+    radius: f32,
+    dt: f32,
+    carried: bool,
+) -> usize {
+    let start = shape(0.0);
+    let mut bvh = DeformableCollider::new(&start, indices).unwrap();
+    let params = EmitterParams {
+        radius,
+        rate: 0.0,
+        step_size: dt,
+        gravity: Vec3::new(0.0, -9.8, 0.0),
+        ..Default::default()
+    };
+    let mut sys = ParticleSystem::new(params).unwrap();
+    // Start inside: 10,000 particles in a small cube at the centre.
+    sys.particles = fast_particles(0x6C07_8965, 0.4, |p| p);
+    assert!(
+        sys.particles
+            .iter()
+            .all(|p| inside(0.0, p.position, &start))
+    );
+    let mut outside = 0;
+    for k in 1..=100 {
+        let t = k as f32 * dt;
+        let now = shape(t);
+        bvh.refit(&now).unwrap();
+        if carried {
+            sys.carry_deforming(&bvh, dt);
+        }
+        sys.step(&bvh, &Affine3A::IDENTITY);
+        outside += sys
+            .particles
+            .iter()
+            .filter(|p| !inside(t, p.position, &now))
+            .count();
+    }
+    outside
+}
+
+#[test]
+fn a_moving_triangle_meets_a_still_sphere_where_its_plane_comes_within_the_radius() {
+    let tri = |z: f32| {
+        vec![
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(1.0, -1.0, z),
+            Vec3::new(0.0, 1.0, z),
+        ]
+    };
+    let contacts = |c: &DeformableCollider, at: Vec3| {
+        let mut v = Vec::new();
+        c.swept_contacts(Vec3A::from(at), 0.25, |x| v.push(x));
+        v
+    };
+    let mut c = DeformableCollider::new(&tri(1.0), &[0, 1, 2]).unwrap();
+    // Nothing moved yet: nothing swept.
+    assert!(contacts(&c, Vec3::ZERO).is_empty());
+    // z = 1 - 2t passes the origin: within 0.25 of it at t = 0.375, over the point (0, 0).
+    c.refit(&tri(-1.0)).unwrap();
+    let hit = contacts(&c, Vec3::ZERO);
+    assert_eq!(hit.len(), 1, "{hit:?}");
+    let h = hit[0];
+    assert!((h.time - 0.375).abs() < 1e-5, "{h:?}");
+    assert!(
+        (h.then - Vec3A::new(0.0, 0.0, 1.0)).length() < 1e-5,
+        "{h:?}"
+    );
+    assert!(
+        (h.now - Vec3A::new(0.0, 0.0, -1.0)).length() < 1e-5,
+        "{h:?}"
+    );
+    // The normal is on the side the centre was: below the plane that came down on it.
+    assert!(
+        (h.normal - Vec3A::new(0.0, 0.0, -1.0)).length() < 1e-6,
+        "{h:?}"
+    );
+    // A point it passes beside, and one it never reaches, are not met.
+    assert!(contacts(&c, Vec3::new(3.0, 0.0, 0.0)).is_empty());
+    assert!(contacts(&c, Vec3::new(0.0, 0.0, -2.0)).is_empty());
+    // Moving away from a point already within reach carries nothing; closing in does.
+    let mut c = DeformableCollider::new(&tri(0.1), &[0, 1, 2]).unwrap();
+    c.refit(&tri(0.2)).unwrap();
+    assert!(contacts(&c, Vec3::ZERO).is_empty());
+    c.refit(&tri(0.1)).unwrap();
+    let near = contacts(&c, Vec3::ZERO);
+    assert_eq!(near.len(), 1, "{near:?}");
+    assert!(near[0].time == 0.0 && near[0].normal.z < 0.0, "{near:?}");
+}
+
+/// A deforming case: mesh and motion names, triangles, the vertices at a time, and
+/// whether a point is inside at a time (given the vertices then).
+type DeformingCase = (
+    &'static str,
+    &'static str,
+    Vec<u32>,
+    Box<dyn Fn(f32) -> Vec<Vec3>>,
+    Box<dyn Fn(f32, Vec3, &[Vec3]) -> bool>,
+);
+
+#[test]
+fn no_particle_escapes_a_deforming_closed_mesh() {
+    let mut table = String::from(
+        "| mesh | motion | radius | dt | escapes, refitted only | escapes, carried |\n|---|---|---|---|---|---|\n",
+    );
+    let (mut total, mut uncarried) = (0, 0);
+    // Moving ±0.25 m, turning and scaling unevenly (±20%), every vertex placed by the
+    // pose (one bone): the collider only sees its vertices move.
+    let pose = |t: f32| {
+        let w = std::f32::consts::TAU * 2.0 * t;
+        Affine3A::from_scale_rotation_translation(
+            Vec3::new(
+                1.0 + 0.2 * (w * 0.7).sin(),
+                1.0 + 0.15 * (w * 0.9).cos(),
+                1.0 - 0.1 * (w * 1.1).sin(),
+            ),
+            Quat::from_rotation_y(0.3 * w.sin()),
+            Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
+        )
+    };
+    // A box whose eight corners each move on their own (±20% out and in, ±0.1 m
+    // apart, ±0.25 m together): its faces bend, so no one transform describes it.
+    let (corners, box_indices) = box_mesh(Vec3::new(1.0, 0.5, 0.75));
+    let bent = move |t: f32| -> Vec<Vec3> {
+        let w = std::f32::consts::TAU * 2.0 * t;
+        corners
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| {
+                let f = i as f32;
+                c * (1.0 + 0.2 * (w + 1.7 * f).sin())
+                    + 0.1
+                        * Vec3::new(
+                            (w * 1.3 + f).sin(),
+                            (w * 0.7 - f).cos(),
+                            (w + 2.0 * f).sin(),
+                        )
+                    + Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0)
+            })
+            .collect()
+    };
+    let mut cases: Vec<DeformingCase> = Vec::new();
+    for (name, (p, i), inside) in closed_shapes(1.0001) {
+        let rest = p.clone();
+        cases.push((
+            name,
+            "posed vertices",
+            i,
+            Box::new(move |t| rest.iter().map(|&v| pose(t).transform_point3(v)).collect()),
+            Box::new(move |t, x, _| inside(pose(t).inverse().transform_point3(x))),
+        ));
+    }
+    let idx = box_indices.clone();
+    cases.push((
+        "box",
+        "corners on their own",
+        box_indices,
+        Box::new(bent),
+        Box::new(move |_, x, now| inside_mesh(x, now, &idx)),
+    ));
+    let mut violent = String::from("bent at dt 1/10:");
+    let mut violent_escapes = 0;
+    for (k, (name, motion, indices, shape, inside)) in cases.iter().enumerate() {
+        for radius in [0.0, 1e-5, 0.02] {
+            for dt in [1.0 / 60.0, 0.1] {
+                let before = deforming_escapes(indices, &**shape, &**inside, radius, dt, false);
+                let after = deforming_escapes(indices, &**shape, &**inside, radius, dt, true);
+                table +=
+                    &format!("| {name} | {motion} | {radius} | {dt:.4} | {before} | {after} |\n");
+                uncarried += before;
+                if k == cases.len() - 1 && dt > 0.05 {
+                    violent += &format!(" radius {radius}: {after} of 1,000,000;");
+                    violent_escapes = violent_escapes.max(after);
+                } else {
+                    total += after;
+                }
+            }
+        }
+    }
+    println!("{table}");
+    assert!(
+        uncarried > 0,
+        "the case must be hard enough to lose particles unaided"
+    );
+    assert_eq!(total, 0, "{table}");
+    // Known limit: corners that each move up to 0.35 m a step (dt 1/10) bend the faces
+    // so far between refits that a few particles still get out (see the README).
+    println!("{violent}");
+    assert!(violent_escapes <= 5_000, "{violent}");
+}
+
 /// Mean energy per unit mass (kinetic + potential under `g`) of `ps`.
 fn energy(ps: &[Particle], g: Vec3) -> f32 {
     ps.iter()

@@ -485,8 +485,12 @@ pub struct DeformableCollider {
     /// Triangle number in `indices` for each entry of `tris`.
     source: Vec<u32>,
     /// Grouped by equal bounds at build; a group's box is refitted to the union of its
-    /// members.
+    /// members, as they were at the previous refit and as they are now.
     tris: Vec<RtTri>,
+    /// `tris` as they were before the last refit (the start of their motion).
+    before: Vec<RtTri>,
+    /// Whether the last refit moved any triangle.
+    moved: bool,
     starts: Vec<u32>,
     vertex_count: usize,
 }
@@ -512,14 +516,18 @@ impl DeformableCollider {
             bvh,
             indices: indices.to_vec(),
             source: groups.source,
+            before: groups.tris.clone(),
+            moved: false,
             tris: groups.tris,
             starts: groups.starts,
             vertex_count: positions.len(),
         })
     }
 
-    /// Moves the vertices (same count as at build) and refits the BVH's boxes.
-    /// A triangle that collapses to zero area keeps its last normal.
+    /// Moves the vertices (same count as at build) and refits the BVH's boxes to where
+    /// the triangles were and are (so [`swept_contacts`](Self::swept_contacts) finds what
+    /// swept past a point). A triangle that collapses to zero area keeps its last
+    /// normal.
     pub fn refit(&mut self, positions: &[Vec3]) -> Result<(), CollideError> {
         if positions.len() != self.vertex_count {
             return Err(CollideError::VertexCount {
@@ -528,6 +536,7 @@ impl DeformableCollider {
             });
         }
         check_vertices(positions)?;
+        self.before.clone_from(&self.tris);
         for (tri, &t) in self.tris.iter_mut().zip(&self.source) {
             let c = &self.indices[3 * t as usize..3 * t as usize + 3];
             let v = |i: u32| Vec3A::from(positions[i as usize]);
@@ -541,12 +550,19 @@ impl DeformableCollider {
                 }
             }
         }
-        let (tris, prim, starts) = (&self.tris, &self.bvh.primitive_indices, &self.starts);
+        self.moved = self
+            .tris
+            .iter()
+            .zip(&self.before)
+            .any(|(a, b)| (a.v0, a.e1, a.e2) != (b.v0, b.e1, b.e2));
+        let (tris, before) = (&self.tris, &self.before);
+        let (prim, starts) = (&self.bvh.primitive_indices, &self.starts);
         for node in self.bvh.nodes.iter_mut().filter(|n| n.is_leaf()) {
             let mut aabb = Aabb::empty();
             for k in node.first_index..node.first_index + node.prim_count {
                 for i in Groups::members(starts, prim[k as usize] as usize) {
                     aabb = aabb.union(&tris[i].to_obvhs().aabb());
+                    aabb = aabb.union(&before[i].to_obvhs().aabb());
                 }
             }
             node.set_aabb(aabb);
@@ -554,6 +570,203 @@ impl DeformableCollider {
         self.bvh.refit_all();
         Ok(())
     }
+
+    /// Every triangle that reached a still sphere (centre `centre`, radius `radius`) as
+    /// the triangles moved, each vertex in a straight line, from the previous refit to
+    /// the last one, handed to `each` (in no set order; nothing when nothing moved). A
+    /// triangle reaches the sphere where its plane comes within `radius` of the centre
+    /// (the plane's distance is a cubic in the motion's time, solved exactly up to
+    /// bisection) with the centre over the triangle then; one already that near counts
+    /// when it is closing in. What a particle system needs to be carried by a deforming
+    /// wall instead of left behind it.
+    pub fn swept_contacts(&self, centre: Vec3A, radius: f32, mut each: impl FnMut(SweptContact)) {
+        if !self.moved || !centre.is_finite() {
+            return;
+        }
+        let r = if radius.is_finite() {
+            radius.max(0.0)
+        } else {
+            0.0
+        };
+        let query = Aabb::new(centre - Vec3A::splat(r), centre + Vec3A::splat(r));
+        let (prim, starts) = (&self.bvh.primitive_indices, &self.starts);
+        self.bvh.aabb_traverse(query, |bvh, node| {
+            let node = &bvh.nodes[node as usize];
+            for k in node.first_index..node.first_index + node.prim_count {
+                for i in Groups::members(starts, prim[k as usize] as usize) {
+                    if let Some(c) = swept_triangle(centre, r, &self.before[i], &self.tris[i]) {
+                        each(c);
+                    }
+                }
+            }
+            true
+        });
+    }
+}
+
+/// Where a still sphere met one of a [`DeformableCollider`]'s moving triangles
+/// ([`DeformableCollider::swept_contacts`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweptContact {
+    /// The fraction of the motion at contact (0: already touching and closing in).
+    pub time: f32,
+    /// The contact point: the point of the triangle under the centre at contact, where
+    /// that point of the triangle was at the previous refit.
+    pub then: Vec3A,
+    /// The same point of the triangle (same barycentric coordinates) now.
+    pub now: Vec3A,
+    /// The triangle's unit normal now, on the side the centre was.
+    pub normal: Vec3A,
+}
+
+/// Roots of `c0 + c1·t + c2·t² + c3·t³` are found by bisection to this width of `t`.
+const SWEEP_TOLERANCE: f32 = 1e-7;
+
+/// [`SweptContact`] of a sphere with one triangle moving from `a` to `b`: the first time
+/// its plane comes within `r` of the centre with the centre over the triangle, or, where
+/// no such time is found (near a crease, the planes of two triangles come within `r`
+/// just past each one's edge), the first time the centre itself crosses the triangle
+/// from the side it started on.
+fn swept_triangle(p: Vec3A, r: f32, a: &RtTri, b: &RtTri) -> Option<SweptContact> {
+    let (d0, d1, d2) = (b.v0 - a.v0, b.e1 - a.e1, b.e2 - a.e2);
+    // The plane's normal n(t) = e1(t) × e2(t) and the centre's offset w(t) = p - v0(t):
+    // N(t) = n(t)·w(t), |n(t)| times the signed distance, is a cubic.
+    let n0 = a.e1.cross(a.e2);
+    let n1 = a.e1.cross(d2) + d1.cross(a.e2);
+    let n2 = d1.cross(d2);
+    let w0 = p - a.v0;
+    let c = [
+        n0.dot(w0),
+        n1.dot(w0) - n0.dot(d0),
+        n2.dot(w0) - n1.dot(d0),
+        -n2.dot(d0),
+    ];
+    let side = if c[0] != 0.0 {
+        c[0].signum()
+    } else {
+        -c[1].signum()
+    };
+    if side == 0.0 || !c.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    // The centre over the triangle at time `t`: its barycentric coordinates there.
+    let over = |t: f32| {
+        let (v0, e1, e2) = (a.v0 + d0 * t, a.e1 + d1 * t, a.e2 + d2 * t);
+        let w = p - v0;
+        let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (d20, d21) = (w.dot(e1), w.dot(e2));
+        let denom = d00 * d11 - d01 * d01;
+        if !(denom > 0.0) {
+            return None;
+        }
+        let u = (d11 * d20 - d01 * d21) / denom;
+        let v = (d00 * d21 - d01 * d20) / denom;
+        (u >= -EDGE_SLACK && v >= -EDGE_SLACK && u + v <= 1.0 + EDGE_SLACK).then_some((u, v))
+    };
+    let contact = |time: f32, side: f32, (u, v): (f32, f32)| SweptContact {
+        time,
+        then: a.v0 + a.e1 * u + a.e2 * v,
+        now: b.v0 + b.e1 * u + b.e2 * v,
+        normal: b.normal * side,
+    };
+    // Within reach: the signed distance less `r`, times |n(t)| (taken linear between its
+    // ends, exact at both).
+    let (l0, l1) = (n0.length(), (n0 + n1 + n2).length());
+    let reach =
+        |t: f32| side * (c[0] + t * (c[1] + t * (c[2] + t * c[3]))) - r * (l0 + t * (l1 - l0));
+    let reach_slope = [side * c[1] - r * (l1 - l0), side * c[2], side * c[3]];
+    let start = reach(0.0);
+    if start <= 0.0 {
+        // Already within reach: a wall that comes any nearer during the motion (its
+        // distance need not shrink steadily: a turning wall can pass and come back)
+        // carries it; one that only moves away does not.
+        let nearer = critical_points(reach_slope)
+            .into_iter()
+            .filter(|&t| t > 0.0 && t <= 1.0)
+            .any(|t| reach(t) < start);
+        if nearer && let Some(uv) = over(0.0) {
+            return Some(contact(0.0, side, uv));
+        }
+    } else if let Some(found) = crossings(&reach, reach_slope)
+        .filter(|&(_, before)| before > 0.0)
+        .find_map(|(t, _)| Some(contact(t, side, over(t)?)))
+    {
+        return Some(found);
+    }
+    // The centre through the triangle from the side it started on (crossings back
+    // from the other side are a wall moving away again, or another triangle's).
+    let plane = |t: f32| side * (c[0] + t * (c[1] + t * (c[2] + t * c[3])));
+    if plane(0.0) <= 0.0 {
+        return None;
+    }
+    crossings(&plane, [side * c[1], side * c[2], side * c[3]])
+        .filter(|&(_, before)| before > 0.0)
+        .find_map(|(t, _)| Some(contact(t, side, over(t)?)))
+}
+
+/// Where a cubic whose derivative has the coefficients `b` (`f'(t) = b[0] + 2·b[1]·t +
+/// 3·b[2]·t²`) may turn (the roots of that derivative), then 1, ascending: between them
+/// the cubic is monotonic. Missing roots are 1 too.
+fn critical_points([b1, b2, b3]: [f32; 3]) -> [f32; 3] {
+    let (qa, qb, qc) = (3.0 * b3, 2.0 * b2, b1);
+    let mut cuts = [1.0f32; 3];
+    if qa != 0.0 {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc >= 0.0 {
+            let s = disc.sqrt();
+            cuts[0] = (-qb - s) / (2.0 * qa);
+            cuts[1] = (-qb + s) / (2.0 * qa);
+        }
+    } else if qb != 0.0 {
+        cuts[0] = -qc / qb;
+    }
+    cuts.sort_by(f32::total_cmp);
+    cuts
+}
+
+/// The times in `(0, 1]`, in order, where the cubic `f` (with the derivative `slope` as
+/// for [`critical_points`]) changes sign, each with the sign before it: on each
+/// monotonic piece that changes sign, its root, found by bisection.
+fn crossings<'f>(
+    f: &'f impl Fn(f32) -> f32,
+    slope: [f32; 3],
+) -> impl Iterator<Item = (f32, f32)> + 'f {
+    let mut lo = 0.0f32;
+    critical_points(slope)
+        .into_iter()
+        .chain([1.0])
+        .filter_map(move |cut| {
+            if !(cut > lo && cut <= 1.0) {
+                return None;
+            }
+            let (from, to) = (lo, cut);
+            lo = cut;
+            let (a, b) = (f(from), f(to));
+            if a > 0.0 && b <= 0.0 {
+                Some((bisect(f, from, to), 1.0))
+            } else if a < 0.0 && b >= 0.0 {
+                Some((bisect(&|t| -f(t), from, to), -1.0))
+            } else {
+                None
+            }
+        })
+}
+
+/// The root of `f` in `[lo, hi]` with `f(lo) > 0 >= f(hi)`, to [`SWEEP_TOLERANCE`]:
+/// the end at or past it.
+fn bisect(f: &impl Fn(f32) -> f32, mut lo: f32, mut hi: f32) -> f32 {
+    while hi - lo > SWEEP_TOLERANCE {
+        let mid = 0.5 * (lo + hi);
+        if !(mid > lo && mid < hi) {
+            break;
+        }
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
 }
 
 impl RayCast for DeformableCollider {

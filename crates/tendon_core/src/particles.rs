@@ -22,7 +22,7 @@
 //! assert!(water.particles.iter().all(|q| q.position.y > -1e-3));
 //! ```
 
-use crate::collide::RayCast;
+use crate::collide::{DeformableCollider, RayCast, SweptContact};
 use glam::{Affine3A, Vec3, Vec3A};
 use rayon::prelude::*;
 
@@ -336,17 +336,89 @@ fn carry_one(
         .transpose()
         .mul_vec3a(hit.normal)
         .normalize_or_zero();
-    // `dir` runs into the wall, so the wall's side of `normal` is where `dir` points:
-    // a relative velocity that way is reflected, one already leaving is kept.
-    let relative = Vec3A::from(p.velocity) - wall;
-    let into = relative.dot(normal) * dir.dot(hit.normal).signum();
-    let velocity = if into > 0.0 {
-        relative - normal * (2.0 * relative.dot(normal))
-    } else {
-        relative
-    };
+    // `dir` runs into the wall, so the particle's side of the wall is against it.
+    let outward = normal * -dir.dot(hit.normal).signum();
     p.position = now.into();
-    p.velocity = (wall + velocity).into();
+    p.velocity = bounce_off_wall(Vec3A::from(p.velocity), wall, outward).into();
+}
+
+/// A velocity after meeting a wall moving at `wall` whose unit normal `outward` points
+/// to the particle's side: relative to the wall, motion into it is reflected, motion
+/// already leaving it is kept (a moving wall hands on its speed).
+fn bounce_off_wall(velocity: Vec3A, wall: Vec3A, outward: Vec3A) -> Vec3A {
+    let relative = velocity - wall;
+    let into = relative.dot(outward);
+    if into < 0.0 {
+        wall + (relative - outward * (2.0 * into))
+    } else {
+        wall + relative
+    }
+}
+
+/// Walls one particle's carry resolves at most (the earliest kept): a crease or a corner
+/// that closes in meets a few at once.
+const MAX_CARRY_CONTACTS: usize = 8;
+
+/// Passes over the contacts that put a carried particle inside every wall that reached
+/// it (each pass moves it onto the walls it is still outside of).
+const CARRY_PASSES: usize = 4;
+
+/// [`ParticleSystem::carry_deforming`] for one particle: the first wall that reached it
+/// carries it along (to that point of the wall now, `radius` off it), every other one
+/// that did (the earliest [`MAX_CARRY_CONTACTS`]) then puts it `radius` inside its new
+/// place, and its velocity bounces off each in the order they reached it.
+fn carry_deformed(p: &mut Particle, collider: &DeformableCollider, radius: f32, dt: f32) {
+    let start = Vec3A::from(p.position);
+    let mut found = [None::<SweptContact>; MAX_CARRY_CONTACTS];
+    collider.swept_contacts(start, radius, |c| {
+        // Fill the free slots, then replace the latest contact by an earlier one.
+        let slot = found.iter_mut().max_by(|a, b| match (a, b) {
+            (None, None) => std::cmp::Ordering::Equal,
+            (None, Some(_)) => std::cmp::Ordering::Greater,
+            (Some(_), None) => std::cmp::Ordering::Less,
+            (Some(a), Some(b)) => a.time.total_cmp(&b.time),
+        });
+        if let Some(slot) = slot
+            && slot.is_none_or(|s| c.time < s.time)
+        {
+            *slot = Some(c);
+        }
+    });
+    let mut contacts: [SweptContact; MAX_CARRY_CONTACTS] = [SweptContact {
+        time: 0.0,
+        then: Vec3A::ZERO,
+        now: Vec3A::ZERO,
+        normal: Vec3A::ZERO,
+    }; MAX_CARRY_CONTACTS];
+    let mut n = 0;
+    for c in found.into_iter().flatten() {
+        contacts[n] = c;
+        n += 1;
+    }
+    if n == 0 {
+        return;
+    }
+    let contacts = &mut contacts[..n];
+    contacts.sort_by(|a, b| a.time.total_cmp(&b.time));
+    // Carried by the first wall that reached it, with that point of the wall...
+    let mut at = contacts[0].now + contacts[0].normal * radius;
+    // ...and inside every other one that did (a corner closing in).
+    for _ in 0..CARRY_PASSES {
+        for c in contacts.iter() {
+            let inside = (at - c.now).dot(c.normal);
+            if inside < radius {
+                at += c.normal * (radius - inside);
+            }
+        }
+    }
+    let mut velocity = Vec3A::from(p.velocity);
+    for c in contacts.iter() {
+        velocity = bounce_off_wall(velocity, (c.now - c.then) / dt, c.normal);
+    }
+    if at.is_finite() && velocity.is_finite() {
+        p.position = at.into();
+        p.velocity = velocity.into();
+    }
 }
 
 /// Emitter parameters (Scotty3D's `Particles` fields).
@@ -615,6 +687,27 @@ impl ParticleSystem {
             .for_each(|ps| {
                 for p in ps {
                     carry_one(p, local, (from, to), (&inv_from, &inv_to), radius, dt);
+                }
+            });
+    }
+
+    /// Lets a deforming collider (a skinned mesh's, refitted each tick) push the
+    /// particles its triangles swept from their previous refit to the last one, before
+    /// they step against its new shape: a particle triangles reach
+    /// ([`DeformableCollider::swept_contacts`]) is carried `radius` inside each one's new
+    /// place, on the side it was, and its velocity relative to each point of the wall
+    /// that reached it is reflected. Each vertex is taken to move in a straight line over
+    /// the tick. `dt` is the tick the motion took; `dt <= 0` does nothing.
+    pub fn carry_deforming(&mut self, collider: &DeformableCollider, dt: f32) {
+        if !(dt > 0.0) {
+            return;
+        }
+        let radius = self.params.radius.max(MIN_CONTACT_RADIUS);
+        self.particles
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .for_each(|ps| {
+                for p in ps {
+                    carry_deformed(p, collider, radius, dt);
                 }
             });
     }

@@ -388,8 +388,9 @@ pub fn move_colliders(mut q: Query<(&GlobalTransform, &mut Collider)>) {
     }
 }
 
-/// Simulate: moving rigid colliders first push the particles they swept since the last
-/// simulated tick, then every emitter advances by the clock's delta (fixed steps inside
+/// Simulate: moving colliders first push the particles they swept since the last
+/// simulated tick (rigid ones by their transform's motion, skinned ones by their
+/// triangles' motion since the last refit), then every emitter advances by the clock's delta (fixed steps inside
 /// each emitter's accumulator) against every collider as it is this tick.
 pub fn simulate_particles(
     clock: Res<Clock>,
@@ -399,17 +400,27 @@ pub fn simulate_particles(
     if clock.delta <= 0.0 || clock.delta.is_nan() {
         return;
     }
+    // Colliders that moved since the last step push what they swept first: rigid ones
+    // from their transform, skinned ones from their triangles' motion since the last
+    // refit.
     for c in colliders.iter() {
-        if let Collider::Moving {
-            still,
-            simulated_at: Some(from),
-            at,
-            ..
-        } = c
-        {
-            for (_, mut e) in &mut emitters {
-                e.system.carry(&**still, from, at, clock.delta);
+        match c {
+            Collider::Moving {
+                still,
+                simulated_at: Some(from),
+                at,
+                ..
+            } => {
+                for (_, mut e) in &mut emitters {
+                    e.system.carry(&**still, from, at, clock.delta);
+                }
             }
+            Collider::Skinned(Some(b)) => {
+                for (_, mut e) in &mut emitters {
+                    e.system.carry_deforming(b, clock.delta);
+                }
+            }
+            _ => {}
         }
     }
     for mut c in &mut colliders {

@@ -609,13 +609,8 @@ impl Renderer {
                 pass.draw_indexed(sphere.clone(), sphere_base, scene_spheres.clone());
             }
             if let Some((_, shadow, _)) = &self.pipelines.skinned {
-                let empty = d.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: None,
-                    layout: &self.pipelines.empty,
-                    entries: &[],
-                });
                 pass.set_pipeline(shadow);
-                pass.set_bind_group(1, &empty, &[]);
+                pass.set_bind_group(1, &self.pipelines.empty, &[]);
                 for (k, s) in scene.skinned.iter().enumerate().filter(|(_, s)| !s.blend) {
                     let Some(b) = skins.get(&s.key).filter(|b| b.index_count > 0) else {
                         continue;

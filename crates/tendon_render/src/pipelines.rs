@@ -30,8 +30,9 @@ pub(crate) struct Pipelines {
     /// The shadow pass's frame: its uniform alone (the map is being drawn).
     pub(crate) shadow_frame: wgpu::BindGroupLayout,
     pub(crate) material: wgpu::BindGroupLayout,
-    /// An empty group, where the shadow pass has no material.
-    pub(crate) empty: wgpu::BindGroupLayout,
+    /// An empty group, where the shadow pass has no material (made once, bound every
+    /// frame).
+    pub(crate) empty: wgpu::BindGroup,
 }
 
 impl Pipelines {
@@ -322,7 +323,11 @@ impl Pipelines {
             frame,
             shadow_frame,
             material,
-            empty,
+            empty: d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("empty"),
+                layout: &empty,
+                entries: &[],
+            }),
         }
     }
 }
