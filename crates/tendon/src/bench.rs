@@ -8,7 +8,7 @@ use std::time::Instant;
 use glam::{Affine3A, Vec3, Vec3A};
 use rayon::prelude::*;
 use serde::Serialize;
-use tendon_core::collide::{RayCast, StaticCollider};
+use tendon_core::collide::{DeformableCollider, RayCast, StaticCollider};
 use tendon_core::particles::{EmitterParams, Particle, ParticleSystem};
 use tendon_core::shapes::uv_sphere;
 use tendon_core::skeleton::LocalToModelJob;
@@ -46,6 +46,7 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     push(fk(1000 / scale, reps), &mut progress);
     push(skinning(1_000_000 / scale, reps), &mut progress);
     push(particles(100_000 / scale, quick, reps), &mut progress);
+    push(deforming_particles(100_000 / scale, quick, reps), &mut progress);
     push(crowd(1000 / scale, reps), &mut progress);
     if let Some(fox) = fox() {
         push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
@@ -480,6 +481,60 @@ fn particles(count: usize, quick: bool, reps: usize) -> Row {
         ),
         t,
         "the collider casting the same rays, nothing else",
+    )
+}
+
+/// Particles in a sphere that breathes (its wall moves 2 cm in or out a step, known only
+/// by its vertices, as a skinned collider's): refit, carry what the wall swept, step.
+fn deforming_particles(count: usize, quick: bool, reps: usize) -> Row {
+    let rings = if quick { 70 } else { 224 };
+    let (p, idx) = uv_sphere(1.0, rings, rings);
+    let shapes: [Vec<Vec3>; 2] = [p.clone(), p.iter().map(|&v| v * 0.98).collect()];
+    let Ok(mut collider) = DeformableCollider::new(&p, &idx) else {
+        return row("deforming particles (collider failed)".into(), Timing::NONE, "");
+    };
+    let mut rng = Lcg(5);
+    let params = EmitterParams {
+        gravity: Vec3::new(0.0, -9.8, 0.0),
+        radius: 0.01,
+        rate: 0.0,
+        lifetime: 1e9,
+        step_size: 1.0 / 60.0,
+        ..Default::default()
+    };
+    // Half of them within 5 cm of the wall, so a step's motion reaches many.
+    let start: Vec<Particle> = (0..count)
+        .map(|k| {
+            let dir = rng.vec().normalize_or(Vec3::Y);
+            let r = if k % 2 == 0 { 0.95 } else { 0.5 } * (0.9 + 0.05 * rng.vec().x.abs());
+            Particle {
+                position: dir * r,
+                velocity: rng.vec() * 3.0,
+                age: 1e9,
+            }
+        })
+        .collect();
+    let Ok(mut system) = ParticleSystem::new(params) else {
+        return row("deforming particles (bad parameters)".into(), Timing::NONE, "");
+    };
+    let mut flip = 0;
+    let t = paired(reps, |tendon| {
+        flip ^= 1;
+        let _ = collider.refit(&shapes[flip]);
+        system.particles.clone_from(&start);
+        if tendon {
+            system.carry_deforming(&collider, 1.0 / 60.0);
+        }
+        system.step(&collider, &Affine3A::IDENTITY);
+        black_box(&system.particles);
+    });
+    row(
+        format!(
+            "particle step, {count} particles in a breathing {}-triangle sphere (refit, carry, step)",
+            idx.len() / 3
+        ),
+        t,
+        "the same refit and step without the carry",
     )
 }
 
