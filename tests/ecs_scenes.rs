@@ -1,6 +1,6 @@
 //! The example scenes run headless through tendon_ecs's public API.
 
-use tendon_core::glam::{Affine3A, Vec3};
+use tendon_core::glam::{Affine3A, Quat, Vec3};
 use tendon_core::skeleton::IkGoal as CoreHandle;
 use tendon_core::skin::{Palette, SkinningJob};
 use tendon_core::spline::Cursor;
@@ -87,6 +87,90 @@ fn the_walk_moves_the_feet_and_carries_the_body() {
     assert!(rel(l1, 0.6) * rel(r1, 0.6) < 0.0, "feet on opposite sides");
     // Feet stay near the ground (never far below it).
     assert!(l1.y > -0.05 && r1.y > -0.05);
+    // The root track is one stride cycled with offset: he walks on at 1.2 m/s long
+    // after its keys, and the scene's timeline spans its animation (the hand target's
+    // 4 s circle), not a long straight track.
+    app.run_to(10.25, TICK);
+    let w = app.world_mut();
+    let root = w
+        .get::<tendon_ecs::bevy_transform::components::Transform>(body)
+        .unwrap()
+        .translation;
+    assert!((root.z - 12.3).abs() < 1e-3, "{root}");
+    assert_eq!(tendon_ecs::edit::animation_end(w), 4.0);
+}
+
+#[test]
+fn tracks_hold_cycle_or_cycle_with_offset_past_their_keys() {
+    let vector = Channel::Vector(
+        tendon_core::spline::Spline::from_knots(
+            tendon_core::spline::Interpolation::Linear,
+            &[(0.0, Vec3::ZERO), (1.0, Vec3::new(1.0, 2.0, 0.0))],
+        )
+        .unwrap(),
+    );
+    let track = |e: Extrapolation| {
+        SplineTrack::new(vector.clone(), TrackTarget::Translation).extrapolated(e)
+    };
+    let at = |e: Extrapolation, t: f32| match track(e).sample(t) {
+        TrackValue::Vector(v) => v,
+        other => panic!("{other:?}"),
+    };
+    let near = |a: Vec3, b: Vec3| (a - b).length() < 1e-4;
+    // Inside the keys all three agree.
+    for e in [
+        Extrapolation::Hold,
+        Extrapolation::Cycle,
+        Extrapolation::CycleWithOffset,
+    ] {
+        assert!(near(at(e, 0.25), Vec3::new(0.25, 0.5, 0.0)), "{e:?}");
+    }
+    assert_eq!(
+        SplineTrack::new(vector.clone(), TrackTarget::Translation).extrapolation,
+        Extrapolation::Hold
+    );
+    assert!(near(at(Extrapolation::Hold, 2.5), Vec3::new(1.0, 2.0, 0.0)));
+    assert!(near(at(Extrapolation::Hold, -3.0), Vec3::ZERO));
+    assert!(near(
+        at(Extrapolation::Cycle, 2.5),
+        Vec3::new(0.5, 1.0, 0.0)
+    ));
+    assert!(near(
+        at(Extrapolation::Cycle, -0.25),
+        Vec3::new(0.75, 1.5, 0.0)
+    ));
+    assert!(near(
+        at(Extrapolation::CycleWithOffset, 2.5),
+        Vec3::new(2.5, 5.0, 0.0)
+    ));
+    assert!(near(
+        at(Extrapolation::CycleWithOffset, -0.5),
+        Vec3::new(-0.5, -1.0, 0.0)
+    ));
+    // Far out, the repeats are counted exactly: a thousand cycles and a quarter.
+    let far = at(Extrapolation::CycleWithOffset, 1000.25);
+    assert!(
+        (far - Vec3::new(1000.25, 2000.5, 0.0)).length() < 1e-2,
+        "{far}"
+    );
+    // Rotations cycle without an offset.
+    let turn = SplineTrack::new(
+        Channel::Rotation(
+            tendon_core::spline::QuatSpline::from_knots(
+                tendon_core::spline::QuatInterpolation::Slerp,
+                &[(0.0, Quat::IDENTITY), (1.0, Quat::from_rotation_y(1.0))],
+            )
+            .unwrap(),
+        ),
+        TrackTarget::Rotation,
+    )
+    .extrapolated(Extrapolation::CycleWithOffset);
+    match turn.sample(3.5) {
+        TrackValue::Rotation(q) => {
+            assert!(q.angle_between(Quat::from_rotation_y(0.5)) < 1e-4, "{q}")
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]
@@ -132,7 +216,7 @@ fn sample_matches_tendon_core_run_directly_on_the_same_data() {
         .iter()
         .find(|c| c.clip.as_deref() == Some("walk"))
         .unwrap();
-    let vector = |t: &SplineTrack, time: f32| match t.channel.at(time) {
+    let vector = |t: &SplineTrack, time: f32| match t.sample(time) {
         TrackValue::Vector(v) => v,
         other => panic!("{other:?}"),
     };

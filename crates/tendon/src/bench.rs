@@ -46,7 +46,10 @@ pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
     push(fk(1000 / scale, reps), &mut progress);
     push(skinning(1_000_000 / scale, reps), &mut progress);
     push(particles(100_000 / scale, quick, reps), &mut progress);
-    push(deforming_particles(100_000 / scale, quick, reps), &mut progress);
+    push(
+        deforming_particles(100_000 / scale, quick, reps),
+        &mut progress,
+    );
     push(crowd(1000 / scale, reps), &mut progress);
     if let Some(fox) = fox() {
         push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
@@ -491,7 +494,11 @@ fn deforming_particles(count: usize, quick: bool, reps: usize) -> Row {
     let (p, idx) = uv_sphere(1.0, rings, rings);
     let shapes: [Vec<Vec3>; 2] = [p.clone(), p.iter().map(|&v| v * 0.98).collect()];
     let Ok(mut collider) = DeformableCollider::new(&p, &idx) else {
-        return row("deforming particles (collider failed)".into(), Timing::NONE, "");
+        return row(
+            "deforming particles (collider failed)".into(),
+            Timing::NONE,
+            "",
+        );
     };
     let mut rng = Lcg(5);
     let params = EmitterParams {
@@ -515,7 +522,11 @@ fn deforming_particles(count: usize, quick: bool, reps: usize) -> Row {
         })
         .collect();
     let Ok(mut system) = ParticleSystem::new(params) else {
-        return row("deforming particles (bad parameters)".into(), Timing::NONE, "");
+        return row(
+            "deforming particles (bad parameters)".into(),
+            Timing::NONE,
+            "",
+        );
     };
     let mut flip = 0;
     let t = paired(reps, |tendon| {

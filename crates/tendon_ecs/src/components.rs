@@ -206,10 +206,27 @@ pub struct SplineTrack {
     /// The clip this track belongs to: it plays only while that clip is active
     /// ([`ActiveClip`](crate::ActiveClip)). `None` plays always.
     pub clip: Option<String>,
+    /// What it does outside its keys ([`Extrapolation::Hold`], Scotty3D's rule, unless
+    /// set).
+    pub extrapolation: Extrapolation,
+}
+
+/// What a [`SplineTrack`] does before its first key and after its last.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Extrapolation {
+    /// Holds the end values (Scotty3D's rule).
+    #[default]
+    Hold,
+    /// Repeats the keyed span.
+    Cycle,
+    /// Repeats the keyed span, each repeat starting where the last one ended: numbers and
+    /// vectors add the span's change once per repeat, so a walk's root keeps walking
+    /// (rotations and flags repeat as [`Cycle`](Self::Cycle)).
+    CycleWithOffset,
 }
 
 impl SplineTrack {
-    /// A track in seconds on its own entity, in no clip.
+    /// A track in seconds on its own entity, in no clip, holding its end values.
     pub fn new(channel: Channel, target: TrackTarget) -> Self {
         Self {
             channel,
@@ -217,6 +234,48 @@ impl SplineTrack {
             entity: None,
             keys: KeyUnit::Seconds,
             clip: None,
+            extrapolation: Extrapolation::Hold,
+        }
+    }
+
+    /// The same track, extrapolated as `e` outside its keys.
+    pub fn extrapolated(mut self, e: Extrapolation) -> Self {
+        self.extrapolation = e;
+        self
+    }
+
+    /// The track's value at `time` (in its key unit), extrapolated as it says. The
+    /// repeats are counted in `f64`, so a cycle far from its keys keeps its shape.
+    pub fn sample(&self, time: f32) -> TrackValue {
+        let keys = self.channel.key_times();
+        let (Some(&first), Some(&last)) = (keys.first(), keys.last()) else {
+            return self.channel.at(time);
+        };
+        let span = f64::from(last) - f64::from(first);
+        if self.extrapolation == Extrapolation::Hold
+            || span.is_nan()
+            || span <= 0.0
+            || !time.is_finite()
+            || (first..=last).contains(&time)
+        {
+            return self.channel.at(time);
+        }
+        let from_first = f64::from(time) - f64::from(first);
+        let repeats = (from_first / span).floor();
+        let local = (f64::from(first) + (from_first - repeats * span)) as f32;
+        let value = self.channel.at(local.clamp(first, last));
+        if self.extrapolation == Extrapolation::Cycle {
+            return value;
+        }
+        let n = repeats as f32;
+        match (value, self.channel.at(first), self.channel.at(last)) {
+            (TrackValue::Scalar(x), TrackValue::Scalar(a), TrackValue::Scalar(b)) => {
+                TrackValue::Scalar(x + n * (b - a))
+            }
+            (TrackValue::Vector(x), TrackValue::Vector(a), TrackValue::Vector(b)) => {
+                TrackValue::Vector(x + n * (b - a))
+            }
+            (other, _, _) => other,
         }
     }
 

@@ -13,8 +13,8 @@ use tendon_core::skin::{BoneWeights, PackedInfluences};
 use tendon_core::spline::{Interpolation, Spline};
 
 use crate::{
-    ActiveClip, Channel, Collider, Emitter, IkHandle, IkSolver, RigidMesh, Skeleton, SkeletonClip,
-    SkeletonClips, SkinnedMesh, SplineTrack, TrackTarget,
+    ActiveClip, Channel, Collider, Emitter, Extrapolation, IkHandle, IkSolver, RigidMesh, Skeleton,
+    SkeletonClip, SkeletonClips, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
 /// The built-in scenes, by name.
@@ -494,6 +494,9 @@ pub fn character_clip(skeleton: &Skeleton, clip: &str, phase: f32) -> SkeletonCl
     c
 }
 
+/// How fast the human's walk carries him, metres a second.
+pub const WALK_SPEED: f32 = 1.2;
+
 /// Spawns a character at `at`: skeleton, skinned body (weights from bone radii, a
 /// skinned collider), both clips; with `reach`, an IK handle pulling the right hand to
 /// a target circling in front of the chest; with `root_motion`, the walk clip also
@@ -503,6 +506,7 @@ pub fn human(world: &mut World, at: Vec3, reach: bool, root_motion: bool) -> Ent
     let (p, n, idx, weights) = character_body(&skeleton);
     let packed = PackedInfluences::from_sparse(&weights, 4).unwrap_or_default();
     let walk = character_clip(&skeleton, "walk", 0.0);
+    let cycle = walk.length;
     let idle = character_clip(&skeleton, "idle", 0.0);
     let hand = skeleton
         .names
@@ -523,15 +527,19 @@ pub fn human(world: &mut World, at: Vec3, reach: bool, root_motion: bool) -> Ent
         Collider::skinned(),
     ));
     if root_motion {
+        // One walk cycle's stride, repeated with offset: he walks on for as long as the
+        // clock runs, and the timeline spans the cycle, not a long straight track.
+        let stride = WALK_SPEED * cycle;
         world.entity_mut(body).insert(
             SplineTrack::new(
                 Channel::Vector(keys(
                     Interpolation::Linear,
-                    &[(0.0, at), (100.0, at + Vec3::new(0.0, 0.0, 120.0))],
+                    &[(0.0, at), (cycle, at + Vec3::new(0.0, 0.0, stride))],
                 )),
                 TrackTarget::Translation,
             )
-            .in_clip("walk"),
+            .in_clip("walk")
+            .extrapolated(Extrapolation::CycleWithOffset),
         );
     }
     if reach {

@@ -69,7 +69,7 @@ pub fn animate_tracks(
             continue;
         }
         let entity = track.entity.unwrap_or(own);
-        let value = track.channel.at(track_time(&clock, track.keys));
+        let value = track.sample(track_time(&clock, track.keys));
         let ok = match (track.target, value) {
             (TrackTarget::Translation, TrackValue::Vector(v)) => transforms
                 .get_mut(entity)
@@ -142,7 +142,7 @@ pub fn animate_setters(world: &mut World) {
                 own,
                 t.entity.unwrap_or(own),
                 f,
-                t.channel.at(track_time(&clock, t.keys)),
+                t.sample(track_time(&clock, t.keys)),
             )),
             _ => None,
         })

@@ -437,8 +437,10 @@ impl Editor {
             .labelled_by(rate.id);
             let fps = clock.frame_rate.max(1.0);
             let mut frame = (clock.sample_time() * fps).round();
+            // A clock run on past the animation (a walk cycled on) still shows its frame.
+            let last = (end * fps).ceil().max(frame);
             let slider = ui.add(
-                egui::Slider::new(&mut frame, 0.0..=(end * fps).ceil())
+                egui::Slider::new(&mut frame, 0.0..=last)
                     .step_by(1.0)
                     .text("frame"),
             );
