@@ -193,13 +193,13 @@ impl Viewer {
         let mut leash = None;
         if let Some((lo, hi)) = bounds(self.app.world_mut()) {
             let from = clear_view(self.app.world_mut(), lo, hi, orbit.direction());
-            orbit = orbit.framing(lo, hi).looking_from(from);
-            // Little play: the viewer frames its subject tightly.
-            leash = CameraLeash::new(
-                self.app.world_mut(),
-                orbit.camera(),
-                (hi - lo).length() / 20.0,
-            );
+            // Little play: the viewer frames its subject tightly, with room for that
+            // play and for limbs that swing past the first tick's pose (a walker's feet
+            // stay in view as he comes towards the camera).
+            let slack = (hi - lo).length() / 20.0;
+            let room = Vec3::splat(3.0 * slack);
+            orbit = orbit.framing(lo - room, hi + room).looking_from(from);
+            leash = CameraLeash::new(self.app.world_mut(), orbit.camera(), slack);
         }
         Ok(Gpu {
             window,
