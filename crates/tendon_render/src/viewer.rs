@@ -196,8 +196,8 @@ impl Viewer {
             // Little play: the viewer frames its subject tightly, with room for that
             // play and for limbs that swing past the first tick's pose (a walker's feet
             // stay in view as he comes towards the camera).
-            let slack = (hi - lo).length() / 20.0;
-            let room = Vec3::splat(3.0 * slack);
+            let slack = (hi - lo).length() / 40.0;
+            let room = Vec3::splat(4.0 * slack);
             orbit = orbit.framing(lo - room, hi + room).looking_from(from);
             leash = CameraLeash::new(self.app.world_mut(), orbit.camera(), slack);
         }
