@@ -1197,3 +1197,57 @@ fn the_sky_backdrop_is_palest_at_the_horizon_and_lies_behind_everything() {
         b.get_pixel(cx as u32, cy as u32)
     );
 }
+
+#[test]
+fn a_jpeg_textured_model_shows_its_textures_colours() {
+    let Some(r) = renderer() else { return };
+    let Some(dir) = shared::dir("gltf") else {
+        return;
+    };
+    // CesiumMan's skin is a JPEG: white with blue and green stripes and a blue and green
+    // logo on the head. The flat look draws each mesh in one colour (the texture's mean).
+    let mut app = Headless::new();
+    let file = dir.join("CesiumMan.glb");
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    let camera = Camera::framing(lo, hi, Vec3::new(1.0, 0.6, 1.6));
+    let mut shares = |look: tendon_render::Look| {
+        let style = Style {
+            look,
+            ..Style::default()
+        };
+        let bg = style.background.map(srgb);
+        let img = r.render(app.world_mut(), &camera, &style, W, H).unwrap();
+        let mesh: Vec<[i32; 3]> = img
+            .pixels()
+            .map(|p| [p[0], p[1], p[2]].map(i32::from))
+            .filter(|p| (0..3).map(|i| (p[i] - bg[i] as i32).abs()).sum::<i32>() > 30)
+            .collect();
+        let blue = mesh
+            .iter()
+            .filter(|p| p[2] > p[0] + 40 && p[2] > p[1] + 10)
+            .count();
+        let green = mesh
+            .iter()
+            .filter(|p| p[1] > p[0] + 30 && p[1] > p[2] + 10)
+            .count();
+        let n = mesh.len().max(1) as f32;
+        (mesh.len(), blue as f32 / n, green as f32 / n)
+    };
+    let (pixels, blue, green) = shares(tendon_render::Look::Standard);
+    let (_, flat_blue, flat_green) = shares(tendon_render::Look::Flat);
+    println!(
+        "{pixels} model pixels: standard {:.1}% blue, {:.1}% green; flat {:.1}% / {:.1}%",
+        100.0 * blue,
+        100.0 * green,
+        100.0 * flat_blue,
+        100.0 * flat_green
+    );
+    assert!(pixels > 1_000, "{pixels} model pixels");
+    assert!(blue > 0.03 && green > 0.03, "{blue} blue, {green} green");
+    assert!(
+        flat_blue < 0.005 && flat_green < 0.005,
+        "{flat_blue} / {flat_green}"
+    );
+}
