@@ -650,6 +650,21 @@ fn no_particle_escapes_a_closed_mesh_at_any_radius_or_step() {
     assert_eq!(total, 0, "{table}");
 }
 
+/// A closed mesh's pose at time `t`: moving ±0.25 m, turning and scaling unevenly (up to
+/// ±20%) twice a second.
+fn swinging_pose(t: f32) -> Affine3A {
+    let w = std::f32::consts::TAU * 2.0 * t;
+    Affine3A::from_scale_rotation_translation(
+        Vec3::new(
+            1.0 + 0.2 * (w * 0.7).sin(),
+            1.0 + 0.15 * (w * 0.9).cos(),
+            1.0 - 0.1 * (w * 1.1).sin(),
+        ),
+        Quat::from_rotation_y(0.3 * w.sin()),
+        Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
+    )
+}
+
 /// [`escapes`] inside a closed mesh that moves ±0.25 m, turns and scales unevenly (up
 /// to ±20%) twice a second
 /// (its wall moves 0.05 m a step at 1/60, 0.3 m at 1/10): each tick its world BVH is
@@ -665,18 +680,6 @@ fn moving_escapes(
     let (local, indices) = mesh;
     let still = StaticCollider::new(local, indices).unwrap();
     let mut world_bvh = tendon_core::collide::DeformableCollider::new(local, indices).unwrap();
-    let pose = |t: f32| {
-        let w = std::f32::consts::TAU * 2.0 * t;
-        Affine3A::from_scale_rotation_translation(
-            Vec3::new(
-                1.0 + 0.2 * (w * 0.7).sin(),
-                1.0 + 0.15 * (w * 0.9).cos(),
-                1.0 - 0.1 * (w * 1.1).sin(),
-            ),
-            Quat::from_rotation_y(0.3 * w.sin()),
-            Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
-        )
-    };
     let params = EmitterParams {
         radius,
         rate: 0.0,
@@ -685,12 +688,12 @@ fn moving_escapes(
         ..Default::default()
     };
     let mut sys = ParticleSystem::new(params).unwrap();
-    let start = pose(0.0);
+    let start = swinging_pose(0.0);
     sys.particles = fast_particles(0x2545_F491, 0.4, |p| start.transform_point3(p));
     let mut outside = 0;
     let mut before = start;
     for k in 1..=100 {
-        let now = pose(k as f32 * dt);
+        let now = swinging_pose(k as f32 * dt);
         let world: Vec<Vec3> = local.iter().map(|&p| now.transform_point3(p)).collect();
         world_bvh.refit(&world).unwrap();
         if carried {
@@ -868,20 +871,6 @@ fn no_particle_escapes_a_deforming_closed_mesh() {
         "| mesh | motion | radius | dt | escapes, refitted only | escapes, carried |\n|---|---|---|---|---|---|\n",
     );
     let (mut total, mut uncarried) = (0, 0);
-    // Moving ±0.25 m, turning and scaling unevenly (±20%), every vertex placed by the
-    // pose (one bone): the collider only sees its vertices move.
-    let pose = |t: f32| {
-        let w = std::f32::consts::TAU * 2.0 * t;
-        Affine3A::from_scale_rotation_translation(
-            Vec3::new(
-                1.0 + 0.2 * (w * 0.7).sin(),
-                1.0 + 0.15 * (w * 0.9).cos(),
-                1.0 - 0.1 * (w * 1.1).sin(),
-            ),
-            Quat::from_rotation_y(0.3 * w.sin()),
-            Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
-        )
-    };
     // A box whose eight corners each move on their own (±20% out and in, ±0.1 m
     // apart, ±0.25 m together): its faces bend, so no one transform describes it.
     let (corners, box_indices) = box_mesh(Vec3::new(1.0, 0.5, 0.75));
@@ -904,14 +893,20 @@ fn no_particle_escapes_a_deforming_closed_mesh() {
             .collect()
     };
     let mut cases: Vec<DeformingCase> = Vec::new();
+    // Each shape moved by [`swinging_pose`], every vertex placed by it (one bone): the
+    // collider only sees its vertices move.
     for (name, (p, i), inside) in closed_shapes(1.0001) {
         let rest = p.clone();
         cases.push((
             name,
             "posed vertices",
             i,
-            Box::new(move |t| rest.iter().map(|&v| pose(t).transform_point3(v)).collect()),
-            Box::new(move |t, x, _| inside(pose(t).inverse().transform_point3(x))),
+            Box::new(move |t| {
+                rest.iter()
+                    .map(|&v| swinging_pose(t).transform_point3(v))
+                    .collect()
+            }),
+            Box::new(move |t, x, _| inside(swinging_pose(t).inverse().transform_point3(x))),
         ));
     }
     let idx = box_indices.clone();

@@ -593,10 +593,7 @@ fn crowd(characters: usize, reps: usize) -> Row {
                 models: vec![Affine3A::IDENTITY; bones],
                 inverse_bind: vec![Affine3A::IDENTITY; bones],
             };
-            s.rig.bind_pose_into(&mut fk.inverse_bind);
-            for b in &mut fk.inverse_bind {
-                *b = b.inverse();
-            }
+            s.rig.inverse_bind_into(&mut fk.inverse_bind);
             (
                 c.clone(),
                 s.clone(),

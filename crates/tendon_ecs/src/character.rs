@@ -306,7 +306,7 @@ pub fn pose_skeletons(
                 && (0..n).all(|i| {
                     rig.parents[i] == bones.parent_of(i).map_or(NO_PARENT, |p| p as u32)
                         && skeleton.names.get(i).map_or_else(
-                            || rig.names[i] == format!("bone{i}"),
+                            || is_default_bone_name(&rig.names[i], i),
                             |name| rig.names[i] == *name,
                         )
                 });
@@ -324,11 +324,20 @@ pub fn pose_skeletons(
                 skin.joints = (0..n as u32).collect();
             }
             skin.inverse_bind.resize(n, Affine3A::IDENTITY);
-            bones.bind_pose_into(&mut skin.inverse_bind);
-            for b in &mut skin.inverse_bind {
-                *b = b.inverse();
-            }
+            bones.inverse_bind_into(&mut skin.inverse_bind);
         });
+}
+
+/// Whether `name` is `bone<i>`, the name [`BoneRig::joint_rig`] gives a bone without
+/// one, checked without formatting it (this runs every tick).
+///
+/// [`BoneRig::joint_rig`]: tendon_core::skeleton::BoneRig::joint_rig
+fn is_default_bone_name(name: &str, i: usize) -> bool {
+    name.strip_prefix("bone").is_some_and(|d| {
+        d.bytes().all(|b| b.is_ascii_digit())
+            && (d == "0" || !d.starts_with('0'))
+            && d.parse::<usize>() == Ok(i)
+    })
 }
 
 /// FK: every character's model-space pose from its local pose

@@ -308,6 +308,16 @@ impl BoneRig {
         }
     }
 
+    /// The inverse of each bone's bind transform (what skinning multiplies by), into a
+    /// slice (one entry per bone; extra entries untouched). Bind transforms are
+    /// translations, so always invertible.
+    pub fn inverse_bind_into(&self, out: &mut [Affine3A]) {
+        self.bind_pose_into(out);
+        for b in out.iter_mut().take(self.bones.len()) {
+            *b = b.inverse();
+        }
+    }
+
     /// Current-pose bone-to-skeleton transforms.
     pub fn current_pose(&self) -> Vec<Mat4> {
         let mut out = vec![Affine3A::IDENTITY; self.bones.len()];
