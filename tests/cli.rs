@@ -836,8 +836,8 @@ fn fade_and_blend_flags_mix_a_files_clips() {
         &format!("{f}: no clip `Dance` (clips: Survey, Walk, Run)"),
     );
     fails_with(
-        &tendon(&["sample", "human", "--time", "1", "--fade-to", "walk"]),
-        "--fade-to and --blend play a file's skinned characters; human has none",
+        &tendon(&["sample", "human", "--time", "1", "--fade-to", "dance"]),
+        "human: no clip `dance` (clips: walk, idle)",
     );
 }
 

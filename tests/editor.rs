@@ -514,3 +514,29 @@ fn selecting_something_does_not_resize_the_viewport() {
         );
     }
 }
+
+#[test]
+fn a_skeleton_goes_onto_the_animation_player_and_cross_fades_its_clips() {
+    use tendon_ecs::{Animator, Character, FollowClock};
+    let mut h = harness("human", None);
+    h.get_by_label_contains("human (skeleton").click();
+    h.run();
+    h.get_by_label("Animation player").click();
+    h.run();
+    h.get_by_label("Play through the animation player").click();
+    h.run();
+    let body = entity_with::<Skeleton>(&mut h.state_mut().app);
+    let world = h.state().app.world();
+    assert!(world.get::<Animator>(body).is_some());
+    assert!(world.get::<FollowClock>(body).is_some());
+    let asset = world.get::<Character>(body).unwrap().0.clone();
+    let idle = asset.clip("idle").unwrap();
+    // Its clips are listed like a glTF character's: a click cross-fades to one.
+    h.get_by_label(&format!("idle ({:.2} s)", asset.clips[idle].duration()))
+        .click();
+    h.run();
+    let world = h.state().app.world();
+    let p = &world.get::<Animator>(body).unwrap().0;
+    assert!(p.fading(), "the click starts a fade");
+    assert!(world.get::<FollowClock>(body).is_none());
+}

@@ -358,3 +358,116 @@ fn bad_skeletons_are_reported_and_never_panic() {
         Err(SkeletonError::LengthMismatch { what: "models", .. })
     ));
 }
+
+proptest! {
+    /// `pose_angles` reads back the angles `pose_rotation` was given (the nearest of the
+    /// two equivalent triples to a nearby guess), whatever the bone's axes.
+    #[test]
+    fn pose_angles_invert_pose_rotation(
+        extent in prop::array::uniform3(-1.0f32..1.0),
+        roll in -180.0f32..180.0,
+        x in -179.0f32..179.0,
+        y in -179.0f32..179.0,
+        z in -179.0f32..179.0,
+        turns in prop::array::uniform3(-2i32..=2),
+    ) {
+        let bone = tendon_core::skeleton::Bone {
+            extent: Vec3::from(extent),
+            roll,
+            ..Default::default()
+        };
+        let axes = bone.rotation_axes();
+        // Away from gimbal lock (y = ±90°), where x and z only count as a sum.
+        prop_assume!((y.abs() - 90.0).abs() > 5.0);
+        let angles = Vec3::new(x, y, z)
+            + Vec3::new(turns[0] as f32, turns[1] as f32, turns[2] as f32) * 360.0;
+        let q = tendon_core::skeleton::pose_rotation(&axes, angles);
+        let near = angles + Vec3::new(3.0, -2.0, 1.0);
+        let got = tendon_core::skeleton::pose_angles(&axes, q, near);
+        prop_assert!((got - angles).abs().max_element() < 0.05, "{got} vs {angles}");
+        // With no guess at all it still finds the rotation.
+        let any = tendon_core::skeleton::pose_angles(&axes, q, Vec3::ZERO);
+        let back = tendon_core::skeleton::pose_rotation(&axes, any);
+        prop_assert!(back.dot(q).abs() > 1.0 - 1e-5, "{back} vs {q}");
+        prop_assert!(any.abs().max_element() <= 180.0 + 1e-3, "{any}");
+    }
+}
+
+#[test]
+fn a_bone_models_euler_clip_samples_the_bone_models_own_pose() {
+    use tendon_core::animation::{SamplingCache, SamplingJob};
+    use tendon_core::spline::{Interpolation, Spline};
+    let mut rig = random_skeleton(7, 6, 0);
+    for (i, b) in rig.bones.iter_mut().enumerate() {
+        b.roll = 17.0 * i as f32;
+    }
+    let key = |t: f32, v: Vec3| (t, v);
+    let spline = |a: Vec3, b: Vec3| {
+        Spline::from_knots(
+            Interpolation::CatmullRom,
+            &[
+                key(0.0, a),
+                key(12.0, b),
+                key(24.0, a * 0.5),
+                key(36.0, b * -1.0),
+            ],
+        )
+        .unwrap()
+    };
+    let poses = [
+        (
+            0u32,
+            spline(Vec3::new(10.0, 20.0, -30.0), Vec3::new(-40.0, 5.0, 60.0)),
+        ),
+        (
+            2,
+            spline(Vec3::new(0.0, 90.0, 0.0), Vec3::new(120.0, -30.0, 200.0)),
+        ),
+        (
+            5,
+            spline(Vec3::new(-5.0, 0.0, 45.0), Vec3::new(5.0, 170.0, -45.0)),
+        ),
+    ];
+    let offset = spline(Vec3::new(0.1, 0.0, 0.0), Vec3::new(0.0, 0.3, -0.2));
+    let refs: Vec<(u32, &Spline<Vec3>)> = poses.iter().map(|(b, s)| (*b, s)).collect();
+    // Keyed in frames at 24 fps: 36 frames make 1.5 s.
+    let clip = rig.euler_clip("wave", &refs, Some(&offset), 24.0);
+    assert_eq!(clip.name(), "wave");
+    assert_eq!(clip.duration(), 1.5);
+    let n = rig.bones.len();
+    let mut rest = vec![Transform::IDENTITY; n];
+    rig.bind_local_pose_into(&mut rest);
+    let mut cache = SamplingCache::default();
+    for t in [0.0f32, 0.2, 0.55, 0.9, 1.3, 1.5, 2.0] {
+        let mut out = vec![Transform::IDENTITY; n];
+        SamplingJob {
+            clip: &clip,
+            time: t,
+            cache: &mut cache,
+            rest: &rest,
+            out: &mut out,
+        }
+        .run()
+        .unwrap();
+        // The bone model posed by the same splines at the same frame.
+        let mut posed = rig.clone();
+        for b in &mut posed.bones {
+            b.pose = Vec3::ZERO;
+        }
+        for (b, s) in &poses {
+            posed.bones[*b as usize].pose = s.at(t * 24.0);
+        }
+        posed.base_offset = offset.at(t * 24.0);
+        let mut want = vec![Transform::IDENTITY; n];
+        posed.current_local_pose_into(&mut want);
+        for (i, (g, w)) in out.iter().zip(&want).enumerate() {
+            assert_eq!(g.rotation, w.rotation, "t {t}, bone {i}: rotation");
+            assert!(
+                (g.translation - w.translation).length() < 1e-6,
+                "t {t}, bone {i}: {} vs {}",
+                g.translation,
+                w.translation
+            );
+        }
+    }
+}

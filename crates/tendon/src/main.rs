@@ -498,6 +498,21 @@ fn blend_characters(app: &mut Headless, args: &SceneArgs) -> Result<()> {
     check_time("--fade-at", args.fade_at)?;
     check_time("--fade-time", args.fade_time)?;
     let world = app.world_mut();
+    // Scotty3D skeletons with clips blend through an animator too.
+    let skeletons: Vec<_> = world
+        .query_filtered::<tendon::ecs::bevy_ecs::entity::Entity, (
+            tendon::ecs::bevy_ecs::query::With<tendon::ecs::Skeleton>,
+            tendon::ecs::bevy_ecs::query::Without<tendon::ecs::Animator>,
+        )>()
+        .iter(world)
+        .collect();
+    for e in skeletons {
+        if tendon::ecs::play_skeleton_clips(world, e).is_some_and(|a| !a.clips.is_empty()) {
+            world.entity_mut(e).insert(FollowClock);
+        } else {
+            world.entity_mut(e).remove::<tendon::ecs::Animator>();
+        }
+    }
     let characters: Vec<_> = world
         .query_filtered::<(
             tendon::ecs::bevy_ecs::entity::Entity,
@@ -508,7 +523,7 @@ fn blend_characters(app: &mut Headless, args: &SceneArgs) -> Result<()> {
         .collect();
     if characters.is_empty() {
         return Err(CliError::Usage(format!(
-            "--fade-to and --blend play a file's skinned characters; {} has none",
+            "--fade-to and --blend play a scene's characters and skeletons with clips; {} has none",
             args.scene
         )));
     }

@@ -15,11 +15,16 @@ use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat};
 use rayon::prelude::*;
 use tendon_core::animation::{
-    AnimationPlayer, Clip, Crossing, FadeCurve, LoopMode, Marker, PoseScratch,
+    AnimationPlayer, Clip, Crossing, FadeCurve, JointCurve, LoopMode, Marker, PoseScratch,
 };
-use tendon_core::skeleton::{JointRig, LocalToModelJob, NO_PARENT, Transform as Local};
+use tendon_core::skeleton::{
+    JointRig, LocalToModelJob, NO_PARENT, Transform as Local, pose_angles,
+};
+use tendon_core::spline::Spline;
 
-use crate::{Clock, Joint, Skeleton, Warnings};
+use crate::{
+    Channel, Clock, Joint, KeyUnit, Skeleton, SkeletonClips, SplineTrack, TrackTarget, Warnings,
+};
 
 /// What every instance of a character shares: its rig, clips and markers.
 #[derive(Debug, Clone, Default)]
@@ -281,51 +286,234 @@ pub fn animate_characters(
     }
 }
 
-/// Animate (last): every Scotty3D skeleton's bone model becomes its character's local
-/// pose, skeletons in parallel. Its [`Character`]'s rig is rebuilt only when the bones'
-/// parents or names change (an edit), and its [`CharacterSkin`] names every bone with
-/// the inverse of its bind transform (a translation, so always invertible).
+/// Where a playing Scotty3D skeleton's clips come from: its [`SkeletonClips`] (each
+/// one clip, by its name) and the [`SplineTrack`]s that pose its bones or its base
+/// offset (one clip per clip name, `animation` for tracks that name none), in that
+/// order. The clips play the source splines themselves (not the baked playback
+/// curves), keyed in the tracks' unit at `frame_rate`.
+pub fn skeleton_clips<'a>(
+    skeleton: &Skeleton,
+    clips: Option<&SkeletonClips>,
+    tracks: impl IntoIterator<Item = &'a SplineTrack>,
+    frame_rate: f32,
+) -> Vec<Arc<Clip>> {
+    let bones = &skeleton.rig;
+    let rate = |unit: KeyUnit| unit.from_seconds(1.0, frame_rate);
+    let mut out: Vec<Arc<Clip>> = clips
+        .into_iter()
+        .flat_map(|c| &c.0)
+        .map(|c| {
+            let poses: Vec<(u32, &Spline<glam::Vec3>)> =
+                c.bones.iter().copied().zip(c.splines()).collect();
+            let name = c.clip.as_deref().unwrap_or(UNNAMED_CLIP);
+            let clip = bones.euler_clip(name, &poses, None, rate(c.keys));
+            Arc::new(clip.with_duration(c.keys.to_seconds(c.length, frame_rate)))
+        })
+        .collect();
+    // Tracks grouped by clip name and key unit, in the order first met.
+    type Group<'t> = (
+        &'t str,
+        KeyUnit,
+        Vec<(u32, &'t Spline<glam::Vec3>)>,
+        Option<&'t Spline<glam::Vec3>>,
+    );
+    let mut groups: Vec<Group<'a>> = Vec::new();
+    for t in tracks {
+        let Channel::Vector(spline) = &t.channel else {
+            continue;
+        };
+        let name = t.clip.as_deref().unwrap_or(UNNAMED_CLIP);
+        let i = match groups.iter().position(|g| g.0 == name && g.1 == t.keys) {
+            Some(i) => i,
+            None => {
+                groups.push((name, t.keys, Vec::new(), None));
+                groups.len() - 1
+            }
+        };
+        match t.target {
+            TrackTarget::BonePose(b) => groups[i].2.push((b, spline)),
+            TrackTarget::BaseOffset => groups[i].3 = Some(spline),
+            _ => {}
+        }
+    }
+    out.extend(groups.into_iter().map(|(name, unit, poses, offset)| {
+        Arc::new(bones.euler_clip(name, &poses, offset, rate(unit)))
+    }));
+    out
+}
+
+/// The name of a skeleton clip made of sources that name no clip.
+pub const UNNAMED_CLIP: &str = "animation";
+
+/// Whether `track` is one of `skeleton`'s clip sources: it poses a bone or the base
+/// offset of that entity.
+fn poses_skeleton(own: Entity, track: &SplineTrack, skeleton: Entity) -> bool {
+    matches!(
+        track.target,
+        TrackTarget::BonePose(_) | TrackTarget::BaseOffset
+    ) && track.entity.unwrap_or(own) == skeleton
+}
+
+/// Makes the Scotty3D skeleton `skeleton` a character played by an [`Animator`]: its
+/// clips ([`skeleton_clips`]) go into its [`Character`] now, and it gets an animator
+/// playing the first of them (unless it has one). From then on the animator, not
+/// [`ActiveClip`](crate::ActiveClip), says what its bones do: cross-fades, layers, blend
+/// spaces, events and root motion work as on a glTF character, and IK still starts from
+/// the blended pose. Bones no clip animates sit in their bind pose. Returns the asset,
+/// or `None` when the entity is not a skeleton.
+pub fn play_skeleton_clips(world: &mut World, skeleton: Entity) -> Option<Arc<CharacterAsset>> {
+    let frame_rate = world.get_resource::<Clock>().map_or(24.0, |c| c.frame_rate);
+    let mut q = world.query::<(Entity, &SplineTrack)>();
+    let tracks: Vec<&SplineTrack> = q
+        .iter(world)
+        .filter(|(own, t)| poses_skeleton(*own, t, skeleton))
+        .map(|(_, t)| t)
+        .collect();
+    let bones = world.get::<Skeleton>(skeleton)?;
+    let asset = Arc::new(skeleton_asset(
+        bones,
+        skeleton_clips(
+            bones,
+            world.get::<SkeletonClips>(skeleton),
+            tracks,
+            frame_rate,
+        ),
+    ));
+    let mut e = world.entity_mut(skeleton);
+    e.insert(Character(asset.clone()));
+    if !e.contains::<Animator>() {
+        e.insert(Animator(AnimationPlayer::playing(0)));
+    }
+    Some(asset)
+}
+
+/// A played skeleton's asset: its joint rig with the bind pose as rest, and `clips`.
+fn skeleton_asset(skeleton: &Skeleton, clips: Vec<Arc<Clip>>) -> CharacterAsset {
+    let mut rig = skeleton.rig.joint_rig(&skeleton.names);
+    skeleton.rig.bind_local_pose_into(&mut rig.rest);
+    CharacterAsset {
+        rig,
+        markers: vec![Vec::new(); clips.len()],
+        clips,
+    }
+}
+
+/// Whether `asset` still fits `skeleton`: the same parents and names and, for a played
+/// skeleton, the same bone offsets in its rest pose and the same rotation axes in its
+/// clips (an edit of an extent or a roll rebuilds it).
+fn asset_fits(asset: &CharacterAsset, skeleton: &Skeleton, played: bool) -> bool {
+    let bones = &skeleton.rig;
+    let rig = &asset.rig;
+    let n = bones.bones.len();
+    let shape = rig.len() == n
+        && (0..n).all(|i| {
+            rig.parents[i] == bones.parent_of(i).map_or(NO_PARENT, |p| p as u32)
+                && skeleton.names.get(i).map_or_else(
+                    || is_default_bone_name(&rig.names[i], i),
+                    |name| rig.names[i] == *name,
+                )
+        });
+    if !shape || !played {
+        return shape;
+    }
+    let offsets = (0..n).all(|i| match bones.parent_of(i) {
+        Some(p) => rig.rest[i].translation == bones.bones[p].extent,
+        None => true,
+    });
+    offsets
+        && asset
+            .clips
+            .iter()
+            .flat_map(|c| c.tracks())
+            .all(|t| match &t.curve {
+                JointCurve::EulerRotation { axes, .. } => bones
+                    .bones
+                    .get(t.joint as usize)
+                    .is_some_and(|b| b.rotation_axes() == *axes),
+                _ => true,
+            })
+}
+
+/// Animate (first): keeps every Scotty3D skeleton's [`Character`] and [`CharacterSkin`]
+/// in step with its bones, skeletons in parallel. The rig is rebuilt only when an edit
+/// changes the bones' parents or names (for a skeleton played by an [`Animator`], also
+/// its extents, rolls or clip sources); the skin names every bone with the inverse of its
+/// bind transform (a translation, so always invertible).
 #[allow(clippy::type_complexity)]
-pub fn pose_skeletons(
+pub fn rig_skeletons(
+    clock: Res<Clock>,
     mut skeletons: Query<(
         Entity,
         &Skeleton,
         &mut Character,
-        &mut CharacterPose,
         &mut CharacterSkin,
+        Option<Ref<SkeletonClips>>,
+        Has<Animator>,
     )>,
+    tracks: Query<(Entity, &SplineTrack)>,
+    changed: Query<(), Changed<SplineTrack>>,
+    mut removed: RemovedComponents<SplineTrack>,
 ) {
+    let tracks_changed = !changed.is_empty() || removed.read().next().is_some();
     let mut items: Vec<_> = skeletons.iter_mut().collect();
     items
         .par_iter_mut()
-        .for_each(|(e, skeleton, character, pose, skin)| {
-            let bones = &skeleton.rig;
-            let n = bones.bones.len();
-            let rig = &character.0.rig;
-            let same = rig.len() == n
-                && (0..n).all(|i| {
-                    rig.parents[i] == bones.parent_of(i).map_or(NO_PARENT, |p| p as u32)
-                        && skeleton.names.get(i).map_or_else(
-                            || is_default_bone_name(&rig.names[i], i),
-                            |name| rig.names[i] == *name,
-                        )
-                });
-            if !same {
-                character.0 = Arc::new(CharacterAsset {
-                    rig: bones.joint_rig(&skeleton.names),
-                    ..Default::default()
+        .for_each(|(e, skeleton, character, skin, clips, played)| {
+            let sources_changed =
+                *played && (tracks_changed || clips.as_ref().is_some_and(|c| c.is_changed()));
+            if sources_changed || !asset_fits(&character.0, skeleton, *played) {
+                character.0 = Arc::new(if *played {
+                    let own = tracks
+                        .iter()
+                        .filter(|(o, t)| poses_skeleton(*o, t, *e))
+                        .map(|(_, t)| t);
+                    let clips = skeleton_clips(skeleton, clips.as_deref(), own, clock.frame_rate);
+                    skeleton_asset(skeleton, clips)
+                } else {
+                    CharacterAsset {
+                        rig: skeleton.rig.joint_rig(&skeleton.names),
+                        ..Default::default()
+                    }
                 });
             }
-            pose.local.resize(n, Local::IDENTITY);
-            bones.current_local_pose_into(&mut pose.local);
+            let n = skeleton.rig.bones.len();
             let skin = &mut **skin;
             skin.character = Some(*e);
             if skin.joints.len() != n {
                 skin.joints = (0..n as u32).collect();
             }
             skin.inverse_bind.resize(n, Affine3A::IDENTITY);
-            bones.inverse_bind_into(&mut skin.inverse_bind);
+            skeleton.rig.inverse_bind_into(&mut skin.inverse_bind);
         });
+}
+
+/// Animate (last): every Scotty3D skeleton's bones and its character's local pose are
+/// made one, skeletons in parallel. Without an [`Animator`] the bone model (as clips,
+/// tracks and setters left it) becomes the local pose. With one, the animator's pose
+/// becomes the bones' Euler angles (the nearest to their last angles, [`pose_angles`])
+/// and, where a clip moved a root, the base offset: IK then starts from the blended pose,
+/// and the editor shows it.
+pub fn pose_skeletons(mut skeletons: Query<(&mut Skeleton, &mut CharacterPose, Has<Animator>)>) {
+    let mut items: Vec<_> = skeletons.iter_mut().collect();
+    items.par_iter_mut().for_each(|(skeleton, pose, played)| {
+        let n = skeleton.rig.bones.len();
+        if !*played || pose.local.len() != n {
+            pose.local.resize(n, Local::IDENTITY);
+            skeleton.rig.current_local_pose_into(&mut pose.local);
+            return;
+        }
+        let rig = &mut skeleton.bypass_change_detection().rig;
+        let root = (0..n).find(|&i| rig.parent_of(i).is_none());
+        for (bone, local) in rig.bones.iter_mut().zip(&pose.local) {
+            bone.pose = pose_angles(&bone.rotation_axes(), local.rotation, bone.pose);
+        }
+        if let Some(r) = root
+            && rig.base + rig.base_offset != pose.local[r].translation
+            && pose.local[r].translation.is_finite()
+        {
+            rig.base_offset = pose.local[r].translation - rig.base;
+        }
+    });
 }
 
 /// Whether `name` is `bone<i>`, the name [`BoneRig::joint_rig`] gives a bone without

@@ -317,6 +317,9 @@ pub struct SkeletonClip {
     pub looping: bool,
     pub(crate) cursors: Vec<Cursor>,
     pub(crate) scratch: Vec<Vec3>,
+    /// The splines `poses` was baked from (what an [`Animator`](crate::Animator) on the
+    /// skeleton plays, exactly).
+    pub(crate) source: Vec<Spline<Vec3>>,
 }
 
 impl SkeletonClip {
@@ -333,7 +336,14 @@ impl SkeletonClip {
             looping,
             cursors: vec![Cursor::default(); n],
             scratch: vec![Vec3::ZERO; n],
+            source: poses[..n].to_vec(),
         }
+    }
+
+    /// The Euler-pose spline (degrees) of each bone in `bones`, as given to
+    /// [`SkeletonClip::new`].
+    pub fn splines(&self) -> &[Spline<Vec3>] {
+        &self.source
     }
 }
 

@@ -430,7 +430,8 @@ pub fn keyed_entities(world: &mut World) -> Vec<(Entity, Vec<f32>)> {
         let times = clip
             .tracks()
             .iter()
-            .flat_map(|t| t.curve.key_times().iter().copied());
+            .flat_map(|t| t.curve.key_times().iter().copied())
+            .map(|k| k / clip.keys_per_second());
         match rows.iter_mut().find(|(r, _)| *r == e) {
             Some((_, v)) => v.extend(times),
             None => rows.push((e, times.collect())),

@@ -38,7 +38,8 @@ use bevy_transform::systems::{
 pub use bevy_transform::TransformSystems;
 pub use character::{
     AnimationEvent, Animator, Character, CharacterAsset, CharacterPose, CharacterSkin, ClockBlend,
-    FollowClock, animate_characters, follow_joints, pose_characters, pose_skeletons,
+    FollowClock, UNNAMED_CLIP, animate_characters, follow_joints, play_skeleton_clips,
+    pose_characters, pose_skeletons, rig_skeletons, skeleton_clips,
 };
 pub use clock::Clock;
 pub use components::*;
@@ -136,6 +137,8 @@ impl Plugin for TendonPlugin {
         .add_systems(
             PostUpdate,
             (
+                // Skeletons' rigs (and played skeletons' clips) as edits left them.
+                rig_skeletons,
                 // Clips first, so a track on a bone (an edit keyed over a clip) wins.
                 animate_skeleton_clips,
                 animate_characters,

@@ -62,6 +62,7 @@ pub fn animate_tracks(
     mut handles: Query<&mut IkHandle>,
     mut emitters: Query<&mut Emitter>,
     mut morphs: Query<&mut MorphWeights>,
+    played: Query<(), (With<Skeleton>, With<crate::Animator>)>,
     mut warnings: ResMut<Warnings>,
 ) {
     for (own, track) in &tracks {
@@ -69,6 +70,14 @@ pub fn animate_tracks(
             continue;
         }
         let entity = track.entity.unwrap_or(own);
+        // A skeleton with an animator plays these tracks as its clips.
+        if matches!(
+            track.target,
+            TrackTarget::BonePose(_) | TrackTarget::BaseOffset
+        ) && played.contains(entity)
+        {
+            continue;
+        }
         let value = track.sample(track_time(&clock, track.keys));
         let ok = match (track.target, value) {
             (TrackTarget::Translation, TrackValue::Vector(v)) => transforms
@@ -158,11 +167,12 @@ pub fn animate_setters(world: &mut World) {
 }
 
 /// Animate: plays every [`SkeletonClip`] into its skeleton's bone poses, skeletons in
-/// parallel.
+/// parallel (a skeleton with an [`Animator`](crate::Animator) plays them through it
+/// instead).
 pub fn animate_skeleton_clips(
     clock: Res<Clock>,
     active: Res<ActiveClip>,
-    mut q: Query<(&mut SkeletonClips, &mut Skeleton)>,
+    mut q: Query<(&mut SkeletonClips, &mut Skeleton), Without<crate::Animator>>,
 ) {
     let mut items: Vec<_> = q.iter_mut().collect();
     items.par_iter_mut().for_each(|(clips, skeleton)| {

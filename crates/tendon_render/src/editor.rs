@@ -636,6 +636,18 @@ impl Editor {
             egui::CollapsingHeader::new("Animation player")
                 .default_open(true)
                 .show(ui, |ui| self.player_ui(ui, world, e));
+        } else if world.get::<Skeleton>(e).is_some() {
+            egui::CollapsingHeader::new("Animation player")
+                .default_open(false)
+                .show(ui, |ui| {
+                    ui.label("The bones play their clips by the timeline.");
+                    let play = ui
+                        .button("Play through the animation player")
+                        .on_hover_text("Cross-fade, blend and layer this skeleton's clips");
+                    if play.clicked() && tendon_ecs::play_skeleton_clips(world, e).is_some() {
+                        world.entity_mut(e).insert(FollowClock);
+                    }
+                });
         }
         if let Some(params) = world.get::<Emitter>(e).map(|em| *em.system.params()) {
             egui::CollapsingHeader::new("Emitter")

@@ -45,7 +45,7 @@ pub use player::{
     MAX_CROSSINGS_PER_TICK, Marker, PoseScratch, RootDelta, RootMotion,
 };
 
-use crate::skeleton::Transform;
+use crate::skeleton::{Transform, pose_rotation};
 use crate::spline::{Cursor, QuatSample, QuatSpline, Spline, slerp, slerp4};
 
 /// Problems with a clip or a pose job.
@@ -105,6 +105,16 @@ pub enum JointCurve {
     CubicRotation(Spline<Vec4>),
     /// The local scale.
     Scale(Spline<Vec3>),
+    /// The local rotation of a Scotty3D bone: Euler angles in degrees applied as
+    /// `R(z) · R(y) · R(x)` about `axes` (the bone's
+    /// [`rotation_axes`](crate::skeleton::Bone::rotation_axes)), the same quaternion the
+    /// bone model's pose gives, bit for bit.
+    EulerRotation {
+        /// The bone's rotation axes `[x, y, z]`.
+        axes: [Vec3; 3],
+        /// The pose angles, degrees.
+        degrees: Spline<Vec3>,
+    },
 }
 
 impl JointCurve {
@@ -114,6 +124,7 @@ impl JointCurve {
             JointCurve::Translation(s) | JointCurve::Scale(s) => s.keys(),
             JointCurve::Rotation(s) => s.keys(),
             JointCurve::CubicRotation(s) => s.keys(),
+            JointCurve::EulerRotation { degrees, .. } => degrees.keys(),
         }
     }
 
@@ -150,6 +161,7 @@ pub struct JointTrack {
 pub struct Clip {
     name: String,
     duration: f32,
+    keys_per_second: f32,
     tracks: Vec<JointTrack>,
 }
 
@@ -166,7 +178,9 @@ impl Clip {
         // later win: keep only it (the sampler's batched slerps rely on one each).
         let target = |c: &JointCurve| match c {
             JointCurve::Translation(_) => 0,
-            JointCurve::Rotation(_) | JointCurve::CubicRotation(_) => 1,
+            JointCurve::Rotation(_)
+            | JointCurve::CubicRotation(_)
+            | JointCurve::EulerRotation { .. } => 1,
             JointCurve::Scale(_) => 2,
         };
         let overridden: Vec<bool> = (0..tracks.len())
@@ -182,8 +196,35 @@ impl Clip {
         Self {
             name: name.into(),
             duration,
+            keys_per_second: 1.0,
             tracks,
         }
+    }
+
+    /// The same clip keyed in units of `1 / keys_per_second` seconds (frames, for a
+    /// Scotty3D animation keyed at 24 fps): play time `t` seconds samples its curves at
+    /// `t · keys_per_second`, and its duration becomes its last key over the rate. A
+    /// rate that is not finite and positive is ignored.
+    pub fn with_key_rate(mut self, keys_per_second: f32) -> Self {
+        if keys_per_second.is_finite() && keys_per_second > 0.0 {
+            self.keys_per_second = keys_per_second;
+            self.duration = self.last_key() / keys_per_second;
+        }
+        self
+    }
+
+    /// How many key-time units make a second (1 unless [`with_key_rate`](Self::with_key_rate)
+    /// set it).
+    pub fn keys_per_second(&self) -> f32 {
+        self.keys_per_second
+    }
+
+    /// The last key of any track, in key units.
+    fn last_key(&self) -> f32 {
+        self.tracks
+            .iter()
+            .map(|t| t.curve.last_key())
+            .fold(0.0f32, f32::max)
     }
 
     /// The same clip with its duration set to `seconds` (a file's animation can be longer
@@ -263,7 +304,7 @@ impl SamplingJob<'_> {
         self.out.copy_from_slice(self.rest);
         let tracks = &self.clip.tracks;
         self.cache.cursors.resize(tracks.len(), Cursor::default());
-        let t = self.time;
+        let t = self.time * self.clip.keys_per_second;
         let mut slerps = SlerpBatch::default();
         for (track, cursor) in tracks.iter().zip(&mut self.cache.cursors) {
             let joint = track.joint as usize;
@@ -277,6 +318,9 @@ impl SamplingJob<'_> {
                 },
                 JointCurve::CubicRotation(s) => {
                     out.rotation = cubic_rotation(s.at_with(t, cursor));
+                }
+                JointCurve::EulerRotation { axes, degrees } => {
+                    out.rotation = pose_rotation(axes, degrees.at_with(t, cursor));
                 }
             }
         }

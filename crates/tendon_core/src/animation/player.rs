@@ -813,7 +813,9 @@ impl AnimationPlayer {
 fn root_motion_at(clip: &Clip, rm: RootMotion, mode: LoopMode, t: f32) -> (Vec3, f32) {
     let d = clip.duration();
     let (translation, rotation) = root_channels(clip, rm.joint);
+    let rate = clip.keys_per_second();
     let at = |c: f32| {
+        let c = c * rate;
         let t = translation.map_or(Vec3::ZERO, |s| s.at(c));
         let horizontal = t - rm.up * t.dot(rm.up);
         let turn = rotation.map_or(0.0, |r| twist_angle(rotation_at(r, c), rm.up));
@@ -851,7 +853,9 @@ fn root_channels(
     for t in clip.tracks().iter().filter(|t| t.joint == joint) {
         match &t.curve {
             JointCurve::Translation(s) => translation = Some(s),
-            c @ (JointCurve::Rotation(_) | JointCurve::CubicRotation(_)) => rotation = Some(c),
+            c @ (JointCurve::Rotation(_)
+            | JointCurve::CubicRotation(_)
+            | JointCurve::EulerRotation { .. }) => rotation = Some(c),
             JointCurve::Scale(_) => {}
         }
     }
@@ -863,6 +867,9 @@ fn rotation_at(curve: &super::JointCurve, c: f32) -> Quat {
     match curve {
         super::JointCurve::Rotation(q) => q.at(c),
         super::JointCurve::CubicRotation(v) => super::cubic_rotation(v.at(c)),
+        super::JointCurve::EulerRotation { axes, degrees } => {
+            crate::skeleton::pose_rotation(axes, degrees.at(c))
+        }
         _ => Quat::IDENTITY,
     }
 }

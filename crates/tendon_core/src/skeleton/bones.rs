@@ -1,9 +1,11 @@
 //! The Scotty3D bone model: bones with extents, rolls and Euler poses in degrees, a
 //! base, and IK goals on bone tips.
 
-use glam::{Affine3A, Mat4, Quat, Vec3, Vec3A};
+use glam::{Affine3A, EulerRot, Mat3, Mat4, Quat, Vec3, Vec3A};
 
 use super::{JointRig, NO_PARENT, SkeletonError, Transform};
+use crate::animation::{Clip, JointCurve, JointTrack};
+use crate::spline::{Interpolation, Spline};
 
 /// Per-axis limits on a bone's Euler pose, in degrees, honoured by every IK solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -366,6 +368,57 @@ impl BoneRig {
         }
     }
 
+    /// The bone model in its bind pose (every pose angle zero) as a local pose:
+    /// [`current_local_pose_into`](Self::current_local_pose_into)'s translations with
+    /// identity rotations.
+    pub fn bind_local_pose_into(&self, out: &mut [Transform]) {
+        self.current_local_pose_into(out);
+        for t in out.iter_mut().take(self.bones.len()) {
+            t.rotation = Quat::IDENTITY;
+        }
+    }
+
+    /// A Scotty3D animation of this bone model as a [`Clip`] of its
+    /// [`joint_rig`](Self::joint_rig): each `(bone, spline)` of `poses` (Euler angles in
+    /// degrees) becomes a [`JointCurve::EulerRotation`] about that bone's axes, so the
+    /// clip's rotations are the ones the bone model gives for those angles, bit for bit;
+    /// `base_offset`, when animated, becomes every root's translation (`base +
+    /// base_offset`). Key times are in `1 / keys_per_second` seconds (frames at 24 fps
+    /// for a js3d file, 1 for seconds). Entries for bones the model lacks are dropped.
+    pub fn euler_clip(
+        &self,
+        name: &str,
+        poses: &[(u32, &Spline<Vec3>)],
+        base_offset: Option<&Spline<Vec3>>,
+        keys_per_second: f32,
+    ) -> Clip {
+        let mut tracks: Vec<JointTrack> = poses
+            .iter()
+            .filter_map(|&(bone, degrees)| {
+                let axes = self.bones.get(bone as usize)?.rotation_axes();
+                Some(JointTrack {
+                    joint: bone,
+                    curve: JointCurve::EulerRotation {
+                        axes,
+                        degrees: degrees.clone(),
+                    },
+                })
+            })
+            .collect();
+        if let Some(offset) = base_offset.filter(|s| s.any()) {
+            let root = shifted(offset, self.base);
+            tracks.extend(
+                (0..self.bones.len())
+                    .filter(|&i| self.parent_of(i).is_none())
+                    .map(|i| JointTrack {
+                        joint: i as u32,
+                        curve: JointCurve::Translation(root.clone()),
+                    }),
+            );
+        }
+        Clip::new(name, tracks).with_key_rate(keys_per_second)
+    }
+
     /// The bone model as a general joint rig: one joint per bone (named `names[i]`, or
     /// `bone<i>`), the same parents, and its current pose as the rest pose. FK of that
     /// rig gives [`BoneRig::current_pose`] bit for bit.
@@ -458,4 +511,43 @@ pub fn pose_rotation(axes: &[Vec3; 3], pose_degrees: Vec3) -> Quat {
     Quat::from_axis_angle(axes[2], p.z)
         * Quat::from_axis_angle(axes[1], p.y)
         * Quat::from_axis_angle(axes[0], p.x)
+}
+
+/// The Euler pose angles, in degrees, whose [`pose_rotation`] about `axes` is
+/// `rotation`: of the two angle triples that give one rotation (each angle also free to
+/// move by whole turns) the one nearest `near`, so a pose read back from a blended
+/// rotation continues the bone's last angles instead of jumping by 360°. A non-finite
+/// rotation gives `near`; a non-finite `near` counts as zero.
+pub fn pose_angles(axes: &[Vec3; 3], rotation: Quat, near: Vec3) -> Vec3 {
+    let near = if near.is_finite() { near } else { Vec3::ZERO };
+    if !rotation.is_finite() || rotation.length_squared() == 0.0 {
+        return near;
+    }
+    // In the bone's frame the axes are x, y and z: R(z)·R(y)·R(x) there is glam's ZYX.
+    let frame = Quat::from_mat3(&Mat3::from_cols(axes[0], axes[1], axes[2]));
+    let canonical = frame.conjugate() * rotation.normalize() * frame;
+    let (z, y, x) = canonical.to_euler(EulerRot::ZYX);
+    let a = Vec3::new(x, y, z) * (180.0 / std::f32::consts::PI);
+    let b = Vec3::new(a.x + 180.0, 180.0 - a.y, a.z + 180.0);
+    let closest = |v: Vec3| v + 360.0 * ((near - v) / 360.0).round();
+    let (a, b) = (closest(a), closest(b));
+    if a.distance_squared(near) <= b.distance_squared(near) {
+        a
+    } else {
+        b
+    }
+}
+
+/// `spline` moved by `by`: values and Bezier control points shifted, tangents kept.
+fn shifted(spline: &Spline<Vec3>, by: Vec3) -> Spline<Vec3> {
+    let bezier = spline.kind() == Interpolation::Bezier;
+    let knots: Vec<(f32, Vec3, [Vec3; 2])> = spline
+        .knots()
+        .times()
+        .iter()
+        .zip(spline.knots().values())
+        .zip(spline.handles())
+        .map(|((&t, &v), &h)| (t, v + by, if bezier { [h[0] + by, h[1] + by] } else { h }))
+        .collect();
+    Spline::from_knots_with_handles(spline.kind(), &knots).unwrap_or_else(|_| spline.clone())
 }

@@ -38,7 +38,7 @@ mod ik_lm;
 
 use glam::Vec3;
 
-pub use bones::{Bone, BoneFrame, BoneRig, IkGoal, JointLimits, pose_rotation};
+pub use bones::{Bone, BoneFrame, BoneRig, IkGoal, JointLimits, pose_angles, pose_rotation};
 pub use fk::{JointPose, JointRig, LocalToModelJob, Transform, check_parents};
 pub use ik::{IkReport, IkStop, IkWorkspace};
 pub use ik_lm::LmOptions;
