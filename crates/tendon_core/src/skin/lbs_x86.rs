@@ -406,31 +406,6 @@ mod fma8 {
             }
         }
 
-        /// The four-wide transpose in each half.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn transpose(a: __m256, b: __m256, c: __m256, d: __m256) -> Self {
-            let ab_lo = _mm256_unpacklo_ps(a, b);
-            let cd_lo = _mm256_unpacklo_ps(c, d);
-            let ab_hi = _mm256_unpackhi_ps(a, b);
-            let cd_hi = _mm256_unpackhi_ps(c, d);
-            // movelh / movehl, half by half.
-            Self {
-                x: _mm256_castpd_ps(_mm256_unpacklo_pd(
-                    _mm256_castps_pd(ab_lo),
-                    _mm256_castps_pd(cd_lo),
-                )),
-                y: _mm256_castpd_ps(_mm256_unpackhi_pd(
-                    _mm256_castps_pd(ab_lo),
-                    _mm256_castps_pd(cd_lo),
-                )),
-                z: _mm256_castpd_ps(_mm256_unpacklo_pd(
-                    _mm256_castps_pd(ab_hi),
-                    _mm256_castps_pd(cd_hi),
-                )),
-            }
-        }
-
         /// Eight packed `Vec3`s (24 floats): the four-wide load's shuffles on both halves.
         #[inline]
         #[target_feature(enable = "avx,fma")]
@@ -526,60 +501,73 @@ mod fma8 {
         }
     }
 
-    /// The blended columns `x, y, z, t` of vertex `a` (low half) and vertex `b` (high
-    /// half), in the order of the four-wide kernel's `blend`.
+    /// One vertex's blended matrix as two registers, `[x_axis | y_axis]` and
+    /// `[z_axis | translation]`: each influence is two 32-byte loads of its joint's
+    /// `Affine3A` and two fused multiply-adds by the broadcast weight, in the order of the
+    /// four-wide kernel's `blend` (so the same bits per column).
     ///
     /// # Safety
     /// Every joint index must be below the palette length.
     #[inline]
     #[target_feature(enable = "avx,fma")]
-    unsafe fn blend2<const K: usize>(
+    unsafe fn blend_columns<const K: usize>(
         palette: &[Affine3A],
-        (ja, wa): (&[u16], &[f32]),
-        (jb, wb): (&[u16], &[f32]),
-    ) -> [__m256; 4] {
-        let mut c = [_mm256_setzero_ps(); 4];
+        joints: &[u16],
+        weights: &[f32],
+    ) -> (__m256, __m256) {
+        let (mut xy, mut zt) = (_mm256_setzero_ps(), _mm256_setzero_ps());
         for i in 0..K {
-            debug_assert!((ja[i] as usize) < palette.len() && (jb[i] as usize) < palette.len());
-            // SAFETY: the caller guarantees the indices are in range.
-            let (ma, mb) = unsafe {
-                (
-                    palette.get_unchecked(ja[i] as usize),
-                    palette.get_unchecked(jb[i] as usize),
-                )
+            let joint = joints[i] as usize;
+            debug_assert!(joint < palette.len());
+            // SAFETY: the caller guarantees the index is in range; an `Affine3A` is four
+            // 16-byte columns (x, y, z axes, translation) in 64 contiguous bytes, read
+            // as two 32-byte halves.
+            let (c01, c23) = unsafe {
+                let m = std::ptr::from_ref(palette.get_unchecked(joint)).cast::<f32>();
+                (_mm256_loadu_ps(m), _mm256_loadu_ps(m.add(8)))
             };
-            let w = if K == 4 {
-                // Both vertices' four weights in one register, then weight `i` of each
-                // broadcast across its half: one shuffle instead of two broadcasts and
-                // an insert per influence.
-                // SAFETY: `wa` and `wb` are one vertex's `K` = 4 weights each: the two
-                // 16-byte loads read exactly those.
-                let both = unsafe { _mm256_loadu2_m128(wb.as_ptr(), wa.as_ptr()) };
-                match i {
-                    0 => _mm256_permute_ps::<0x00>(both),
-                    1 => _mm256_permute_ps::<0x55>(both),
-                    2 => _mm256_permute_ps::<0xaa>(both),
-                    _ => _mm256_permute_ps::<0xff>(both),
-                }
+            let w = _mm256_set1_ps(weights[i]);
+            (xy, zt) = if i == 0 {
+                (_mm256_mul_ps(c01, w), _mm256_mul_ps(c23, w))
             } else {
-                _mm256_set_m128(_mm_set1_ps(wb[i]), _mm_set1_ps(wa[i]))
+                (_mm256_fmadd_ps(c01, w, xy), _mm256_fmadd_ps(c23, w, zt))
             };
-            let cols = [
-                (ma.matrix3.x_axis, mb.matrix3.x_axis),
-                (ma.matrix3.y_axis, mb.matrix3.y_axis),
-                (ma.matrix3.z_axis, mb.matrix3.z_axis),
-                (ma.translation, mb.translation),
-            ];
-            for (acc, (ca, cb)) in c.iter_mut().zip(cols) {
-                let col = _mm256_set_m128(cb.into(), ca.into());
-                *acc = if i == 0 {
-                    _mm256_mul_ps(col, w)
-                } else {
-                    _mm256_fmadd_ps(col, w, *acc)
-                };
-            }
         }
-        c
+        (xy, zt)
+    }
+
+    /// Eight vertices' `[u | v]` column pairs (from [`blend_columns`]) as the columns
+    /// `u` and `v` across the eight, lanes in vertex order: an 8×8 transpose that skips
+    /// the columns' unused fourth rows.
+    #[inline]
+    #[target_feature(enable = "avx,fma")]
+    fn transpose_columns(m: &[__m256; 8]) -> (Soa, Soa) {
+        let t = |a: __m256, b: __m256| (_mm256_unpacklo_ps(a, b), _mm256_unpackhi_ps(a, b));
+        let (t0, t1) = t(m[0], m[1]);
+        let (t2, t3) = t(m[2], m[3]);
+        let (t4, t5) = t(m[4], m[5]);
+        let (t6, t7) = t(m[6], m[7]);
+        // Rows 0, 1, 2 of vertices 0–3 (and 4–7) in each half: [r(u) | r(v)].
+        let r0a = _mm256_shuffle_ps::<0x44>(t0, t2);
+        let r1a = _mm256_shuffle_ps::<0xee>(t0, t2);
+        let r2a = _mm256_shuffle_ps::<0x44>(t1, t3);
+        let r0b = _mm256_shuffle_ps::<0x44>(t4, t6);
+        let r1b = _mm256_shuffle_ps::<0xee>(t4, t6);
+        let r2b = _mm256_shuffle_ps::<0x44>(t5, t7);
+        let lo = |a, b| _mm256_permute2f128_ps::<0x20>(a, b);
+        let hi = |a, b| _mm256_permute2f128_ps::<0x31>(a, b);
+        (
+            Soa {
+                x: lo(r0a, r0b),
+                y: lo(r1a, r1b),
+                z: lo(r2a, r2b),
+            },
+            Soa {
+                x: hi(r0a, r0b),
+                y: hi(r1a, r1b),
+                z: hi(r2a, r2b),
+            },
+        )
     }
 
     /// Groups of eight vertices per block (64 vertices, as the four-wide kernel).
@@ -615,20 +603,20 @@ mod fma8 {
                 .zip(ops.as_chunks_mut::<W>().0.iter_mut())
                 .zip(raw.iter_mut());
             for ((((js, ws), (ps, ns)), ops), raw) in groups {
-                let v = |i: usize| (&js[i * K..(i + 1) * K], &ws[i * K..(i + 1) * K]);
-                // SAFETY: the caller vouches for every index.
-                let [p0, p1, p2, p3] = unsafe {
-                    [
-                        blend2::<K>(palette, v(0), v(4)),
-                        blend2::<K>(palette, v(1), v(5)),
-                        blend2::<K>(palette, v(2), v(6)),
-                        blend2::<K>(palette, v(3), v(7)),
-                    ]
-                };
-                let x = Soa::transpose(p0[0], p1[0], p2[0], p3[0]);
-                let y = Soa::transpose(p0[1], p1[1], p2[1], p3[1]);
-                let z = Soa::transpose(p0[2], p1[2], p2[2], p3[2]);
-                let t = Soa::transpose(p0[3], p1[3], p2[3], p3[3]);
+                let mut xy = [_mm256_setzero_ps(); W];
+                let mut zt = [_mm256_setzero_ps(); W];
+                for i in 0..W {
+                    // SAFETY: the caller vouches for every index.
+                    (xy[i], zt[i]) = unsafe {
+                        blend_columns::<K>(
+                            palette,
+                            &js[i * K..(i + 1) * K],
+                            &ws[i * K..(i + 1) * K],
+                        )
+                    };
+                }
+                let (x, y) = transpose_columns(&xy);
+                let (z, t) = transpose_columns(&zt);
                 let n = Soa::load(ns);
                 Soa::transform_point(x, y, z, t, Soa::load(ps)).store(ops);
                 let (r, len2) = Soa::cofactor_normal(x, y, z, n);
