@@ -347,13 +347,6 @@ mod fma8 {
     impl Soa {
         #[inline]
         #[target_feature(enable = "avx,fma")]
-        fn zero() -> Self {
-            let z = _mm256_setzero_ps();
-            Self { x: z, y: z, z }
-        }
-
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
         fn mul(self, s: __m256) -> Self {
             Self {
                 x: _mm256_mul_ps(self.x, s),
@@ -501,42 +494,50 @@ mod fma8 {
         }
     }
 
-    /// One vertex's blended matrix as two registers, `[x_axis | y_axis]` and
-    /// `[z_axis | translation]`: each influence is two 32-byte loads of its joint's
-    /// `Affine3A` and two fused multiply-adds by the broadcast weight, in the order of the
-    /// four-wide kernel's `blend` (so the same bits per column).
+    /// Four vertices' blended matrices, each as two registers `[x_axis | y_axis]` and
+    /// `[z_axis | translation]`: an influence is two 32-byte loads of its joint's
+    /// `Affine3A` and two fused multiply-adds by the broadcast weight. The four vertices
+    /// take turns influence by influence, so eight independent sums are in flight at once
+    /// instead of one vertex's chain of dependent adds; each vertex's sum is still taken
+    /// in the order of the four-wide kernel's `blend` (the same bits per column).
     ///
     /// # Safety
     /// Every joint index must be below the palette length.
     #[inline]
     #[target_feature(enable = "avx,fma")]
-    unsafe fn blend_columns<const K: usize>(
+    unsafe fn blend_columns4<const K: usize>(
         palette: &[Affine3A],
         joints: &[u16],
         weights: &[f32],
-    ) -> (__m256, __m256) {
-        let (mut xy, mut zt) = (_mm256_setzero_ps(), _mm256_setzero_ps());
+    ) -> ([__m256; 4], [__m256; 4]) {
+        let mut xy = [_mm256_setzero_ps(); 4];
+        let mut zt = [_mm256_setzero_ps(); 4];
         for i in 0..K {
-            let joint = joints[i] as usize;
-            debug_assert!(joint < palette.len());
-            // SAFETY: the caller guarantees the index is in range; an `Affine3A` is four
-            // 16-byte columns (x, y, z axes, translation) in 64 contiguous bytes, read
-            // as two 32-byte halves.
-            let (c01, c23) = unsafe {
-                let m = std::ptr::from_ref(palette.get_unchecked(joint)).cast::<f32>();
-                (_mm256_loadu_ps(m), _mm256_loadu_ps(m.add(8)))
-            };
-            let w = _mm256_set1_ps(weights[i]);
-            (xy, zt) = if i == 0 {
-                (_mm256_mul_ps(c01, w), _mm256_mul_ps(c23, w))
-            } else {
-                (_mm256_fmadd_ps(c01, w, xy), _mm256_fmadd_ps(c23, w, zt))
-            };
+            for v in 0..4 {
+                let joint = joints[v * K + i] as usize;
+                debug_assert!(joint < palette.len());
+                // SAFETY: the caller guarantees the index is in range; an `Affine3A` is
+                // four 16-byte columns (x, y, z axes, translation) in 64 contiguous
+                // bytes, read as two 32-byte halves.
+                let (c01, c23) = unsafe {
+                    let m = std::ptr::from_ref(palette.get_unchecked(joint)).cast::<f32>();
+                    (_mm256_loadu_ps(m), _mm256_loadu_ps(m.add(8)))
+                };
+                let w = _mm256_set1_ps(weights[v * K + i]);
+                (xy[v], zt[v]) = if i == 0 {
+                    (_mm256_mul_ps(c01, w), _mm256_mul_ps(c23, w))
+                } else {
+                    (
+                        _mm256_fmadd_ps(c01, w, xy[v]),
+                        _mm256_fmadd_ps(c23, w, zt[v]),
+                    )
+                };
+            }
         }
         (xy, zt)
     }
 
-    /// Eight vertices' `[u | v]` column pairs (from [`blend_columns`]) as the columns
+    /// Eight vertices' `[u | v]` column pairs (from [`blend_columns4`]) as the columns
     /// `u` and `v` across the eight, lanes in vertex order: an 8×8 transpose that skips
     /// the columns' unused fourth rows.
     #[inline]
@@ -570,7 +571,8 @@ mod fma8 {
         )
     }
 
-    /// Groups of eight vertices per block (64 vertices, as the four-wide kernel).
+    /// Groups of eight vertices per block (64 vertices, as the four-wide kernel): the
+    /// loop over one block's groups ran a third faster than one loop over the whole stream.
     const GROUPS8: usize = GROUPS / 2;
 
     /// Skins the first `8 · ⌊n / 8⌋` vertices, `K` influences each, and returns how
@@ -594,35 +596,34 @@ mod fma8 {
             .zip(s.normals[..done].chunks(block))
             .zip(s.out_positions[..done].chunks_mut(block))
             .zip(s.out_normals[..done].chunks_mut(block));
-        let mut raw = [(Soa::zero(), Soa::zero(), _mm256_setzero_ps()); GROUPS8];
         for (((((js, ws), ps), ns), ops), ons) in blocks {
             let groups = js
                 .chunks_exact(W * K)
                 .zip(ws.chunks_exact(W * K))
                 .zip(ps.as_chunks::<W>().0.iter().zip(ns.as_chunks::<W>().0))
                 .zip(ops.as_chunks_mut::<W>().0.iter_mut())
-                .zip(raw.iter_mut());
-            for ((((js, ws), (ps, ns)), ops), raw) in groups {
-                let mut xy = [_mm256_setzero_ps(); W];
-                let mut zt = [_mm256_setzero_ps(); W];
-                for i in 0..W {
-                    // SAFETY: the caller vouches for every index.
-                    (xy[i], zt[i]) = unsafe {
-                        blend_columns::<K>(
-                            palette,
-                            &js[i * K..(i + 1) * K],
-                            &ws[i * K..(i + 1) * K],
-                        )
-                    };
-                }
+                .zip(ons.as_chunks_mut::<W>().0.iter_mut());
+            for ((((js, ws), (ps, ns)), ops), ons) in groups {
+                // SAFETY: the caller vouches for every index.
+                let ((xy0, zt0), (xy1, zt1)) = unsafe {
+                    (
+                        blend_columns4::<K>(palette, &js[..4 * K], &ws[..4 * K]),
+                        blend_columns4::<K>(palette, &js[4 * K..], &ws[4 * K..]),
+                    )
+                };
+                let (xy, zt) = (
+                    [
+                        xy0[0], xy0[1], xy0[2], xy0[3], xy1[0], xy1[1], xy1[2], xy1[3],
+                    ],
+                    [
+                        zt0[0], zt0[1], zt0[2], zt0[3], zt1[0], zt1[1], zt1[2], zt1[3],
+                    ],
+                );
                 let (x, y) = transpose_columns(&xy);
                 let (z, t) = transpose_columns(&zt);
                 let n = Soa::load(ns);
                 Soa::transform_point(x, y, z, t, Soa::load(ps)).store(ops);
                 let (r, len2) = Soa::cofactor_normal(x, y, z, n);
-                *raw = (r, n, len2);
-            }
-            for (ons, &(r, n, len2)) in ons.as_chunks_mut::<W>().0.iter_mut().zip(&raw) {
                 Soa::unit_or(r, len2, n).store(ons);
             }
         }
