@@ -1012,3 +1012,89 @@ fn broken_or_unknown_images_are_warnings_and_the_factor_alone() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The one-triangle glTF with TEXCOORD_0 `uvs` and, when given, a TANGENT accessor of
+/// `tangent_type` holding `tangents`, in a second embedded buffer; `normal_map` gives
+/// its material a normal texture.
+fn uv_triangle(uvs: [f32; 6], tangents: Option<(&str, Vec<f32>)>, normal_map: bool) -> Vec<u8> {
+    triangle(
+        |j| {
+            let mut extra: Vec<u8> = uvs.iter().flat_map(|f| f.to_le_bytes()).collect();
+            let uv_view = serde_json::json!({"buffer": 1, "byteLength": 24});
+            j["bufferViews"].as_array_mut().unwrap().push(uv_view);
+            j["accessors"].as_array_mut().unwrap().push(
+                serde_json::json!({"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"}),
+            );
+            let attributes = &mut j["meshes"][0]["primitives"][0]["attributes"];
+            attributes["TEXCOORD_0"] = 2.into();
+            if let Some((ty, t)) = &tangents {
+                let view =
+                    serde_json::json!({"buffer": 1, "byteOffset": 24, "byteLength": t.len() * 4});
+                extra.extend(t.iter().flat_map(|f| f.to_le_bytes()));
+                j["bufferViews"].as_array_mut().unwrap().push(view);
+                j["accessors"].as_array_mut().unwrap().push(
+                    serde_json::json!({"bufferView": 3, "componentType": 5126, "count": 3, "type": ty}),
+                );
+                j["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = 3.into();
+            }
+            let uri = format!(
+                "data:application/octet-stream;base64,{}",
+                base64::engine::general_purpose::STANDARD.encode(&extra)
+            );
+            j["buffers"]
+                .as_array_mut()
+                .unwrap()
+                .push(serde_json::json!({"byteLength": extra.len(), "uri": uri}));
+            j["meshes"][0]["primitives"][0]["material"] = 0.into();
+            j["materials"] = if normal_map {
+                j["textures"] = serde_json::json!([{"source": 0}]);
+                j["images"] = serde_json::json!([{"uri": "missing.png"}]);
+                serde_json::json!([{"normalTexture": {"index": 0}}])
+            } else {
+                serde_json::json!([{}])
+            };
+        },
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        [0, 1, 2],
+    )
+}
+
+#[test]
+fn tangents_come_from_the_file_or_mikktspace_with_the_bitangent_up_the_image() {
+    let load = |bytes: Vec<u8>| {
+        tendon_io::gltf::from_slice(&bytes, std::path::Path::new("tangents.gltf"), None)
+            .map(|a| a.meshes[0].primitives[0].tangents.clone())
+    };
+    // Texture v runs down the image (glTF's), u along +x: MikkTSpace's tangent is +x,
+    // and its sign makes B = w · N × T point up the image, +y here.
+    let standard = load(uv_triangle([0.0, 1.0, 1.0, 1.0, 0.0, 0.0], None, true)).unwrap();
+    assert_eq!(standard.len(), 3);
+    for t in &standard {
+        assert!(
+            (t.truncate() - Vec3::X).length() < 1e-5 && t.w == 1.0,
+            "{t}"
+        );
+    }
+    // Mirrored in u: the tangent turns round and the sign keeps B up the image.
+    let mirrored = load(uv_triangle([1.0, 1.0, 0.0, 1.0, 1.0, 0.0], None, true)).unwrap();
+    for t in &mirrored {
+        assert!(
+            (t.truncate() - Vec3::NEG_X).length() < 1e-5 && t.w == -1.0,
+            "{t}"
+        );
+    }
+    // No normal map, no tangents to make.
+    assert!(
+        load(uv_triangle([0.0, 1.0, 1.0, 1.0, 0.0, 0.0], None, false))
+            .unwrap()
+            .is_empty()
+    );
+    // A file's own tangents win, made unit length with a ±1 sign.
+    let own = vec![2.0, 0.0, 0.0, 0.5, 0.0, 3.0, 0.0, -2.0, 0.0, 0.0, 1.0, 1.0];
+    let file = load(uv_triangle([0.0; 6], Some(("VEC4", own)), true)).unwrap();
+    assert_eq!(file[0].to_array(), [1.0, 0.0, 0.0, 1.0]);
+    assert_eq!(file[1].to_array(), [0.0, 1.0, 0.0, -1.0]);
+    // A TANGENT of the wrong type is refused, naming it.
+    let err = load(uv_triangle([0.0; 6], Some(("VEC3", vec![1.0; 9])), true)).unwrap_err();
+    assert!(err.to_string().contains("attributes.TANGENT"), "{err}");
+}

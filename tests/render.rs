@@ -1251,3 +1251,90 @@ fn a_jpeg_textured_model_shows_its_textures_colours() {
         "{flat_blue} / {flat_green}"
     );
 }
+
+#[test]
+fn a_normal_map_tilts_the_light_the_way_its_green_says_with_tangents_or_without() {
+    let Some(r) = renderer() else { return };
+    // Two squares facing the camera, texture v down (up the image is up the world). The
+    // left one's normal map leans its normals up the image (green high), the right
+    // one's down (green low); the sun is overhead and a little in front.
+    let map = |green: u8| {
+        let mut img = image::RgbaImage::new(2, 2);
+        img.pixels_mut()
+            .for_each(|p| *p = image::Rgba([128, green, 150, 255]));
+        img
+    };
+    let material = |texture: usize| {
+        format!(
+            r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.8,0.8,1],"metallicFactor":0,"roughnessFactor":0.9}},"normalTexture":{{"index":{texture}}}}}"#
+        )
+    };
+    let file = write_gltf(
+        "normal-map",
+        &[
+            quad((-1.1, -0.5), (-0.1, 0.5), 0.0, &material(0)),
+            quad((0.1, -0.5), (1.1, 0.5), 0.0, &material(1)),
+        ],
+        &[map(240), map(16)],
+    );
+    let asset = tendon_io::gltf::load(&file).unwrap();
+    // No TANGENT in the file: MikkTSpace's, with the bitangent up the image (glTF's
+    // +Y), which on these squares is world +y: w · N × T = w · (z × x).
+    for p in asset.meshes.iter().flat_map(|m| &m.primitives) {
+        assert_eq!(p.tangents.len(), 4);
+        for t in &p.tangents {
+            assert!((t.truncate() - Vec3::X).length() < 1e-5, "{t}");
+            assert_eq!(t.w, 1.0, "the bitangent points up the image");
+        }
+    }
+    let camera = Camera {
+        eye: Vec3::new(0.0, 0.0, 4.0),
+        target: Vec3::ZERO,
+        fov_y: 40f32.to_radians(),
+    };
+    let style = Style {
+        light: Vec3::new(0.0, 1.0, 0.35),
+        shadows: false,
+        ground: None,
+        ..Style::default()
+    };
+    let (w, h) = (240, 160);
+    let shade = |app: &mut Headless, name: &str, style: &Style| {
+        let img = r.render(app.world_mut(), &camera, style, w, h).unwrap();
+        img.save(std::env::temp_dir().join(format!("tendon-normal-map-{name}.png")))
+            .unwrap();
+        let at = |p: Vec3| {
+            let (x, y) = camera.project(p, w, h).unwrap();
+            let px = img.get_pixel(x as u32, y as u32).0;
+            (px[0] as u32 + px[1] as u32 + px[2] as u32) / 3
+        };
+        (at(Vec3::new(-0.6, 0.0, 0.0)), at(Vec3::new(0.6, 0.0, 0.0)))
+    };
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let (up, down) = shade(&mut app, "tangents", &style);
+    // Skinned on the CPU, the tangents are carried there: the same shading.
+    let cpu = Style {
+        gpu_skinning: false,
+        ..style
+    };
+    let (up_c, down_c) = shade(&mut app, "tangents-cpu", &cpu);
+    assert!(
+        up.abs_diff(up_c) <= 3 && down.abs_diff(down_c) <= 3,
+        "cpu: {up_c} {down_c}"
+    );
+    // The same squares without tangents: the frame from screen-space derivatives.
+    let world = app.world_mut();
+    let mut q = world.query::<&mut tendon_ecs::Surface>();
+    for mut s in q.iter_mut(world) {
+        s.tangents = std::sync::Arc::from(Vec::new());
+    }
+    let (up_d, down_d) = shade(&mut app, "derivatives", &style);
+    println!("tangents: up {up}, down {down}; derivatives: up {up_d}, down {down_d}");
+    // Normals leaning towards the overhead sun catch more of it.
+    assert!(up > down + 40, "with tangents: up {up}, down {down}");
+    assert!(up_d > down_d + 40, "without: up {up_d}, down {down_d}");
+    // Both frames are exact on a flat square: the same shading.
+    assert!(up.abs_diff(up_d) <= 3 && down.abs_diff(down_d) <= 3);
+}

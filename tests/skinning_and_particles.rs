@@ -1143,3 +1143,58 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn tangents_turn_with_the_skin_and_flip_their_sign_in_a_mirror() {
+    use tendon_core::glam::{Mat3A, Vec4};
+    use tendon_core::skin::{carry_tangent, skin_tangents};
+    let turn = Affine3A::from_rotation_translation(Quat::from_rotation_y(0.7), Vec3::X);
+    let mirror = Affine3A::from_scale(Vec3::new(-1.0, 1.0, 1.0));
+    let palette = [turn, mirror, Affine3A::from_scale(Vec3::new(3.0, 1.0, 1.0))];
+    // Vertex 0 on the turn alone, 1 on the mirror, 2 half turn half stretch, 3 unweighted.
+    let rows = vec![
+        vec![(0, 1.0)],
+        vec![(1, 1.0)],
+        vec![(0, 0.5), (2, 0.5)],
+        vec![],
+    ];
+    let influences =
+        PackedInfluences::from_sparse(&BoneWeights::from_rows(&rows).unwrap(), 2).unwrap();
+    let bind = [
+        Vec4::new(1.0, 0.0, 0.0, 1.0),
+        Vec4::new(1.0, 0.0, 0.0, -1.0),
+        Vec4::new(0.0, 0.0, 1.0, 1.0),
+        Vec4::new(0.0, 1.0, 0.0, 1.0),
+    ];
+    let mut out = [Vec4::ZERO; 4];
+    skin_tangents(&palette, &influences, &bind, &mut out).unwrap();
+    // A rotation turns the tangent and keeps its sign; translation does nothing.
+    let want = Quat::from_rotation_y(0.7) * Vec3::X;
+    assert!((out[0].truncate() - want).length() < 1e-6, "{}", out[0]);
+    assert_eq!(out[0].w, 1.0);
+    // A mirror across x turns this tangent round and flips the bitangent's sign.
+    assert!((out[1].truncate() - Vec3::NEG_X).length() < 1e-6);
+    assert_eq!(out[1].w, 1.0, "the bind sign -1, mirrored");
+    // A blend: the blended matrix carries it, normalised.
+    let m = turn.matrix3 * 0.5 + palette[2].matrix3 * 0.5;
+    let blended = (m * Vec3A::Z).normalize();
+    assert!((out[2].truncate() - Vec3::from(blended)).length() < 1e-6);
+    assert!((out[2].truncate().length() - 1.0).abs() < 1e-6);
+    // No weights: the bind tangent, as for positions.
+    assert_eq!(out[3], bind[3]);
+    // "No tangent" (w = 0) and a collapsing matrix leave a tangent as it was.
+    let none = Vec4::new(1.0, 0.0, 0.0, 0.0);
+    assert_eq!(carry_tangent(&turn.matrix3, none), none);
+    assert_eq!(carry_tangent(&Mat3A::ZERO, bind[0]), bind[0]);
+    // Bad input is typed.
+    let mut short = [Vec4::ZERO; 3];
+    assert!(skin_tangents(&palette, &influences, &bind, &mut short).is_err());
+    assert!(matches!(
+        skin_tangents(&palette[..1], &influences, &bind, &mut out),
+        Err(SkinError::JointOutOfRange {
+            vertex: 2,
+            joint: 2,
+            ..
+        })
+    ));
+}

@@ -32,7 +32,7 @@
 
 use crate::check_len;
 use crate::skeleton::BoneRig;
-use glam::{Affine3A, Mat3A, Quat, Vec3, Vec3A};
+use glam::{Affine3A, Mat3A, Quat, Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
 
 /// Problems with skinning inputs.
@@ -573,6 +573,71 @@ impl SkinningJob<'_> {
             );
         Ok(())
     }
+}
+
+/// A tangent carried by the linear map `m`: its direction by `m` itself (a tangent lies
+/// along the surface, unlike a normal), normalised; its bitangent sign `w` flipped where
+/// `m` mirrors. A tangent without a sign (`w = 0`, "none") or one `m` collapses stays
+/// as it was.
+pub fn carry_tangent(m: &Mat3A, tangent: Vec4) -> Vec4 {
+    if tangent.w == 0.0 {
+        return tangent;
+    }
+    let t = *m * Vec3A::from(tangent.truncate());
+    let len2 = t.length_squared();
+    if !(len2 > 0.0 && len2.is_finite()) {
+        return tangent;
+    }
+    let mirrored = m.determinant() < 0.0;
+    Vec3::from(t / len2.sqrt()).extend(if mirrored { -tangent.w } else { tangent.w })
+}
+
+/// Skins tangents (one per vertex, the bitangent's sign in `w`, as glTF stores them)
+/// by linear blending: each vertex's blended matrix carries its tangent
+/// ([`carry_tangent`]). Vertices without weights keep their bind tangent, as their
+/// positions do. In parallel chunks; normal-mapped meshes only need it, so it sits
+/// beside [`SkinningJob`] rather than in its kernels.
+pub fn skin_tangents(
+    palette: &[Affine3A],
+    influences: &PackedInfluences,
+    tangents: &[Vec4],
+    out: &mut [Vec4],
+) -> Result<(), SkinError> {
+    let n = influences.vertex_count();
+    check_len("tangents", n, tangents.len())?;
+    check_len("out_tangents", n, out.len())?;
+    if let Some(j) = influences.max_joint
+        && j as usize >= palette.len()
+    {
+        let k = influences.influences;
+        let at = influences.joints.iter().position(|&x| x == j).unwrap_or(0);
+        return Err(SkinError::JointOutOfRange {
+            vertex: at / k,
+            joint: j as u32,
+            palette: palette.len(),
+        });
+    }
+    let k = influences.influences;
+    out.par_chunks_mut(SKIN_CHUNK)
+        .zip(tangents.par_chunks(SKIN_CHUNK))
+        .zip(influences.joints.par_chunks(SKIN_CHUNK * k))
+        .zip(influences.weights.par_chunks(SKIN_CHUNK * k))
+        .for_each(|(((out, tangents), joints), weights)| {
+            let per_vertex = joints.chunks_exact(k).zip(weights.chunks_exact(k));
+            for ((o, &t), (js, ws)) in out.iter_mut().zip(tangents).zip(per_vertex) {
+                let mut m = Mat3A::ZERO;
+                let mut weighed = false;
+                for (&j, &w) in js.iter().zip(ws) {
+                    if w != 0.0 {
+                        // Checked above: every weighted index is in the palette.
+                        m += palette[j as usize].matrix3 * w;
+                        weighed = true;
+                    }
+                }
+                *o = if weighed { carry_tangent(&m, t) } else { t };
+            }
+        });
+    Ok(())
 }
 
 #[cfg(target_arch = "x86_64")]

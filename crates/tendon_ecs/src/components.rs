@@ -596,7 +596,7 @@ impl MeshColor {
 
 /// How a mesh's surface looks beyond its [`MeshColor`]: its glTF material and the
 /// images the material reads (shared by every mesh and instance of one file), and the
-/// mesh's texture coordinates and vertex colours, one per vertex (shared by the
+/// mesh's texture coordinates, tangents and vertex colours, one per vertex (shared by the
 /// instances of one mesh; empty when the file has none). A renderer uploads each image
 /// once however many meshes use it.
 #[derive(Component, Debug, Clone)]
@@ -608,6 +608,11 @@ pub struct Surface {
     pub images: std::sync::Arc<[Option<tendon_io::gltf::Image>]>,
     /// TEXCOORD_0 per vertex.
     pub uvs: std::sync::Arc<[glam::Vec2]>,
+    /// Bind-pose tangents per vertex, the bitangent's sign in `w` (empty without a
+    /// normal map; see [`Primitive::tangents`](tendon_io::gltf::Primitive::tangents)).
+    /// A renderer carries them as it carries the normals: skinned, or by the mesh's
+    /// transform.
+    pub tangents: std::sync::Arc<[glam::Vec4]>,
     /// COLOR_0 per vertex, linear RGBA.
     pub colors: std::sync::Arc<[[f32; 4]]>,
 }
@@ -631,6 +636,7 @@ impl Surface {
                             material: materials.get(p.material?)?.clone(),
                             images: images.clone(),
                             uvs: p.uvs.clone().into(),
+                            tangents: p.tangents.clone().into(),
                             colors: p.colors.clone().into(),
                         })
                     })

@@ -53,20 +53,26 @@ struct Source {
     joint_count: usize,
     morph_positions: Vec<Vec<Vec3>>,
     morph_normals: Vec<Vec<Vec3>>,
-    /// The surface's texture coordinates and colours (shared and immutable, so the
-    /// same allocation is the same data; held, so its address is not reused).
+    /// The surface's texture coordinates, colours and tangents (shared and immutable,
+    /// so the same allocation is the same data; held, so its address is not reused).
     surface: Option<VertexLook>,
 }
 
-/// A surface's texture coordinates and vertex colours.
-type VertexLook = (std::sync::Arc<[glam::Vec2]>, std::sync::Arc<[[f32; 4]]>);
+/// A surface's texture coordinates, vertex colours and tangents.
+type VertexLook = (
+    std::sync::Arc<[glam::Vec2]>,
+    std::sync::Arc<[[f32; 4]]>,
+    std::sync::Arc<[glam::Vec4]>,
+);
 
 /// Whether `held` is the per-vertex data of `s`.
 fn same_surface(held: &Option<VertexLook>, s: Option<&Surface>) -> bool {
     match (held, s) {
         (None, None) => true,
-        (Some((uvs, colors)), Some(s)) => {
-            std::sync::Arc::ptr_eq(uvs, &s.uvs) && std::sync::Arc::ptr_eq(colors, &s.colors)
+        (Some((uvs, colors, tangents)), Some(s)) => {
+            std::sync::Arc::ptr_eq(uvs, &s.uvs)
+                && std::sync::Arc::ptr_eq(colors, &s.colors)
+                && std::sync::Arc::ptr_eq(tangents, &s.tangents)
         }
         _ => false,
     }
@@ -92,7 +98,7 @@ impl Source {
             joint_count: m.palette().len(),
             morph_positions: morph.map(|t| t.positions.clone()).unwrap_or_default(),
             morph_normals: morph.map(|t| t.normals.clone()).unwrap_or_default(),
-            surface: surface.map(|s| (s.uvs.clone(), s.colors.clone())),
+            surface: surface.map(|s| (s.uvs.clone(), s.colors.clone(), s.tangents.clone())),
         }
     }
 
@@ -164,7 +170,9 @@ fn build(
     {
         return None;
     }
-    let (uvs, colors) = surface.map_or((&[][..], &[][..]), |s| (&s.uvs[..], &s.colors[..]));
+    let (uvs, colors, tangents) = surface.map_or((&[][..], &[][..], &[][..]), |s| {
+        (&s.uvs[..], &s.colors[..], &s.tangents[..])
+    });
     let vertices: Vec<Vertex> = m
         .bind_positions
         .iter()
@@ -174,6 +182,7 @@ fn build(
             normal: m.bind_normals.get(i).copied().unwrap_or(Vec3::Y).to_array(),
             uv: uvs.get(i).map_or([0.0; 2], |uv| uv.to_array()),
             color: colors.get(i).copied().unwrap_or([1.0; 4]),
+            tangent: tangents.get(i).map_or([0.0; 4], |t| t.to_array()),
         })
         .collect();
     let indices: Vec<u32> = m

@@ -103,7 +103,7 @@ impl Pipelines {
             label: Some("material"),
             entries: &material_entries,
         });
-        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 5 => Float32x2, 6 => Float32x4];
+        let vertex_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 5 => Float32x2, 6 => Float32x4, 7 => Float32x4];
         let instance_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32, 4 => Float32x4];
         let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
         let mesh_buffers = [

@@ -1,7 +1,8 @@
 //! A world gathered for drawing: every mesh, particle and overlay as vertex, index and
 //! instance runs, and the bounds of what is drawn.
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
+use tendon_core::skin::skin_tangents;
 use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh, Surface};
 
 use crate::bevy_ecs_reexport::*;
@@ -49,6 +50,8 @@ pub(crate) struct Shading<'a> {
     pub(crate) material: MaterialKey,
     pub(crate) uvs: &'a [Vec2],
     pub(crate) colors: &'a [[f32; 4]],
+    /// World-space tangents (empty: none).
+    pub(crate) tangents: &'a [Vec4],
     pub(crate) blend: bool,
     pub(crate) casts: bool,
 }
@@ -61,6 +64,7 @@ impl Shading<'_> {
             material: MaterialKey::Plain,
             uvs: &[],
             colors: &[],
+            tangents: &[],
             blend: false,
             casts: true,
         }
@@ -115,6 +119,7 @@ impl Scene {
             material,
             uvs: &[],
             colors: &[],
+            tangents: &[],
             blend: false,
             casts: !over,
         };
@@ -221,6 +226,7 @@ impl Scene {
                 normal: n.get(i).copied().unwrap_or(Vec3::Y).to_array(),
                 uv: shading.uvs.get(i).copied().unwrap_or(Vec2::ZERO).to_array(),
                 color: shading.colors.get(i).copied().unwrap_or([1.0; 4]),
+                tangent: shading.tangents.get(i).map_or([0.0; 4], |t| t.to_array()),
             }));
         self.indices.extend(
             idx.iter()
@@ -314,11 +320,22 @@ impl Renderer {
                     }
                 }
             } else {
+                // A normal-mapped surface's tangents, skinned as its normals were.
+                let mut tangents = Vec::new();
+                if let Some(f) = file.filter(|f| f.tangents.len() == m.bind_positions.len()) {
+                    tangents.resize(f.tangents.len(), Vec4::ZERO);
+                    let skinned =
+                        skin_tangents(m.palette(), &m.weights, &f.tangents, &mut tangents);
+                    if skinned.is_err() {
+                        tangents.clear();
+                    }
+                }
                 let shading = Shading {
                     tint,
                     material,
                     uvs: file.map_or(&[][..], |f| &f.uvs[..]),
                     colors: file.map_or(&[][..], |f| &f.colors[..]),
+                    tangents: &tangents,
                     blend,
                     casts: true,
                 };

@@ -56,6 +56,9 @@ struct VertexIn {
     @location(4) tint: vec4<f32>,
     @location(5) uv: vec2<f32>,
     @location(6) color: vec4<f32>,
+    // A unit tangent with the bitangent's sign in w; w = 0: none (normal maps then
+    // take their frame from screen-space derivatives).
+    @location(7) tangent: vec4<f32>,
 };
 
 struct VertexOut {
@@ -64,21 +67,24 @@ struct VertexOut {
     @location(1) color: vec4<f32>,
     @location(2) world: vec3<f32>,
     @location(3) uv: vec2<f32>,
+    @location(4) tangent: vec4<f32>,
 };
 
-fn vertex_out(world: vec3<f32>, normal: vec3<f32>, v: VertexIn) -> VertexOut {
+fn vertex_out(world: vec3<f32>, normal: vec3<f32>, tangent: vec4<f32>, v: VertexIn) -> VertexOut {
     var out: VertexOut;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
     out.normal = normal;
     out.color = v.tint * v.color;
     out.world = world;
     out.uv = v.uv;
+    out.tangent = tangent;
     return out;
 }
 
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
-    return vertex_out(v.position * v.scale + v.offset, v.normal, v);
+    // Instances only move and scale uniformly: directions stay as they are.
+    return vertex_out(v.position * v.scale + v.offset, v.normal, v.tangent, v);
 }
 
 const PI: f32 = 3.14159265;
@@ -125,8 +131,26 @@ fn sunlight(world: vec3<f32>, n: vec3<f32>) -> f32 {
     return lit / 9.0;
 }
 
+// The normal map's normal in the vertex tangent frame: T made orthogonal to the
+// (interpolated) normal, B = w · N × T, as glTF and MikkTSpace define it. `flip` is -1 on
+// back faces, whose normal was turned round: the tangent frame turns with it.
+fn mapped_normal_tangent(n: vec3<f32>, t: vec4<f32>, flip: f32, uv: vec2<f32>) -> vec3<f32> {
+    let m = textureSample(normal_texture, normal_sampler, uv).xyz * 2.0 - 1.0;
+    let along = t.xyz - n * dot(n, t.xyz);
+    let len2 = dot(along, along);
+    if (!(len2 > 0.0)) {
+        return n;
+    }
+    let tu = along * inverseSqrt(len2) * flip;
+    let b = cross(n, tu) * t.w * flip;
+    let k = material.pbr.z;
+    let mapped = tu * (m.x * k) + b * (m.y * k) + n * m.z;
+    let l2 = dot(mapped, mapped);
+    return select(n, mapped * inverseSqrt(l2), l2 > 0.0);
+}
+
 // The normal map's normal, with a tangent frame from the screen-space derivatives of
-// position and texture coordinates (no tangents needed).
+// position and texture coordinates (for meshes without tangents).
 fn mapped_normal(n: vec3<f32>, world: vec3<f32>, uv: vec2<f32>) -> vec3<f32> {
     let dp1 = dpdx(world);
     let dp2 = dpdy(world);
@@ -179,7 +203,11 @@ fn fs_main(f: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec
         n = -n;
     }
     if (material.emissive.w > 0.5) {
-        n = mapped_normal(n, f.world, f.uv);
+        if (f.tangent.w != 0.0) {
+            n = mapped_normal_tangent(n, f.tangent, select(-1.0, 1.0, front), f.uv);
+        } else {
+            n = mapped_normal(n, f.world, f.uv);
+        }
     }
     let mr = textureSample(mr_texture, mr_sampler, f.uv);
     let metallic = clamp(material.pbr.x * mr.b, 0.0, 1.0);
@@ -274,6 +302,7 @@ struct Skin {
 struct Skinned {
     world: vec3<f32>,
     normal: vec3<f32>,
+    tangent: vec4<f32>,
 };
 
 fn skinned(v: VertexIn, vi: u32) -> Skinned {
@@ -306,6 +335,7 @@ fn skinned(v: VertexIn, vi: u32) -> Skinned {
     var out: Skinned;
     out.world = p;
     out.normal = n;
+    out.tangent = v.tangent;
     if (any) {
         let h = vec4<f32>(p, 1.0);
         out.world = vec3<f32>(dot(r0, h), dot(r1, h), dot(r2, h));
@@ -321,6 +351,13 @@ fn skinned(v: VertexIn, vi: u32) -> Skinned {
         if (len2 > 0.0) {
             out.normal = r * inverseSqrt(len2);
         }
+        // A tangent is a direction along the surface: the matrix itself carries it,
+        // and a mirroring blend flips the bitangent.
+        let tv = x * v.tangent.x + y * v.tangent.y + z * v.tangent.z;
+        let t2 = dot(tv, tv);
+        if (v.tangent.w != 0.0 && t2 > 0.0) {
+            out.tangent = vec4<f32>(tv * inverseSqrt(t2), v.tangent.w * sign);
+        }
     }
     return out;
 }
@@ -328,7 +365,7 @@ fn skinned(v: VertexIn, vi: u32) -> Skinned {
 @vertex
 fn vs_skinned(v: VertexIn, @builtin(vertex_index) vi: u32) -> VertexOut {
     let s = skinned(v, vi);
-    return vertex_out(s.world, s.normal, v);
+    return vertex_out(s.world, s.normal, s.tangent, v);
 }
 
 @vertex

@@ -11,6 +11,8 @@ pub(crate) struct Vertex {
     pub(crate) uv: [f32; 2],
     /// Vertex colour, linear RGBA (white without any).
     pub(crate) color: [f32; 4],
+    /// Unit tangent, the bitangent's sign in `w` (all zero without one).
+    pub(crate) tangent: [f32; 4],
 }
 
 impl Vertex {
@@ -21,6 +23,7 @@ impl Vertex {
             normal: normal.to_array(),
             uv: [0.0; 2],
             color: [1.0; 4],
+            tangent: [0.0; 4],
         }
     }
 }

@@ -464,6 +464,7 @@ impl Loader {
                         gltf::Semantic::TexCoords(_) => {
                             self.expect(&at, a, Vec2, &[F32, U8, U16])?
                         }
+                        gltf::Semantic::Tangents => self.expect(&at, a, Vec4, &[F32])?,
                         gltf::Semantic::Joints(_) => self.expect(&at, a, Vec4, &[U8, U16])?,
                         gltf::Semantic::Weights(_) => self.expect(&at, a, Vec4, &[F32, U8, U16])?,
                         _ => {}
@@ -819,6 +820,18 @@ impl Loader {
             }
             None => Vec::new(),
         };
+        let tangents = match r.read_tangents() {
+            Some(it) => {
+                let v: Vec<[f32; 4]> = it.collect();
+                self.finite(&format!("{path}.attributes.TANGENT"), &v)?;
+                self.count(&format!("{path}.attributes.TANGENT"), v.len(), n)?;
+                v.into_iter().map(unit_tangent).collect()
+            }
+            None if !uvs.is_empty() && p.material().normal_texture().is_some() => {
+                mikktspace_tangents(&positions, &normals, &uvs, &indices)
+            }
+            None => Vec::new(),
+        };
         let colors = match r.read_colors(0) {
             Some(it) => {
                 let v: Vec<[f32; 4]> = it.into_rgba_f32().collect();
@@ -915,6 +928,7 @@ impl Loader {
             positions,
             normals,
             uvs,
+            tangents,
             colors,
             indices,
             influences,
@@ -1179,4 +1193,79 @@ fn sampler(s: &gltf::texture::Sampler) -> Sampler {
         ),
         mipmaps: !matches!(min, Some(MinFilter::Nearest | MinFilter::Linear)),
     }
+}
+
+/// A file's tangent made unit length, its `w` a sign (`+1` unless negative); a zero
+/// tangent stays zero, which the renderer reads as "no tangent here".
+fn unit_tangent(t: [f32; 4]) -> Vec4 {
+    let xyz = Vec3::new(t[0], t[1], t[2]).normalize_or_zero();
+    xyz.extend(if t[3] < 0.0 { -1.0 } else { 1.0 })
+}
+
+/// MikkTSpace tangents of an indexed triangle list (texture v flipped, so that
+/// `B = w · N × T` points up the image, glTF's +Y), one per vertex. MikkTSpace gives
+/// one per triangle corner; a vertex whose corners disagree (a seam the file shares
+/// anyway) keeps the last corner's. A corner MikkTSpace leaves without one (a
+/// degenerate triangle with no neighbours) leaves a zero tangent.
+fn mikktspace_tangents(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    uvs: &[Vec2],
+    indices: &[u32],
+) -> Vec<Vec4> {
+    struct Corners<'a> {
+        positions: &'a [Vec3],
+        normals: &'a [Vec3],
+        uvs: &'a [Vec2],
+        indices: &'a [u32],
+        out: Vec<Vec4>,
+    }
+    impl Corners<'_> {
+        fn vertex(&self, face: usize, corner: usize) -> usize {
+            self.indices[face * 3 + corner] as usize
+        }
+    }
+    impl bevy_mikktspace::Geometry for Corners<'_> {
+        fn num_faces(&self) -> usize {
+            self.indices.len() / 3
+        }
+        fn num_vertices_of_face(&self, _face: usize) -> usize {
+            3
+        }
+        fn position(&self, face: usize, vert: usize) -> [f32; 3] {
+            self.positions[self.vertex(face, vert)].to_array()
+        }
+        fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
+            self.normals[self.vertex(face, vert)].to_array()
+        }
+        fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
+            // MikkTSpace's bitangent follows increasing v; glTF's normal maps point +Y
+            // up the image, which is decreasing v (v runs down). With v flipped, as the
+            // exporters that write TANGENT (Blender's among them) compute it, the signs
+            // agree with theirs.
+            let uv = self.uvs[self.vertex(face, vert)];
+            [uv.x, 1.0 - uv.y]
+        }
+        fn set_tangent(
+            &mut self,
+            t: Option<bevy_mikktspace::TangentSpace>,
+            face: usize,
+            vert: usize,
+        ) {
+            if let Some(t) = t {
+                let v = self.vertex(face, vert);
+                self.out[v] = unit_tangent(t.tangent_encoded());
+            }
+        }
+    }
+    let mut corners = Corners {
+        positions,
+        normals,
+        uvs,
+        indices,
+        out: vec![Vec4::ZERO; positions.len()],
+    };
+    // The generator reports no errors (its error type has no variants).
+    let _ = bevy_mikktspace::generate_tangents(&mut corners);
+    corners.out
 }

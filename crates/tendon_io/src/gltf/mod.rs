@@ -59,6 +59,11 @@ pub struct Primitive {
     pub normals: Vec<Vec3>,
     /// First texture coordinates (empty when absent).
     pub uvs: Vec<Vec2>,
+    /// Unit tangents with the bitangent's sign in `w` (`B = w · N × T`), for normal
+    /// maps: the file's TANGENT, else MikkTSpace's (what glTF prescribes) where the
+    /// material has a normal texture and the primitive has texture coordinates; empty
+    /// otherwise.
+    pub tangents: Vec<Vec4>,
     /// Vertex colours (COLOR_0), linear RGBA (empty when absent; RGB files get alpha 1).
     pub colors: Vec<[f32; 4]>,
     /// Triangles (`0..n` when the file has no indices).
