@@ -266,3 +266,81 @@ fn markers_in_a_files_extras_reach_its_characters() {
     }
     let _ = std::fs::remove_file(&tmp);
 }
+
+#[test]
+fn instances_of_a_mesh_share_its_bind_data_and_keep_their_own_skin() {
+    use tendon_ecs::SkinnedMesh;
+    use tendon_ecs::bevy_ecs::prelude::*;
+    // A template's characters: one copy of the Fox's bind data for all of them.
+    let template = CharacterTemplate::from_gltf(&fox(), "Fox.glb", 0).unwrap();
+    let mut app = Headless::new();
+    let foxes: Vec<Entity> = (0..3)
+        .map(|i| {
+            template.spawn(
+                app.world_mut(),
+                Transform::from_xyz(i as f32 * 100.0, 0.0, 0.0),
+                1,
+            )
+        })
+        .collect();
+    app.tick(1.0 / 30.0);
+    let world = app.world_mut();
+    let meshes: Vec<SkinnedMesh> = world.query::<&SkinnedMesh>().iter(world).cloned().collect();
+    assert_eq!(meshes.len(), foxes.len());
+    for m in &meshes[1..] {
+        assert!(Arc::ptr_eq(&m.bind_positions, &meshes[0].bind_positions));
+        assert!(Arc::ptr_eq(&m.bind_normals, &meshes[0].bind_normals));
+        assert!(Arc::ptr_eq(&m.indices, &meshes[0].indices));
+        assert!(Arc::ptr_eq(&m.weights, &meshes[0].weights));
+    }
+    // Their skins are their own: 100 m apart, so are their skinned vertices.
+    let centre = |m: &SkinnedMesh| m.positions.iter().sum::<Vec3>() / m.positions.len() as f32;
+    let mut xs: Vec<f32> = meshes.iter().map(|m| centre(m).x).collect();
+    xs.sort_by(f32::total_cmp);
+    assert!(xs[1] - xs[0] > 90.0 && xs[2] - xs[1] > 90.0, "{xs:?}");
+
+    // A file whose nodes draw one mesh: every node's mesh shares the primitive's data.
+    let dir = std::env::temp_dir().join(format!("tendon-instances-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bytes: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    std::fs::write(dir.join("tri.bin"), &bytes).unwrap();
+    let json = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0, 1, 2]}],
+        "nodes": [
+            {"mesh": 0, "translation": [0, 0, 0]},
+            {"mesh": 0, "translation": [5, 0, 0]},
+            {"mesh": 0, "translation": [10, 0, 0]}
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
+    });
+    let file = dir.join("instances.gltf");
+    std::fs::write(&file, serde_json::to_vec(&json).unwrap()).unwrap();
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let world = app.world_mut();
+    let nodes: Vec<SkinnedMesh> = world.query::<&SkinnedMesh>().iter(world).cloned().collect();
+    assert_eq!(nodes.len(), 3);
+    assert!(
+        nodes
+            .iter()
+            .all(|m| Arc::ptr_eq(&m.bind_positions, &nodes[0].bind_positions))
+    );
+    assert!(
+        nodes
+            .iter()
+            .all(|m| Arc::ptr_eq(&m.weights, &nodes[0].weights))
+    );
+    // Each follows its own node.
+    let mut first_x: Vec<f32> = nodes.iter().map(|m| m.positions[0].x).collect();
+    first_x.sort_by(f32::total_cmp);
+    assert_eq!(first_x, [0.0, 5.0, 10.0]);
+    std::fs::remove_dir_all(&dir).ok();
+}

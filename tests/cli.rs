@@ -922,7 +922,7 @@ fn instanced_meshes_count_against_the_vertex_limit() {
     fails_with(
         &tendon(&["sample", name, "--time", "0", "--max-vertices", "30"]),
         &format!(
-            "{name}: 33 mesh vertices after instancing (each node drawing a mesh gets its own copy), over the limit of 30 (raise LoadLimits::max_vertices, or --max-vertices in the program)"
+            "{name}: 33 mesh vertices after instancing (each node drawing a mesh gets its own skinned copy), over the limit of 30 (raise LoadLimits::max_vertices, or --max-vertices in the program)"
         ),
     );
     let o = tendon(&["sample", name, "--time", "0", "--max-vertices", "33"]);

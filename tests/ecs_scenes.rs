@@ -381,7 +381,7 @@ fn broken_references_are_skipped_with_one_warning_each() {
     ));
     w.spawn(SkinnedMesh::new(
         not_a_skeleton,
-        Default::default(),
+        SkinWeights::default(),
         vec![Vec3::ONE],
         vec![Vec3::Y],
         vec![],

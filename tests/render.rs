@@ -335,7 +335,9 @@ fn the_shaders_kept_buffers_follow_the_pose_and_the_weights_from_frame_to_frame(
         let mut q = world.query::<&mut tendon_ecs::SkinnedMesh>();
         for mut m in q.iter_mut(world) {
             let n = m.bind_positions.len();
-            m.weights = tendon_ecs::SkinWeights::from_raw(1, vec![0; n], vec![1.0; n]).unwrap();
+            m.weights = tendon_ecs::SkinWeights::from_raw(1, vec![0; n], vec![1.0; n])
+                .unwrap()
+                .into();
         }
         app.tick(0.0);
     }

@@ -147,9 +147,9 @@ pub fn bake_with_progress(
                 parents,
                 inverse_bind,
                 frames: Vec::new(),
-                positions: m.bind_positions.clone(),
-                normals: m.bind_normals.clone(),
-                indices: m.indices.clone(),
+                positions: m.bind_positions.to_vec(),
+                normals: m.bind_normals.to_vec(),
+                indices: m.indices.to_vec(),
                 joints,
                 weights,
                 morph_positions: world

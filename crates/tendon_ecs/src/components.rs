@@ -1,6 +1,8 @@
 //! The components of Tendon's pipeline. Each wraps `tendon_core` data; systems move it
 //! between the world and the algorithms.
 
+use std::sync::Arc;
+
 use bevy_ecs::prelude::*;
 use bevy_ecs::world::EntityWorldMut;
 use bevy_transform::components::Transform;
@@ -438,7 +440,11 @@ pub struct IkHandle {
 }
 
 /// A mesh skinned to a skeleton entity; the Skin set writes world-space `positions`
-/// and `normals` from the bind data. The bind data is in the skeleton's space.
+/// and `normals` from the bind data. The bind data is in the skeleton's space and
+/// immutable, behind `Arc`s: every instance of one mesh (a file's nodes drawing it, a
+/// [`CharacterTemplate`](crate::load::CharacterTemplate)'s characters) shares one copy,
+/// and only its skinned outputs are its own. An edit replaces an `Arc` (new weights,
+/// say) rather than changing what other instances read.
 #[derive(Component, Debug, Clone)]
 pub struct SkinnedMesh {
     /// The skeleton entity: one with a [`CharacterSkin`](crate::CharacterSkin) (a
@@ -446,13 +452,13 @@ pub struct SkinnedMesh {
     /// entity with a transform (the mesh then follows it rigidly through joint 0).
     pub skeleton: Entity,
     /// Influences per vertex (indices are bones of the skeleton).
-    pub weights: SkinWeights,
+    pub weights: Arc<SkinWeights>,
     /// Bind positions.
-    pub bind_positions: Vec<Vec3>,
+    pub bind_positions: Arc<[Vec3]>,
     /// Bind normals.
-    pub bind_normals: Vec<Vec3>,
+    pub bind_normals: Arc<[Vec3]>,
     /// Triangles.
-    pub indices: Vec<u32>,
+    pub indices: Arc<[u32]>,
     /// Skinned positions, world space.
     pub positions: Vec<Vec3>,
     /// Skinned unit normals, world space.
@@ -461,22 +467,24 @@ pub struct SkinnedMesh {
 }
 
 impl SkinnedMesh {
-    /// A mesh before its first skin: outputs start at the bind pose.
+    /// A mesh before its first skin: outputs start at the bind pose. Give it `Arc`s to
+    /// share bind data with other instances, or `Vec`s for a mesh of its own.
     pub fn new(
         skeleton: Entity,
-        weights: SkinWeights,
-        bind_positions: Vec<Vec3>,
-        bind_normals: Vec<Vec3>,
-        indices: Vec<u32>,
+        weights: impl Into<Arc<SkinWeights>>,
+        bind_positions: impl Into<Arc<[Vec3]>>,
+        bind_normals: impl Into<Arc<[Vec3]>>,
+        indices: impl Into<Arc<[u32]>>,
     ) -> Self {
+        let (bind_positions, bind_normals) = (bind_positions.into(), bind_normals.into());
         Self {
             skeleton,
-            weights,
-            positions: bind_positions.clone(),
-            normals: bind_normals.clone(),
+            weights: weights.into(),
+            positions: bind_positions.to_vec(),
+            normals: bind_normals.to_vec(),
             bind_positions,
             bind_normals,
-            indices,
+            indices: indices.into(),
             palette: Vec::new(),
         }
     }
@@ -653,7 +661,9 @@ pub struct LoadLimits {
     /// Given to every emitter a loader spawns.
     pub particles: tendon_core::particles::ParticleLimits,
     /// Mesh vertices (morph targets' included) after instancing: every node that draws
-    /// a mesh gets its own copy to skin. 10 million by default, about 1 GB.
+    /// a mesh gets its own skinned output (positions and normals, 24 bytes a vertex)
+    /// and its own morph targets, while the bind data is shared between them. 10
+    /// million by default, about 250 MB of output.
     pub max_vertices: usize,
 }
 

@@ -76,9 +76,9 @@ pub enum Edit {
         /// The mesh entity.
         entity: Entity,
         /// Before.
-        before: SkinWeights,
+        before: std::sync::Arc<SkinWeights>,
         /// After.
-        after: SkinWeights,
+        after: std::sync::Arc<SkinWeights>,
     },
     /// An IK handle's bone and `enabled`.
     Handle {
@@ -585,7 +585,7 @@ pub fn recompute_weights(world: &mut World, e: Entity) -> Result<Option<Edit>, S
         edits.push(Edit::Weights {
             entity: m,
             before: mesh.weights.clone(),
-            after: PackedInfluences::from_sparse(&sparse, k)?,
+            after: PackedInfluences::from_sparse(&sparse, k)?.into(),
         });
     }
     Ok((!edits.is_empty()).then_some(Edit::Group(edits)))

@@ -332,8 +332,10 @@ pub fn skin_meshes(
                         .map(|w| w.0.as_slice())
                         .unwrap_or(&[]);
                     let (sp, sn) = &mut m.scratch;
-                    sp.clone_from(&mesh.bind_positions);
-                    sn.clone_from(&mesh.bind_normals);
+                    sp.clear();
+                    sp.extend_from_slice(&mesh.bind_positions);
+                    sn.clear();
+                    sn.extend_from_slice(&mesh.bind_normals);
                     blend_morph_targets(sp, m.positions.iter().map(Vec::as_slice), w);
                     blend_morph_targets(sn, m.normals.iter().map(Vec::as_slice), w);
                     (&sp[..], &sn[..])

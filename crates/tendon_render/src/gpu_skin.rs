@@ -41,15 +41,15 @@ pub(crate) struct MeshBuffers {
     last_drawn: u64,
 }
 
-/// The mesh data its buffers hold, compared byte for byte each frame: a change (new
-/// weights from "Recompute weights", an edited mesh) rebuilds the buffers.
+/// The mesh data its buffers hold. The bind data is immutable behind its `Arc`s (held
+/// here, so an address is not reused): the same allocations are the same data, and a
+/// change (new weights from "Recompute weights", an edited mesh) is a new one, which
+/// rebuilds the buffers. Morph targets are compared byte for byte.
 struct Source {
-    positions: Vec<Vec3>,
-    normals: Vec<Vec3>,
-    indices: Vec<u32>,
-    influences: usize,
-    joints: Vec<u16>,
-    weights: Vec<f32>,
+    positions: std::sync::Arc<[Vec3]>,
+    normals: std::sync::Arc<[Vec3]>,
+    indices: std::sync::Arc<[u32]>,
+    weights: std::sync::Arc<tendon_ecs::SkinWeights>,
     joint_count: usize,
     morph_positions: Vec<Vec<Vec3>>,
     morph_normals: Vec<Vec<Vec3>>,
@@ -92,9 +92,7 @@ impl Source {
             positions: m.bind_positions.clone(),
             normals: m.bind_normals.clone(),
             indices: m.indices.clone(),
-            influences: m.weights.influences(),
-            joints: m.weights.joints().to_vec(),
-            weights: m.weights.weights().to_vec(),
+            weights: m.weights.clone(),
             joint_count: m.palette().len(),
             morph_positions: morph.map(|t| t.positions.clone()).unwrap_or_default(),
             morph_normals: morph.map(|t| t.normals.clone()).unwrap_or_default(),
@@ -108,15 +106,14 @@ impl Source {
         morph: Option<&MorphTargets>,
         surface: Option<&Surface>,
     ) -> bool {
+        use std::sync::Arc;
         let empty: &[Vec<Vec3>] = &[];
         same_surface(&self.surface, surface)
             && self.joint_count == m.palette().len()
-            && self.influences == m.weights.influences()
-            && same(&self.positions, &m.bind_positions)
-            && same(&self.normals, &m.bind_normals)
-            && same(&self.indices, &m.indices)
-            && same(&self.joints, m.weights.joints())
-            && same(&self.weights, m.weights.weights())
+            && Arc::ptr_eq(&self.positions, &m.bind_positions)
+            && Arc::ptr_eq(&self.normals, &m.bind_normals)
+            && Arc::ptr_eq(&self.indices, &m.indices)
+            && Arc::ptr_eq(&self.weights, &m.weights)
             && same_targets(&self.morph_positions, morph.map_or(empty, |t| &t.positions))
             && same_targets(&self.morph_normals, morph.map_or(empty, |t| &t.normals))
     }
@@ -361,7 +358,9 @@ mod tests {
             .unwrap();
         let mut mesh = world.get_mut::<SkinnedMesh>(body).unwrap();
         let n = mesh.bind_positions.len();
-        mesh.weights = SkinWeights::from_raw(1, vec![0; n], vec![1.0; n]).unwrap();
+        mesh.weights = SkinWeights::from_raw(1, vec![0; n], vec![1.0; n])
+            .unwrap()
+            .into();
         frame(&mut app);
         let rebuilt = held(&r);
         assert_eq!(rebuilt.len(), 1);

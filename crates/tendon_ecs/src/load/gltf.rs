@@ -1,5 +1,7 @@
 //! glTF assets into the ECS.
 
+use std::collections::HashMap;
+
 use bevy_ecs::hierarchy::ChildOf;
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
@@ -137,8 +139,11 @@ pub fn spawn_gltf(
     }
     let colors = crate::MeshColor::of_materials(asset);
     let surfaces = crate::Surface::of_primitives(asset);
+    // Every node drawing a mesh shares its primitives' bind data (skinned weights and
+    // rigid ones apart, as nodes may draw one mesh both ways): made once, on first use.
+    let mut shared: HashMap<(usize, usize, bool), SkinnedMesh> = HashMap::new();
     for (i, n) in asset.nodes.iter().enumerate() {
-        let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
+        let Some((m, mesh)) = n.mesh.and_then(|m| Some((m, asset.meshes.get(m)?))) else {
             continue;
         };
         let Some(node) = nodes[i] else {
@@ -146,32 +151,39 @@ pub fn spawn_gltf(
         };
         let skin = n.skin.and_then(|s| characters.get(s).copied());
         for (k, p) in mesh.primitives.iter().enumerate() {
-            let count = p.positions.len();
-            let (owner, weights) = match skin {
-                Some(s) if p.influences > 0 => (
-                    s,
-                    PackedInfluences::from_raw(p.influences, p.joints.clone(), p.weights.clone()),
-                ),
+            let skinned = skin.is_some() && p.influences > 0;
+            let owner = match skin {
+                Some(s) if skinned => s,
                 // Rigid: one influence, the node itself.
-                _ => (
-                    node,
-                    PackedInfluences::from_raw(1, vec![0; count], vec![1.0; count]),
-                ),
+                _ => node,
             };
-            // Import checked weights and counts, so packing cannot fail; an empty
-            // primitive packs to nothing.
-            let weights = weights.unwrap_or_default();
+            let mut instance = shared
+                .entry((m, k, skinned))
+                .or_insert_with(|| {
+                    let count = p.positions.len();
+                    let weights = if skinned {
+                        PackedInfluences::from_raw(
+                            p.influences,
+                            p.joints.clone(),
+                            p.weights.clone(),
+                        )
+                    } else {
+                        PackedInfluences::from_raw(1, vec![0; count], vec![1.0; count])
+                    };
+                    // Import checked weights and counts, so packing cannot fail; an
+                    // empty primitive packs to nothing.
+                    SkinnedMesh::new(
+                        owner,
+                        weights.unwrap_or_default(),
+                        p.positions.clone(),
+                        p.normals.clone(),
+                        p.indices.clone(),
+                    )
+                })
+                .clone();
+            instance.skeleton = owner;
             let name = super::character::primitive_name(&n.name, k);
-            let mut e = world.spawn((
-                Name::new(name),
-                SkinnedMesh::new(
-                    owner,
-                    weights,
-                    p.positions.clone(),
-                    p.normals.clone(),
-                    p.indices.clone(),
-                ),
-            ));
+            let mut e = world.spawn((Name::new(name), instance));
             if let Some(&color) = p.material.and_then(|m| colors.get(m)) {
                 e.insert(color);
             }

@@ -64,7 +64,7 @@ pub enum LoadError {
     },
     /// A file would make more vertices than the world's [`LoadLimits`](crate::LoadLimits) allow.
     #[error(
-        "{file}: {vertices} mesh vertices after instancing (each node drawing a mesh gets its own copy), over the limit of {limit} (raise LoadLimits::max_vertices, or --max-vertices in the program)"
+        "{file}: {vertices} mesh vertices after instancing (each node drawing a mesh gets its own skinned copy), over the limit of {limit} (raise LoadLimits::max_vertices, or --max-vertices in the program)"
     )]
     TooManyVertices {
         /// The file.
