@@ -24,12 +24,39 @@ const KEEP_FRAMES: u64 = 120;
 #[derive(Default)]
 pub(crate) struct GpuSkins {
     meshes: HashMap<SkinKey, MeshBuffers>,
+    /// What instances of one mesh share: its vertices, triangles and influences,
+    /// uploaded once however many draw it.
+    statics: HashMap<StaticKey, Statics>,
     frame: u64,
+}
+
+/// The allocations a mesh's static buffers are made from (their addresses; the entry
+/// holds the `Arc`s, so no address is reused while it lives).
+type StaticKey = [usize; 7];
+
+/// A mesh's bind positions, normals, triangles and weights, and its surface's
+/// per-vertex data.
+type HeldBind = (
+    std::sync::Arc<[Vec3]>,
+    std::sync::Arc<[Vec3]>,
+    std::sync::Arc<[u32]>,
+    std::sync::Arc<tendon_ecs::SkinWeights>,
+    Option<VertexLook>,
+);
+
+/// Buffers every instance of one mesh reads.
+struct Statics {
+    _held: HeldBind,
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+    influences: wgpu::Buffer,
 }
 
 /// One mesh's buffers and the data they were made from.
 pub(crate) struct MeshBuffers {
     source: Source,
+    statics: StaticKey,
     pub(crate) vertices: wgpu::Buffer,
     pub(crate) indices: wgpu::Buffer,
     pub(crate) index_count: u32,
@@ -123,11 +150,98 @@ impl Source {
     }
 }
 
+/// The key of `m`'s static buffers with `surface`'s per-vertex data.
+fn static_key(m: &SkinnedMesh, surface: Option<&Surface>) -> StaticKey {
+    let at = |p: *const u8| p as usize;
+    let (uvs, colors, tangents) = surface.map_or((0, 0, 0), |s| {
+        (
+            at(s.uvs.as_ptr().cast()),
+            at(s.colors.as_ptr().cast()),
+            at(s.tangents.as_ptr().cast()),
+        )
+    });
+    [
+        at(m.bind_positions.as_ptr().cast()),
+        at(m.bind_normals.as_ptr().cast()),
+        at(m.indices.as_ptr().cast()),
+        at(std::sync::Arc::as_ptr(&m.weights).cast()),
+        uvs,
+        colors,
+        tangents,
+    ]
+}
+
+/// A buffer of `bytes` (wgpu refuses empty buffers: an empty one keeps 32 zero bytes).
+fn buffer_of(d: &wgpu::Device, bytes: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("skin"),
+        contents: if bytes.is_empty() { &[0u8; 32] } else { bytes },
+        usage,
+    })
+}
+
+/// The buffers every instance of `m` shares: bind vertices (with `surface`'s texture
+/// coordinates, colours and tangents), triangles and influences.
+fn statics_of(d: &wgpu::Device, m: &SkinnedMesh, surface: Option<&Surface>) -> Statics {
+    let n = m.bind_positions.len();
+    let w = &m.weights;
+    let k = w.influences();
+    let mut influences = Vec::with_capacity(n * 2 * k);
+    for (j, wt) in w.joints().chunks_exact(k).zip(w.weights().chunks_exact(k)) {
+        influences.extend(j.iter().map(|&j| j as u32));
+        influences.extend(wt.iter().map(|w| w.to_bits()));
+    }
+    let (uvs, colors, tangents) = surface.map_or((&[][..], &[][..], &[][..]), |s| {
+        (&s.uvs[..], &s.colors[..], &s.tangents[..])
+    });
+    let vertices: Vec<Vertex> = m
+        .bind_positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Vertex {
+            position: p.to_array(),
+            normal: m.bind_normals.get(i).copied().unwrap_or(Vec3::Y).to_array(),
+            uv: uvs.get(i).map_or([0.0; 2], |uv| uv.to_array()),
+            color: colors.get(i).copied().unwrap_or([1.0; 4]),
+            tangent: tangents.get(i).map_or([0.0; 4], |t| t.to_array()),
+        })
+        .collect();
+    let indices: Vec<u32> = m
+        .indices
+        .iter()
+        .copied()
+        .filter(|&i| (i as usize) < n)
+        .collect();
+    Statics {
+        _held: (
+            m.bind_positions.clone(),
+            m.bind_normals.clone(),
+            m.indices.clone(),
+            m.weights.clone(),
+            surface.map(|s| (s.uvs.clone(), s.colors.clone(), s.tangents.clone())),
+        ),
+        vertices: buffer_of(
+            d,
+            bytemuck::cast_slice(&vertices),
+            wgpu::BufferUsages::VERTEX,
+        ),
+        index_count: indices.len() as u32,
+        indices: buffer_of(d, bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX),
+        influences: buffer_of(
+            d,
+            bytemuck::cast_slice(&influences),
+            wgpu::BufferUsages::STORAGE,
+        ),
+    }
+}
+
 /// What the shader reads for one mesh, or `None` when its data do not fit together or
-/// exceed the device's storage limit (the CPU-skinned result is drawn instead).
+/// exceed the device's storage limit (the CPU-skinned result is drawn instead). Its
+/// static buffers come from `statics`, made there on first use.
 fn build(
     d: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
+    statics: &mut HashMap<StaticKey, Statics>,
     m: &SkinnedMesh,
     morph: Option<&MorphTargets>,
     surface: Option<&Surface>,
@@ -154,48 +268,18 @@ fn build(
             morph_rows.extend(std::iter::repeat_n([0.0; 4], n - d.len().min(n)));
         }
     }
-    let mut influences = Vec::with_capacity(n * 2 * k);
-    for (j, wt) in w.joints().chunks_exact(k).zip(w.weights().chunks_exact(k)) {
-        influences.extend(j.iter().map(|&j| j as u32));
-        influences.extend(wt.iter().map(|w| w.to_bits()));
-    }
     let pose_rows = joints * 3 + targets.div_ceil(4);
     let limit = d.limits().max_storage_buffer_binding_size as usize;
-    if [pose_rows * 16, influences.len() * 4, morph_rows.len() * 16]
+    if [pose_rows * 16, n * 2 * k * 4, morph_rows.len() * 16]
         .iter()
         .any(|&bytes| bytes > limit)
     {
         return None;
     }
-    let (uvs, colors, tangents) = surface.map_or((&[][..], &[][..], &[][..]), |s| {
-        (&s.uvs[..], &s.colors[..], &s.tangents[..])
-    });
-    let vertices: Vec<Vertex> = m
-        .bind_positions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| Vertex {
-            position: p.to_array(),
-            normal: m.bind_normals.get(i).copied().unwrap_or(Vec3::Y).to_array(),
-            uv: uvs.get(i).map_or([0.0; 2], |uv| uv.to_array()),
-            color: colors.get(i).copied().unwrap_or([1.0; 4]),
-            tangent: tangents.get(i).map_or([0.0; 4], |t| t.to_array()),
-        })
-        .collect();
-    let indices: Vec<u32> = m
-        .indices
-        .iter()
-        .copied()
-        .filter(|&i| (i as usize) < n)
-        .collect();
-    let init = |bytes: &[u8], usage| {
-        d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("skin"),
-            // wgpu refuses empty buffers: keep one zeroed element.
-            contents: if bytes.is_empty() { &[0u8; 32] } else { bytes },
-            usage,
-        })
-    };
+    let key = static_key(m, surface);
+    let shared = statics
+        .entry(key)
+        .or_insert_with(|| statics_of(d, m, surface));
     let storage = wgpu::BufferUsages::STORAGE;
     let info = [k as u32, targets as u32, n as u32, joints as u32];
     let pose = d.create_buffer(&wgpu::BufferDescriptor {
@@ -205,10 +289,10 @@ fn build(
         mapped_at_creation: false,
     });
     let buffers = [
-        init(bytemuck::bytes_of(&info), wgpu::BufferUsages::UNIFORM),
+        buffer_of(d, bytemuck::bytes_of(&info), wgpu::BufferUsages::UNIFORM),
         pose.clone(),
-        init(bytemuck::cast_slice(&influences), storage),
-        init(bytemuck::cast_slice(&morph_rows), storage),
+        shared.influences.clone(),
+        buffer_of(d, bytemuck::cast_slice(&morph_rows), storage),
     ];
     let entries: Vec<_> = buffers
         .iter()
@@ -225,9 +309,10 @@ fn build(
     });
     Some(MeshBuffers {
         source,
-        vertices: init(bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),
-        index_count: indices.len() as u32,
-        indices: init(bytemuck::cast_slice(&indices), wgpu::BufferUsages::INDEX),
+        statics: key,
+        vertices: shared.vertices.clone(),
+        index_count: shared.index_count,
+        indices: shared.indices.clone(),
         pose,
         bind,
         rows: Vec::with_capacity(pose_rows),
@@ -242,6 +327,9 @@ impl GpuSkins {
         let frame = self.frame;
         self.meshes
             .retain(|_, b| frame - b.last_drawn <= KEEP_FRAMES);
+        let used: std::collections::HashSet<StaticKey> =
+            self.meshes.values().map(|b| b.statics).collect();
+        self.statics.retain(|k, _| used.contains(k));
     }
 
     /// Brings mesh `key`'s buffers up to date and queues this frame's palette and morph
@@ -264,7 +352,7 @@ impl GpuSkins {
             .get(&key)
             .is_some_and(|b| b.source.matches(m, targets, surface));
         if !fresh {
-            match build(d, layout, m, targets, surface) {
+            match build(d, layout, &mut self.statics, m, targets, surface) {
                 Some(b) => self.meshes.insert(key, b),
                 None => {
                     self.meshes.remove(&key);
@@ -370,5 +458,58 @@ mod tests {
             frame(&mut app);
         }
         assert!(held(&r).is_empty(), "a despawned mesh's buffers are freed");
+    }
+
+    #[test]
+    fn instances_of_one_mesh_draw_from_one_set_of_static_buffers() {
+        let Some(r) = crate::test_renderer() else {
+            return;
+        };
+        if !r.gpu_skinning() {
+            println!("skipped: {} cannot skin in the vertex shader", r.adapter);
+            return;
+        }
+        let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+        let asset = tendon_io::gltf::load(std::path::Path::new(fox)).unwrap();
+        let template =
+            tendon_ecs::load::CharacterTemplate::from_gltf(&asset, "Fox.glb", 0).unwrap();
+        let mut app = Headless::new();
+        app.world_mut().insert_resource(SkinTarget::Gpu);
+        let foxes: Vec<Entity> = (0..3)
+            .map(|i| {
+                let at = tendon_ecs::bevy_transform::components::Transform::from_xyz(
+                    i as f32 * 80.0,
+                    0.0,
+                    0.0,
+                );
+                template.spawn(app.world_mut(), at, 1)
+            })
+            .collect();
+        app.tick(1.0 / 60.0);
+        let camera = Camera {
+            eye: glam::Vec3::new(80.0, 60.0, 300.0),
+            target: glam::Vec3::new(80.0, 30.0, 0.0),
+            fov_y: 0.8,
+        };
+        r.render(app.world_mut(), &camera, &Style::default(), 16, 16)
+            .unwrap();
+        let vertices = held(&r);
+        assert_eq!(vertices.len(), 3, "a pose buffer set per Fox");
+        assert!(
+            vertices.iter().all(|v| *v == vertices[0]),
+            "one vertex buffer for all"
+        );
+        assert_eq!(r.skins.lock().unwrap().statics.len(), 1);
+        // The shared buffers go when the last instance goes.
+        for e in foxes {
+            app.world_mut().despawn(e);
+        }
+        for _ in 0..=super::KEEP_FRAMES {
+            app.tick(1.0 / 60.0);
+            r.render(app.world_mut(), &camera, &Style::default(), 16, 16)
+                .unwrap();
+        }
+        assert!(held(&r).is_empty());
+        assert!(r.skins.lock().unwrap().statics.is_empty());
     }
 }
