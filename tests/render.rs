@@ -1340,3 +1340,37 @@ fn a_normal_map_tilts_the_light_the_way_its_green_says_with_tangents_or_without(
     // Both frames are exact on a flat square: the same shading.
     assert!(up.abs_diff(up_d) <= 3 && down.abs_diff(down_d) <= 3);
 }
+
+#[test]
+fn views_frame_what_moves_and_ignore_particles_that_left_the_set() {
+    // No GPU needed: the bounds that frame a scene.
+    let mut app = Headless::new();
+    scenes::spawn(app.world_mut(), "default", None).unwrap();
+    app.run_to(1.0, 1.0 / 60.0);
+    let (lo, hi) = bounds(app.world_mut()).unwrap();
+    let (vlo, vhi) = tendon_render::view_bounds(app.world_mut()).unwrap();
+    println!("scene {lo}..{hi}, view {vlo}..{vhi}");
+    // The view lies in the scene, holds every skinned vertex, and is tighter than the
+    // walls and floor around it.
+    assert!(vlo.cmpge(lo).all() && vhi.cmple(hi).all());
+    let world = app.world_mut();
+    for m in world.query::<&tendon_ecs::SkinnedMesh>().iter(world) {
+        assert!(
+            m.positions
+                .iter()
+                .all(|p| p.cmpge(vlo).all() && p.cmple(vhi).all())
+        );
+    }
+    assert!((vhi - vlo).length() < 0.9 * (hi - lo).length());
+    // A particle that fell far out of the set moves neither.
+    let mut q = world.query::<&mut tendon_ecs::Emitter>();
+    let mut e = q.iter_mut(world).next().unwrap();
+    let mut stray = e.system.particles[0];
+    stray.position = Vec3::new(0.0, -500.0, 0.0);
+    e.system.particles.push(stray);
+    assert_eq!(bounds(app.world_mut()).unwrap(), (lo, hi));
+    assert_eq!(
+        tendon_render::view_bounds(app.world_mut()).unwrap(),
+        (vlo, vhi)
+    );
+}

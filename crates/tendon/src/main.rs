@@ -950,8 +950,11 @@ fn render(
         return Err(tendon::render::RenderError::Size(w, h, renderer.max_size()).into());
     }
     app.tick(0.0);
+    // The direction that sees what moves past the whole set; the distance that frames
+    // what moves, with some of the set around it.
     let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
     let from = tendon::render::clear_view(app.world_mut(), lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
+    let (lo, hi) = tendon::render::view_bounds(app.world_mut()).unwrap_or((lo, hi));
     let mut camera = Camera::framing(lo, hi, from);
     // A third of the framed radius of play before the camera follows.
     let slack = (hi - lo).length() / 6.0;

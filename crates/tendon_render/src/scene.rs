@@ -381,23 +381,36 @@ impl Renderer {
 pub fn bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
     let mut lo = Vec3::splat(f32::MAX);
     let mut hi = Vec3::splat(f32::MIN);
-    let mut grow = |p: Vec3| {
+    let grow = |lo: &mut Vec3, hi: &mut Vec3, p: Vec3| {
         if p.is_finite() {
-            lo = lo.min(p);
-            hi = hi.max(p);
+            *lo = lo.min(p);
+            *hi = hi.max(p);
         }
     };
     for m in world.query::<&SkinnedMesh>().iter(world) {
-        m.positions.iter().for_each(|&p| grow(p));
+        m.positions.iter().for_each(|&p| grow(&mut lo, &mut hi, p));
     }
     for (m, g) in world.query::<(&RigidMesh, &GlobalTransform)>().iter(world) {
         let a = g.affine();
         m.positions
             .iter()
-            .for_each(|&p| grow(a.transform_point3(p)));
+            .for_each(|&p| grow(&mut lo, &mut hi, a.transform_point3(p)));
     }
+    // Particles count where they are near the meshes (within the meshes' size of their
+    // box): one that has left the set and falls away neither widens the frame nor
+    // sinks the ground. Without meshes, every particle counts.
+    let near = (lo.x <= hi.x).then(|| {
+        let size = Vec3::splat((hi - lo).max_element());
+        (lo - size, hi + size)
+    });
     for e in world.query::<&Emitter>().iter(world) {
-        e.system.particles.iter().for_each(|p| grow(p.position));
+        for p in &e.system.particles {
+            let inside =
+                near.is_none_or(|(a, b)| p.position.cmpge(a).all() && p.position.cmple(b).all());
+            if inside {
+                grow(&mut lo, &mut hi, p.position);
+            }
+        }
     }
     (lo.x <= hi.x).then_some((lo, hi))
 }
@@ -409,15 +422,11 @@ const VIEW_OCCLUDER_LIMIT: usize = 2_000_000;
 /// Subjects sampled per kind (skinned vertices, particles) when choosing a view.
 const VIEW_SAMPLES: usize = 256;
 
-/// A direction to look at the scene from (unit, from the centre of `lo..hi` towards the
-/// eye) that sees what moves: among 16 headings at two elevations, the one from which
-/// the most sampled skinned vertices, particles and emitters are not hidden behind the
-/// scene's rigid meshes, ties going to the one nearest `preferred`. A scene with
-/// nothing moving or nothing rigid gets `preferred` (normalised).
-pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec3 {
-    use tendon_core::collide::{RayCast, StaticCollider};
+/// What moves, sampled: skinned vertices, emitters, their particles inside `lo..hi`
+/// and the paths new particles will fly (under gravity, before any bounce, inside
+/// `lo..hi`: at the first frame there are none yet).
+fn subjects(world: &mut World, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
     use tendon_ecs::bevy_transform::components::GlobalTransform;
-    let preferred = preferred.normalize_or(Vec3::Z);
     let mut subjects = Vec::new();
     for m in world.query::<&SkinnedMesh>().iter(world) {
         let step = (m.positions.len() / VIEW_SAMPLES).max(1);
@@ -425,8 +434,6 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
     }
     for (e, g) in world.query::<(&Emitter, &GlobalTransform)>().iter(world) {
         subjects.push(g.translation());
-        // Where its particles will fly (its axis, under gravity, before any bounce):
-        // at the first frame there are none yet.
         let params = e.system.params();
         let v =
             g.affine().transform_vector3(Vec3::Y).normalize_or(Vec3::Y) * params.initial_velocity;
@@ -440,9 +447,46 @@ pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec
                 .filter(|p| p.cmpge(lo).all() && p.cmple(hi).all()),
         );
         let step = (e.system.particles.len() / VIEW_SAMPLES).max(1);
-        subjects.extend(e.system.particles.iter().step_by(step).map(|p| p.position));
+        subjects.extend(
+            e.system
+                .particles
+                .iter()
+                .step_by(step)
+                .map(|p| p.position)
+                .filter(|p| p.cmpge(lo).all() && p.cmple(hi).all()),
+        );
     }
     subjects.retain(|p| p.is_finite());
+    subjects
+}
+
+/// The bounds worth framing: what moves ([`subjects`]: characters, particles and where
+/// they fly) with a margin of context, half its size on every side, inside the bounds of
+/// everything drawn ([`bounds`]). A scene of only moving things frames as `bounds`; a
+/// character in a large static set is framed, not the set.
+pub fn view_bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
+    let (lo, hi) = bounds(world)?;
+    let moving = subjects(world, lo, hi);
+    let Some(first) = moving.first().copied() else {
+        return Some((lo, hi));
+    };
+    let (slo, shi) = moving
+        .iter()
+        .fold((first, first), |(a, b), &p| (a.min(p), b.max(p)));
+    let margin = Vec3::splat((shi - slo).max_element() * 0.5);
+    Some(((slo - margin).max(lo), (shi + margin).min(hi)))
+}
+
+/// A direction to look at the scene from (unit, from the centre of `lo..hi` towards the
+/// eye) that sees what moves: among 16 headings at two elevations, the one from which
+/// the most sampled skinned vertices, particles and emitters are not hidden behind the
+/// scene's rigid meshes, ties going to the one nearest `preferred`. A scene with
+/// nothing moving or nothing rigid gets `preferred` (normalised).
+pub fn clear_view(world: &mut World, lo: Vec3, hi: Vec3, preferred: Vec3) -> Vec3 {
+    use tendon_core::collide::{RayCast, StaticCollider};
+    use tendon_ecs::bevy_transform::components::GlobalTransform;
+    let preferred = preferred.normalize_or(Vec3::Z);
+    let subjects = subjects(world, lo, hi);
     if subjects.is_empty() {
         return preferred;
     }
