@@ -315,7 +315,7 @@ fn instances_of_a_mesh_share_its_bind_data_and_keep_their_own_skin() {
             {"mesh": 0, "translation": [5, 0, 0]},
             {"mesh": 0, "translation": [10, 0, 0]}
         ],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "targets": [{"POSITION": 0}]}], "weights": [0.0]}],
         "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
         "bufferViews": [{"buffer": 0, "byteLength": 36}],
         "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
@@ -337,6 +337,17 @@ fn instances_of_a_mesh_share_its_bind_data_and_keep_their_own_skin() {
         nodes
             .iter()
             .all(|m| Arc::ptr_eq(&m.weights, &nodes[0].weights))
+    );
+    let targets: Vec<tendon_ecs::MorphTargets> = world
+        .query::<&tendon_ecs::MorphTargets>()
+        .iter(world)
+        .cloned()
+        .collect();
+    assert_eq!(targets.len(), 3);
+    assert!(
+        targets
+            .iter()
+            .all(|t| Arc::ptr_eq(&t.positions, &targets[0].positions))
     );
     // Each follows its own node.
     let mut first_x: Vec<f32> = nodes.iter().map(|m| m.positions[0].x).collect();

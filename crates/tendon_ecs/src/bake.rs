@@ -154,11 +154,11 @@ pub fn bake_with_progress(
                 weights,
                 morph_positions: world
                     .get::<MorphTargets>(e)
-                    .map(|t| t.positions.clone())
+                    .map(|t| t.positions.to_vec())
                     .unwrap_or_default(),
                 morph_normals: world
                     .get::<MorphTargets>(e)
-                    .map(|t| t.normals.clone())
+                    .map(|t| t.normals.to_vec())
                     .unwrap_or_default(),
                 morph_weights: Vec::new(),
             },

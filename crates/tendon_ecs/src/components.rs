@@ -528,25 +528,31 @@ pub struct JointSkin {
 pub struct MorphWeights(pub Vec<f32>);
 
 /// Morph targets of a [`SkinnedMesh`], blended into its bind data before skinning with
-/// the [`MorphWeights`] of entity `weights`.
+/// the [`MorphWeights`] of entity `weights`. The deltas are immutable behind `Arc`s,
+/// shared by every instance of the mesh, like its bind data.
 #[derive(Component, Debug, Clone)]
 pub struct MorphTargets {
     /// The entity whose weights apply.
     pub weights: Entity,
     /// Position deltas per target (empty for a target without them).
-    pub positions: Vec<Vec<Vec3>>,
+    pub positions: Arc<[Vec<Vec3>]>,
     /// Normal deltas per target (empty for a target without them).
-    pub normals: Vec<Vec<Vec3>>,
+    pub normals: Arc<[Vec<Vec3>]>,
     pub(crate) scratch: (Vec<Vec3>, Vec<Vec3>),
 }
 
 impl MorphTargets {
-    /// Targets blended with the weights of entity `weights`.
-    pub fn new(weights: Entity, positions: Vec<Vec<Vec3>>, normals: Vec<Vec<Vec3>>) -> Self {
+    /// Targets blended with the weights of entity `weights` (`Arc`s to share them with
+    /// other instances, `Vec`s for targets of its own).
+    pub fn new(
+        weights: Entity,
+        positions: impl Into<Arc<[Vec<Vec3>]>>,
+        normals: impl Into<Arc<[Vec<Vec3>]>>,
+    ) -> Self {
         Self {
             weights,
-            positions,
-            normals,
+            positions: positions.into(),
+            normals: normals.into(),
             scratch: Default::default(),
         }
     }

@@ -71,19 +71,21 @@ pub(crate) struct MeshBuffers {
 /// The mesh data its buffers hold. The bind data is immutable behind its `Arc`s (held
 /// here, so an address is not reused): the same allocations are the same data, and a
 /// change (new weights from "Recompute weights", an edited mesh) is a new one, which
-/// rebuilds the buffers. Morph targets are compared byte for byte.
+/// rebuilds the buffers. Morph targets likewise (`None`: the mesh has none).
 struct Source {
     positions: std::sync::Arc<[Vec3]>,
     normals: std::sync::Arc<[Vec3]>,
     indices: std::sync::Arc<[u32]>,
     weights: std::sync::Arc<tendon_ecs::SkinWeights>,
     joint_count: usize,
-    morph_positions: Vec<Vec<Vec3>>,
-    morph_normals: Vec<Vec<Vec3>>,
+    morph: Option<MorphDeltas>,
     /// The surface's texture coordinates, colours and tangents (shared and immutable,
     /// so the same allocation is the same data; held, so its address is not reused).
     surface: Option<VertexLook>,
 }
+
+/// Morph targets' position and normal deltas.
+type MorphDeltas = (std::sync::Arc<[Vec<Vec3>]>, std::sync::Arc<[Vec<Vec3>]>);
 
 /// A surface's texture coordinates, vertex colours and tangents.
 type VertexLook = (
@@ -105,12 +107,15 @@ fn same_surface(held: &Option<VertexLook>, s: Option<&Surface>) -> bool {
     }
 }
 
-fn same<T: bytemuck::Pod>(a: &[T], b: &[T]) -> bool {
-    bytemuck::cast_slice::<T, u8>(a) == bytemuck::cast_slice::<T, u8>(b)
-}
-
-fn same_targets(a: &[Vec<Vec3>], b: &[Vec<Vec3>]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(a, b)| same(a, b))
+/// Whether `held` is the morph data of `t`.
+fn same_morph(held: &Option<MorphDeltas>, t: Option<&MorphTargets>) -> bool {
+    match (held, t) {
+        (None, None) => true,
+        (Some((p, n)), Some(t)) => {
+            std::sync::Arc::ptr_eq(p, &t.positions) && std::sync::Arc::ptr_eq(n, &t.normals)
+        }
+        _ => false,
+    }
 }
 
 impl Source {
@@ -121,8 +126,7 @@ impl Source {
             indices: m.indices.clone(),
             weights: m.weights.clone(),
             joint_count: m.palette().len(),
-            morph_positions: morph.map(|t| t.positions.clone()).unwrap_or_default(),
-            morph_normals: morph.map(|t| t.normals.clone()).unwrap_or_default(),
+            morph: morph.map(|t| (t.positions.clone(), t.normals.clone())),
             surface: surface.map(|s| (s.uvs.clone(), s.colors.clone(), s.tangents.clone())),
         }
     }
@@ -134,19 +138,17 @@ impl Source {
         surface: Option<&Surface>,
     ) -> bool {
         use std::sync::Arc;
-        let empty: &[Vec<Vec3>] = &[];
         same_surface(&self.surface, surface)
             && self.joint_count == m.palette().len()
             && Arc::ptr_eq(&self.positions, &m.bind_positions)
             && Arc::ptr_eq(&self.normals, &m.bind_normals)
             && Arc::ptr_eq(&self.indices, &m.indices)
             && Arc::ptr_eq(&self.weights, &m.weights)
-            && same_targets(&self.morph_positions, morph.map_or(empty, |t| &t.positions))
-            && same_targets(&self.morph_normals, morph.map_or(empty, |t| &t.normals))
+            && same_morph(&self.morph, morph)
     }
 
     fn targets(&self) -> usize {
-        self.morph_positions.len().max(self.morph_normals.len())
+        self.morph.as_ref().map_or(0, |(p, n)| p.len().max(n.len()))
     }
 }
 
@@ -262,7 +264,11 @@ fn build(
     // CPU blend applies a short delta list to the first vertices only, and so does this.
     let mut morph_rows: Vec<[f32; 4]> = Vec::with_capacity(targets * 2 * n);
     for t in 0..targets {
-        for deltas in [&source.morph_positions, &source.morph_normals] {
+        let (positions, normals) = source
+            .morph
+            .as_ref()
+            .map_or((&[][..], &[][..]), |(p, n)| (&p[..], &n[..]));
+        for deltas in [positions, normals] {
             let d = deltas.get(t).map_or(&[][..], |v| &v[..]);
             morph_rows.extend(d.iter().take(n).map(|v| v.extend(0.0).to_array()));
             morph_rows.extend(std::iter::repeat_n([0.0; 4], n - d.len().min(n)));

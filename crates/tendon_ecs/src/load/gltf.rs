@@ -19,6 +19,10 @@ use crate::{
     MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
+/// One primitive's morph-target deltas (positions, normals), shared by the nodes that
+/// draw it.
+type MorphDeltas = (Arc<[Vec<glam::Vec3>]>, Arc<[Vec<glam::Vec3>]>);
+
 /// Spawns a loaded glTF asset. Each skin becomes a [`Character`] (its joints and the
 /// nodes above them as one rig, every clip of the file as its clips, following the
 /// [`Clock`]); every other node becomes an entity (parented as in the file), and a rig
@@ -142,6 +146,7 @@ pub fn spawn_gltf(
     // Every node drawing a mesh shares its primitives' bind data (skinned weights and
     // rigid ones apart, as nodes may draw one mesh both ways): made once, on first use.
     let mut shared: HashMap<(usize, usize, bool), SkinnedMesh> = HashMap::new();
+    let mut morphs: HashMap<(usize, usize), MorphDeltas> = HashMap::new();
     for (i, n) in asset.nodes.iter().enumerate() {
         let Some((m, mesh)) = n.mesh.and_then(|m| Some((m, asset.meshes.get(m)?))) else {
             continue;
@@ -191,11 +196,13 @@ pub fn spawn_gltf(
                 e.insert(surface.clone());
             }
             if !p.targets.is_empty() {
-                e.insert(MorphTargets::new(
-                    node,
-                    p.targets.iter().map(|t| t.positions.clone()).collect(),
-                    p.targets.iter().map(|t| t.normals.clone()).collect(),
-                ));
+                let (positions, normals) = morphs.entry((m, k)).or_insert_with(|| {
+                    (
+                        p.targets.iter().map(|t| t.positions.clone()).collect(),
+                        p.targets.iter().map(|t| t.normals.clone()).collect(),
+                    )
+                });
+                e.insert(MorphTargets::new(node, positions.clone(), normals.clone()));
             }
         }
     }
