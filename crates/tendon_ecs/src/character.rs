@@ -6,7 +6,9 @@
 //!
 //! A Scotty3D [`Skeleton`](crate::Skeleton) is a character too: its bone model is the
 //! source of its local pose ([`pose_skeletons`]), and from there on FK, IK's write-back,
-//! skinning and joint followers are the same code for both.
+//! skinning and joint followers are the same code for both. With an [`Animator`]
+//! ([`play_skeleton_clips`]) the direction turns round: its clips become player clips,
+//! the player poses it, and the pose is written back into the bones.
 
 use std::sync::Arc;
 

@@ -358,7 +358,10 @@ impl SkeletonClip {
 /// [`joint_rig`](tendon_core::skeleton::BoneRig::joint_rig) (kept in step with the bones'
 /// parents and names), a [`CharacterPose`](crate::CharacterPose) that the Animate set
 /// fills from the bones' current pose, and a [`CharacterSkin`](crate::CharacterSkin) of
-/// every bone with the inverse of its bind transform. FK, IK's write-back, skinning,
+/// every bone with the inverse of its bind transform. Given an
+/// [`Animator`](crate::Animator) ([`play_skeleton_clips`](crate::play_skeleton_clips)),
+/// it plays its clips through the animation player instead, and the blended pose is
+/// written back into the bones. FK, IK's write-back, skinning,
 /// [`Joint`] followers, snapshots and export then all read one pose of one skeleton
 /// model, whichever file it came from.
 #[derive(Component, Debug, Clone, Default)]

@@ -460,7 +460,7 @@ fn subjects(world: &mut World, lo: Vec3, hi: Vec3) -> Vec<Vec3> {
     subjects
 }
 
-/// The bounds worth framing: what moves ([`subjects`]: characters, particles and where
+/// The bounds worth framing: what moves (characters, particles and where
 /// they fly) with a margin of context, half its size on every side, inside the bounds of
 /// everything drawn ([`bounds`]). A scene of only moving things frames as `bounds`; a
 /// character in a large static set is framed, not the set.
