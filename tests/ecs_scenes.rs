@@ -1,5 +1,9 @@
 //! The example scenes run headless through tendon_ecs's public API.
 
+#[path = "support/named.rs"]
+mod named;
+use named::named;
+
 use tendon_core::glam::{Affine3A, Quat, Vec3};
 use tendon_core::skeleton::IkGoal as CoreHandle;
 use tendon_core::skin::{Palette, SkinningJob};
@@ -14,15 +18,6 @@ fn scene(name: &str, clip: Option<&str>) -> Headless {
     let mut app = Headless::new();
     scenes::spawn(app.world_mut(), name, clip).unwrap();
     app
-}
-
-fn named(world: &mut World, name: &str) -> Entity {
-    world
-        .query::<(Entity, &Name)>()
-        .iter(world)
-        .find(|(_, n)| n.as_str() == name)
-        .map(|(e, _)| e)
-        .unwrap_or_else(|| panic!("no entity named {name}"))
 }
 
 fn world_tip(world: &mut World, skeleton: Entity, bone: &str) -> Vec3 {

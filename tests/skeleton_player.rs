@@ -2,13 +2,16 @@
 //! js3d bone tracks) become player clips that give the bone model's own numbers, blend,
 //! cross-fade and still feed IK.
 
+#[path = "support/named.rs"]
+mod named;
+use named::named;
+
 #[path = "support/shared.rs"]
 mod shared;
 
 use tendon::core::animation::FadeCurve;
 use tendon::core::glam::Affine3A;
 use tendon::core::skeleton::pose_rotation;
-use tendon::ecs::bevy_ecs::name::Name;
 use tendon::ecs::bevy_ecs::prelude::*;
 use tendon::ecs::{
     Character, CharacterPose, ClockBlend, FollowClock, Headless, IkHandle, Skeleton,
@@ -16,15 +19,6 @@ use tendon::ecs::{
 };
 
 const TICK: f32 = 1.0 / 60.0;
-
-fn named(world: &mut World, name: &str) -> Entity {
-    world
-        .query::<(Entity, &Name)>()
-        .iter(world)
-        .find(|(_, n)| n.as_str() == name)
-        .map(|(e, _)| e)
-        .unwrap_or_else(|| panic!("no entity named {name}"))
-}
 
 /// The human scene playing `clip`, without its IK handle when `ik` is false; with
 /// `blend`, its skeleton is played by an animator following the clock with those
