@@ -507,10 +507,8 @@ fn blend_characters(app: &mut Headless, args: &SceneArgs) -> Result<()> {
         .iter(world)
         .collect();
     for e in skeletons {
-        if tendon::ecs::play_skeleton_clips(world, e).is_some_and(|a| !a.clips.is_empty()) {
+        if tendon::ecs::play_skeleton_clips(world, e).is_some() {
             world.entity_mut(e).insert(FollowClock);
-        } else {
-            world.entity_mut(e).remove::<tendon::ecs::Animator>();
         }
     }
     let characters: Vec<_> = world
@@ -926,7 +924,7 @@ fn render(
     mut style: tendon::render::Style,
 ) -> Result<()> {
     use tendon::render::image::codecs::gif::{GifEncoder, Repeat};
-    use tendon::render::{Camera, Renderer, bounds};
+    use tendon::render::{Camera, Renderer};
     check_time("--seconds", seconds)?;
     check_fps(fps)?;
     check_frames(seconds, fps, max_frames)?;
@@ -950,11 +948,12 @@ fn render(
         return Err(tendon::render::RenderError::Size(w, h, renderer.max_size()).into());
     }
     app.tick(0.0);
-    // The direction that sees what moves past the whole set; the distance that frames
-    // what moves, with some of the set around it.
-    let (lo, hi) = bounds(app.world_mut()).unwrap_or((glam::Vec3::splat(-1.0), glam::Vec3::ONE));
-    let from = tendon::render::clear_view(app.world_mut(), lo, hi, glam::Vec3::new(1.0, 0.6, 1.6));
-    let (lo, hi) = tendon::render::view_bounds(app.world_mut()).unwrap_or((lo, hi));
+    let preferred = glam::Vec3::new(1.0, 0.6, 1.6);
+    let (lo, hi, from) = tendon::render::first_view(app.world_mut(), preferred).unwrap_or((
+        glam::Vec3::splat(-1.0),
+        glam::Vec3::ONE,
+        preferred,
+    ));
     let mut camera = Camera::framing(lo, hi, from);
     // A third of the framed radius of play before the camera follows.
     let slack = (hi - lo).length() / 6.0;

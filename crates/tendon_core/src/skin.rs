@@ -427,6 +427,22 @@ impl PackedInfluences {
     pub fn max_joint(&self) -> Option<u16> {
         self.max_joint
     }
+
+    /// Checks that a palette of `joints` entries has every weighted joint, naming the
+    /// first vertex that names the largest one when it does not.
+    pub fn check_palette(&self, joints: usize) -> Result<(), SkinError> {
+        match self.max_joint {
+            Some(j) if j as usize >= joints => {
+                let at = self.joints.iter().position(|&x| x == j).unwrap_or(0);
+                Err(SkinError::JointOutOfRange {
+                    vertex: at / self.influences.max(1),
+                    joint: j as u32,
+                    palette: joints,
+                })
+            }
+            _ => Ok(()),
+        }
+    }
 }
 
 /// A unit dual quaternion: rotation `real` and translation encoded in `dual`.
@@ -504,22 +520,8 @@ impl SkinningJob<'_> {
         check_len("out_positions", n, self.out_positions.len())?;
         check_len("out_normals", n, self.out_normals.len())?;
         let pal = self.palette.len();
-        if let Some(j) = self.influences.max_joint
-            && j as usize >= pal
-        {
-            let k = self.influences.influences;
-            let pos = self
-                .influences
-                .joints
-                .iter()
-                .position(|&x| x == j)
-                .unwrap_or(0);
-            return Err(SkinError::JointOutOfRange {
-                vertex: pos / k,
-                joint: j as u32,
-                palette: pal,
-            });
-        }
+        self.influences.check_palette(pal)?;
+        // The kernels read a joint for every influence, weighted or not.
         if self.influences.vertex_count() > 0 && pal == 0 {
             return Err(SkinError::JointOutOfRange {
                 vertex: 0,
@@ -606,17 +608,7 @@ pub fn skin_tangents(
     let n = influences.vertex_count();
     check_len("tangents", n, tangents.len())?;
     check_len("out_tangents", n, out.len())?;
-    if let Some(j) = influences.max_joint
-        && j as usize >= palette.len()
-    {
-        let k = influences.influences;
-        let at = influences.joints.iter().position(|&x| x == j).unwrap_or(0);
-        return Err(SkinError::JointOutOfRange {
-            vertex: at / k,
-            joint: j as u32,
-            palette: palette.len(),
-        });
-    }
+    influences.check_palette(palette.len())?;
     let k = influences.influences;
     out.par_chunks_mut(SKIN_CHUNK)
         .zip(tangents.par_chunks(SKIN_CHUNK))

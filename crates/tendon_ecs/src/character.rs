@@ -362,7 +362,7 @@ fn poses_skeleton(own: Entity, track: &SplineTrack, skeleton: Entity) -> bool {
 /// [`ActiveClip`](crate::ActiveClip), says what its bones do: cross-fades, layers, blend
 /// spaces, events and root motion work as on a glTF character, and IK still starts from
 /// the blended pose. Bones no clip animates sit in their bind pose. Returns the asset,
-/// or `None` when the entity is not a skeleton.
+/// or `None` (and changes nothing) when the entity is not a skeleton or has no clips.
 pub fn play_skeleton_clips(world: &mut World, skeleton: Entity) -> Option<Arc<CharacterAsset>> {
     let frame_rate = world.get_resource::<Clock>().map_or(24.0, |c| c.frame_rate);
     let mut q = world.query::<(Entity, &SplineTrack)>();
@@ -372,15 +372,16 @@ pub fn play_skeleton_clips(world: &mut World, skeleton: Entity) -> Option<Arc<Ch
         .map(|(_, t)| t)
         .collect();
     let bones = world.get::<Skeleton>(skeleton)?;
-    let asset = Arc::new(skeleton_asset(
+    let clips = skeleton_clips(
         bones,
-        skeleton_clips(
-            bones,
-            world.get::<SkeletonClips>(skeleton),
-            tracks,
-            frame_rate,
-        ),
-    ));
+        world.get::<SkeletonClips>(skeleton),
+        tracks,
+        frame_rate,
+    );
+    if clips.is_empty() {
+        return None;
+    }
+    let asset = Arc::new(skeleton_asset(bones, clips));
     let mut e = world.entity_mut(skeleton);
     e.insert(Character(asset.clone()));
     if !e.contains::<Animator>() {

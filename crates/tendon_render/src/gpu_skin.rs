@@ -255,7 +255,7 @@ fn build(
     if n == 0 || w.vertex_count() != n || joints == 0 {
         return None;
     }
-    if w.max_joint().is_some_and(|j| j as usize >= joints) {
+    if w.check_palette(joints).is_err() {
         return None;
     }
     let source = Source::new(m, morph, surface);

@@ -31,7 +31,7 @@ pub mod viewer;
 
 pub use camera::{Camera, Orbit};
 pub use overlay::Overlays;
-pub use scene::{CameraLeash, bounds, clear_view, subject_center, view_bounds};
+pub use scene::{CameraLeash, bounds, clear_view, first_view, subject_center, view_bounds};
 
 use pipelines::{COLOR, DEPTH, Pipelines, SAMPLES, SHADOW_SIZE};
 use vertex::{FrameUniform, Instance, Vertex};

@@ -83,8 +83,8 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
         return;
     }
     let (lo, hi) = crate::scene::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
-    // Dots and handles are sized from the scene, and no bigger than their skeleton's
-    // bones make sensible.
+    // Dots and handles are sized from the scene (joint dots and handles no bigger than
+    // their skeleton's bones make sensible).
     let r = ((hi - lo).length() * 0.006).clamp(1e-3, 1.0);
     // Bones and joints: Scotty3D skeletons, then entity skins (glTF).
     let mut bones: Vec<(Vec3, Vec3)> = Vec::new();
@@ -184,24 +184,24 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
             } else {
                 o.ik_color.map(|x| x * 0.35)
             };
-            // No bigger than a third of its skeleton's mean bone: a stray particle far
-            // off (which widens the scene) must not blow the handle up over the hand.
-            let size = poses.get(world, h.skeleton).map_or(r * 1.8, |(sk, _)| {
-                let n = sk.rig.bones.len().max(1) as f32;
-                let mean = sk.rig.bones.iter().map(|b| b.extent.length()).sum::<f32>() / n;
-                if mean > 0.0 {
-                    (r * 1.8).min(0.3 * mean)
-                } else {
-                    r * 1.8
-                }
-            });
+            let Ok((sk, pose)) = poses.get(world, h.skeleton) else {
+                handles.push((target, r * 1.8, rgba(c)));
+                continue;
+            };
+            // No bigger than a third of its skeleton's mean bone, so that in a large set
+            // the handle does not hide the hand it pulls.
+            let n = sk.rig.bones.len().max(1) as f32;
+            let mean = sk.rig.bones.iter().map(|b| b.extent.length()).sum::<f32>() / n;
+            let size = if mean > 0.0 {
+                (r * 1.8).min(0.3 * mean)
+            } else {
+                r * 1.8
+            };
             handles.push((target, size, rgba(c)));
-            if let Ok((sk, pose)) = poses.get(world, h.skeleton)
-                && let (Some(b), Some(m)) = (
-                    sk.rig.bones.get(h.bone as usize),
-                    pose.joint_world(h.bone as usize),
-                )
-            {
+            if let (Some(b), Some(m)) = (
+                sk.rig.bones.get(h.bone as usize),
+                pose.joint_world(h.bone as usize),
+            ) {
                 let tip = m.transform_point3(b.extent);
                 s.over_lines.push(LineVertex::new(tip, rgba(c)));
                 s.over_lines.push(LineVertex::new(target, rgba(c)));

@@ -477,6 +477,16 @@ pub fn view_bounds(world: &mut World) -> Option<(Vec3, Vec3)> {
     Some(((slo - margin).max(lo), (shi + margin).min(hi)))
 }
 
+/// Where a first view of the world looks from and what it frames: the heading
+/// [`clear_view`] finds against the whole set (nearest `preferred` among the best), and
+/// [`view_bounds`] to frame. `None` for a world with nothing drawn.
+pub fn first_view(world: &mut World, preferred: Vec3) -> Option<(Vec3, Vec3, Vec3)> {
+    let (lo, hi) = bounds(world)?;
+    let from = clear_view(world, lo, hi, preferred);
+    let (lo, hi) = view_bounds(world).unwrap_or((lo, hi));
+    Some((lo, hi, from))
+}
+
 /// A direction to look at the scene from (unit, from the centre of `lo..hi` towards the
 /// eye) that sees what moves: among 16 headings at two elevations, the one from which
 /// the most sampled skinned vertices, particles and emitters are not hidden behind the

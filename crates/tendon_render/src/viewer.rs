@@ -19,7 +19,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::editor::Editor;
-use crate::{CameraLeash, Orbit, RenderError, Renderer, bounds, clear_view, view_bounds};
+use crate::{CameraLeash, Orbit, RenderError, Renderer, bounds, first_view};
 
 /// How the window opens.
 #[derive(Debug, Clone)]
@@ -191,10 +191,7 @@ impl Viewer {
         self.app.tick(0.0);
         let mut orbit = Orbit::default();
         let mut leash = None;
-        if let Some((lo, hi)) = bounds(self.app.world_mut()) {
-            // Looking past the whole set, framing what moves in it.
-            let from = clear_view(self.app.world_mut(), lo, hi, orbit.direction());
-            let (lo, hi) = view_bounds(self.app.world_mut()).unwrap_or((lo, hi));
+        if let Some((lo, hi, from)) = first_view(self.app.world_mut(), orbit.direction()) {
             // Little play: the viewer frames its subject tightly, with room for that
             // play and for limbs that swing past the first tick's pose (a walker's feet
             // stay in view as he comes towards the camera).
