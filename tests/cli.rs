@@ -935,6 +935,134 @@ fn instanced_meshes_count_against_the_vertex_limit() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// True (with a printed reason) when `ffmpeg` and `ffprobe` are not on PATH, which is a
+/// failure instead where `CI=true` (CI installs them).
+fn no_ffmpeg() -> bool {
+    let runs = |p: &str| {
+        Command::new(p)
+            .arg("-version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if runs("ffmpeg") && runs("ffprobe") {
+        return false;
+    }
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "ffmpeg and ffprobe are needed for the video test (CI installs them)"
+    );
+    println!("skipped: no ffmpeg/ffprobe on PATH (apt-get install ffmpeg)");
+    true
+}
+
+/// Peak signal-to-noise ratio of `b` against `a` over RGB, in dB, on the pixels `keep`
+/// accepts.
+fn psnr(
+    a: &tendon::render::image::RgbaImage,
+    b: &tendon::render::image::RgbaImage,
+    keep: impl Fn(u32, u32) -> bool,
+) -> f64 {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let (mut sum, mut n) = (0f64, 0f64);
+    for ((x, y, p), q) in a.enumerate_pixels().zip(b.pixels()) {
+        if !keep(x, y) {
+            continue;
+        }
+        for c in 0..3 {
+            let d = f64::from(p[c]) - f64::from(q[c]);
+            sum += d * d;
+            n += 1.0;
+        }
+    }
+    10.0 * (255.0f64 * 255.0 / (sum / n.max(1.0)).max(1e-12)).log10()
+}
+
+#[test]
+fn render_video_writes_mp4_and_webm_that_decode_to_the_frames() {
+    if no_ffmpeg() {
+        return;
+    }
+    let base = std::env::temp_dir().join(format!("tendon-cli-realvideo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    std::fs::create_dir_all(&base).unwrap();
+    for (name, codec) in [("out.mp4", "h264"), ("out.webm", "vp9")] {
+        let (frames, video) = (base.join(format!("frames-{name}")), base.join(name));
+        let o = Command::new(env!("CARGO_BIN_EXE_tendon"))
+            .env_remove("TENDON_FFMPEG")
+            .args(["render", "default", "--seconds", "1", "--fps", "12"])
+            .args(["--size", "320x192", "--out"])
+            .arg(&frames)
+            .arg("--video")
+            .arg(&video)
+            .output()
+            .unwrap();
+        if no_adapter(&o) {
+            return;
+        }
+        assert!(o.status.success(), "{}", stderr(&o));
+        // What a player sees: the codec, the size, the rate and every frame.
+        let probe = Command::new("ffprobe")
+            .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+            .args([
+                "-show_entries",
+                "stream=codec_name,width,height,pix_fmt,r_frame_rate,nb_read_frames",
+            ])
+            .args(["-of", "default=nw=1"])
+            .arg(&video)
+            .output()
+            .unwrap();
+        let said = stdout(&probe);
+        for line in [
+            format!("codec_name={codec}"),
+            "width=320".into(),
+            "height=192".into(),
+            "pix_fmt=yuv420p".into(),
+            "r_frame_rate=12/1".into(),
+            "nb_read_frames=13".into(),
+        ] {
+            assert!(
+                said.lines().any(|l| l == line),
+                "{name}: no {line} in\n{said}"
+            );
+        }
+        // The video's frame 6 is the PNG frame 6, up to the codec's loss.
+        let decoded = base.join(format!("{name}-6.png"));
+        let o = Command::new("ffmpeg")
+            .args(["-v", "error", "-y", "-i"])
+            .arg(&video)
+            .args(["-vf", "select=eq(n\\,6)", "-frames:v", "1"])
+            .arg(&decoded)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let open = |p: &std::path::Path| tendon::render::image::open(p).unwrap().to_rgba8();
+        let (png, first) = (
+            open(&frames.join("frame_00006.png")),
+            open(&frames.join("frame_00000.png")),
+        );
+        let got = open(&decoded);
+        let same = psnr(&png, &got, |_, _| true);
+        assert!(same > 30.0, "{name}: frame 6 decodes at {same:.1} dB");
+        // Where the scene moved between frames 0 and 6 (the human, the water), the
+        // decoded frame is frame 6, not a repeat of an earlier one.
+        let moved = |x, y| {
+            let (p, q) = (png.get_pixel(x, y), first.get_pixel(x, y));
+            (0..3).any(|c| p[c].abs_diff(q[c]) > 40)
+        };
+        let moved_px = (0..320 * 192).filter(|i| moved(i % 320, i / 320)).count();
+        let (now, before) = (psnr(&png, &got, moved), psnr(&first, &got, moved));
+        println!(
+            "{name}: frame 6 at {same:.1} dB; on the {moved_px} pixels that moved since frame 0, {now:.1} dB against frame 6 and {before:.1} dB against frame 0"
+        );
+        assert!(moved_px > 20, "{name}: only {moved_px} pixels moved");
+        assert!(
+            now > before + 6.0,
+            "{name}: {now:.1} dB against frame 6, {before:.1} dB against frame 0"
+        );
+    }
+    std::fs::remove_dir_all(&base).ok();
+}
+
 #[test]
 fn render_video_pipes_every_frame_to_the_encoder_or_says_there_is_none() {
     let base = std::env::temp_dir().join(format!("tendon-cli-video-{}", std::process::id()));
