@@ -855,6 +855,78 @@ fn a_moving_triangle_meets_a_still_sphere_where_its_plane_comes_within_the_radiu
     assert!(near[0].time == 0.0 && near[0].normal.z < 0.0, "{near:?}");
 }
 
+#[test]
+fn a_turning_triangle_that_swings_past_a_point_and_back_over_it_meets_it_from_the_far_side() {
+    // The triangle's plane passes the origin at t ≈ 0.09 beyond its edges, then sweeps
+    // back over it at t ≈ 0.56 from the side it had moved to.
+    let start = [
+        Vec3::new(1.0, -1.0, -1.0),
+        Vec3::new(2.0, -3.0, 1.0),
+        Vec3::new(2.0, 0.0, -3.0),
+    ];
+    let end = [
+        Vec3::new(1.0, 1.0, 3.0),
+        Vec3::new(-1.0, -3.0, -2.0),
+        Vec3::new(-3.0, 1.0, 1.0),
+    ];
+    let at = |t: f64| {
+        start
+            .map(|a| a.as_dvec3())
+            .iter()
+            .zip(end.iter())
+            .map(|(a, b)| *a + (b.as_dvec3() - *a) * t)
+            .collect::<Vec<_>>()
+    };
+    // Signed distance of the origin to the plane, and whether it is over the triangle.
+    let plane = |t: f64| {
+        let v = at(t);
+        let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+        let n = e1.cross(e2).normalize();
+        let w = -v[0];
+        let (d00, d01, d11, d20, d21) = (e1.dot(e1), e1.dot(e2), e2.dot(e2), w.dot(e1), w.dot(e2));
+        let den = d00 * d11 - d01 * d01;
+        let (u, v) = ((d11 * d20 - d01 * d21) / den, (d00 * d21 - d01 * d20) / den);
+        (w.dot(n), u >= 0.0 && v >= 0.0 && u + v <= 1.0)
+    };
+    let root = |mut lo: f64, mut hi: f64| {
+        let s = plane(lo).0.signum();
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if plane(mid).0.signum() == s {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let (first, second) = (root(0.0, 0.3), root(0.3, 1.0));
+    assert!(
+        plane(0.0).0 > 0.3 && !plane(first).1 && plane(second).1,
+        "{first} {second}"
+    );
+    let mut c = DeformableCollider::new(&start, &[0, 1, 2]).unwrap();
+    c.refit(&end).unwrap();
+    let mut met = Vec::new();
+    c.swept_contacts(Vec3A::ZERO, 0.0, |x| met.push(x));
+    assert_eq!(met.len(), 1, "{met:?}");
+    let m = met[0];
+    assert!(
+        (f64::from(m.time) - second).abs() < 1e-5,
+        "{m:?} against {second}"
+    );
+    assert!(m.turned, "{m:?}");
+    // Its normal is on the side the origin was just before: against the plane's
+    // normal, where it started on the normal's side.
+    let n = (end[1] - end[0]).cross(end[2] - end[0]).normalize();
+    assert!((Vec3::from(m.normal) + n).length() < 1e-5, "{m:?}");
+    // The point met lies on the triangle, then and now.
+    for (p, v) in [(m.then, start), (m.now, end)] {
+        let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+        assert!((Vec3::from(p) - v[0]).dot(n).abs() < 1e-5, "{m:?}");
+    }
+}
+
 /// A deforming case: mesh and motion names, triangles, the vertices at a time, and
 /// whether a point is inside at a time (given the vertices then).
 type DeformingCase = (
@@ -917,9 +989,7 @@ fn no_particle_escapes_a_deforming_closed_mesh() {
         Box::new(bent),
         Box::new(move |_, x, now| inside_mesh(x, now, &idx)),
     ));
-    let mut violent = String::from("bent at dt 1/10:");
-    let mut violent_escapes = 0;
-    for (k, (name, motion, indices, shape, inside)) in cases.iter().enumerate() {
+    for (name, motion, indices, shape, inside) in &cases {
         for radius in [0.0, 1e-5, 0.02] {
             for dt in [1.0 / 60.0, 0.1] {
                 let before = deforming_escapes(indices, &**shape, &**inside, radius, dt, false);
@@ -927,12 +997,7 @@ fn no_particle_escapes_a_deforming_closed_mesh() {
                 table +=
                     &format!("| {name} | {motion} | {radius} | {dt:.4} | {before} | {after} |\n");
                 uncarried += before;
-                if k == cases.len() - 1 && dt > 0.05 {
-                    violent += &format!(" radius {radius}: {after} of 1,000,000;");
-                    violent_escapes = violent_escapes.max(after);
-                } else {
-                    total += after;
-                }
+                total += after;
             }
         }
     }
@@ -942,10 +1007,6 @@ fn no_particle_escapes_a_deforming_closed_mesh() {
         "the case must be hard enough to lose particles unaided"
     );
     assert_eq!(total, 0, "{table}");
-    // Known limit: corners that each move up to 0.35 m a step (dt 1/10) bend the faces
-    // so far between refits that a few particles still get out (see the README).
-    println!("{violent}");
-    assert!(violent_escapes <= 5_000, "{violent}");
 }
 
 /// Mean energy per unit mass (kinetic + potential under `g`) of `ps`.

@@ -210,6 +210,12 @@ impl Groups {
     /// `tris` (with their mesh triangles `source`) grouped, groups in order of first
     /// appearance, members in mesh order: a mesh without equal boxes keeps its order.
     fn new(tris: Vec<RtTri>, source: Vec<u32>) -> Self {
+        let (group_of, boxes) = Self::boxes_of(&tris);
+        Self::ordered(&tris, &source, &group_of, boxes, None)
+    }
+
+    /// Each triangle's group and each group's box, groups in order of first appearance.
+    fn boxes_of(tris: &[RtTri]) -> (Vec<u32>, Vec<Aabb>) {
         let key = |b: &Aabb| {
             let (lo, hi) = (b.min.to_array(), b.max.to_array());
             [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]].map(f32::to_bits)
@@ -227,7 +233,7 @@ impl Groups {
                 })
             })
             .collect();
-        Self::ordered(&tris, &source, &group_of, boxes, None)
+        (group_of, boxes)
     }
 
     /// The triangles laid out group by group, groups in `order` (all, each once) or
@@ -368,23 +374,20 @@ impl StaticCollider {
                 starts: vec![0],
             });
         }
-        let groups = Groups::new(tris, source);
+        let (group_of, boxes) = Groups::boxes_of(&tris);
         let params = BvhBuildParams::medium_build();
-        let bvh = if crowded(&groups.boxes) {
+        let bvh = if crowded(&boxes) {
             let leaf = params.max_prims_per_leaf.clamp(1, 3);
-            bvh2_to_cwbvh(&median_split(&groups.boxes), leaf, true, false)
+            bvh2_to_cwbvh(&median_split(&boxes), leaf, true, false)
         } else {
-            build_cwbvh(&groups.boxes, params, &mut Duration::default())
+            build_cwbvh(&boxes, params, &mut Duration::default())
         };
-        // Lay the groups out in the BVH's order: primitive `i` is group `i`.
-        let group_of: Vec<u32> = (0..groups.boxes.len())
-            .flat_map(|g| std::iter::repeat_n(g as u32, Groups::members(&groups.starts, g).len()))
-            .collect();
+        // Laid out once, in the BVH's order: primitive `i` is group `i`.
         let laid = Groups::ordered(
-            &groups.tris,
-            &groups.source,
+            &tris,
+            &source,
             &group_of,
-            groups.boxes,
+            boxes,
             Some(&bvh.primitive_indices),
         );
         Ok(Self {
@@ -615,18 +618,23 @@ pub struct SweptContact {
     pub then: Vec3A,
     /// The same point of the triangle (same barycentric coordinates) now.
     pub now: Vec3A,
-    /// The triangle's unit normal now, on the side the centre was.
+    /// The triangle's unit normal now, on the side the centre was just before contact.
     pub normal: Vec3A,
+    /// Whether that side is not the one the centre started on: a turning face swung past
+    /// the centre beyond its edge, then came back over it. Such a contact is where the
+    /// particle is first met only if nothing met it before; after an earlier contact it
+    /// is the particle passing back (see [`crate::particles::ParticleSystem::carry_deforming`]).
+    pub turned: bool,
 }
 
 /// Roots of `c0 + c1·t + c2·t² + c3·t³` are found by bisection to this width of `t`.
 const SWEEP_TOLERANCE: f32 = 1e-7;
 
 /// [`SweptContact`] of a sphere with one triangle moving from `a` to `b`: the first time
-/// its plane comes within `r` of the centre with the centre over the triangle, or, where
-/// no such time is found (near a crease, the planes of two triangles come within `r`
-/// just past each one's edge), the first time the centre itself crosses the triangle
-/// from the side it started on.
+/// its plane comes within `r` of the centre, on either side, with the centre over the
+/// triangle, or, where no such time is found (near a crease, the planes of two
+/// triangles come within `r` just past each one's edge), the first time the centre
+/// itself crosses the triangle. The normal is on the side the centre was just before.
 fn swept_triangle(p: Vec3A, r: f32, a: &RtTri, b: &RtTri) -> Option<SweptContact> {
     let (d0, d1, d2) = (b.v0 - a.v0, b.e1 - a.e1, b.e2 - a.e2);
     // The plane's normal n(t) = e1(t) × e2(t) and the centre's offset w(t) = p - v0(t):
@@ -663,45 +671,48 @@ fn swept_triangle(p: Vec3A, r: f32, a: &RtTri, b: &RtTri) -> Option<SweptContact
         let v = (d00 * d21 - d01 * d20) / denom;
         (u >= -EDGE_SLACK && v >= -EDGE_SLACK && u + v <= 1.0 + EDGE_SLACK).then_some((u, v))
     };
-    let contact = |time: f32, side: f32, (u, v): (f32, f32)| SweptContact {
+    let contact = |time: f32, s: f32, (u, v): (f32, f32)| SweptContact {
         time,
         then: a.v0 + a.e1 * u + a.e2 * v,
         now: b.v0 + b.e1 * u + b.e2 * v,
-        normal: b.normal * side,
+        normal: b.normal * s,
+        turned: s != side,
     };
-    // Within reach: the signed distance less `r`, times |n(t)| (taken linear between its
-    // ends, exact at both).
+    // Within reach: the signed distance on side `s` less `r`, times |n(t)| (taken linear
+    // between its ends, exact at both).
     let (l0, l1) = (n0.length(), (n0 + n1 + n2).length());
-    let reach =
-        |t: f32| side * (c[0] + t * (c[1] + t * (c[2] + t * c[3]))) - r * (l0 + t * (l1 - l0));
-    let reach_slope = [side * c[1] - r * (l1 - l0), side * c[2], side * c[3]];
-    let start = reach(0.0);
-    if start <= 0.0 {
-        // Already within reach: a wall that comes any nearer during the motion (its
-        // distance need not shrink steadily: a turning wall can pass and come back)
-        // carries it; one that only moves away does not.
-        let nearer = critical_points(reach_slope)
-            .into_iter()
-            .filter(|&t| t > 0.0 && t <= 1.0)
-            .any(|t| reach(t) < start);
-        if nearer && let Some(uv) = over(0.0) {
-            return Some(contact(0.0, side, uv));
+    let cubic = |t: f32| c[0] + t * (c[1] + t * (c[2] + t * c[3]));
+    let mut first: Option<SweptContact> = None;
+    // The side it started on, then the other: a bent face's plane turns, so it can swing
+    // past the centre beyond the triangle's edge and then sweep over it from there.
+    for s in [side, -side] {
+        let reach = |t: f32| s * cubic(t) - r * (l0 + t * (l1 - l0));
+        let reach_slope = [s * c[1] - r * (l1 - l0), s * c[2], s * c[3]];
+        let start = reach(0.0);
+        if s == side && start <= 0.0 {
+            // Already within reach: a wall that comes any nearer during the motion (its
+            // distance need not shrink steadily: a turning wall can pass and come back)
+            // carries it; one that only moves away does not.
+            let nearer = critical_points(reach_slope)
+                .into_iter()
+                .filter(|&t| t > 0.0 && t <= 1.0)
+                .any(|t| reach(t) < start);
+            if nearer && let Some(uv) = over(0.0) {
+                return Some(contact(0.0, side, uv));
+            }
+        } else if let Some(found) = crossings(&reach, reach_slope)
+            .filter(|&(_, before)| before > 0.0)
+            .find_map(|(t, _)| Some(contact(t, s, over(t)?)))
+            && first.is_none_or(|f| found.time < f.time)
+        {
+            first = Some(found);
         }
-    } else if let Some(found) = crossings(&reach, reach_slope)
-        .filter(|&(_, before)| before > 0.0)
-        .find_map(|(t, _)| Some(contact(t, side, over(t)?)))
-    {
-        return Some(found);
     }
-    // The centre through the triangle from the side it started on (crossings back
-    // from the other side are a wall moving away again, or another triangle's).
-    let plane = |t: f32| side * (c[0] + t * (c[1] + t * (c[2] + t * c[3])));
-    if plane(0.0) <= 0.0 {
-        return None;
+    if first.is_some() {
+        return first;
     }
-    crossings(&plane, [side * c[1], side * c[2], side * c[3]])
-        .filter(|&(_, before)| before > 0.0)
-        .find_map(|(t, _)| Some(contact(t, side, over(t)?)))
+    // The centre through the triangle, from the side it was on just before.
+    crossings(&cubic, [c[1], c[2], c[3]]).find_map(|(t, before)| Some(contact(t, before, over(t)?)))
 }
 
 /// Where a cubic whose derivative has the coefficients `b` (`f'(t) = b[0] + 2·b[1]·t +

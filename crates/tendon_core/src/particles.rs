@@ -365,8 +365,9 @@ const CARRY_PASSES: usize = 4;
 
 /// [`ParticleSystem::carry_deforming`] for one particle: the first wall that reached it
 /// carries it along (to that point of the wall now, `radius` off it), every other one
-/// that did (the earliest [`MAX_CARRY_CONTACTS`]) then puts it `radius` inside its new
-/// place, and its velocity bounces off each in the order they reached it.
+/// that did (the earliest [`MAX_CARRY_CONTACTS`]), faces the same way and met it from
+/// the side it started on then puts it `radius` inside its new place, and its velocity
+/// bounces off each in the order they reached it.
 fn carry_deformed(p: &mut Particle, collider: &DeformableCollider, radius: f32, dt: f32) {
     let start = Vec3A::from(p.position);
     let mut found = [None::<SweptContact>; MAX_CARRY_CONTACTS];
@@ -389,6 +390,7 @@ fn carry_deformed(p: &mut Particle, collider: &DeformableCollider, radius: f32, 
         then: Vec3A::ZERO,
         now: Vec3A::ZERO,
         normal: Vec3A::ZERO,
+        turned: false,
     }; MAX_CARRY_CONTACTS];
     let mut n = 0;
     for c in found.into_iter().flatten() {
@@ -398,8 +400,22 @@ fn carry_deformed(p: &mut Particle, collider: &DeformableCollider, radius: f32, 
     if n == 0 {
         return;
     }
-    let contacts = &mut contacts[..n];
-    contacts.sort_by(|a, b| a.time.total_cmp(&b.time));
+    contacts[..n].sort_by(|a, b| a.time.total_cmp(&b.time));
+    // The walls after the first that it must also end up inside of. Not one that
+    // faces the first (a bent face's other half, behind whose plane the particle
+    // started, meets where the particle would be had the first wall not carried it
+    // off), nor a turned one (the particle passing back through a wall that swung past
+    // it).
+    let first = contacts[0];
+    let keeps = |c: &SweptContact| !c.turned && c.normal.dot(first.normal) >= 0.0;
+    let mut kept = 1;
+    for k in 1..n {
+        if keeps(&contacts[k]) {
+            contacts[kept] = contacts[k];
+            kept += 1;
+        }
+    }
+    let contacts = &contacts[..kept];
     // Carried by the first wall that reached it, with that point of the wall...
     let mut at = contacts[0].now + contacts[0].normal * radius;
     // ...and inside every other one that did (a corner closing in).
@@ -694,9 +710,10 @@ impl ParticleSystem {
     /// Lets a deforming collider (a skinned mesh's, refitted each tick) push the
     /// particles its triangles swept from their previous refit to the last one, before
     /// they step against its new shape: a particle triangles reach
-    /// ([`DeformableCollider::swept_contacts`]) is carried `radius` inside each one's new
-    /// place, on the side it was, and its velocity relative to each point of the wall
-    /// that reached it is reflected. Each vertex is taken to move in a straight line over
+    /// ([`DeformableCollider::swept_contacts`]) is carried by the first, `radius` inside
+    /// its new place on the side it was, and kept as far inside each later one that
+    /// faces the same way (a corner closing in); its velocity relative to each point of
+    /// the wall that reached it is reflected. Each vertex is taken to move in a straight line over
     /// the tick. `dt` is the tick the motion took; `dt <= 0` does nothing.
     pub fn carry_deforming(&mut self, collider: &DeformableCollider, dt: f32) {
         if !(dt > 0.0) {
