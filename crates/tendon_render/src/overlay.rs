@@ -278,12 +278,40 @@ fn motion_paths(world: &mut World, o: &Overlays, r: f32, s: &mut Scene) {
             s.lines.push(LineVertex::new(at(k), c));
             s.lines.push(LineVertex::new(at(k + 1), c));
         }
-        dots.extend(
-            keys.iter()
-                .map(|&k| (parent.transform_point3(spline.at(k)), r * 1.2, c)),
+        key_dots(
+            keys.iter().map(|&k| parent.transform_point3(spline.at(k))),
+            r,
+            c,
+            &mut dots,
         );
     }
     s.push_spheres(dots.into_iter(), false);
+}
+
+/// Dots for a path's keys at `points`: `r·1.2` across where keys lie apart, smaller on a
+/// path whose keys crowd (a quarter of its mean key spacing, down to `r·0.4`), and a key
+/// nearer than two dots to the last one drawn is left out, so dense keys read as a
+/// dotted path rather than one blob.
+fn key_dots(
+    points: impl Iterator<Item = Vec3>,
+    r: f32,
+    c: [f32; 4],
+    dots: &mut Vec<(Vec3, f32, [f32; 4])>,
+) {
+    let points: Vec<Vec3> = points.filter(|p| p.is_finite()).collect();
+    let spacing = if points.len() > 1 {
+        points.windows(2).map(|w| w[0].distance(w[1])).sum::<f32>() / (points.len() - 1) as f32
+    } else {
+        f32::INFINITY
+    };
+    let size = (r * 1.2).min((0.25 * spacing).max(r * 0.4));
+    let mut last: Option<Vec3> = None;
+    for p in points {
+        if last.is_none_or(|q| q.distance(p) >= 2.0 * size) {
+            dots.push((p, size, c));
+            last = Some(p);
+        }
+    }
 }
 
 /// Lines on y = 0 covering the scene's bounds `lo..hi`, spaced at a power of ten (10 to 100 cells across).
@@ -310,5 +338,38 @@ fn grid(lo: Vec3, hi: Vec3, o: &Overlays, s: &mut Scene) {
             .push(LineVertex::new(Vec3::new(center.x - half, 0.0, z), along_x));
         s.lines
             .push(LineVertex::new(Vec3::new(center.x + half, 0.0, z), along_x));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_dots_keep_apart_on_crowded_paths_and_mark_every_key_on_sparse_ones() {
+        let c = [0.0, 1.0, 0.0, 1.0];
+        let r = 0.01;
+        // Keys a metre apart: every key, full size.
+        let mut dots = Vec::new();
+        key_dots((0..5).map(|k| Vec3::X * k as f32), r, c, &mut dots);
+        assert_eq!(dots.len(), 5);
+        assert!(dots.iter().all(|d| d.1 == r * 1.2));
+        // 200 keys 1 mm apart round a 3 cm circle: smaller dots, none overlapping.
+        let mut dots = Vec::new();
+        let ring = (0..200).map(|k| {
+            let a = k as f32 * 0.001 / 0.03;
+            Vec3::new(a.cos(), a.sin(), 0.0) * 0.03
+        });
+        key_dots(ring, r, c, &mut dots);
+        let size = dots[0].1;
+        assert!(size == r * 0.4, "{size}");
+        assert!(dots.len() > 10 && dots.len() < 200, "{}", dots.len());
+        for w in dots.windows(2) {
+            assert!(w[0].0.distance(w[1].0) >= 2.0 * size * 0.999);
+        }
+        // Non-finite keys draw nothing.
+        let mut dots = Vec::new();
+        key_dots([Vec3::NAN, Vec3::ZERO].into_iter(), r, c, &mut dots);
+        assert_eq!(dots.len(), 1);
     }
 }
