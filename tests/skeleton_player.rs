@@ -13,6 +13,7 @@ use tendon::core::animation::FadeCurve;
 use tendon::core::glam::Affine3A;
 use tendon::core::skeleton::pose_rotation;
 use tendon::ecs::bevy_ecs::prelude::*;
+use tendon::ecs::bevy_transform::components::Transform;
 use tendon::ecs::{
     Character, CharacterPose, ClockBlend, FollowClock, Headless, IkHandle, Skeleton,
     play_skeleton_clips, scenes,
@@ -147,6 +148,81 @@ fn a_skeleton_cross_fades_from_walk_to_idle_without_a_jump() {
         last = Some([pa, pb, pf]);
     }
     println!("worst step / bound {worst:.3}");
+}
+
+fn placed(app: &mut Headless, body: Entity) -> Transform {
+    *app.world_mut().get::<Transform>(body).unwrap()
+}
+
+#[test]
+fn a_played_human_walks_by_root_motion_where_his_track_walked_him() {
+    let (mut baked, body) = human("walk", false, None);
+    let (mut played, pbody) = human("walk", false, Some(ClockBlend::Fixed(vec![(0, 1.0)])));
+    let root = played
+        .world_mut()
+        .get::<tendon::ecs::Animator>(pbody)
+        .unwrap()
+        .0
+        .root_motion
+        .expect("the walk's track became root motion");
+    assert_eq!(root.joint, 0);
+    for t in [0.1, 0.45, 1.0, 1.3, 2.75, 5.0] {
+        baked.run_to(t, TICK);
+        played.run_to(t, TICK);
+        let (b, p) = (placed(&mut baked, body), placed(&mut played, pbody));
+        // Where the track put him (on, past its one cycle), the animator moved him.
+        let z = scenes::WALK_SPEED * t;
+        assert!((b.translation.z - z).abs() < 1e-4, "t {t}: baked {b:?}");
+        assert!(
+            (p.translation - b.translation).length() < 1e-4,
+            "t {t}: played {p:?}, baked {b:?}"
+        );
+        // And his joints are where they were in the world.
+        let world = |app: &mut Headless, e: Entity, at: Transform| -> Vec<Affine3A> {
+            let m = at.compute_affine();
+            models(app, e).into_iter().map(|j| m * j).collect()
+        };
+        let d = max_distance(&world(&mut baked, body, b), &world(&mut played, pbody, p));
+        assert!(d < 1e-4, "t {t}: joints {d} m apart");
+    }
+}
+
+#[test]
+fn fading_the_walking_human_to_idle_brings_him_to_a_stop() {
+    let fade = ClockBlend::Fade {
+        from: 0,
+        to: 1,
+        at: 0.5,
+        seconds: 0.5,
+        curve: FadeCurve::Linear,
+    };
+    let (mut app, body) = human("walk", false, Some(fade));
+    let mut last = placed(&mut app, body).translation;
+    let mut steps = Vec::new();
+    for tick in 1..=90 {
+        app.run_to(tick as f32 * TICK, TICK);
+        let now = placed(&mut app, body).translation;
+        steps.push((now - last).length());
+        last = now;
+    }
+    let full = scenes::WALK_SPEED * TICK;
+    // Walking at his speed before the fade (ticks to 0.5 s), slowing through it, still
+    // after it (from 1 s).
+    for (k, &s) in steps.iter().enumerate() {
+        let t = (k + 1) as f32 * TICK;
+        if t < 0.5 - 1e-4 {
+            assert!((s - full).abs() < 1e-5, "t {t}: step {s}, walking {full}");
+        } else if t > 1.0 + 1e-4 {
+            assert!(s == 0.0, "t {t}: still moving by {s}");
+        } else {
+            assert!(s <= full + 1e-5, "t {t}: step {s}");
+        }
+    }
+    let mid = steps[44]; // t = 0.75 s: half faded
+    assert!(
+        (mid - 0.5 * full).abs() < 0.05 * full,
+        "half-way step {mid} of {full}"
+    );
 }
 
 #[test]

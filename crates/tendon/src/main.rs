@@ -137,14 +137,16 @@ enum Command {
     Sample {
         #[command(flatten)]
         scene: SceneArgs,
-        /// Time in seconds. A scene without particles is evaluated at it directly (a
-        /// pose depends on the time alone); particles are simulated from 0 to it.
+        /// Time in seconds. A scene without particles or root motion is evaluated at
+        /// it directly (a pose depends on the time alone); one with them is ticked from
+        /// 0 to it.
         #[arg(long, value_parser = seconds, allow_negative_numbers = true)]
         time: f64,
         /// Print JSON (otherwise a short summary).
         #[arg(long)]
         json: bool,
-        /// Seconds per tick of the particle simulation (a number or a fraction).
+        /// Seconds per tick of the particle simulation and root motion (a number or a
+        /// fraction).
         #[arg(long, default_value = "1/60", value_parser = seconds, allow_negative_numbers = true)]
         tick: f64,
     },
@@ -573,9 +575,15 @@ fn blend_characters(app: &mut Headless, args: &SceneArgs) -> Result<()> {
     Ok(())
 }
 
-fn has_particles(app: &mut Headless) -> bool {
+/// Whether where the scene is at a time depends on the ticks before it: particles
+/// are simulated, and root motion moves a character by each tick's step.
+fn depends_on_its_past(app: &mut Headless) -> bool {
     let world = app.world_mut();
     world.query::<&Emitter>().iter(world).next().is_some()
+        || world
+            .query::<&tendon::ecs::Animator>()
+            .iter(world)
+            .any(|a| a.0.root_motion.is_some())
 }
 
 fn summary(scene: &str, s: &TickStats) -> String {
@@ -694,7 +702,7 @@ fn main_inner(cli: Cli) -> Result<()> {
             check_time("--time", time)?;
             check_tick(tick)?;
             let mut app = load(&scene, None)?;
-            if has_particles(&mut app) {
+            if depends_on_its_past(&mut app) {
                 check_ticks(time, tick, max_ticks)?;
                 if run_with_progress(&mut app, time, tick).ticks == 0 {
                     // Time 0 runs no tick: evaluate it, as every other time is.

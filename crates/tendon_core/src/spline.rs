@@ -390,6 +390,35 @@ impl<T: Interpolant> Spline<T> {
         Ok(s)
     }
 
+    /// The same curve moved by an affine map and retimed: knot times scaled by
+    /// `time_scale`, values (and Bezier control points) mapped by `point`, Hermite
+    /// tangents by its linear part `direction` over `time_scale` (they are per unit
+    /// time). For a map that keeps distances, the new curve at `time_scale · t` is
+    /// `point` of this one at `t`.
+    pub fn mapped(
+        &self,
+        time_scale: f32,
+        point: impl Fn(T) -> T,
+        direction: impl Fn(T) -> T,
+    ) -> Result<Self, SplineError> {
+        let knots: Vec<(f32, T, [T; 2])> = self
+            .knots
+            .times
+            .iter()
+            .zip(&self.knots.values)
+            .zip(&self.handles)
+            .map(|((&t, &v), &h)| {
+                let h = match self.kind {
+                    Interpolation::Bezier => h.map(&point),
+                    Interpolation::Hermite => h.map(|d| direction(d) * (1.0 / time_scale)),
+                    _ => h,
+                };
+                (t * time_scale, point(v), h)
+            })
+            .collect();
+        Self::from_knots_with_handles(self.kind, &knots)
+    }
+
     /// The interpolation kind.
     pub fn kind(&self) -> Interpolation {
         self.kind

@@ -17,7 +17,8 @@ use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat};
 use rayon::prelude::*;
 use tendon_core::animation::{
-    AnimationPlayer, Clip, Crossing, FadeCurve, JointCurve, LoopMode, Marker, PoseScratch,
+    AnimationPlayer, Clip, Crossing, FadeCurve, JointCurve, JointTrack, LoopMode, Marker,
+    PoseScratch, RootMotion,
 };
 use tendon_core::skeleton::{
     JointRig, LocalToModelJob, NO_PARENT, Transform as Local, pose_angles,
@@ -293,11 +294,19 @@ pub fn animate_characters(
 /// offset (one clip per clip name, `animation` for tracks that name none), in that
 /// order. The clips play the source splines themselves (not the baked playback
 /// curves), keyed in the tracks' unit at `frame_rate`.
+///
+/// A translation track of the skeleton's own entity (a character walked by a track)
+/// becomes its clip's root motion ([`root_motion_root`]): the roots' translation moves
+/// by the track's displacement
+/// from its first key, taken into the skeleton's axes by `frame` (its transform's
+/// rotation and scale), so the animator moves the character as the track did, and a
+/// fade to a clip without it brings him to a stop.
 pub fn skeleton_clips<'a>(
     skeleton: &Skeleton,
     clips: Option<&SkeletonClips>,
     tracks: impl IntoIterator<Item = &'a SplineTrack>,
     frame_rate: f32,
+    frame: &Transform,
 ) -> Vec<Arc<Clip>> {
     let bones = &skeleton.rig;
     let rate = |unit: KeyUnit| unit.from_seconds(1.0, frame_rate);
@@ -320,11 +329,16 @@ pub fn skeleton_clips<'a>(
         Option<&'t Spline<glam::Vec3>>,
     );
     let mut groups: Vec<Group<'a>> = Vec::new();
+    let mut walks: Vec<(&'a str, KeyUnit, &'a Spline<glam::Vec3>)> = Vec::new();
     for t in tracks {
         let Channel::Vector(spline) = &t.channel else {
             continue;
         };
         let name = t.clip.as_deref().unwrap_or(UNNAMED_CLIP);
+        if matches!(t.target, TrackTarget::Translation) {
+            walks.push((name, t.keys, spline));
+            continue;
+        }
         let i = match groups.iter().position(|g| g.0 == name && g.1 == t.keys) {
             Some(i) => i,
             None => {
@@ -341,18 +355,89 @@ pub fn skeleton_clips<'a>(
     out.extend(groups.into_iter().map(|(name, unit, poses, offset)| {
         Arc::new(bones.euler_clip(name, &poses, offset, rate(unit)))
     }));
+    if root_motion_root(skeleton).is_none() {
+        return out;
+    }
+    let to_skeleton = glam::Mat3::from_quat(frame.rotation.inverse());
+    let inv_scale = frame.scale.recip();
+    for (name, unit, spline) in walks {
+        let Some(&first) = spline.knots().values().first() else {
+            continue;
+        };
+        let i = out
+            .iter()
+            .position(|c| c.name() == name)
+            .unwrap_or_else(|| {
+                out.push(Arc::new(
+                    Clip::new(name, Vec::new()).with_key_rate(rate(unit)),
+                ));
+                out.len() - 1
+            });
+        let clip = &out[i];
+        let roots: Vec<u32> = (0..bones.bones.len())
+            .filter(|&b| bones.parent_of(b).is_none())
+            .map(|b| b as u32)
+            .collect();
+        if clip
+            .tracks()
+            .iter()
+            .any(|t| roots.contains(&t.joint) && matches!(t.curve, JointCurve::Translation(_)))
+        {
+            continue; // its base offset moves the roots already
+        }
+        let local = |d: glam::Vec3| to_skeleton * d * inv_scale;
+        let Ok(moved) = spline.mapped(
+            clip.keys_per_second() / rate(unit),
+            |v| bones.base + local(v - first),
+            local,
+        ) else {
+            continue;
+        };
+        // On every root, as a base offset is.
+        let mut tracks = clip.tracks().to_vec();
+        tracks.extend(roots.iter().map(|&joint| JointTrack {
+            joint,
+            curve: JointCurve::Translation(moved.clone()),
+        }));
+        let duration = clip.duration().max(moved_end(spline, rate(unit)));
+        out[i] = Arc::new(
+            Clip::new(name, tracks)
+                .with_key_rate(clip.keys_per_second())
+                .with_duration(duration),
+        );
+    }
     out
+}
+
+/// The seconds a spline keyed at `keys_per_second` runs to its last key.
+fn moved_end(spline: &Spline<glam::Vec3>, keys_per_second: f32) -> f32 {
+    spline
+        .knots()
+        .times()
+        .last()
+        .map_or(0.0, |&t| t / keys_per_second)
+}
+
+/// The joint whose root motion moves a played skeleton whose own entity has
+/// translation tracks: its first root. (Every root of the bone model sits at the base
+/// plus its offset, so [`pose_skeletons`] puts the others where this one is.) `None`
+/// for a skeleton without bones.
+pub fn root_motion_root(skeleton: &Skeleton) -> Option<u32> {
+    let bones = &skeleton.rig;
+    (0..bones.bones.len())
+        .find(|&i| bones.parent_of(i).is_none())
+        .map(|r| r as u32)
 }
 
 /// The name of a skeleton clip made of sources that name no clip.
 pub const UNNAMED_CLIP: &str = "animation";
 
 /// Whether `track` is one of `skeleton`'s clip sources: it poses a bone or the base
-/// offset of that entity.
+/// offset of that entity, or moves the entity itself.
 fn poses_skeleton(own: Entity, track: &SplineTrack, skeleton: Entity) -> bool {
     matches!(
         track.target,
-        TrackTarget::BonePose(_) | TrackTarget::BaseOffset
+        TrackTarget::BonePose(_) | TrackTarget::BaseOffset | TrackTarget::Translation
     ) && track.entity.unwrap_or(own) == skeleton
 }
 
@@ -372,20 +457,40 @@ pub fn play_skeleton_clips(world: &mut World, skeleton: Entity) -> Option<Arc<Ch
         .map(|(_, t)| t)
         .collect();
     let bones = world.get::<Skeleton>(skeleton)?;
+    let frame = world
+        .get::<Transform>(skeleton)
+        .copied()
+        .unwrap_or_default();
     let clips = skeleton_clips(
         bones,
         world.get::<SkeletonClips>(skeleton),
         tracks,
         frame_rate,
+        &frame,
     );
     if clips.is_empty() {
         return None;
     }
+    // Clips that walk the character move it by root motion.
+    let root = root_motion_root(bones).filter(|&r| {
+        clips
+            .iter()
+            .flat_map(|c| c.tracks())
+            .any(|t| t.joint == r && matches!(t.curve, JointCurve::Translation(_)))
+    });
     let asset = Arc::new(skeleton_asset(bones, clips));
     let mut e = world.entity_mut(skeleton);
     e.insert(Character(asset.clone()));
     if !e.contains::<Animator>() {
         e.insert(Animator(AnimationPlayer::playing(0)));
+    }
+    if let (Some(joint), Some(mut animator)) = (root, e.get_mut::<Animator>())
+        && animator.0.root_motion.is_none()
+    {
+        animator.0.root_motion = Some(RootMotion {
+            joint,
+            up: glam::Vec3::Y,
+        });
     }
     Some(asset)
 }
@@ -452,6 +557,7 @@ pub fn rig_skeletons(
         &mut CharacterSkin,
         Option<Ref<SkeletonClips>>,
         Has<Animator>,
+        Option<&Transform>,
     )>,
     tracks: Query<(Entity, &SplineTrack)>,
     changed: Query<(), Changed<SplineTrack>>,
@@ -461,7 +567,7 @@ pub fn rig_skeletons(
     let mut items: Vec<_> = skeletons.iter_mut().collect();
     items
         .par_iter_mut()
-        .for_each(|(e, skeleton, character, skin, clips, played)| {
+        .for_each(|(e, skeleton, character, skin, clips, played, frame)| {
             let sources_changed =
                 *played && (tracks_changed || clips.as_ref().is_some_and(|c| c.is_changed()));
             if sources_changed || !asset_fits(&character.0, skeleton, *played) {
@@ -470,7 +576,13 @@ pub fn rig_skeletons(
                         .iter()
                         .filter(|(o, t)| poses_skeleton(*o, t, *e))
                         .map(|(_, t)| t);
-                    let clips = skeleton_clips(skeleton, clips.as_deref(), own, clock.frame_rate);
+                    let clips = skeleton_clips(
+                        skeleton,
+                        clips.as_deref(),
+                        own,
+                        clock.frame_rate,
+                        &(*frame).copied().unwrap_or_default(),
+                    );
                     skeleton_asset(skeleton, clips)
                 } else {
                     CharacterAsset {
@@ -510,11 +622,19 @@ pub fn pose_skeletons(mut skeletons: Query<(&mut Skeleton, &mut CharacterPose, H
         for (bone, local) in rig.bones.iter_mut().zip(&pose.local) {
             bone.pose = pose_angles(&bone.rotation_axes(), local.rotation, bone.pose);
         }
-        if let Some(r) = root
-            && rig.base + rig.base_offset != pose.local[r].translation
-            && pose.local[r].translation.is_finite()
-        {
-            rig.base_offset = pose.local[r].translation - rig.base;
+        if let Some(r) = root {
+            if rig.base + rig.base_offset != pose.local[r].translation
+                && pose.local[r].translation.is_finite()
+            {
+                rig.base_offset = pose.local[r].translation - rig.base;
+            }
+            // Every root sits where the first does (root motion moves that one).
+            let at = pose.local[r].translation;
+            for i in r + 1..n {
+                if rig.parent_of(i).is_none() {
+                    pose.local[i].translation = at;
+                }
+            }
         }
     });
 }

@@ -39,7 +39,7 @@ pub use bevy_transform::TransformSystems;
 pub use character::{
     AnimationEvent, Animator, Character, CharacterAsset, CharacterPose, CharacterSkin, ClockBlend,
     FollowClock, UNNAMED_CLIP, animate_characters, follow_joints, play_skeleton_clips,
-    pose_characters, pose_skeletons, rig_skeletons, skeleton_clips,
+    pose_characters, pose_skeletons, rig_skeletons, root_motion_root, skeleton_clips,
 };
 pub use clock::Clock;
 pub use components::*;

@@ -70,12 +70,19 @@ pub fn animate_tracks(
             continue;
         }
         let entity = track.entity.unwrap_or(own);
-        // A skeleton with an animator plays these tracks as its clips.
-        if matches!(
-            track.target,
-            TrackTarget::BonePose(_) | TrackTarget::BaseOffset
-        ) && played.contains(entity)
-        {
+        // A skeleton with an animator plays these tracks as its clips, and a track
+        // that walks it as their root motion.
+        let as_clip = match track.target {
+            TrackTarget::BonePose(_) | TrackTarget::BaseOffset => played.contains(entity),
+            TrackTarget::Translation => {
+                played.contains(entity)
+                    && skeletons
+                        .get(entity)
+                        .is_ok_and(|s| crate::character::root_motion_root(s).is_some())
+            }
+            _ => false,
+        };
+        if as_clip {
             continue;
         }
         let value = track.sample(track_time(&clock, track.keys));

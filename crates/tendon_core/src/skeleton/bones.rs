@@ -5,7 +5,7 @@ use glam::{Affine3A, EulerRot, Mat3, Mat4, Quat, Vec3, Vec3A};
 
 use super::{JointRig, NO_PARENT, SkeletonError, Transform};
 use crate::animation::{Clip, JointCurve, JointTrack};
-use crate::spline::{Interpolation, Spline};
+use crate::spline::Spline;
 
 /// Per-axis limits on a bone's Euler pose, in degrees, honoured by every IK solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -540,14 +540,7 @@ pub fn pose_angles(axes: &[Vec3; 3], rotation: Quat, near: Vec3) -> Vec3 {
 
 /// `spline` moved by `by`: values and Bezier control points shifted, tangents kept.
 fn shifted(spline: &Spline<Vec3>, by: Vec3) -> Spline<Vec3> {
-    let bezier = spline.kind() == Interpolation::Bezier;
-    let knots: Vec<(f32, Vec3, [Vec3; 2])> = spline
-        .knots()
-        .times()
-        .iter()
-        .zip(spline.knots().values())
-        .zip(spline.handles())
-        .map(|((&t, &v), &h)| (t, v + by, if bezier { [h[0] + by, h[1] + by] } else { h }))
-        .collect();
-    Spline::from_knots_with_handles(spline.kind(), &knots).unwrap_or_else(|_| spline.clone())
+    spline
+        .mapped(1.0, |v| v + by, |d| d)
+        .unwrap_or_else(|_| spline.clone())
 }
