@@ -918,6 +918,9 @@ struct TestPrimitive {
     uvs: Vec<[f32; 2]>,
     indices: Vec<u32>,
     material: String,
+    /// A TANGENT of +x (bitangent sign +1) and one morph target moving every tangent
+    /// by this delta, at this default weight.
+    morph_tangent: Option<(Vec3, f32)>,
 }
 
 /// Writes `name.gltf` (one node per primitive), its `name.bin` and `images` (PNG files
@@ -981,8 +984,22 @@ fn write_gltf(
             String::new(),
         );
         materials.push(p.material.clone());
+        let (tangent, targets, weights) = match p.morph_tangent {
+            Some((delta, weight)) => {
+                let base: Vec<f32> = (0..n).flat_map(|_| [1.0, 0.0, 0.0, 1.0]).collect();
+                let moved: Vec<f32> = (0..n).flat_map(|_| delta.to_array()).collect();
+                let a_tan = push(&mut bin, &f(&base), n, "VEC4", 5126, String::new());
+                let a_moved = push(&mut bin, &f(&moved), n, "VEC3", 5126, String::new());
+                (
+                    format!(r#","TANGENT":{a_tan}"#),
+                    format!(r#","targets":[{{"TANGENT":{a_moved}}}]"#),
+                    format!(r#","weights":[{weight}]"#),
+                )
+            }
+            None => Default::default(),
+        };
         meshes.push(format!(
-            r#"{{"primitives":[{{"attributes":{{"POSITION":{a_pos},"NORMAL":{a_nor},"TEXCOORD_0":{a_uv}}},"indices":{a_idx},"material":{i}}}]}}"#
+            r#"{{"primitives":[{{"attributes":{{"POSITION":{a_pos},"NORMAL":{a_nor},"TEXCOORD_0":{a_uv}{tangent}}},"indices":{a_idx},"material":{i}{targets}}}]{weights}}}"#
         ));
         nodes.push(format!(r#"{{"mesh":{i}}}"#));
     }
@@ -1029,6 +1046,7 @@ fn quad(lo: (f32, f32), hi: (f32, f32), z: f32, material: &str) -> TestPrimitive
         uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
         indices: vec![0, 3, 2, 0, 2, 1],
         material: material.to_owned(),
+        morph_tangent: None,
     }
 }
 
@@ -1111,6 +1129,7 @@ fn a_smooth_metal_sphere_has_a_small_bright_highlight_and_a_rough_one_a_broad_di
         uvs: vec![[0.0; 2]; sp.len()],
         indices: si.clone(),
         material: material.to_owned(),
+        morph_tangent: None,
     };
     let smooth = r#"{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1],"metallicFactor":1,"roughnessFactor":0.15}}"#;
     let rough = r#"{"pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1],"metallicFactor":0,"roughnessFactor":0.9}}"#;
@@ -1339,6 +1358,94 @@ fn a_normal_map_tilts_the_light_the_way_its_green_says_with_tangents_or_without(
     assert!(up_d > down_d + 40, "without: up {up_d}, down {down_d}");
     // Both frames are exact on a flat square: the same shading.
     assert!(up.abs_diff(up_d) <= 3 && down.abs_diff(down_d) <= 3);
+}
+
+#[test]
+fn a_morph_target_turns_the_tangent_frame_on_the_gpu_and_the_cpu() {
+    let Some(r) = renderer() else { return };
+    // The squares of the test above, with a TANGENT of +x and one morph target whose
+    // tangent delta (-2, 0, 0) turns it to -x: at weight 1 the bitangent points down
+    // the image, so the map that leaned its normals up now leans them down.
+    let map = |green: u8| {
+        let mut img = image::RgbaImage::new(2, 2);
+        img.pixels_mut()
+            .for_each(|p| *p = image::Rgba([128, green, 150, 255]));
+        img
+    };
+    let material = |texture: usize| {
+        format!(
+            r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.8,0.8,1],"metallicFactor":0,"roughnessFactor":0.9}},"normalTexture":{{"index":{texture}}}}}"#
+        )
+    };
+    let turned = |p: TestPrimitive| TestPrimitive {
+        morph_tangent: Some((Vec3::new(-2.0, 0.0, 0.0), 1.0)),
+        ..p
+    };
+    let file = write_gltf(
+        "morph-tangent",
+        &[
+            turned(quad((-1.1, -0.5), (-0.1, 0.5), 0.0, &material(0))),
+            turned(quad((0.1, -0.5), (1.1, 0.5), 0.0, &material(1))),
+        ],
+        &[map(240), map(16)],
+    );
+    let asset = tendon_io::gltf::load(&file).unwrap();
+    for p in asset.meshes.iter().flat_map(|m| &m.primitives) {
+        assert_eq!(p.targets.len(), 1);
+        assert_eq!(p.targets[0].tangents, vec![Vec3::new(-2.0, 0.0, 0.0); 4]);
+        assert!(p.targets[0].positions.is_empty() && p.targets[0].normals.is_empty());
+    }
+    let camera = Camera {
+        eye: Vec3::new(0.0, 0.0, 4.0),
+        target: Vec3::ZERO,
+        fov_y: 40f32.to_radians(),
+    };
+    let style = Style {
+        light: Vec3::new(0.0, 1.0, 0.35),
+        shadows: false,
+        ground: None,
+        ..Style::default()
+    };
+    let cpu = Style {
+        gpu_skinning: false,
+        ..style
+    };
+    let (w, h) = (240, 160);
+    let shade = |app: &mut Headless, name: &str, style: &Style| {
+        let img = r.render(app.world_mut(), &camera, style, w, h).unwrap();
+        img.save(std::env::temp_dir().join(format!("tendon-morph-tangent-{name}.png")))
+            .unwrap();
+        let at = |p: Vec3| {
+            let (x, y) = camera.project(p, w, h).unwrap();
+            let px = img.get_pixel(x as u32, y as u32).0;
+            (px[0] as u32 + px[1] as u32 + px[2] as u32) / 3
+        };
+        (at(Vec3::new(-0.6, 0.0, 0.0)), at(Vec3::new(0.6, 0.0, 0.0)))
+    };
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
+    app.tick(0.0);
+    let (left, right) = shade(&mut app, "gpu", &style);
+    let (left_c, right_c) = shade(&mut app, "cpu", &cpu);
+    // At weight 0 the file's own frame: the left map leans up, towards the sun.
+    let world = app.world_mut();
+    let mut q = world.query::<&mut tendon_ecs::MorphWeights>();
+    for mut m in q.iter_mut(world) {
+        m.0 = vec![0.0];
+    }
+    let (left_0, right_0) = shade(&mut app, "unmorphed", &style);
+    println!(
+        "turned: gpu left {left} right {right}, cpu left {left_c} right {right_c}; weight 0: left {left_0} right {right_0}"
+    );
+    assert!(left_0 > right_0 + 40, "weight 0: {left_0} {right_0}");
+    assert!(right > left + 40, "turned on the gpu: {left} {right}");
+    assert!(
+        right_c > left_c + 40,
+        "turned on the cpu: {left_c} {right_c}"
+    );
+    // The two paths shade alike, and the turn mirrors the file's frame.
+    assert!(left.abs_diff(left_c) <= 3 && right.abs_diff(right_c) <= 3);
+    assert!(left.abs_diff(right_0) <= 3 && right.abs_diff(left_0) <= 3);
 }
 
 #[test]

@@ -541,6 +541,10 @@ pub struct MorphTargets {
     pub positions: Arc<[Vec<Vec3>]>,
     /// Normal deltas per target (empty for a target without them).
     pub normals: Arc<[Vec<Vec3>]>,
+    /// Tangent deltas per target (`xyz`; empty for a target without them, and for all
+    /// targets of a mesh without tangents). The renderer adds them to its
+    /// [`Surface`]'s tangents before skinning those.
+    pub tangents: Arc<[Vec<Vec3>]>,
     pub(crate) scratch: (Vec<Vec3>, Vec<Vec3>),
 }
 
@@ -556,8 +560,15 @@ impl MorphTargets {
             weights,
             positions: positions.into(),
             normals: normals.into(),
+            tangents: Arc::from(Vec::new()),
             scratch: Default::default(),
         }
+    }
+
+    /// The same targets with tangent deltas (one list per target).
+    pub fn with_tangents(mut self, tangents: impl Into<Arc<[Vec<Vec3>]>>) -> Self {
+        self.tangents = tangents.into();
+        self
     }
 }
 

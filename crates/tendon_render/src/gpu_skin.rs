@@ -84,8 +84,12 @@ struct Source {
     surface: Option<VertexLook>,
 }
 
-/// Morph targets' position and normal deltas.
-type MorphDeltas = (std::sync::Arc<[Vec<Vec3>]>, std::sync::Arc<[Vec<Vec3>]>);
+/// Morph targets' position, normal and tangent deltas.
+type MorphDeltas = (
+    std::sync::Arc<[Vec<Vec3>]>,
+    std::sync::Arc<[Vec<Vec3>]>,
+    std::sync::Arc<[Vec<Vec3>]>,
+);
 
 /// A surface's texture coordinates, vertex colours and tangents.
 type VertexLook = (
@@ -111,8 +115,10 @@ fn same_surface(held: &Option<VertexLook>, s: Option<&Surface>) -> bool {
 fn same_morph(held: &Option<MorphDeltas>, t: Option<&MorphTargets>) -> bool {
     match (held, t) {
         (None, None) => true,
-        (Some((p, n)), Some(t)) => {
-            std::sync::Arc::ptr_eq(p, &t.positions) && std::sync::Arc::ptr_eq(n, &t.normals)
+        (Some((p, n, tan)), Some(t)) => {
+            std::sync::Arc::ptr_eq(p, &t.positions)
+                && std::sync::Arc::ptr_eq(n, &t.normals)
+                && std::sync::Arc::ptr_eq(tan, &t.tangents)
         }
         _ => false,
     }
@@ -126,7 +132,7 @@ impl Source {
             indices: m.indices.clone(),
             weights: m.weights.clone(),
             joint_count: m.palette().len(),
-            morph: morph.map(|t| (t.positions.clone(), t.normals.clone())),
+            morph: morph.map(|t| (t.positions.clone(), t.normals.clone(), t.tangents.clone())),
             surface: surface.map(|s| (s.uvs.clone(), s.colors.clone(), s.tangents.clone())),
         }
     }
@@ -148,7 +154,20 @@ impl Source {
     }
 
     fn targets(&self) -> usize {
-        self.morph.as_ref().map_or(0, |(p, n)| p.len().max(n.len()))
+        self.morph
+            .as_ref()
+            .map_or(0, |(p, n, t)| p.len().max(n.len()).max(t.len()))
+    }
+
+    /// Rows of deltas per target in the morph buffer: positions and normals, then
+    /// tangents where a target has them and the surface has tangents to move.
+    fn rows_per_target(&self) -> usize {
+        let moves_tangents = self
+            .morph
+            .as_ref()
+            .is_some_and(|(_, _, t)| t.iter().any(|d| !d.is_empty()))
+            && self.surface.as_ref().is_some_and(|(_, _, t)| !t.is_empty());
+        if moves_tangents { 3 } else { 2 }
     }
 }
 
@@ -259,16 +278,18 @@ fn build(
         return None;
     }
     let source = Source::new(m, morph, surface);
-    let targets = source.targets();
+    let (targets, rows) = (source.targets(), source.rows_per_target());
     // Deltas of every target, each padded with zeros (or cut) to the vertex count: the
     // CPU blend applies a short delta list to the first vertices only, and so does this.
-    let mut morph_rows: Vec<[f32; 4]> = Vec::with_capacity(targets * 2 * n);
+    let mut morph_rows: Vec<[f32; 4]> = Vec::with_capacity(targets * rows * n);
     for t in 0..targets {
-        let (positions, normals) = source
+        let (positions, normals, tangents) = source
             .morph
             .as_ref()
-            .map_or((&[][..], &[][..]), |(p, n)| (&p[..], &n[..]));
-        for deltas in [positions, normals] {
+            .map_or((&[][..], &[][..], &[][..]), |(p, n, tan)| {
+                (&p[..], &n[..], &tan[..])
+            });
+        for deltas in [positions, normals, tangents].into_iter().take(rows) {
             let d = deltas.get(t).map_or(&[][..], |v| &v[..]);
             morph_rows.extend(d.iter().take(n).map(|v| v.extend(0.0).to_array()));
             morph_rows.extend(std::iter::repeat_n([0.0; 4], n - d.len().min(n)));
@@ -287,7 +308,16 @@ fn build(
         .entry(key)
         .or_insert_with(|| statics_of(d, m, surface));
     let storage = wgpu::BufferUsages::STORAGE;
-    let info = [k as u32, targets as u32, n as u32, joints as u32];
+    let info = [
+        k as u32,
+        targets as u32,
+        n as u32,
+        joints as u32,
+        rows as u32,
+        0,
+        0,
+        0,
+    ];
     let pose = d.create_buffer(&wgpu::BufferDescriptor {
         label: Some("skin pose"),
         size: (pose_rows * 16) as u64,

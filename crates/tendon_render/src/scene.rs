@@ -2,7 +2,7 @@
 //! instance runs, and the bounds of what is drawn.
 
 use glam::{Vec2, Vec3, Vec4};
-use tendon_core::skin::skin_tangents;
+use tendon_core::skin::{blend_morph_targets, skin_tangents};
 use tendon_ecs::{Emitter, MorphTargets, MorphWeights, RigidMesh, SkinnedMesh, Surface};
 
 use crate::bevy_ecs_reexport::*;
@@ -248,6 +248,21 @@ fn corners(lo: Vec3, hi: Vec3) -> [Vec3; 8] {
     })
 }
 
+/// Bind tangents with morph `targets`' tangent deltas added at `weights`
+/// ([`blend_morph_targets`]' rule); the bitangent signs stay.
+fn morphed_tangents(tangents: &[Vec4], targets: &MorphTargets, weights: &[f32]) -> Vec<Vec4> {
+    let mut xyz: Vec<Vec3> = tangents.iter().map(|t| t.truncate()).collect();
+    blend_morph_targets(
+        &mut xyz,
+        targets.tangents.iter().map(Vec::as_slice),
+        weights,
+    );
+    xyz.iter()
+        .zip(tangents)
+        .map(|(v, t)| v.extend(t.w))
+        .collect()
+}
+
 impl Renderer {
     /// What `world` draws in `style`; meshes the shader skins get their buffers in
     /// `skins`, materials theirs in `materials`.
@@ -320,12 +335,17 @@ impl Renderer {
                     }
                 }
             } else {
-                // A normal-mapped surface's tangents, skinned as its normals were.
+                // A normal-mapped surface's tangents, morphed and skinned as its normals
+                // were.
                 let mut tangents = Vec::new();
                 if let Some(f) = file.filter(|f| f.tangents.len() == m.bind_positions.len()) {
-                    tangents.resize(f.tangents.len(), Vec4::ZERO);
-                    let skinned =
-                        skin_tangents(m.palette(), &m.weights, &f.tangents, &mut tangents);
+                    let morph = targets.filter(|t| !t.tangents.is_empty()).map(|t| {
+                        let w = world.get::<MorphWeights>(t.weights);
+                        morphed_tangents(&f.tangents, t, w.map_or(&[][..], |w| &w.0[..]))
+                    });
+                    let bind = morph.as_deref().unwrap_or(&f.tangents[..]);
+                    tangents.resize(bind.len(), Vec4::ZERO);
+                    let skinned = skin_tangents(m.palette(), &m.weights, bind, &mut tangents);
                     if skinned.is_err() {
                         tangents.clear();
                     }

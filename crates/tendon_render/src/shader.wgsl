@@ -288,6 +288,10 @@ struct Skin {
     targets: u32,      // morph targets
     vertices: u32,
     joints: u32,
+    morph_rows: u32,   // delta rows per target: positions, normals (, tangents)
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 };
 
 @group(2) @binding(0) var<uniform> skin: Skin;
@@ -296,7 +300,8 @@ struct Skin {
 @group(2) @binding(1) var<storage, read> pose: array<vec4<f32>>;
 // Per vertex: `influences` joint indices, then as many weights as f32 bits.
 @group(2) @binding(2) var<storage, read> influences: array<u32>;
-// Per target: position deltas of every vertex, then normal deltas.
+// Per target: position deltas of every vertex, then normal deltas, then (where
+// `morph_rows` is 3) tangent deltas.
 @group(2) @binding(3) var<storage, read> morph: array<vec4<f32>>;
 
 struct Skinned {
@@ -308,12 +313,17 @@ struct Skinned {
 fn skinned(v: VertexIn, vi: u32) -> Skinned {
     var p = v.position;
     var n = v.normal;
+    var tan = v.tangent.xyz;
     let weights_at = skin.joints * 3u;
+    let rows = skin.morph_rows;
     for (var t = 0u; t < skin.targets; t++) {
         let w = pose[weights_at + t / 4u][t % 4u];
         if (w != 0.0) {
-            p += morph[(2u * t) * skin.vertices + vi].xyz * w;
-            n += morph[(2u * t + 1u) * skin.vertices + vi].xyz * w;
+            p += morph[(rows * t) * skin.vertices + vi].xyz * w;
+            n += morph[(rows * t + 1u) * skin.vertices + vi].xyz * w;
+            if (rows == 3u) {
+                tan += morph[(rows * t + 2u) * skin.vertices + vi].xyz * w;
+            }
         }
     }
     let k = skin.influences;
@@ -335,7 +345,7 @@ fn skinned(v: VertexIn, vi: u32) -> Skinned {
     var out: Skinned;
     out.world = p;
     out.normal = n;
-    out.tangent = v.tangent;
+    out.tangent = vec4<f32>(tan, v.tangent.w);
     if (any) {
         let h = vec4<f32>(p, 1.0);
         out.world = vec3<f32>(dot(r0, h), dot(r1, h), dot(r2, h));
@@ -353,7 +363,7 @@ fn skinned(v: VertexIn, vi: u32) -> Skinned {
         }
         // A tangent is a direction along the surface: the matrix itself carries it,
         // and a mirroring blend flips the bitangent.
-        let tv = x * v.tangent.x + y * v.tangent.y + z * v.tangent.z;
+        let tv = x * tan.x + y * tan.y + z * tan.z;
         let t2 = dot(tv, tv);
         if (v.tangent.w != 0.0 && t2 > 0.0) {
             out.tangent = vec4<f32>(tv * inverseSqrt(t2), v.tangent.w * sign);

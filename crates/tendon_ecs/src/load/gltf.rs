@@ -19,9 +19,13 @@ use crate::{
     MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
 };
 
-/// One primitive's morph-target deltas (positions, normals), shared by the nodes that
-/// draw it.
-type MorphDeltas = (Arc<[Vec<glam::Vec3>]>, Arc<[Vec<glam::Vec3>]>);
+/// One primitive's morph-target deltas (positions, normals, tangents), shared by the
+/// nodes that draw it.
+type MorphDeltas = (
+    Arc<[Vec<glam::Vec3>]>,
+    Arc<[Vec<glam::Vec3>]>,
+    Arc<[Vec<glam::Vec3>]>,
+);
 
 /// Spawns a loaded glTF asset. Each skin becomes a [`Character`] (its joints and the
 /// nodes above them as one rig, every clip of the file as its clips, following the
@@ -196,13 +200,17 @@ pub fn spawn_gltf(
                 e.insert(surface.clone());
             }
             if !p.targets.is_empty() {
-                let (positions, normals) = morphs.entry((m, k)).or_insert_with(|| {
+                let (positions, normals, tangents) = morphs.entry((m, k)).or_insert_with(|| {
                     (
                         p.targets.iter().map(|t| t.positions.clone()).collect(),
                         p.targets.iter().map(|t| t.normals.clone()).collect(),
+                        p.targets.iter().map(|t| t.tangents.clone()).collect(),
                     )
                 });
-                e.insert(MorphTargets::new(node, positions.clone(), normals.clone()));
+                e.insert(
+                    MorphTargets::new(node, positions.clone(), normals.clone())
+                        .with_tangents(tangents.clone()),
+                );
             }
         }
     }

@@ -908,11 +908,16 @@ impl Loader {
             }
         }
         let mut targets = Vec::new();
-        for (t, (tp, tn, _)) in r.read_morph_targets().enumerate() {
+        for (t, (tp, tn, tt)) in r.read_morph_targets().enumerate() {
             let tpath = format!("{path}.targets[{t}]");
             let positions: Vec<[f32; 3]> = tp.map(Iterator::collect).unwrap_or_default();
             let normals: Vec<[f32; 3]> = tn.map(Iterator::collect).unwrap_or_default();
-            for (what, v) in [("POSITION", &positions), ("NORMAL", &normals)] {
+            let tangents: Vec<[f32; 3]> = tt.map(Iterator::collect).unwrap_or_default();
+            for (what, v) in [
+                ("POSITION", &positions),
+                ("NORMAL", &normals),
+                ("TANGENT", &tangents),
+            ] {
                 if !v.is_empty() {
                     self.count(&format!("{tpath}.{what}"), v.len(), n)?;
                     self.finite(&format!("{tpath}.{what}"), v)?;
@@ -921,6 +926,7 @@ impl Loader {
             targets.push(MorphTarget {
                 positions: positions.into_iter().map(Vec3::from).collect(),
                 normals: normals.into_iter().map(Vec3::from).collect(),
+                tangents: tangents.into_iter().map(Vec3::from).collect(),
             });
         }
         Ok(Primitive {

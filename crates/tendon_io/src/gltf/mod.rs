@@ -48,6 +48,8 @@ pub struct MorphTarget {
     pub positions: Vec<Vec3>,
     /// Normal deltas.
     pub normals: Vec<Vec3>,
+    /// Tangent deltas (`xyz` only: a morph keeps the bitangent's sign).
+    pub tangents: Vec<Vec3>,
 }
 
 /// A triangle primitive.
