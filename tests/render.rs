@@ -1273,30 +1273,63 @@ fn a_jpeg_textured_model_shows_its_textures_colours() {
     );
 }
 
+/// A 2x2 normal map of one texel value, leaning its normals up the image (green high)
+/// or down (green low).
+fn normal_map(green: u8) -> image::RgbaImage {
+    let mut img = image::RgbaImage::new(2, 2);
+    img.pixels_mut()
+        .for_each(|p| *p = image::Rgba([128, green, 150, 255]));
+    img
+}
+
+/// A rough grey material with texture `texture` as its normal map.
+fn normal_mapped(texture: usize) -> String {
+    format!(
+        r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.8,0.8,1],"metallicFactor":0,"roughnessFactor":0.9}},"normalTexture":{{"index":{texture}}}}}"#
+    )
+}
+
+/// The normal-map tests' view (squares at x -1.1..-0.1 and 0.1..1.1 facing the camera),
+/// their light (overhead and a little in front) and the mean brightness at the centre
+/// of the left and the right square, the frame saved as `tendon-<name>.png`.
+fn shade_squares(r: &Renderer, app: &mut Headless, name: &str, gpu: bool) -> (u32, u32) {
+    let camera = Camera {
+        eye: Vec3::new(0.0, 0.0, 4.0),
+        target: Vec3::ZERO,
+        fov_y: 40f32.to_radians(),
+    };
+    let style = Style {
+        light: Vec3::new(0.0, 1.0, 0.35),
+        shadows: false,
+        ground: None,
+        gpu_skinning: gpu,
+        ..Style::default()
+    };
+    let (w, h) = (240, 160);
+    let img = r.render(app.world_mut(), &camera, &style, w, h).unwrap();
+    img.save(std::env::temp_dir().join(format!("tendon-{name}.png")))
+        .unwrap();
+    let at = |p: Vec3| {
+        let (x, y) = camera.project(p, w, h).unwrap();
+        let px = img.get_pixel(x as u32, y as u32).0;
+        (px[0] as u32 + px[1] as u32 + px[2] as u32) / 3
+    };
+    (at(Vec3::new(-0.6, 0.0, 0.0)), at(Vec3::new(0.6, 0.0, 0.0)))
+}
+
 #[test]
 fn a_normal_map_tilts_the_light_the_way_its_green_says_with_tangents_or_without() {
     let Some(r) = renderer() else { return };
     // Two squares facing the camera, texture v down (up the image is up the world). The
     // left one's normal map leans its normals up the image (green high), the right
     // one's down (green low); the sun is overhead and a little in front.
-    let map = |green: u8| {
-        let mut img = image::RgbaImage::new(2, 2);
-        img.pixels_mut()
-            .for_each(|p| *p = image::Rgba([128, green, 150, 255]));
-        img
-    };
-    let material = |texture: usize| {
-        format!(
-            r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.8,0.8,1],"metallicFactor":0,"roughnessFactor":0.9}},"normalTexture":{{"index":{texture}}}}}"#
-        )
-    };
     let file = write_gltf(
         "normal-map",
         &[
-            quad((-1.1, -0.5), (-0.1, 0.5), 0.0, &material(0)),
-            quad((0.1, -0.5), (1.1, 0.5), 0.0, &material(1)),
+            quad((-1.1, -0.5), (-0.1, 0.5), 0.0, &normal_mapped(0)),
+            quad((0.1, -0.5), (1.1, 0.5), 0.0, &normal_mapped(1)),
         ],
-        &[map(240), map(16)],
+        &[normal_map(240), normal_map(16)],
     );
     let asset = tendon_io::gltf::load(&file).unwrap();
     // No TANGENT in the file: MikkTSpace's, with the bitangent up the image (glTF's
@@ -1308,39 +1341,12 @@ fn a_normal_map_tilts_the_light_the_way_its_green_says_with_tangents_or_without(
             assert_eq!(t.w, 1.0, "the bitangent points up the image");
         }
     }
-    let camera = Camera {
-        eye: Vec3::new(0.0, 0.0, 4.0),
-        target: Vec3::ZERO,
-        fov_y: 40f32.to_radians(),
-    };
-    let style = Style {
-        light: Vec3::new(0.0, 1.0, 0.35),
-        shadows: false,
-        ground: None,
-        ..Style::default()
-    };
-    let (w, h) = (240, 160);
-    let shade = |app: &mut Headless, name: &str, style: &Style| {
-        let img = r.render(app.world_mut(), &camera, style, w, h).unwrap();
-        img.save(std::env::temp_dir().join(format!("tendon-normal-map-{name}.png")))
-            .unwrap();
-        let at = |p: Vec3| {
-            let (x, y) = camera.project(p, w, h).unwrap();
-            let px = img.get_pixel(x as u32, y as u32).0;
-            (px[0] as u32 + px[1] as u32 + px[2] as u32) / 3
-        };
-        (at(Vec3::new(-0.6, 0.0, 0.0)), at(Vec3::new(0.6, 0.0, 0.0)))
-    };
     let mut app = Headless::new();
     tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
     app.tick(0.0);
-    let (up, down) = shade(&mut app, "tangents", &style);
+    let (up, down) = shade_squares(&r, &mut app, "normal-map-tangents", true);
     // Skinned on the CPU, the tangents are carried there: the same shading.
-    let cpu = Style {
-        gpu_skinning: false,
-        ..style
-    };
-    let (up_c, down_c) = shade(&mut app, "tangents-cpu", &cpu);
+    let (up_c, down_c) = shade_squares(&r, &mut app, "normal-map-tangents-cpu", false);
     assert!(
         up.abs_diff(up_c) <= 3 && down.abs_diff(down_c) <= 3,
         "cpu: {up_c} {down_c}"
@@ -1351,7 +1357,7 @@ fn a_normal_map_tilts_the_light_the_way_its_green_says_with_tangents_or_without(
     for mut s in q.iter_mut(world) {
         s.tangents = std::sync::Arc::from(Vec::new());
     }
-    let (up_d, down_d) = shade(&mut app, "derivatives", &style);
+    let (up_d, down_d) = shade_squares(&r, &mut app, "normal-map-derivatives", true);
     println!("tangents: up {up}, down {down}; derivatives: up {up_d}, down {down_d}");
     // Normals leaning towards the overhead sun catch more of it.
     assert!(up > down + 40, "with tangents: up {up}, down {down}");
@@ -1366,17 +1372,6 @@ fn a_morph_target_turns_the_tangent_frame_on_the_gpu_and_the_cpu() {
     // The squares of the test above, with a TANGENT of +x and one morph target whose
     // tangent delta (-2, 0, 0) turns it to -x: at weight 1 the bitangent points down
     // the image, so the map that leaned its normals up now leans them down.
-    let map = |green: u8| {
-        let mut img = image::RgbaImage::new(2, 2);
-        img.pixels_mut()
-            .for_each(|p| *p = image::Rgba([128, green, 150, 255]));
-        img
-    };
-    let material = |texture: usize| {
-        format!(
-            r#"{{"pbrMetallicRoughness":{{"baseColorFactor":[0.8,0.8,0.8,1],"metallicFactor":0,"roughnessFactor":0.9}},"normalTexture":{{"index":{texture}}}}}"#
-        )
-    };
     let turned = |p: TestPrimitive| TestPrimitive {
         morph_tangent: Some((Vec3::new(-2.0, 0.0, 0.0), 1.0)),
         ..p
@@ -1384,10 +1379,10 @@ fn a_morph_target_turns_the_tangent_frame_on_the_gpu_and_the_cpu() {
     let file = write_gltf(
         "morph-tangent",
         &[
-            turned(quad((-1.1, -0.5), (-0.1, 0.5), 0.0, &material(0))),
-            turned(quad((0.1, -0.5), (1.1, 0.5), 0.0, &material(1))),
+            turned(quad((-1.1, -0.5), (-0.1, 0.5), 0.0, &normal_mapped(0))),
+            turned(quad((0.1, -0.5), (1.1, 0.5), 0.0, &normal_mapped(1))),
         ],
-        &[map(240), map(16)],
+        &[normal_map(240), normal_map(16)],
     );
     let asset = tendon_io::gltf::load(&file).unwrap();
     for p in asset.meshes.iter().flat_map(|m| &m.primitives) {
@@ -1395,45 +1390,18 @@ fn a_morph_target_turns_the_tangent_frame_on_the_gpu_and_the_cpu() {
         assert_eq!(p.targets[0].tangents, vec![Vec3::new(-2.0, 0.0, 0.0); 4]);
         assert!(p.targets[0].positions.is_empty() && p.targets[0].normals.is_empty());
     }
-    let camera = Camera {
-        eye: Vec3::new(0.0, 0.0, 4.0),
-        target: Vec3::ZERO,
-        fov_y: 40f32.to_radians(),
-    };
-    let style = Style {
-        light: Vec3::new(0.0, 1.0, 0.35),
-        shadows: false,
-        ground: None,
-        ..Style::default()
-    };
-    let cpu = Style {
-        gpu_skinning: false,
-        ..style
-    };
-    let (w, h) = (240, 160);
-    let shade = |app: &mut Headless, name: &str, style: &Style| {
-        let img = r.render(app.world_mut(), &camera, style, w, h).unwrap();
-        img.save(std::env::temp_dir().join(format!("tendon-morph-tangent-{name}.png")))
-            .unwrap();
-        let at = |p: Vec3| {
-            let (x, y) = camera.project(p, w, h).unwrap();
-            let px = img.get_pixel(x as u32, y as u32).0;
-            (px[0] as u32 + px[1] as u32 + px[2] as u32) / 3
-        };
-        (at(Vec3::new(-0.6, 0.0, 0.0)), at(Vec3::new(0.6, 0.0, 0.0)))
-    };
     let mut app = Headless::new();
     tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
     app.tick(0.0);
-    let (left, right) = shade(&mut app, "gpu", &style);
-    let (left_c, right_c) = shade(&mut app, "cpu", &cpu);
+    let (left, right) = shade_squares(&r, &mut app, "morph-tangent-gpu", true);
+    let (left_c, right_c) = shade_squares(&r, &mut app, "morph-tangent-cpu", false);
     // At weight 0 the file's own frame: the left map leans up, towards the sun.
     let world = app.world_mut();
     let mut q = world.query::<&mut tendon_ecs::MorphWeights>();
     for mut m in q.iter_mut(world) {
         m.0 = vec![0.0];
     }
-    let (left_0, right_0) = shade(&mut app, "unmorphed", &style);
+    let (left_0, right_0) = shade_squares(&r, &mut app, "morph-tangent-unmorphed", true);
     println!(
         "turned: gpu left {left} right {right}, cpu left {left_c} right {right_c}; weight 0: left {left_0} right {right_0}"
     );
