@@ -188,6 +188,34 @@ fn a_played_human_walks_by_root_motion_where_his_track_walked_him() {
 }
 
 #[test]
+fn a_skeleton_whose_entity_also_turns_keeps_its_walk_on_its_transform() {
+    use tendon::core::glam::{Quat, Vec3};
+    use tendon::core::spline::{QuatInterpolation, QuatSpline};
+    use tendon::ecs::{Channel, SplineTrack, TrackTarget};
+    let mut app = Headless::new();
+    let w = app.world_mut();
+    scenes::spawn(w, "human", Some("walk")).unwrap();
+    let body = named(w, "human");
+    // A quarter turn over two seconds on the body itself.
+    let turn = QuatSpline::from_knots(
+        QuatInterpolation::Slerp,
+        &[(0.0, Quat::IDENTITY), (2.0, Quat::from_rotation_y(1.5))],
+    )
+    .unwrap();
+    w.spawn(SplineTrack::new(Channel::Rotation(turn), TrackTarget::Rotation).on(body));
+    play_skeleton_clips(w, body).unwrap();
+    w.entity_mut(body)
+        .insert((FollowClock, ClockBlend::Fixed(vec![(0, 1.0)])));
+    let animator = &w.get::<tendon::ecs::Animator>(body).unwrap().0;
+    assert!(animator.root_motion.is_none(), "no root motion");
+    // The walk track still places him, in the axes it was keyed in.
+    app.run_to(1.5, TICK);
+    let at = placed(&mut app, body).translation;
+    let z = scenes::WALK_SPEED * 1.5;
+    assert!((at - Vec3::new(0.0, 0.0, z)).length() < 1e-4, "{at}");
+}
+
+#[test]
 fn fading_the_walking_human_to_idle_brings_him_to_a_stop() {
     let fade = ClockBlend::Fade {
         from: 0,

@@ -296,8 +296,8 @@ pub fn animate_characters(
 /// curves), keyed in the tracks' unit at `frame_rate`.
 ///
 /// A translation track of the skeleton's own entity (a character walked by a track)
-/// becomes its clip's root motion ([`root_motion_root`]): the roots' translation moves
-/// by the track's displacement
+/// becomes its clip's root motion ([`root_motion_root`]) unless the entity also has a
+/// rotation or scale track: the roots' translation moves by the track's displacement
 /// from its first key, taken into the skeleton's axes by `frame` (its transform's
 /// rotation and scale), so the animator moves the character as the track did, and a
 /// fade to a clip without it brings him to a stop.
@@ -330,7 +330,12 @@ pub fn skeleton_clips<'a>(
     );
     let mut groups: Vec<Group<'a>> = Vec::new();
     let mut walks: Vec<(&'a str, KeyUnit, &'a Spline<glam::Vec3>)> = Vec::new();
+    let mut turned = false;
     for t in tracks {
+        if turns_or_scales(t) {
+            turned = true;
+            continue;
+        }
         let Channel::Vector(spline) = &t.channel else {
             continue;
         };
@@ -355,7 +360,7 @@ pub fn skeleton_clips<'a>(
     out.extend(groups.into_iter().map(|(name, unit, poses, offset)| {
         Arc::new(bones.euler_clip(name, &poses, offset, rate(unit)))
     }));
-    if root_motion_root(skeleton).is_none() {
+    if turned || root_motion_root(skeleton).is_none() {
         return out;
     }
     let to_skeleton = glam::Mat3::from_quat(frame.rotation.inverse());
@@ -433,12 +438,20 @@ pub fn root_motion_root(skeleton: &Skeleton) -> Option<u32> {
 pub const UNNAMED_CLIP: &str = "animation";
 
 /// Whether `track` is one of `skeleton`'s clip sources: it poses a bone or the base
-/// offset of that entity, or moves the entity itself.
+/// offset of that entity, or moves, turns or scales the entity itself.
 fn poses_skeleton(own: Entity, track: &SplineTrack, skeleton: Entity) -> bool {
-    matches!(
+    (matches!(
         track.target,
         TrackTarget::BonePose(_) | TrackTarget::BaseOffset | TrackTarget::Translation
-    ) && track.entity.unwrap_or(own) == skeleton
+    ) || turns_or_scales(track))
+        && track.entity.unwrap_or(own) == skeleton
+}
+
+/// Whether `track` turns or scales its entity. A skeleton whose entity has such a track
+/// keeps its translation tracks on its transform when played: root motion moves the
+/// character in its own axes, which those tracks change under it.
+pub(crate) fn turns_or_scales(track: &SplineTrack) -> bool {
+    matches!(track.target, TrackTarget::Rotation | TrackTarget::Scale)
 }
 
 /// Makes the Scotty3D skeleton `skeleton` a character played by an [`Animator`]: its

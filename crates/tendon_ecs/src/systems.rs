@@ -79,6 +79,9 @@ pub fn animate_tracks(
                     && skeletons
                         .get(entity)
                         .is_ok_and(|s| crate::character::root_motion_root(s).is_some())
+                    && !tracks.iter().any(|(o, t)| {
+                        crate::character::turns_or_scales(t) && t.entity.unwrap_or(o) == entity
+                    })
             }
             _ => false,
         };
