@@ -502,14 +502,15 @@ fn selecting_something_does_not_resize_the_viewport() {
     for label in ["human (skeleton", "emitter (emitter", "hand target (IK"] {
         h.get_by_label_contains(label).click();
         h.run();
-        // The inspector's content grew it by 96 px before its width was fixed; a few
-        // pixels of the parent's own layout still move.
+        // The inspector's content grew it by 96 px before its width was fixed, and a
+        // transform row sized by its digits (the emitter's) by 3.8 px before its fields
+        // shared the width.
         let now = h.state().viewport;
         let moved = (now.min - before.min)
             .length()
             .max((now.max - before.max).length());
         assert!(
-            moved < 5.0,
+            moved < 0.01,
             "after selecting {label}: {now:?} was {before:?}"
         );
     }

@@ -820,11 +820,20 @@ impl Editor {
 
     fn vec3_ui(ui: &mut Ui, label: &str, v: &mut Vec3, speed: f32) -> Option<Id> {
         let mut changed = None;
+        // The label above three equal fields that share the inspector's width: a row
+        // sized by its numbers' digits (a rotation of -180.0000) overflowed the fixed
+        // panel and moved it.
+        ui.label(label);
         ui.horizontal(|ui| {
-            ui.label(label);
+            let gap = ui.spacing().item_spacing.x;
+            let size = [
+                ((ui.available_width() - 2.0 * gap) / 3.0).max(30.0),
+                ui.spacing().interact_size.y,
+            ];
             for (axis, c) in ["x", "y", "z"].iter().zip([&mut v.x, &mut v.y, &mut v.z]) {
                 let r = ui
-                    .add(
+                    .add_sized(
+                        size,
                         egui::DragValue::new(c)
                             .speed(speed)
                             .prefix(format!("{axis} ")),
@@ -844,7 +853,8 @@ impl Editor {
             self.set_prop(world, e, Prop::Translation, TrackValue::Vector(p), Some(id));
         }
         let (x, y, z) = t.rotation.to_euler(EulerRot::XYZ);
-        let mut deg = Vec3::new(x, y, z) * (180.0 / std::f32::consts::PI);
+        // `+ 0` shows an identity's -0 as 0.
+        let mut deg = Vec3::new(x, y, z) * (180.0 / std::f32::consts::PI) + Vec3::ZERO;
         if let Some(id) = Self::vec3_ui(ui, "rotation (degrees)", &mut deg, 0.5) {
             let r = deg * (std::f32::consts::PI / 180.0);
             let q = Quat::from_euler(EulerRot::XYZ, r.x, r.y, r.z);
