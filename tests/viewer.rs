@@ -61,7 +61,7 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
     assert!(display.len() > 1, "Xvfb did not start");
     let runtime = std::env::temp_dir().join(format!("tendon-xdg-{}", std::process::id()));
     std::fs::create_dir_all(&runtime).unwrap();
-    let play = Command::new(env!("CARGO_BIN_EXE_tendon"))
+    let mut play = Command::new(env!("CARGO_BIN_EXE_tendon"))
         .args(["play", "human", "--clip", "idle", "--size", "1024x768"])
         .args(["--exit-after", "8"])
         .env("DISPLAY", &display)
@@ -70,7 +70,8 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait for the window, then for a few frames to be drawn.
+    // Wait for the window (slow to open on a loaded 2-core machine: 30 s was once too
+    // little there), then for a few frames to be drawn.
     let start = Instant::now();
     loop {
         let tree = Command::new("xwininfo")
@@ -80,8 +81,15 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
         if String::from_utf8_lossy(&tree.stdout).contains("Tendon: human") {
             break;
         }
+        if let Ok(Some(status)) = play.try_wait() {
+            let mut said = String::new();
+            if let Some(mut e) = play.stderr.take() {
+                std::io::Read::read_to_string(&mut e, &mut said).ok();
+            }
+            panic!("tendon play ended ({status}) before its window appeared: {said}");
+        }
         assert!(
-            start.elapsed() < Duration::from_secs(30),
+            start.elapsed() < Duration::from_secs(90),
             "no window appeared"
         );
         std::thread::sleep(Duration::from_millis(200));
