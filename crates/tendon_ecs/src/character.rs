@@ -297,7 +297,8 @@ pub fn animate_characters(
 ///
 /// A translation track of the skeleton's own entity (a character walked by a track)
 /// becomes its clip's root motion ([`root_motion_root`]) unless the entity also has a
-/// rotation or scale track: the roots' translation moves by the track's displacement
+/// rotation, scale or base-offset track: the roots' translation moves by the track's
+/// displacement
 /// from its first key, taken into the skeleton's axes by `frame` (its transform's
 /// rotation and scale), so the animator moves the character as the track did, and a
 /// fade to a clip without it brings him to a stop.
@@ -329,20 +330,21 @@ pub fn skeleton_clips<'a>(
         Option<&'t Spline<glam::Vec3>>,
     );
     let mut groups: Vec<Group<'a>> = Vec::new();
+    let tracks: Vec<&'a SplineTrack> = tracks.into_iter().collect();
+    let walks_by_root = walks_by_root_motion(skeleton, tracks.iter().copied());
     let mut walks: Vec<(&'a str, KeyUnit, &'a Spline<glam::Vec3>)> = Vec::new();
-    let mut turned = false;
     for t in tracks {
-        if turns_or_scales(t) {
-            turned = true;
-            continue;
-        }
         let Channel::Vector(spline) = &t.channel else {
             continue;
         };
         let name = t.clip.as_deref().unwrap_or(UNNAMED_CLIP);
-        if matches!(t.target, TrackTarget::Translation) {
-            walks.push((name, t.keys, spline));
-            continue;
+        match t.target {
+            TrackTarget::Translation => {
+                walks.push((name, t.keys, spline));
+                continue;
+            }
+            TrackTarget::Scale => continue,
+            _ => {}
         }
         let i = match groups.iter().position(|g| g.0 == name && g.1 == t.keys) {
             Some(i) => i,
@@ -360,9 +362,13 @@ pub fn skeleton_clips<'a>(
     out.extend(groups.into_iter().map(|(name, unit, poses, offset)| {
         Arc::new(bones.euler_clip(name, &poses, offset, rate(unit)))
     }));
-    if turned || root_motion_root(skeleton).is_none() {
+    if !walks_by_root {
         return out;
     }
+    let roots: Vec<u32> = (0..bones.bones.len())
+        .filter(|&b| bones.parent_of(b).is_none())
+        .map(|b| b as u32)
+        .collect();
     let to_skeleton = glam::Mat3::from_quat(frame.rotation.inverse());
     let inv_scale = frame.scale.recip();
     for (name, unit, spline) in walks {
@@ -379,17 +385,6 @@ pub fn skeleton_clips<'a>(
                 out.len() - 1
             });
         let clip = &out[i];
-        let roots: Vec<u32> = (0..bones.bones.len())
-            .filter(|&b| bones.parent_of(b).is_none())
-            .map(|b| b as u32)
-            .collect();
-        if clip
-            .tracks()
-            .iter()
-            .any(|t| roots.contains(&t.joint) && matches!(t.curve, JointCurve::Translation(_)))
-        {
-            continue; // its base offset moves the roots already
-        }
         let local = |d: glam::Vec3| to_skeleton * d * inv_scale;
         let Ok(moved) = spline.mapped(
             clip.keys_per_second() / rate(unit),
@@ -440,18 +435,32 @@ pub const UNNAMED_CLIP: &str = "animation";
 /// Whether `track` is one of `skeleton`'s clip sources: it poses a bone or the base
 /// offset of that entity, or moves, turns or scales the entity itself.
 fn poses_skeleton(own: Entity, track: &SplineTrack, skeleton: Entity) -> bool {
-    (matches!(
+    matches!(
         track.target,
-        TrackTarget::BonePose(_) | TrackTarget::BaseOffset | TrackTarget::Translation
-    ) || turns_or_scales(track))
-        && track.entity.unwrap_or(own) == skeleton
+        TrackTarget::BonePose(_)
+            | TrackTarget::BaseOffset
+            | TrackTarget::Translation
+            | TrackTarget::Rotation
+            | TrackTarget::Scale
+    ) && track.entity.unwrap_or(own) == skeleton
 }
 
-/// Whether `track` turns or scales its entity. A skeleton whose entity has such a track
-/// keeps its translation tracks on its transform when played: root motion moves the
-/// character in its own axes, which those tracks change under it.
-pub(crate) fn turns_or_scales(track: &SplineTrack) -> bool {
-    matches!(track.target, TrackTarget::Rotation | TrackTarget::Scale)
+/// Whether a played skeleton's translation tracks among `own` (the tracks of its own
+/// entity) become root motion: it has a root, and no track turns or scales the entity
+/// (root motion moves a character in its own axes, which those would change under it)
+/// or animates its base offset (which moves the roots already). Otherwise they stay on
+/// its transform.
+pub(crate) fn walks_by_root_motion<'a>(
+    skeleton: &Skeleton,
+    mut own: impl Iterator<Item = &'a SplineTrack>,
+) -> bool {
+    root_motion_root(skeleton).is_some()
+        && !own.any(|t| {
+            matches!(
+                t.target,
+                TrackTarget::Rotation | TrackTarget::Scale | TrackTarget::BaseOffset
+            )
+        })
 }
 
 /// Makes the Scotty3D skeleton `skeleton` a character played by an [`Animator`]: its
@@ -477,19 +486,19 @@ pub fn play_skeleton_clips(world: &mut World, skeleton: Entity) -> Option<Arc<Ch
     let clips = skeleton_clips(
         bones,
         world.get::<SkeletonClips>(skeleton),
-        tracks,
+        tracks.iter().copied(),
         frame_rate,
         &frame,
     );
     if clips.is_empty() {
         return None;
     }
-    // Clips that walk the character move it by root motion.
-    let root = root_motion_root(bones).filter(|&r| {
-        clips
-            .iter()
-            .flat_map(|c| c.tracks())
-            .any(|t| t.joint == r && matches!(t.curve, JointCurve::Translation(_)))
+    // A track that walks the character moves it by root motion now.
+    let root = root_motion_root(bones).filter(|_| {
+        walks_by_root_motion(bones, tracks.iter().copied())
+            && tracks
+                .iter()
+                .any(|t| matches!(t.target, TrackTarget::Translation))
     });
     let asset = Arc::new(skeleton_asset(bones, clips));
     let mut e = world.entity_mut(skeleton);

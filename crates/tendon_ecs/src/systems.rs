@@ -76,11 +76,12 @@ pub fn animate_tracks(
             TrackTarget::BonePose(_) | TrackTarget::BaseOffset => played.contains(entity),
             TrackTarget::Translation => {
                 played.contains(entity)
-                    && skeletons
-                        .get(entity)
-                        .is_ok_and(|s| crate::character::root_motion_root(s).is_some())
-                    && !tracks.iter().any(|(o, t)| {
-                        crate::character::turns_or_scales(t) && t.entity.unwrap_or(o) == entity
+                    && skeletons.get(entity).is_ok_and(|s| {
+                        let own = tracks
+                            .iter()
+                            .filter(|(o, t)| t.entity.unwrap_or(*o) == entity)
+                            .map(|(_, t)| t);
+                        crate::character::walks_by_root_motion(s, own)
                     })
             }
             _ => false,
