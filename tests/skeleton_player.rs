@@ -188,31 +188,45 @@ fn a_played_human_walks_by_root_motion_where_his_track_walked_him() {
 }
 
 #[test]
-fn a_skeleton_whose_entity_also_turns_keeps_its_walk_on_its_transform() {
+fn a_skeleton_whose_entity_also_turns_or_offsets_keeps_its_walk_on_its_transform() {
     use tendon::core::glam::{Quat, Vec3};
-    use tendon::core::spline::{QuatInterpolation, QuatSpline};
+    use tendon::core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline};
     use tendon::ecs::{Channel, SplineTrack, TrackTarget};
-    let mut app = Headless::new();
-    let w = app.world_mut();
-    scenes::spawn(w, "human", Some("walk")).unwrap();
-    let body = named(w, "human");
-    // A quarter turn over two seconds on the body itself.
+    // A quarter turn over two seconds on the body itself; a base offset rising 10 cm.
     let turn = QuatSpline::from_knots(
         QuatInterpolation::Slerp,
         &[(0.0, Quat::IDENTITY), (2.0, Quat::from_rotation_y(1.5))],
     )
     .unwrap();
-    w.spawn(SplineTrack::new(Channel::Rotation(turn), TrackTarget::Rotation).on(body));
-    play_skeleton_clips(w, body).unwrap();
-    w.entity_mut(body)
-        .insert((FollowClock, ClockBlend::Fixed(vec![(0, 1.0)])));
-    let animator = &w.get::<tendon::ecs::Animator>(body).unwrap().0;
-    assert!(animator.root_motion.is_none(), "no root motion");
-    // The walk track still places him, in the axes it was keyed in.
-    app.run_to(1.5, TICK);
-    let at = placed(&mut app, body).translation;
-    let z = scenes::WALK_SPEED * 1.5;
-    assert!((at - Vec3::new(0.0, 0.0, z)).length() < 1e-4, "{at}");
+    let rise = Spline::from_knots(
+        Interpolation::Linear,
+        &[(0.0, Vec3::ZERO), (2.0, Vec3::new(0.0, 0.1, 0.0))],
+    )
+    .unwrap();
+    let extras = [
+        (Channel::Rotation(turn), TrackTarget::Rotation),
+        (Channel::Vector(rise), TrackTarget::BaseOffset),
+    ];
+    for (channel, target) in extras {
+        let mut app = Headless::new();
+        let w = app.world_mut();
+        scenes::spawn(w, "human", Some("walk")).unwrap();
+        let body = named(w, "human");
+        w.spawn(SplineTrack::new(channel, target).on(body));
+        play_skeleton_clips(w, body).unwrap();
+        w.entity_mut(body)
+            .insert((FollowClock, ClockBlend::Fixed(vec![(0, 1.0)])));
+        let animator = &w.get::<tendon::ecs::Animator>(body).unwrap().0;
+        assert!(animator.root_motion.is_none(), "{target:?}: no root motion");
+        // The walk track still places him, in the axes it was keyed in.
+        app.run_to(1.5, TICK);
+        let at = placed(&mut app, body).translation;
+        let z = scenes::WALK_SPEED * 1.5;
+        assert!(
+            (at - Vec3::new(0.0, 0.0, z)).length() < 1e-4,
+            "{target:?}: {at}"
+        );
+    }
 }
 
 #[test]
