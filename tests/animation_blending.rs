@@ -6,7 +6,7 @@
 use proptest::prelude::*;
 use tendon_core::animation::{
     AnimationError, BlendLayer, BlendingJob, Clip, JointCurve, JointTrack, SamplingCache,
-    SamplingJob, additive_delta,
+    SamplingJob, additive_delta, blend_pair_in_place,
 };
 use tendon_core::glam::{Quat, Vec3, Vec4};
 use tendon_core::skeleton::Transform;
@@ -286,4 +286,188 @@ fn bad_poses_and_clips_are_errors() {
         err.to_string(),
         "clip `far` animates joint 5, but the pose has 2 joints"
     );
+}
+
+/// A clip whose tracks share their key times (as in a baked glTF animation), with a
+/// translation, rotation and scale track or none on each joint; the rotations turn by
+/// up to 180° per key, either sign, so some slerps leave the series for the exact
+/// formula.
+fn shared_times_clip() -> impl Strategy<Value = (Clip, Vec<f32>, Vec<[bool; 3]>)> {
+    (
+        prop::collection::vec(0.05f32..1.0, 2..9),
+        prop::collection::vec(prop::array::uniform3(any::<bool>()), 1..12),
+    )
+        .prop_flat_map(|(gaps, parts)| {
+            let keys = gaps.len();
+            let joints = parts.len();
+            (
+                Just(gaps),
+                Just(parts),
+                prop::collection::vec(
+                    (
+                        prop::array::uniform3(-2.0f32..2.0),
+                        prop::array::uniform3(-1.0f32..1.0),
+                        0.0f32..std::f32::consts::PI,
+                        any::<bool>(),
+                        prop::array::uniform3(0.5f32..2.0),
+                    ),
+                    keys * joints,
+                ),
+            )
+        })
+        .prop_map(|(gaps, parts, keys)| {
+            let times: Vec<f32> = gaps
+                .iter()
+                .scan(0.0f32, |t, g| {
+                    *t += g;
+                    Some(*t)
+                })
+                .collect();
+            let n = times.len();
+            let mut tracks = Vec::new();
+            for (j, p) in parts.iter().enumerate() {
+                let at = |k: usize| &keys[j * n + k];
+                let mut q = Quat::IDENTITY;
+                let rotations: Vec<(f32, Quat)> = (0..n)
+                    .map(|k| {
+                        let (_, axis, angle, flip, _) = at(k);
+                        let axis = Vec3::from(*axis).try_normalize().unwrap_or(Vec3::Y);
+                        q = (Quat::from_axis_angle(axis, *angle) * q).normalize();
+                        (times[k], if *flip { -q } else { q })
+                    })
+                    .collect();
+                let line = |f: &dyn Fn(usize) -> Vec3| {
+                    let knots: Vec<(f32, Vec3)> = (0..n).map(|k| (times[k], f(k))).collect();
+                    Spline::from_knots(Interpolation::Linear, &knots).unwrap()
+                };
+                let joint = j as u32;
+                if p[0] {
+                    let curve = JointCurve::Translation(line(&|k| Vec3::from(at(k).0)));
+                    tracks.push(JointTrack { joint, curve });
+                }
+                if p[1] {
+                    let q = QuatSpline::from_knots(QuatInterpolation::Slerp, &rotations).unwrap();
+                    let curve = JointCurve::Rotation(q);
+                    tracks.push(JointTrack { joint, curve });
+                }
+                if p[2] {
+                    let curve = JointCurve::Scale(line(&|k| Vec3::from(at(k).4)));
+                    tracks.push(JointTrack { joint, curve });
+                }
+            }
+            (Clip::new("baked", tracks), times, parts)
+        })
+        .prop_filter("a track", |(clip, _, _)| !clip.tracks().is_empty())
+}
+
+proptest! {
+    /// A clip keyed at shared times samples all its tracks together, and each joint
+    /// gets what its own tracks' splines give, bit for bit: between keys, at keys,
+    /// before the first and after the last, forwards and after seeks.
+    #[test]
+    fn a_clip_keyed_at_shared_times_samples_as_its_tracks_do_bit_for_bit(
+        (clip, times, _parts) in shared_times_clip(),
+        fractions in prop::collection::vec(-0.2f32..1.2, 1..30),
+        rest in pose(12),
+    ) {
+        prop_assert!(clip.shares_key_times());
+        let rest = &rest[..clip.max_joint().unwrap() as usize + 1];
+        let end = *times.last().unwrap();
+        let mut at: Vec<f32> = fractions.iter().map(|f| f * end).collect();
+        at.extend(&times);
+        let mut cache = SamplingCache::default();
+        let mut out = vec![Transform::IDENTITY; rest.len()];
+        for &t in &at {
+            SamplingJob { clip: &clip, time: t, cache: &mut cache, rest, out: &mut out }
+                .run()
+                .unwrap();
+            let mut want = rest.to_vec();
+            for track in clip.tracks() {
+                let w = &mut want[track.joint as usize];
+                match &track.curve {
+                    JointCurve::Translation(s) => w.translation = s.at(t),
+                    JointCurve::Rotation(s) => w.rotation = s.at(t),
+                    JointCurve::Scale(s) => w.scale = s.at(t),
+                    _ => unreachable!(),
+                }
+            }
+            for (j, (o, w)) in out.iter().zip(&want).enumerate() {
+                prop_assert_eq!(bits(o), bits(w), "joint {} at {}", j, t);
+            }
+        }
+    }
+
+    /// A two-layer blend done in place over the first pose gives the blending job's
+    /// bits, at any weights (zero, negative, NaN, tiny and large included); where the
+    /// job would fill in the rest pose it declines and leaves the pose alone.
+    #[test]
+    fn a_blend_in_place_gives_the_blending_jobs_bits(
+        (a, b, rest) in (1usize..12).prop_flat_map(|n| (pose(n), pose(n), pose(n))),
+        weights in prop::array::uniform2(prop_oneof![
+            Just(0.0f32), Just(-1.0), Just(f32::NAN), Just(1.0), Just(0.04), 0.0f32..3.0,
+        ]),
+    ) {
+        let [wa, wb] = weights;
+        let want = blend(&[BlendLayer::new(&a, wa), BlendLayer::new(&b, wb)], &[], &rest);
+        let mut got = a.clone();
+        let done = blend_pair_in_place(&mut got, wa, &b, wb, &rest, 0.1).unwrap();
+        let sane = |w: f32| if w > 0.0 && w.is_finite() { w } else { 0.0 };
+        prop_assert_eq!(done, sane(wa) + sane(wb) >= 0.1);
+        let expected = if done { &want } else { &a };
+        for (j, (g, w)) in got.iter().zip(expected).enumerate() {
+            prop_assert_eq!(bits(g), bits(w), "joint {}", j);
+        }
+    }
+}
+
+#[test]
+fn clips_that_do_not_share_key_times_or_interpolate_otherwise_sample_track_by_track() {
+    let line = |kind, keys: &[(f32, Vec3)]| Spline::from_knots(kind, keys).unwrap();
+    let (a, b) = (Vec3::ZERO, Vec3::ONE);
+    let track = |curve| JointTrack { joint: 0, curve };
+    let other_times = Clip::new(
+        "other times",
+        vec![
+            track(JointCurve::Translation(line(
+                Interpolation::Linear,
+                &[(0.0, a), (1.0, b)],
+            ))),
+            track(JointCurve::Scale(line(
+                Interpolation::Linear,
+                &[(0.0, a), (2.0, b)],
+            ))),
+        ],
+    );
+    let stepped = Clip::new(
+        "stepped",
+        vec![track(JointCurve::Translation(line(
+            Interpolation::Step,
+            &[(0.0, a), (1.0, b)],
+        )))],
+    );
+    let shared = Clip::new(
+        "shared",
+        vec![track(JointCurve::Translation(line(
+            Interpolation::Linear,
+            &[(0.0, a), (1.0, b)],
+        )))],
+    );
+    assert!(!other_times.shares_key_times());
+    assert!(!stepped.shares_key_times());
+    assert!(shared.shares_key_times());
+    let rest = [Transform::IDENTITY];
+    for (clip, want) in [(&other_times, [0.5, 0.25]), (&stepped, [0.0, 1.0])] {
+        let mut out = [Transform::IDENTITY];
+        SamplingJob {
+            clip,
+            time: 0.5,
+            cache: &mut SamplingCache::default(),
+            rest: &rest,
+            out: &mut out,
+        }
+        .run()
+        .unwrap();
+        assert_eq!(out[0].translation, Vec3::splat(want[0]), "{}", clip.name());
+        assert_eq!(out[0].scale, Vec3::splat(want[1]), "{}", clip.name());
+    }
 }

@@ -781,9 +781,8 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
 }
 
 /// [`slerp`] of four pairs at once, one per lane, with the same bits as four calls: the
-/// series path runs lane-wise (the lane vectors hold one component of four quaternions),
-/// wide segments fall back to [`slerp`] one by one. The sampling job batches the
-/// rotation channels of a clip through it.
+/// series path runs lane-wise ([`slerp_lanes`]), wide segments fall back to [`slerp`]
+/// one by one. The sampling job batches the rotation channels of a clip through it.
 #[inline]
 pub fn slerp4(a: [Quat; 4], b: [Quat; 4], t: [f32; 4]) -> [Quat; 4] {
     let lanes = |q: &[Quat; 4]| {
@@ -792,12 +791,27 @@ pub fn slerp4(a: [Quat; 4], b: [Quat; 4], t: [f32; 4]) -> [Quat; 4] {
             .to_cols_array_2d();
         [x, y, z, w].map(Vec4::from_array)
     };
-    let (qa, qb) = (lanes(&a), lanes(&b));
+    let (q, series) = slerp_lanes(lanes(&a), lanes(&b), Vec4::from_array(t));
+    let out = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
+    std::array::from_fn(|l| {
+        if series & (1 << l) != 0 {
+            Quat::from_vec4(out.col(l))
+        } else {
+            slerp_exact(a[l], b[l], t[l])
+        }
+    })
+}
+
+/// The series path of [`slerp`] on four pairs whose components are in lanes (`qa[0]`
+/// holds the four `a`s' x, and so on), at fractions `tb`: the four results' components
+/// in lanes, and a bitmask of the lanes whose result holds (the others' keys are too
+/// far apart: [`slerp_exact`] gives theirs). Each lane rounds as [`slerp`] does.
+#[inline(always)]
+pub(crate) fn slerp_lanes(qa: [Vec4; 4], qb: [Vec4; 4], tb: Vec4) -> ([Vec4; 4], u32) {
     let dot =
         |p: &[Vec4; 4], q: &[Vec4; 4]| (p[0] * q[0] + p[2] * q[2]) + (p[1] * q[1] + p[3] * q[3]);
     let raw = dot(&qa, &qb);
     let cos = raw.abs();
-    let tb = Vec4::from_array(t);
     let near = cos.cmpge(Vec4::splat(SLERP_FOUR_TERMS_MIN_COS));
     // Most batches are all near: their four terms alone, not the long chain of eight.
     let (wa, wb) = if near.all() {
@@ -810,16 +824,8 @@ pub fn slerp4(a: [Quat; 4], b: [Quat; 4], t: [f32; 4]) -> [Quat; 4] {
     let wa = Vec4::select(raw.cmplt(Vec4::ZERO), -wa, wa);
     let q = [0, 1, 2, 3].map(|c| qa[c] * wa + qb[c] * wb);
     let len = dot(&q, &q).sqrt();
-    let q = q.map(|c| c / len);
     let series = cos.cmpge(Vec4::splat(SLERP_SERIES_MIN_COS)).bitmask();
-    let out = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
-    std::array::from_fn(|l| {
-        if series & (1 << l) != 0 {
-            Quat::from_vec4(out.col(l))
-        } else {
-            slerp_exact(a[l], b[l], t[l])
-        }
-    })
+    (q.map(|c| c / len), series)
 }
 
 /// `a · b` summed as glam's SSE2 dot does, `(x + z) + (y + w)`, on every target, so
@@ -831,7 +837,7 @@ fn dot4(a: Vec4, b: Vec4) -> f32 {
 
 /// [`slerp`] by `acos` and `sin`, for keys too far apart for the series.
 #[cold]
-fn slerp_exact(a: Quat, b: Quat, t: f32) -> Quat {
+pub(crate) fn slerp_exact(a: Quat, b: Quat, t: f32) -> Quat {
     let mut cos = a.dot(b);
     let a = if cos < 0.0 {
         cos = -cos;

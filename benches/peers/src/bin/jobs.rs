@@ -113,4 +113,56 @@ fn main() {
         print!("  {name} {:.3}", s / (TICKS - WARM_UP) as f64 * 1e3);
     }
     println!();
+    // The same jobs on one instance's buffers, 1,000 times a tick at the instances'
+    // times: the compute alone, every buffer in L1.
+    let mut hot = [0f64; 3];
+    for tick in 0..TICKS {
+        let at = |i: usize, d: f32| (tick as f32 / 60.0 + i as f32 * 0.0137) % d;
+        let t0 = Instant::now();
+        for i in 0..COUNT {
+            let (clip, cache, pose) = if i % 2 == 0 {
+                (&run, &mut ca[0], &mut a[0])
+            } else {
+                (&walk, &mut cb[0], &mut b[0])
+            };
+            let job = SamplingJob {
+                clip,
+                time: at(i, clip.duration()),
+                cache,
+                rest,
+                out: pose,
+            };
+            job.run().expect("fits");
+        }
+        let t1 = Instant::now();
+        for _ in 0..COUNT {
+            let layers = [BlendLayer::new(&a[0], 0.4), BlendLayer::new(&b[0], 0.6)];
+            let job = BlendingJob {
+                layers: &layers,
+                additive: &[],
+                rest,
+                threshold: 0.1,
+                out: &mut out[0],
+            };
+            job.run().expect("fits");
+            black_box(&out[0]);
+        }
+        let t2 = Instant::now();
+        for i in 0..COUNT {
+            let p = &mut players[i % 2];
+            p.advance(1.0 / 60.0 / COUNT as f32, &clips, &[]);
+            p.pose_with(&clips, rest, &mut out[0], &mut scratch).expect("fits");
+        }
+        let t3 = Instant::now();
+        if tick >= WARM_UP {
+            for (s, d) in hot.iter_mut().zip([t1 - t0, t2 - t1, t3 - t2]) {
+                *s += d.as_secs_f64();
+            }
+        }
+    }
+    print!("in L1, ms per 1,000:");
+    for (name, s) in ["sample Run/Walk", "blend 2", "player fade"].iter().zip(hot) {
+        print!("  {name} {:.3}", s / (TICKS - WARM_UP) as f64 * 1e3);
+    }
+    println!();
 }

@@ -36,7 +36,7 @@
 //! assert!((out[0].translation - Vec3::new(0.25, 0.25, 0.0)).length() < 1e-6);
 //! ```
 
-use glam::{Quat, Vec3, Vec4};
+use glam::{Mat4, Quat, Vec3, Vec4};
 
 mod player;
 
@@ -46,7 +46,10 @@ pub use player::{
 };
 
 use crate::skeleton::{Transform, pose_rotation};
-use crate::spline::{Cursor, QuatSample, QuatSpline, Spline, slerp, slerp4};
+use crate::spline::{
+    Cursor, Interpolation, Location, QuatInterpolation, QuatSample, QuatSpline, Spline,
+    locate_from, slerp, slerp_exact, slerp_lanes, slerp4,
+};
 
 /// Problems with a clip or a pose job.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -163,6 +166,146 @@ pub struct Clip {
     duration: f32,
     keys_per_second: f32,
     tracks: Vec<JointTrack>,
+    /// The tracks again, laid out for sampling all at once, where they allow it.
+    packed: Option<PackedKeys>,
+}
+
+/// A clip's channels laid out to be sampled together, for a clip whose channels are
+/// all keyed at the same times and interpolate linearly (slerp for rotations): what
+/// exporters write for baked animations, glTF's LINEAR. The time is located once for
+/// every channel, and rotations come in groups of four channels with each key's
+/// components in lanes, so that a group's four slerps ([`slerp_lanes`]) load their
+/// keys as they are. Samples have the same bits as the tracks' own.
+#[derive(Debug, Clone, PartialEq)]
+struct PackedKeys {
+    /// The key times, ascending, at least two.
+    times: Vec<f32>,
+    /// The joint and part of each translation or scale channel.
+    vectors: Vec<(u32, VectorPart)>,
+    /// Key `k` of vector channel `i` at `k · vectors.len() + i`.
+    vector_keys: Vec<Vec3>,
+    /// The joint of each rotation channel.
+    rotations: Vec<u32>,
+    /// Key `k` of rotation group `g` (channels `4g..4g + 4`; a short last group
+    /// repeats its first channel) at `k · groups + g`, components in lanes.
+    rotation_keys: Vec<[Vec4; 4]>,
+}
+
+/// Which part of a joint's transform a vector channel drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum VectorPart {
+    Translation,
+    Scale,
+}
+
+impl PackedKeys {
+    /// The packed layout of `tracks`, if they all share their key times (two or more)
+    /// and interpolate linearly.
+    fn of(tracks: &[JointTrack]) -> Option<Self> {
+        let times = tracks.first()?.curve.key_times();
+        let same_times = |t: &JointTrack| {
+            let k = t.curve.key_times();
+            k.len() == times.len() && k.iter().zip(times).all(|(a, b)| a.to_bits() == b.to_bits())
+        };
+        if times.len() < 2 || !tracks.iter().all(same_times) {
+            return None;
+        }
+        let mut vectors = Vec::new();
+        let mut vector_splines = Vec::new();
+        let mut rotations = Vec::new();
+        let mut rotation_splines = Vec::new();
+        for t in tracks {
+            match &t.curve {
+                JointCurve::Translation(s) | JointCurve::Scale(s)
+                    if s.kind() == Interpolation::Linear =>
+                {
+                    let part = if matches!(t.curve, JointCurve::Translation(_)) {
+                        VectorPart::Translation
+                    } else {
+                        VectorPart::Scale
+                    };
+                    vectors.push((t.joint, part));
+                    vector_splines.push(s.knots().values());
+                }
+                JointCurve::Rotation(s) if s.kind() == QuatInterpolation::Slerp => {
+                    rotations.push(t.joint);
+                    rotation_splines.push(s.knots().values());
+                }
+                _ => return None,
+            }
+        }
+        let keys = times.len();
+        let vector_keys = (0..keys)
+            .flat_map(|k| vector_splines.iter().map(move |v| v[k]))
+            .collect();
+        let groups = rotations.len().div_ceil(4);
+        let group_key = |k: usize, g: usize| {
+            let lane = |l: usize| {
+                let i = 4 * g + l;
+                let channel = if i < rotations.len() { i } else { 4 * g };
+                Vec4::from(rotation_splines[channel][k])
+            };
+            let m = Mat4::from_cols(lane(0), lane(1), lane(2), lane(3)).transpose();
+            [m.x_axis, m.y_axis, m.z_axis, m.w_axis]
+        };
+        let rotation_keys = (0..keys)
+            .flat_map(|k| (0..groups).map(move |g| group_key(k, g)))
+            .collect();
+        Some(Self {
+            times: times.to_vec(),
+            vectors,
+            vector_keys,
+            rotations,
+            rotation_keys,
+        })
+    }
+
+    /// Samples segment `k`, `u` of the way through it, over `out` (which holds the
+    /// rest pose).
+    #[inline]
+    fn sample_segment(&self, k: usize, u: f32, out: &mut [Transform]) {
+        let m = self.vectors.len();
+        let (now, next) = (&self.vector_keys[k * m..], &self.vector_keys[(k + 1) * m..]);
+        for (((joint, part), &p1), &p2) in self.vectors.iter().zip(now).zip(next) {
+            // As the spline's linear segment: `p1 + (p2 - p1) * u`.
+            let v = p1 + (p2 - p1) * u;
+            let t = &mut out[*joint as usize];
+            match part {
+                VectorPart::Translation => t.translation = v,
+                VectorPart::Scale => t.scale = v,
+            }
+        }
+        let groups = self.rotations.len().div_ceil(4);
+        let now = &self.rotation_keys[k * groups..(k + 1) * groups];
+        let next = &self.rotation_keys[(k + 1) * groups..(k + 2) * groups];
+        let tb = Vec4::splat(u);
+        // A few groups' slerps first, then their writes: no group's slerp waits
+        // behind another's stores.
+        const AT_ONCE: usize = 8;
+        let mut done = [([Vec4::ZERO; 4], 0u32); AT_ONCE];
+        for ((joints, a), b) in self
+            .rotations
+            .chunks(4 * AT_ONCE)
+            .zip(now.chunks(AT_ONCE))
+            .zip(next.chunks(AT_ONCE))
+        {
+            for ((d, a), b) in done.iter_mut().zip(a).zip(b) {
+                *d = slerp_lanes(*a, *b, tb);
+            }
+            for (((joints, (q, series)), a), b) in joints.chunks(4).zip(&done).zip(a).zip(b) {
+                let q = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
+                for (l, &joint) in joints.iter().enumerate() {
+                    out[joint as usize].rotation = if series & (1 << l) != 0 {
+                        Quat::from_vec4(q.col(l))
+                    } else {
+                        let lane =
+                            |p: &[Vec4; 4]| Quat::from_xyzw(p[0][l], p[1][l], p[2][l], p[3][l]);
+                        slerp_exact(lane(a), lane(b), u)
+                    };
+                }
+            }
+        }
+    }
 }
 
 impl Clip {
@@ -197,6 +340,7 @@ impl Clip {
             name: name.into(),
             duration,
             keys_per_second: 1.0,
+            packed: PackedKeys::of(&tracks),
             tracks,
         }
     }
@@ -252,6 +396,13 @@ impl Clip {
         &self.tracks
     }
 
+    /// True when every track is keyed at the same times and interpolates linearly (by
+    /// slerp for rotations), as baked animations are: sampling then locates the time
+    /// once for all tracks and slerps four rotations at a time, with the same bits.
+    pub fn shares_key_times(&self) -> bool {
+        self.packed.is_some()
+    }
+
     /// The highest joint any track animates (`None` for a clip without tracks).
     pub fn max_joint(&self) -> Option<u32> {
         self.tracks.last().map(|t| t.joint)
@@ -305,6 +456,14 @@ impl SamplingJob<'_> {
         let tracks = &self.clip.tracks;
         self.cache.cursors.resize(tracks.len(), Cursor::default());
         let t = self.time * self.clip.keys_per_second;
+        if let Some(packed) = &self.clip.packed
+            && let Location::Segment(k) = locate_from(&packed.times, t, &mut self.cache.cursors[0])
+        {
+            // As each channel's spline works out its fraction.
+            let u = (t - packed.times[k]) / (packed.times[k + 1] - packed.times[k]);
+            packed.sample_segment(k, u, self.out);
+            return Ok(());
+        }
         let mut slerps = SlerpBatch::default();
         for (track, cursor) in tracks.iter().zip(&mut self.cache.cursors) {
             let joint = track.joint as usize;
@@ -480,6 +639,52 @@ impl BlendingJob<'_> {
         }
         Ok(())
     }
+}
+
+/// The blend of two unmasked layers written over the first one's pose, without a
+/// third buffer: what a [`BlendingJob`] of `[base at w_base, other at w_other]` with
+/// no additive layers gives, bit for bit. Returns false, with `base` untouched, where
+/// that blend needs the rest pose (total weight below `threshold`): the caller runs
+/// the job then. A cross-fade's blend, done in the buffer the first clip was sampled
+/// into.
+pub fn blend_pair_in_place(
+    base: &mut [Transform],
+    w_base: f32,
+    other: &[Transform],
+    w_other: f32,
+    rest: &[Transform],
+    threshold: f32,
+) -> Result<bool, AnimationError> {
+    let n = rest.len();
+    crate::check_len("base", n, base.len())?;
+    crate::check_len("other", n, other.len())?;
+    let threshold = if threshold.is_finite() {
+        threshold.max(0.0)
+    } else {
+        0.0
+    };
+    let (wa, wb) = (
+        BlendLayer::new(&[], w_base).weight_at(0),
+        BlendLayer::new(&[], w_other).weight_at(0),
+    );
+    let total = wa + wb;
+    if !(total >= threshold) || total <= 0.0 {
+        return Ok(false);
+    }
+    match (wa > 0.0, wb > 0.0) {
+        // One layer alone: its pose exactly.
+        (true, false) => {}
+        (false, true) => base.copy_from_slice(other),
+        _ => {
+            let inv = 1.0 / total;
+            for ((a, b), rest) in base.iter_mut().zip(other).zip(rest) {
+                let mut sums = BlendSums::first(a, wa);
+                sums.add(b, wb);
+                *a = sums.normalised(inv, rest.rotation);
+            }
+        }
+    }
+    Ok(true)
 }
 
 /// Layers the unmasked path of [`BlendingJob`] takes (a cross-fade has two or three).

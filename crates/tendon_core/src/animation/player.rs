@@ -11,6 +11,7 @@ use glam::{Quat, Vec3};
 
 use super::{
     AnimationError, BlendLayer, BlendingJob, Clip, SamplingCache, SamplingJob, additive_delta,
+    blend_pair_in_place,
 };
 use crate::skeleton::Transform;
 
@@ -705,6 +706,25 @@ impl AnimationPlayer {
         if self.base.len() == 1 && self.layers.is_empty() {
             return sample(&mut self.base[0].playback, clips, rest, out);
         }
+        if let [a, b] = &mut self.base[..]
+            && self.layers.is_empty()
+        {
+            // A cross-fade: the first clip straight into `out`, the blend in place.
+            let other = scratch.poses.first_mut();
+            let other = match other {
+                Some(p) => p,
+                None => {
+                    scratch.poses.push(Vec::new());
+                    &mut scratch.poses[0]
+                }
+            };
+            other.resize(n, Transform::IDENTITY);
+            sample(&mut a.playback, clips, rest, out)?;
+            sample(&mut b.playback, clips, rest, other)?;
+            if blend_pair_in_place(out, a.weight, other, b.weight, rest, BLEND_THRESHOLD)? {
+                return Ok(());
+            }
+        }
         let sources = self.base.len() + self.layers.len();
         let s = &mut scratch.poses;
         s.resize_with(sources, Vec::new);
@@ -738,7 +758,7 @@ impl AnimationPlayer {
             layers,
             additive: &[],
             rest,
-            threshold: 0.1,
+            threshold: BLEND_THRESHOLD,
             out,
         }
         .run()?;
@@ -807,6 +827,9 @@ impl AnimationPlayer {
         Ok(())
     }
 }
+
+/// Total weight of the base clips below which the rest pose fills in (ozz's default).
+const BLEND_THRESHOLD: f32 = 0.1;
 
 /// The root joint's horizontal translation and turn about `up` at play time `t`, with
 /// each full loop adding the clip's displacement (so looping walks on).
