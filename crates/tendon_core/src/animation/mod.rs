@@ -409,12 +409,17 @@ impl Clip {
     }
 }
 
-/// One instance's playback state for one clip: a cursor per track, so that sampling at
-/// increasing (or slowly decreasing) times finds each key segment without a search. A
-/// cache follows whatever clip it is used with; a seek or a clip change costs one search
-/// per track, never a wrong value.
+/// One instance's playback state for one clip: a cursor per track (one in all for a
+/// clip whose tracks share their key times), so that sampling at increasing (or slowly
+/// decreasing) times finds each key segment without a search. A cache follows whatever
+/// clip it is used with; a seek or a clip change costs one search per track, never a
+/// wrong value.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SamplingCache {
+    /// The one cursor of a clip whose tracks share their key times: kept inline, so
+    /// that sampling such a clip touches no other memory of the instance's.
+    shared: Cursor,
+    /// One cursor per track, for other clips.
     cursors: Vec<Cursor>,
 }
 
@@ -454,16 +459,16 @@ impl SamplingJob<'_> {
         self.validate()?;
         self.out.copy_from_slice(self.rest);
         let tracks = &self.clip.tracks;
-        self.cache.cursors.resize(tracks.len(), Cursor::default());
         let t = self.time * self.clip.keys_per_second;
         if let Some(packed) = &self.clip.packed
-            && let Location::Segment(k) = locate_from(&packed.times, t, &mut self.cache.cursors[0])
+            && let Location::Segment(k) = locate_from(&packed.times, t, &mut self.cache.shared)
         {
             // As each channel's spline works out its fraction.
             let u = (t - packed.times[k]) / (packed.times[k + 1] - packed.times[k]);
             packed.sample_segment(k, u, self.out);
             return Ok(());
         }
+        self.cache.cursors.resize(tracks.len(), Cursor::default());
         let mut slerps = SlerpBatch::default();
         for (track, cursor) in tracks.iter().zip(&mut self.cache.cursors) {
             let joint = track.joint as usize;
