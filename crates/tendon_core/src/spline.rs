@@ -781,8 +781,9 @@ pub fn slerp(a: Quat, b: Quat, t: f32) -> Quat {
 }
 
 /// [`slerp`] of four pairs at once, one per lane, with the same bits as four calls: the
-/// series path runs lane-wise ([`slerp_lanes`]), wide segments fall back to [`slerp`]
-/// one by one. The sampling job batches the rotation channels of a clip through it.
+/// series path runs lane-wise (the four quaternions' components in lanes), wide
+/// segments fall back to [`slerp`] one by one. The sampling job batches the rotation
+/// channels of a clip through it.
 #[inline]
 pub fn slerp4(a: [Quat; 4], b: [Quat; 4], t: [f32; 4]) -> [Quat; 4] {
     let lanes = |q: &[Quat; 4]| {
