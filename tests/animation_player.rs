@@ -5,8 +5,8 @@
 use std::sync::Arc;
 
 use tendon_core::animation::{
-    AnimationPlayer, Clip, ClipPlayback, FadeCurve, JointCurve, JointTrack, Layer, LayerKind,
-    LoopMode, Marker, RootMotion,
+    AnimationPlayer, BlendLayer, BlendingJob, Clip, ClipPlayback, FadeCurve, JointCurve,
+    JointTrack, Layer, LayerKind, LoopMode, Marker, RootMotion, SamplingCache, SamplingJob,
 };
 use tendon_core::glam::{Quat, Vec3};
 use tendon_core::skeleton::Transform;
@@ -360,4 +360,69 @@ fn a_blend_space_weighs_by_its_parameter_and_keeps_the_cycles_in_step() {
     let mut out = REST;
     p.pose(&clips(), &REST, &mut out).unwrap();
     assert!(out[0].translation.is_finite());
+}
+
+/// Two base clips blend in the player as the blending job blends their samples, bit
+/// for bit, whatever the weights: the in-place blend of a cross-fade where they weigh
+/// enough, the rest pose filling in where they do not (total below 0.1), one clip's
+/// pose where the other weighs nothing.
+#[test]
+fn two_clips_blend_in_the_player_as_the_blending_job_blends_them() {
+    let clips = clips();
+    let rest = [
+        Transform::IDENTITY,
+        Transform {
+            rotation: Quat::from_rotation_z(0.4),
+            ..Transform::IDENTITY
+        },
+    ];
+    let sampled = |clip: usize| {
+        let mut out = rest;
+        SamplingJob {
+            clip: &clips[clip],
+            time: 0.3,
+            cache: &mut SamplingCache::default(),
+            rest: &rest,
+            out: &mut out,
+        }
+        .run()
+        .unwrap();
+        out
+    };
+    let (walk, run) = (sampled(0), sampled(1));
+    let bits = |p: &[Transform; 2]| {
+        p.map(|t| {
+            (
+                t.translation.to_array().map(f32::to_bits),
+                t.rotation.to_array().map(f32::to_bits),
+                t.scale.to_array().map(f32::to_bits),
+            )
+        })
+    };
+    for (wa, wb) in [
+        (0.4, 0.6),
+        (0.75, 0.5),
+        (0.02, 0.03),
+        (0.0, 0.05),
+        (0.0, 0.5),
+        (1.0, 0.0),
+        (0.0, 0.0),
+    ] {
+        let mut want = rest;
+        BlendingJob {
+            layers: &[BlendLayer::new(&walk, wa), BlendLayer::new(&run, wb)],
+            additive: &[],
+            rest: &rest,
+            threshold: 0.1,
+            out: &mut want,
+        }
+        .run()
+        .unwrap();
+        let mut p = AnimationPlayer::playing(0);
+        p.set_blend(&[(0, wa), (1, wb)]);
+        p.advance(0.3, &clips, &[]);
+        let mut got = rest;
+        p.pose(&clips, &rest, &mut got).unwrap();
+        assert_eq!(bits(&got), bits(&want), "weights {wa}, {wb}");
+    }
 }

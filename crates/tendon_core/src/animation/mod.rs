@@ -279,30 +279,16 @@ impl PackedKeys {
         let now = &self.rotation_keys[k * groups..(k + 1) * groups];
         let next = &self.rotation_keys[(k + 1) * groups..(k + 2) * groups];
         let tb = Vec4::splat(u);
-        // A few groups' slerps first, then their writes: no group's slerp waits
-        // behind another's stores.
-        const AT_ONCE: usize = 8;
-        let mut done = [([Vec4::ZERO; 4], 0u32); AT_ONCE];
-        for ((joints, a), b) in self
-            .rotations
-            .chunks(4 * AT_ONCE)
-            .zip(now.chunks(AT_ONCE))
-            .zip(next.chunks(AT_ONCE))
-        {
-            for ((d, a), b) in done.iter_mut().zip(a).zip(b) {
-                *d = slerp_lanes(*a, *b, tb);
-            }
-            for (((joints, (q, series)), a), b) in joints.chunks(4).zip(&done).zip(a).zip(b) {
-                let q = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
-                for (l, &joint) in joints.iter().enumerate() {
-                    out[joint as usize].rotation = if series & (1 << l) != 0 {
-                        Quat::from_vec4(q.col(l))
-                    } else {
-                        let lane =
-                            |p: &[Vec4; 4]| Quat::from_xyzw(p[0][l], p[1][l], p[2][l], p[3][l]);
-                        slerp_exact(lane(a), lane(b), u)
-                    };
-                }
+        for ((joints, a), b) in self.rotations.chunks(4).zip(now).zip(next) {
+            let (q, series) = slerp_lanes(*a, *b, tb);
+            let q = Mat4::from_cols(q[0], q[1], q[2], q[3]).transpose();
+            for (l, &joint) in joints.iter().enumerate() {
+                out[joint as usize].rotation = if series & (1 << l) != 0 {
+                    Quat::from_vec4(q.col(l))
+                } else {
+                    let lane = |p: &[Vec4; 4]| Quat::from_xyzw(p[0][l], p[1][l], p[2][l], p[3][l]);
+                    slerp_exact(lane(a), lane(b), u)
+                };
             }
         }
     }

@@ -710,20 +710,18 @@ impl AnimationPlayer {
             && self.layers.is_empty()
         {
             // A cross-fade: the first clip straight into `out`, the blend in place.
-            let other = scratch.poses.first_mut();
-            let other = match other {
-                Some(p) => p,
-                None => {
-                    scratch.poses.push(Vec::new());
-                    &mut scratch.poses[0]
-                }
-            };
+            if scratch.poses.is_empty() {
+                scratch.poses.push(Vec::new());
+            }
+            let other = &mut scratch.poses[0];
             other.resize(n, Transform::IDENTITY);
             sample(&mut a.playback, clips, rest, out)?;
             sample(&mut b.playback, clips, rest, other)?;
             if blend_pair_in_place(out, a.weight, other, b.weight, rest, BLEND_THRESHOLD)? {
                 return Ok(());
             }
+            // Weights too light to blend alone: the general blend fills in the rest
+            // pose (sampling again, which gives the same poses).
         }
         let sources = self.base.len() + self.layers.len();
         let s = &mut scratch.poses;
