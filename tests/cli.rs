@@ -895,6 +895,41 @@ fn emitters_past_the_particle_limits_are_refused_with_the_flag_that_raises_them(
 }
 
 #[test]
+fn a_gltf_named_without_a_folder_finds_its_buffer_beside_it() {
+    // `tendon info scene.gltf` from the scene's own folder: the file's folder is the
+    // empty path, and its buffer is read from the current directory.
+    let dir = std::env::temp_dir().join(format!("tendon-beside-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tri: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    std::fs::write(dir.join("tri.bin"), &tri).unwrap();
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
+    });
+    std::fs::write(dir.join("beside.gltf"), serde_json::to_vec(&gltf).unwrap()).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_tendon"))
+        .current_dir(&dir)
+        .args(["info", "beside.gltf"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("1 meshes") && stdout(&o).contains("3 vertices"),
+        "{}",
+        stdout(&o)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn instanced_meshes_count_against_the_vertex_limit() {
     // One triangle drawn by eleven nodes: 33 vertices once each node has its copy.
     let dir = std::env::temp_dir().join(format!("tendon-instances-{}", std::process::id()));

@@ -711,6 +711,32 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             "accessors[0]: 1000000 elements with no buffer view bring such elements to 1000000, over the 65536 that",
         ),
         (
+            "channels sharing one sampler far past what the file holds",
+            triangle(
+                |j| {
+                    // 65,000 zeros with no buffer view (within their own budget), keyed
+                    // again by each of 20 channels: 1.3M decoded elements from 3 KB.
+                    let sparse = serde_json::json!({"count": 1,
+                        "indices": {"bufferView": 1, "componentType": 5123},
+                        "values": {"bufferView": 0}});
+                    let a = j["accessors"].as_array_mut().unwrap();
+                    a.push(serde_json::json!({"componentType": 5126, "count": 60000,
+                        "type": "SCALAR", "min": [0], "max": [0], "sparse": sparse}));
+                    a.push(serde_json::json!({"componentType": 5126, "count": 5000,
+                        "type": "VEC4", "sparse": sparse}));
+                    let channel = serde_json::json!({"sampler": 0,
+                        "target": {"node": 0, "path": "rotation"}});
+                    j["animations"] = serde_json::json!([{
+                        "samplers": [{"input": 2, "output": 3}],
+                        "channels": vec![channel; 20],
+                    }]);
+                },
+                tri,
+                [0, 1, 2],
+            ),
+            "animations[0].channels[16]: its sampler's 65000 keys and values bring the animations' decoded elements to 1105000, over the 1048576 that",
+        ),
+        (
             "view past the buffer",
             triangle(
                 |j| j["bufferViews"][1]["byteLength"] = 600.into(),

@@ -102,6 +102,10 @@ fn validation_summary(problems: &[(gltf::json::Path, gltf::json::validation::Err
 /// scan per tick).
 const MAX_MARKERS: usize = 4096;
 
+/// Accessor elements (keys and values) all animation channels together may decode per
+/// byte of the file and its buffers; see `check_accessors`.
+const ANIMATION_ELEMENTS_PER_BYTE: usize = 2;
+
 impl Loader {
     /// An animation's markers from its extras: `{"markers": [{"name": .., "time": ..}]}`.
     /// Other extras are ignored; a malformed markers list is an error naming its place.
@@ -266,6 +270,13 @@ impl Loader {
         let Some(dir) = dir else {
             return Err(self.invalid(path, "external buffers are not allowed here"));
         };
+        // A file named without a folder (`scene.gltf`) has the empty path as its
+        // folder, which names no directory to canonicalise: it is the current one.
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
         let full = dir.join(rel);
         // A name that stays inside the folder can still be a link that leaves it: follow
         // links, then check where the file really is.
@@ -411,6 +422,30 @@ impl Loader {
                     return Err(self.invalid(
                         format!("{path}.sparse.values"),
                         "do not fit their buffer view",
+                    ));
+                }
+            }
+        }
+        // Each animation channel decodes its sampler's accessors for itself, and
+        // channels may share a sampler or accessors (the Fox's 21 channels share one
+        // input): all of them together may decode ANIMATION_ELEMENTS_PER_BYTE elements
+        // per byte of the file and its buffers (at least 2^20), which no file that keys
+        // each channel in its own bytes reaches, so a 3 MB file cannot ask for 2G keys.
+        let keys_budget = held
+            .saturating_mul(ANIMATION_ELEMENTS_PER_BYTE)
+            .max(1 << 20);
+        let mut keys = 0usize;
+        for a in doc.animations() {
+            for c in a.channels() {
+                let s = c.sampler();
+                let n = s.input().count().saturating_add(s.output().count());
+                keys = keys.saturating_add(n);
+                if keys > keys_budget {
+                    return Err(self.invalid(
+                        format!("animations[{}].channels[{}]", a.index(), c.index()),
+                        format!(
+                            "its sampler's {n} keys and values bring the animations' decoded elements to {keys}, over the {keys_budget} that {held} bytes of file and buffers may declare"
+                        ),
                     ));
                 }
             }
