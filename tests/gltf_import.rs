@@ -422,6 +422,14 @@ fn sparse_accessors_and_morph_targets_apply() {
     );
 }
 
+/// A sparse part of one element for an accessor with no buffer view, taken from the
+/// triangle's buffer: its first index and its first value.
+fn one_sparse() -> Value {
+    serde_json::json!({"count": 1,
+        "indices": {"bufferView": 1, "componentType": 5123},
+        "values": {"bufferView": 0}})
+}
+
 /// A one-triangle glTF with an embedded buffer; `edit` changes its JSON first.
 fn triangle(edit: impl FnOnce(&mut Value), positions: [f32; 9], indices: [u16; 3]) -> Vec<u8> {
     let mut bytes: Vec<u8> = positions.iter().flat_map(|f| f.to_le_bytes()).collect();
@@ -715,26 +723,44 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             triangle(
                 |j| {
                     // 65,000 zeros with no buffer view (within their own budget), keyed
-                    // again by each of 20 channels: 1.3M decoded elements from 3 KB.
-                    let sparse = serde_json::json!({"count": 1,
-                        "indices": {"bufferView": 1, "componentType": 5123},
-                        "values": {"bufferView": 0}});
+                    // again by each of 60 channels: 19 MB decoded from 5 KB.
                     let a = j["accessors"].as_array_mut().unwrap();
                     a.push(serde_json::json!({"componentType": 5126, "count": 60000,
-                        "type": "SCALAR", "min": [0], "max": [0], "sparse": sparse}));
+                        "type": "SCALAR", "min": [0], "max": [0], "sparse": one_sparse()}));
                     a.push(serde_json::json!({"componentType": 5126, "count": 5000,
-                        "type": "VEC4", "sparse": sparse}));
+                        "type": "VEC4", "sparse": one_sparse()}));
                     let channel = serde_json::json!({"sampler": 0,
                         "target": {"node": 0, "path": "rotation"}});
                     j["animations"] = serde_json::json!([{
                         "samplers": [{"input": 2, "output": 3}],
-                        "channels": vec![channel; 20],
+                        "channels": vec![channel; 60],
                     }]);
                 },
                 tri,
                 [0, 1, 2],
             ),
-            "animations[0].channels[16]: its sampler's 65000 keys and values bring the animations' decoded elements to 1105000, over the 1048576 that",
+            "animations[0].channels[52]: its accessors decode to 320000 bytes, bringing what the file's meshes, skins and animations decode to 16960048, over the 16777216 that",
+        ),
+        (
+            "primitives sharing one accessor far past what the file holds",
+            triangle(
+                |j| {
+                    j["accessors"]
+                        .as_array_mut()
+                        .unwrap()
+                        .push(serde_json::json!({
+                        "componentType": 5126, "count": 60000, "type": "VEC3",
+                        "min": [0, 0, 0], "max": [1, 1, 0], "sparse": one_sparse()}));
+                    let shared = serde_json::json!({"attributes": {"POSITION": 2}});
+                    j["meshes"][0]["primitives"]
+                        .as_array_mut()
+                        .unwrap()
+                        .extend(vec![shared; 30]);
+                },
+                tri,
+                [0, 1, 2],
+            ),
+            "meshes[0].primitives[24]: its accessors decode to 720000 bytes, bringing what the file's meshes, skins and animations decode to 17280048, over the 16777216 that",
         ),
         (
             "view past the buffer",

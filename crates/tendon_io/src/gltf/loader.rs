@@ -102,9 +102,9 @@ fn validation_summary(problems: &[(gltf::json::Path, gltf::json::validation::Err
 /// scan per tick).
 const MAX_MARKERS: usize = 4096;
 
-/// Accessor elements (keys and values) all animation channels together may decode per
-/// byte of the file and its buffers; see `check_accessors`.
-const ANIMATION_ELEMENTS_PER_BYTE: usize = 2;
+/// Bytes that all meshes, skins and animations together may decode to per byte of the
+/// file and its buffers; see `Loader::check_decoded`.
+const DECODED_BYTES_PER_BYTE: usize = 16;
 
 impl Loader {
     /// An animation's markers from its extras: `{"markers": [{"name": .., "time": ..}]}`.
@@ -426,28 +426,67 @@ impl Loader {
                 }
             }
         }
-        // Each animation channel decodes its sampler's accessors for itself, and
-        // channels may share a sampler or accessors (the Fox's 21 channels share one
-        // input): all of them together may decode ANIMATION_ELEMENTS_PER_BYTE elements
-        // per byte of the file and its buffers (at least 2^20), which no file that keys
-        // each channel in its own bytes reaches, so a 3 MB file cannot ask for 2G keys.
-        let keys_budget = held
-            .saturating_mul(ANIMATION_ELEMENTS_PER_BYTE)
-            .max(1 << 20);
-        let mut keys = 0usize;
+        self.check_decoded(doc, held)
+    }
+
+    /// Refuses a file whose meshes, skins and animations would decode to more than
+    /// `DECODED_BYTES_PER_BYTE` bytes per byte of the file and its buffers (at least
+    /// 16 MiB). Each primitive, skin and animation channel decodes the accessors it
+    /// names for itself, and many may name the same ones (the Fox's 21 channels share
+    /// one input): without this, 20,000 channels of one 100,000-key sampler, or 20,000
+    /// primitives of one 200,000-vertex accessor, in 3 MB of file, ran out of memory.
+    /// A file that decodes each accessor once stays under a quarter of the bound.
+    fn check_decoded(&self, doc: &Document, held: usize) -> Result<(), IoError> {
+        let budget = held.saturating_mul(DECODED_BYTES_PER_BYTE).max(1 << 24);
+        // Decoded, every component is four bytes (f32 or u32).
+        let bytes =
+            |a: &gltf::Accessor| a.count().saturating_mul(a.dimensions().multiplicity() * 4);
+        let mut total = 0usize;
+        let mut take = |path: String, n: usize| {
+            total = total.saturating_add(n);
+            if total > budget {
+                return Err(self.invalid(
+                    path,
+                    format!(
+                        "its accessors decode to {n} bytes, bringing what the file's meshes, skins and animations decode to {total}, over the {budget} that {held} bytes of file and buffers may declare"
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        for m in doc.meshes() {
+            for p in m.primitives() {
+                let mut n = p.indices().map_or(0, |a| bytes(&a));
+                for (_, a) in p.attributes() {
+                    n = n.saturating_add(bytes(&a));
+                }
+                for t in p.morph_targets() {
+                    for a in [t.positions(), t.normals(), t.tangents()]
+                        .into_iter()
+                        .flatten()
+                    {
+                        n = n.saturating_add(bytes(&a));
+                    }
+                }
+                take(
+                    format!("meshes[{}].primitives[{}]", m.index(), p.index()),
+                    n,
+                )?;
+            }
+        }
+        for s in doc.skins() {
+            if let Some(a) = s.inverse_bind_matrices() {
+                take(format!("skins[{}]", s.index()), bytes(&a))?;
+            }
+        }
         for a in doc.animations() {
             for c in a.channels() {
                 let s = c.sampler();
-                let n = s.input().count().saturating_add(s.output().count());
-                keys = keys.saturating_add(n);
-                if keys > keys_budget {
-                    return Err(self.invalid(
-                        format!("animations[{}].channels[{}]", a.index(), c.index()),
-                        format!(
-                            "its sampler's {n} keys and values bring the animations' decoded elements to {keys}, over the {keys_budget} that {held} bytes of file and buffers may declare"
-                        ),
-                    ));
-                }
+                let n = bytes(&s.input()).saturating_add(bytes(&s.output()));
+                take(
+                    format!("animations[{}].channels[{}]", a.index(), c.index()),
+                    n,
+                )?;
             }
         }
         Ok(())
