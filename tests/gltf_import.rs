@@ -963,11 +963,48 @@ fn textured_triangle(mime: &str, image: &[u8]) -> Vec<u8> {
     )
 }
 
+/// A PNG's signature, its header chunk (RGBA, 8 bits, declaring `w × h`) and an empty
+/// data chunk: what a reader needs to tell the size, and no pixels.
+fn png_header(w: u32, h: u32) -> Vec<u8> {
+    let chunk = |kind: &[u8], data: &[u8]| {
+        let body: Vec<u8> = kind.iter().chain(data).copied().collect();
+        // CRC-32 (IEEE) of the chunk's type and data, bit by bit.
+        let mut crc = !0u32;
+        for &byte in &body {
+            crc ^= u32::from(byte);
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 {
+                    (crc >> 1) ^ 0xEDB8_8320
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        let mut c = (data.len() as u32).to_be_bytes().to_vec();
+        c.extend(body);
+        c.extend((!crc).to_be_bytes());
+        c
+    };
+    let mut header = w.to_be_bytes().to_vec();
+    header.extend(h.to_be_bytes());
+    header.extend([8, 6, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(chunk(b"IHDR", &header));
+    png.extend(chunk(b"IDAT", &[]));
+    png
+}
+
 #[test]
 fn broken_or_unknown_images_are_warnings_and_the_factor_alone() {
     let dir = std::env::temp_dir().join(format!("tendon-images-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let cases: [(&str, &str, Vec<u8>, &str); 3] = [
+    let cases: [(&str, &str, Vec<u8>, &str); 4] = [
+        (
+            "a PNG whose header declares more pixels than all images may take",
+            "image/png",
+            png_header(17_000, 17_000),
+            "images[0]: its 17000×17000 pixels would decode to 1156000000 bytes, past the 1073741824 left of the 1073741824 that all of a file's images may take",
+        ),
         (
             "a JPEG cut after its header",
             "image/jpeg",

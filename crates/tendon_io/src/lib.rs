@@ -18,6 +18,12 @@ use std::path::PathBuf;
 /// Largest buffer or data URI accepted (bytes).
 pub const MAX_BUFFER_BYTES: usize = 1 << 30;
 
+/// Decoded RGBA bytes all of a glTF file's images together may take: a PNG of zeros
+/// compresses a thousandfold, so the file's size bounds nothing here. An image past it
+/// is left out with a warning (its materials use their base colour factor alone),
+/// checked from its header before it is decoded.
+pub const MAX_IMAGE_BYTES: usize = 1 << 30;
+
 /// Largest element count of an accessor with no buffer view (all zeros, maybe sparse).
 pub const MAX_IMPLICIT_ELEMENTS: usize = 1 << 24;
 

@@ -54,8 +54,10 @@ const IMPLICIT_ELEMENTS_PER_BYTE: usize = 64;
 
 /// A PNG or JPEG file's bytes as an [`Image`] (within the `image` crate's default
 /// memory limits, so a header declaring a huge image is refused, not allocated), or why
-/// not. The format is told by the bytes, not by the file's `mimeType`, which may lie.
-fn decode_image(bytes: &[u8]) -> Result<Image, String> {
+/// not; `room` is how many decoded RGBA bytes it may take, checked from its header
+/// before it is decoded. The format is told by the bytes, not by the file's
+/// `mimeType`, which may lie.
+fn decode_image(bytes: &[u8], room: usize) -> Result<Image, String> {
     let (format, name) = if bytes.starts_with(b"\x89PNG") {
         (image::ImageFormat::Png, "PNG")
     } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
@@ -63,6 +65,16 @@ fn decode_image(bytes: &[u8]) -> Result<Image, String> {
     } else {
         return Err("neither a PNG nor a JPEG image".to_owned());
     };
+    let (w, h) = image::ImageReader::with_format(std::io::Cursor::new(bytes), format)
+        .into_dimensions()
+        .map_err(|e| format!("{name} not decoded: {e}"))?;
+    let need = (w as usize).saturating_mul(h as usize).saturating_mul(4);
+    if need > room {
+        return Err(format!(
+            "its {w}×{h} pixels would decode to {need} bytes, past the {room} left of the {} that all of a file's images may take",
+            crate::MAX_IMAGE_BYTES
+        ));
+    }
     let decoded = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| format!("{name} not decoded: {e}"))?
         .to_rgba8();
@@ -805,6 +817,7 @@ impl Loader {
         dir: Option<&Path>,
         warnings: &mut Vec<String>,
     ) -> Vec<Option<Image>> {
+        let mut used = 0usize;
         doc.images()
             .map(|img| {
                 let path = format!("images[{}]", img.index());
@@ -829,8 +842,11 @@ impl Loader {
                     (None, Some(uri)) => self.uri(uri, dir, &path).map_err(|e| e.to_string()),
                     (None, None) => Err("has neither a uri nor a bufferView".to_owned()),
                 };
-                match bytes.and_then(|b| decode_image(&b)) {
-                    Ok(image) => Some(image),
+                match bytes.and_then(|b| decode_image(&b, crate::MAX_IMAGE_BYTES - used)) {
+                    Ok(image) => {
+                        used += image.rgba.len();
+                        Some(image)
+                    }
                     Err(why) => {
                         warnings.push(format!(
                             "{path}: {why}; its materials use their base colour factor alone"
