@@ -622,6 +622,49 @@ fn a_buffer_linked_out_of_the_asset_folder_is_refused() {
 }
 
 #[test]
+fn buffers_naming_one_source_read_it_once_and_count_it_once() {
+    // Three buffers of one external file: what the file may declare without data is
+    // reckoned from its bytes once (a thousand names of one big file must not raise
+    // the budgets a thousandfold, nor read it a thousand times).
+    let dir = std::env::temp_dir().join(format!("tendon-one-source-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let tri = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let embedded = triangle(|_| {}, tri, [0, 1, 2]);
+    let json: Value = serde_json::from_slice(&embedded).unwrap();
+    let uri = json["buffers"][0]["uri"].as_str().unwrap();
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(";base64,").unwrap().1)
+        .unwrap();
+    std::fs::write(dir.join("tri.bin"), &bytes).unwrap();
+    let doc = |implicit: usize| {
+        triangle(
+            |j| {
+                let b = serde_json::json!({"byteLength": 44, "uri": "tri.bin"});
+                j["buffers"] = serde_json::json!([b, b, b]);
+                j["bufferViews"][1]["buffer"] = 2.into();
+                let a = j["accessors"].as_array_mut().unwrap();
+                a.push(serde_json::json!({"componentType": 5126, "count": implicit,
+                    "type": "SCALAR", "sparse": one_sparse()}));
+            },
+            tri,
+            [0, 1, 2],
+        )
+    };
+    let load = |doc: &[u8]| gltf::from_slice(doc, std::path::Path::new("t.gltf"), Some(&dir));
+    assert_eq!(load(&doc(10)).unwrap().meshes.len(), 1);
+    let doc = doc(70_000);
+    let err = load(&doc).unwrap_err().to_string();
+    let held = doc.len() + bytes.len();
+    assert!(
+        err.contains(&format!(
+            "over the 65536 that {held} bytes of file and buffers"
+        )),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn malformed_inputs_get_typed_errors_that_name_the_place() {
     let tri = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
     let ok = triangle(|_| {}, tri, [0, 1, 2]);

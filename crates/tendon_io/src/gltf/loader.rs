@@ -222,14 +222,17 @@ impl Loader {
         Ok(())
     }
 
-    /// Every buffer's bytes, checked against its declared length.
+    /// Every buffer's bytes, checked against its declared length. Buffers with the
+    /// same source (the GLB chunk, a URI) share one read of it: a file naming one
+    /// 1 GiB file from a thousand buffers reads it once, not into a terabyte.
     fn buffers(
         &self,
         doc: &Document,
         blob: Option<&[u8]>,
         dir: Option<&Path>,
-    ) -> Result<Vec<Vec<u8>>, IoError> {
-        let mut out = Vec::new();
+    ) -> Result<Vec<Buffer>, IoError> {
+        let mut out: Vec<Buffer> = Vec::new();
+        let mut read: std::collections::HashMap<Option<&str>, Buffer> = Default::default();
         for b in doc.buffers() {
             let path = format!("buffers[{}]", b.index());
             if b.length() > MAX_BUFFER_BYTES {
@@ -238,13 +241,24 @@ impl Loader {
                     format!("byteLength {} is over the limit", b.length()),
                 ));
             }
-            let data = match b.source() {
-                gltf::buffer::Source::Bin => blob
-                    .ok_or_else(|| {
-                        self.invalid(&path, "refers to a GLB binary chunk there is none of")
-                    })?
-                    .to_vec(),
-                gltf::buffer::Source::Uri(uri) => self.uri(uri, dir, &path)?,
+            let key = match b.source() {
+                gltf::buffer::Source::Bin => None,
+                gltf::buffer::Source::Uri(uri) => Some(uri),
+            };
+            let data = match read.get(&key) {
+                Some(data) => data.clone(),
+                None => {
+                    let data = Buffer::new(match key {
+                        None => blob
+                            .ok_or_else(|| {
+                                self.invalid(&path, "refers to a GLB binary chunk there is none of")
+                            })?
+                            .to_vec(),
+                        Some(uri) => self.uri(uri, dir, &path)?,
+                    });
+                    read.insert(key, data.clone());
+                    data
+                }
             };
             if data.len() < b.length() {
                 return Err(self.invalid(
@@ -318,9 +332,9 @@ impl Loader {
 
     /// Bounds of every accessor's bytes (and its sparse parts) inside its buffer, so
     /// that reading never runs past the data and no count is trusted unchecked.
-    fn check_accessors(&self, doc: &Document, buffers: &[Vec<u8>]) -> Result<(), IoError> {
+    fn check_accessors(&self, doc: &Document, buffers: &[Buffer]) -> Result<(), IoError> {
         let view_ok = |v: &gltf::buffer::View, what: &str| -> Result<usize, IoError> {
-            let len = buffers.get(v.buffer().index()).map_or(0, Vec::len);
+            let len = buffers.get(v.buffer().index()).map_or(0, |b| b.len());
             let end = v.offset().checked_add(v.length());
             if end.is_none_or(|e| e > len) {
                 return Err(self.invalid(
@@ -339,8 +353,11 @@ impl Loader {
         // `IMPLICIT_ELEMENTS_PER_BYTE` elements per byte of the file and its buffers (at least 65,536,
         // at most MAX_IMPLICIT_ELEMENTS), so a 600-byte file cannot ask for 16M
         // positions.
+        // Each source once, however many buffers share it.
+        let mut seen = std::collections::HashSet::new();
         let held = buffers
             .iter()
+            .filter(|b| seen.insert(Buffer::as_ptr(b)))
             .fold(self.bytes, |n, b| n.saturating_add(b.len()));
         let budget = held
             .saturating_mul(IMPLICIT_ELEMENTS_PER_BYTE)
@@ -594,7 +611,7 @@ impl Loader {
     fn asset(
         &self,
         doc: &Document,
-        buffers: &[Vec<u8>],
+        buffers: &[Buffer],
         dir: Option<&Path>,
     ) -> Result<Asset, IoError> {
         let data = source(buffers);
@@ -813,7 +830,7 @@ impl Loader {
     fn images(
         &self,
         doc: &Document,
-        buffers: &[Vec<u8>],
+        buffers: &[Buffer],
         dir: Option<&Path>,
         warnings: &mut Vec<String>,
     ) -> Vec<Option<Image>> {
@@ -864,7 +881,7 @@ impl Loader {
         &self,
         p: &gltf::Primitive,
         path: &str,
-        buffers: &[Vec<u8>],
+        buffers: &[Buffer],
         joint_limit: Option<(usize, usize)>,
         warnings: &mut Vec<String>,
     ) -> Result<Primitive, IoError> {
@@ -1163,9 +1180,12 @@ impl Loader {
     }
 }
 
+/// One buffer's bytes, shared by the buffers that name the same source.
+type Buffer = std::sync::Arc<Vec<u8>>;
+
 /// How the `gltf` readers reach the checked buffers.
-fn source<'s>(buffers: &'s [Vec<u8>]) -> impl Fn(gltf::Buffer) -> Option<&'s [u8]> + Copy {
-    move |b| buffers.get(b.index()).map(Vec::as_slice)
+fn source<'s>(buffers: &'s [Buffer]) -> impl Fn(gltf::Buffer) -> Option<&'s [u8]> + Copy {
+    move |b| buffers.get(b.index()).map(|b| b.as_slice())
 }
 
 /// `%xx` escapes in a URI decoded (invalid escapes are kept as written).
