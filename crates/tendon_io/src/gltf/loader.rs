@@ -116,7 +116,7 @@ const MAX_MARKERS: usize = 4096;
 
 /// Bytes that all meshes, skins and animations together may decode to per byte of the
 /// file and its buffers; see `Loader::check_decoded`.
-const DECODED_BYTES_PER_BYTE: usize = 16;
+const DECODED_BYTES_PER_BYTE: usize = 64;
 
 impl Loader {
     /// An animation's markers from its extras: `{"markers": [{"name": .., "time": ..}]}`.
@@ -464,7 +464,9 @@ impl Loader {
     /// names for itself, and many may name the same ones (the Fox's 21 channels share
     /// one input): without this, 20,000 channels of one 100,000-key sampler, or 20,000
     /// primitives of one 200,000-vertex accessor, in 3 MB of file, ran out of memory.
-    /// A file that decodes each accessor once stays under a quarter of the bound.
+    /// A file that decodes each accessor once stays under a sixteenth of the bound
+    /// (u8 data decodes to four times its bytes), which leaves room for meshes whose
+    /// primitives share one vertex buffer (a material each).
     fn check_decoded(&self, doc: &Document, held: usize) -> Result<(), IoError> {
         let budget = held.saturating_mul(DECODED_BYTES_PER_BYTE).max(1 << 24);
         // Decoded, every component is four bytes (f32 or u32).
