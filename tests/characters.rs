@@ -6,6 +6,8 @@
 
 #[path = "support/shared.rs"]
 mod shared;
+#[path = "support/triangle.rs"]
+mod triangle;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -301,27 +303,16 @@ fn instances_of_a_mesh_share_its_bind_data_and_keep_their_own_skin() {
 
     // A file whose nodes draw one mesh: every node's mesh shares the primitive's data.
     let dir = std::env::temp_dir().join(format!("tendon-instances-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let bytes: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
-        .iter()
-        .flat_map(|f| f.to_le_bytes())
-        .collect();
-    std::fs::write(dir.join("tri.bin"), &bytes).unwrap();
-    let json = serde_json::json!({
-        "asset": {"version": "2.0"},
-        "scenes": [{"nodes": [0, 1, 2]}],
-        "nodes": [
+    let file = triangle::triangle_beside(
+        &dir,
+        "instances.gltf",
+        serde_json::json!([
             {"mesh": 0, "translation": [0, 0, 0]},
             {"mesh": 0, "translation": [5, 0, 0]},
             {"mesh": 0, "translation": [10, 0, 0]}
-        ],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "targets": [{"POSITION": 0}]}], "weights": [0.0]}],
-        "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
-    });
-    let file = dir.join("instances.gltf");
-    std::fs::write(&file, serde_json::to_vec(&json).unwrap()).unwrap();
+        ]),
+        serde_json::json!({"primitives": [{"attributes": {"POSITION": 0}, "targets": [{"POSITION": 0}]}], "weights": [0.0]}),
+    );
     let mut app = Headless::new();
     tendon_ecs::load::spawn(app.world_mut(), file.to_str().unwrap(), None).unwrap();
     app.tick(0.0);

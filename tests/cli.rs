@@ -2,6 +2,8 @@
 
 #[path = "support/shared.rs"]
 mod shared;
+#[path = "support/triangle.rs"]
+mod triangle;
 
 use std::process::{Command, Output};
 
@@ -899,22 +901,12 @@ fn a_gltf_named_without_a_folder_finds_its_buffer_beside_it() {
     // `tendon info scene.gltf` from the scene's own folder: the file's folder is the
     // empty path, and its buffer is read from the current directory.
     let dir = std::env::temp_dir().join(format!("tendon-beside-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let tri: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.]
-        .iter()
-        .flat_map(|f| f.to_le_bytes())
-        .collect();
-    std::fs::write(dir.join("tri.bin"), &tri).unwrap();
-    let gltf = serde_json::json!({
-        "asset": {"version": "2.0"},
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
-        "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
-    });
-    std::fs::write(dir.join("beside.gltf"), serde_json::to_vec(&gltf).unwrap()).unwrap();
+    triangle::triangle_beside(
+        &dir,
+        "beside.gltf",
+        serde_json::json!([{"mesh": 0}]),
+        serde_json::json!({"primitives": [{"attributes": {"POSITION": 0}}]}),
+    );
     let o = Command::new(env!("CARGO_BIN_EXE_tendon"))
         .current_dir(&dir)
         .args(["info", "beside.gltf"])
@@ -933,26 +925,15 @@ fn a_gltf_named_without_a_folder_finds_its_buffer_beside_it() {
 fn instanced_meshes_count_against_the_vertex_limit() {
     // One triangle drawn by eleven nodes: 33 vertices once each node has its copy.
     let dir = std::env::temp_dir().join(format!("tendon-instances-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let tri: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.]
-        .iter()
-        .flat_map(|f| f.to_le_bytes())
-        .collect();
-    std::fs::write(dir.join("tri.bin"), &tri).unwrap();
     let nodes: Vec<serde_json::Value> = (0..11)
         .map(|i| serde_json::json!({"mesh": 0, "translation": [i, 0, 0]}))
         .collect();
-    let gltf = serde_json::json!({
-        "asset": {"version": "2.0"},
-        "scenes": [{"nodes": (0..11).collect::<Vec<_>>()}],
-        "nodes": nodes,
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
-        "buffers": [{"byteLength": 36, "uri": "tri.bin"}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}]
-    });
-    let file = dir.join("instances.gltf");
-    std::fs::write(&file, serde_json::to_vec(&gltf).unwrap()).unwrap();
+    let file = triangle::triangle_beside(
+        &dir,
+        "instances.gltf",
+        nodes.into(),
+        serde_json::json!({"primitives": [{"attributes": {"POSITION": 0}}]}),
+    );
     let name = file.to_str().unwrap();
     fails_with(
         &tendon(&["sample", name, "--time", "0", "--max-vertices", "30"]),
