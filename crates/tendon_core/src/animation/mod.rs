@@ -178,8 +178,6 @@ pub struct Clip {
 /// keys as they are. Samples have the same bits as the tracks' own.
 #[derive(Debug, Clone, PartialEq)]
 struct PackedKeys {
-    /// The key times, ascending, at least two.
-    times: Vec<f32>,
     /// The joint and part of each translation or scale channel.
     vectors: Vec<(u32, VectorPart)>,
     /// Key `k` of vector channel `i` at `k · vectors.len() + i`.
@@ -252,7 +250,6 @@ impl PackedKeys {
             .flat_map(|k| (0..groups).map(move |g| group_key(k, g)))
             .collect();
         Some(Self {
-            times: times.to_vec(),
             vectors,
             vector_keys,
             rotations,
@@ -446,11 +443,13 @@ impl SamplingJob<'_> {
         self.out.copy_from_slice(self.rest);
         let tracks = &self.clip.tracks;
         let t = self.time * self.clip.keys_per_second;
+        // A packed clip's tracks all have the first one's key times.
         if let Some(packed) = &self.clip.packed
-            && let Location::Segment(k) = locate_from(&packed.times, t, &mut self.cache.shared)
+            && let times = tracks[0].curve.key_times()
+            && let Location::Segment(k) = locate_from(times, t, &mut self.cache.shared)
         {
             // As each channel's spline works out its fraction.
-            let u = (t - packed.times[k]) / (packed.times[k + 1] - packed.times[k]);
+            let u = (t - times[k]) / (times[k + 1] - times[k]);
             packed.sample_segment(k, u, self.out);
             return Ok(());
         }
@@ -560,9 +559,14 @@ impl<'a> BlendLayer<'a> {
     /// The layer's effective weight at `joint`.
     #[inline]
     fn weight_at(&self, joint: usize) -> f32 {
-        let w = self.weight * self.joint_weights.get(joint).copied().unwrap_or(1.0);
-        if w > 0.0 && w.is_finite() { w } else { 0.0 }
+        usable_weight(self.weight * self.joint_weights.get(joint).copied().unwrap_or(1.0))
     }
+}
+
+/// A blend weight as the jobs use it: negative, NaN and infinite weights count as 0.
+#[inline]
+fn usable_weight(w: f32) -> f32 {
+    if w > 0.0 && w.is_finite() { w } else { 0.0 }
 }
 
 /// Mixes local poses, per joint, as ozz-animation's blending job does: normal layers
@@ -654,10 +658,7 @@ pub fn blend_pair_in_place(
     } else {
         0.0
     };
-    let (wa, wb) = (
-        BlendLayer::new(&[], w_base).weight_at(0),
-        BlendLayer::new(&[], w_other).weight_at(0),
-    );
+    let (wa, wb) = (usable_weight(w_base), usable_weight(w_other));
     let total = wa + wb;
     if !(total >= threshold) || total <= 0.0 {
         return Ok(false);
