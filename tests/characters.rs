@@ -142,6 +142,7 @@ fn walker() -> Arc<CharacterAsset> {
                 time: 0.75,
             },
         ]],
+        walks_by_tracks: false,
     })
 }
 

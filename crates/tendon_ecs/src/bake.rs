@@ -8,10 +8,11 @@ use bevy_transform::components::GlobalTransform;
 use glam::{Affine3A, Mat4};
 use std::path::{Path, PathBuf};
 
-use crate::{
-    Character, CharacterPose, CharacterSkin, Emitter, Headless, JointSkin, MorphTargets,
-    MorphWeights, RigidMesh, SkinnedMesh,
-};
+use crate::character::{Character, CharacterPose, CharacterSkin};
+use crate::mesh::RigidMesh;
+use crate::particles::Emitter;
+use crate::runner::Headless;
+use crate::skin::{JointSkin, MorphTargets, MorphWeights, SkinnedMesh};
 use tendon_io::export::{Bake, BakedMesh, BakedSkin};
 
 /// Where a skinned mesh's joints come from.

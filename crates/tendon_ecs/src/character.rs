@@ -1,14 +1,13 @@
 //! Characters: one entity per animated skeleton, playing its own clips through an
 //! [`Animator`] (tendon_core's [`AnimationPlayer`]), posed by one FK job over its joint
 //! rig. No joint entities and no per-joint transform propagation on the hot path;
-//! [`Joint`](crate::Joint) entities follow joints where game code wants them (a sword in
-//! a hand). Clips, rig and markers are shared between instances through an `Arc`.
+//! [`Joint`] entities follow joints where game code wants them (a sword in a hand).
+//! Clips, rig and markers are shared between instances through an `Arc`; a mesh skinned
+//! to a character reads its palette through a [`CharacterSkin`].
 //!
-//! A Scotty3D [`Skeleton`](crate::Skeleton) is a character too: its bone model is the
-//! source of its local pose ([`pose_skeletons`]), and from there on FK, IK's write-back,
-//! skinning and joint followers are the same code for both. With an [`Animator`]
-//! ([`play_skeleton_clips`]) the direction turns round: its clips become player clips,
-//! the player poses it, and the pose is written back into the bones.
+//! A Scotty3D skeleton is a character too (see the skeleton module, built on this one):
+//! its bone model is the source of its local pose, and from there on FK, IK's
+//! write-back, skinning and joint followers are the same code for both.
 
 use std::sync::Arc;
 
@@ -16,18 +15,12 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat};
 use rayon::prelude::*;
-use tendon_core::animation::{
-    AnimationPlayer, Clip, Crossing, FadeCurve, JointCurve, JointTrack, LoopMode, Marker,
-    PoseScratch, RootMotion,
-};
-use tendon_core::skeleton::{
-    JointRig, LocalToModelJob, NO_PARENT, Transform as Local, pose_angles,
-};
-use tendon_core::spline::Spline;
+use tendon_core::animation::FadeCurve;
+use tendon_core::animation::{AnimationPlayer, Clip, Crossing, LoopMode, Marker, PoseScratch};
+use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
 
-use crate::{
-    Channel, Clock, Joint, KeyUnit, Skeleton, SkeletonClips, SplineTrack, TrackTarget, Warnings,
-};
+use crate::clock::Clock;
+use crate::warnings::Warnings;
 
 /// What every instance of a character shares: its rig, clips and markers.
 #[derive(Debug, Clone, Default)]
@@ -38,6 +31,11 @@ pub struct CharacterAsset {
     pub clips: Vec<Arc<Clip>>,
     /// Per clip, its named markers.
     pub markers: Vec<Vec<Marker>>,
+    /// Whether the clips carry, as root motion, the walk of the translation tracks of
+    /// the character's own entity (a played Scotty3D skeleton walked by a track): while
+    /// an [`Animator`] plays them,
+    /// those tracks leave the entity's translation to it.
+    pub walks_by_tracks: bool,
 }
 
 impl CharacterAsset {
@@ -168,7 +166,7 @@ impl CharacterPose {
     }
 }
 
-/// The skin of a mesh on a character: a [`SkinnedMesh`](crate::SkinnedMesh) whose
+/// The skin of a mesh on a character: a `SkinnedMesh` whose
 /// `skeleton` is this entity gets the palette `world(character) · model(joint) ·
 /// inverse_bind` for each of `joints` (rig joint indices).
 #[derive(Component, Debug, Clone, Default)]
@@ -289,390 +287,6 @@ pub fn animate_characters(
     }
 }
 
-/// Where a playing Scotty3D skeleton's clips come from: its [`SkeletonClips`] (each
-/// one clip, by its name) and the [`SplineTrack`]s that pose its bones or its base
-/// offset (one clip per clip name, `animation` for tracks that name none), in that
-/// order. The clips play the source splines themselves (not the baked playback
-/// curves), keyed in the tracks' unit at `frame_rate`.
-///
-/// A translation track of the skeleton's own entity (a character walked by a track)
-/// becomes its clip's root motion ([`root_motion_root`]) unless the entity also has a
-/// rotation, scale or base-offset track: the roots' translation moves by the track's
-/// displacement
-/// from its first key, taken into the skeleton's axes by `frame` (its transform's
-/// rotation and scale), so the animator moves the character as the track did, and a
-/// fade to a clip without it brings him to a stop.
-pub fn skeleton_clips<'a>(
-    skeleton: &Skeleton,
-    clips: Option<&SkeletonClips>,
-    tracks: impl IntoIterator<Item = &'a SplineTrack>,
-    frame_rate: f32,
-    frame: &Transform,
-) -> Vec<Arc<Clip>> {
-    let bones = &skeleton.rig;
-    let rate = |unit: KeyUnit| unit.from_seconds(1.0, frame_rate);
-    let mut out: Vec<Arc<Clip>> = clips
-        .into_iter()
-        .flat_map(|c| &c.0)
-        .map(|c| {
-            let poses: Vec<(u32, &Spline<glam::Vec3>)> =
-                c.bones.iter().copied().zip(c.splines()).collect();
-            let name = c.clip.as_deref().unwrap_or(UNNAMED_CLIP);
-            let clip = bones.euler_clip(name, &poses, None, rate(c.keys));
-            Arc::new(clip.with_duration(c.keys.to_seconds(c.length, frame_rate)))
-        })
-        .collect();
-    // Tracks grouped by clip name and key unit, in the order first met.
-    type Group<'t> = (
-        &'t str,
-        KeyUnit,
-        Vec<(u32, &'t Spline<glam::Vec3>)>,
-        Option<&'t Spline<glam::Vec3>>,
-    );
-    let mut groups: Vec<Group<'a>> = Vec::new();
-    let tracks: Vec<&'a SplineTrack> = tracks.into_iter().collect();
-    let walks_by_root = walks_by_root_motion(skeleton, tracks.iter().copied());
-    let mut walks: Vec<(&'a str, KeyUnit, &'a Spline<glam::Vec3>)> = Vec::new();
-    for t in tracks {
-        let Channel::Vector(spline) = &t.channel else {
-            continue;
-        };
-        let name = t.clip.as_deref().unwrap_or(UNNAMED_CLIP);
-        match t.target {
-            TrackTarget::Translation => {
-                walks.push((name, t.keys, spline));
-                continue;
-            }
-            TrackTarget::Scale => continue,
-            _ => {}
-        }
-        let i = match groups.iter().position(|g| g.0 == name && g.1 == t.keys) {
-            Some(i) => i,
-            None => {
-                groups.push((name, t.keys, Vec::new(), None));
-                groups.len() - 1
-            }
-        };
-        match t.target {
-            TrackTarget::BonePose(b) => groups[i].2.push((b, spline)),
-            TrackTarget::BaseOffset => groups[i].3 = Some(spline),
-            _ => {}
-        }
-    }
-    out.extend(groups.into_iter().map(|(name, unit, poses, offset)| {
-        Arc::new(bones.euler_clip(name, &poses, offset, rate(unit)))
-    }));
-    if !walks_by_root {
-        return out;
-    }
-    let roots: Vec<u32> = (0..bones.bones.len())
-        .filter(|&b| bones.parent_of(b).is_none())
-        .map(|b| b as u32)
-        .collect();
-    let to_skeleton = glam::Mat3::from_quat(frame.rotation.inverse());
-    let inv_scale = frame.scale.recip();
-    for (name, unit, spline) in walks {
-        let Some(&first) = spline.knots().values().first() else {
-            continue;
-        };
-        let i = out
-            .iter()
-            .position(|c| c.name() == name)
-            .unwrap_or_else(|| {
-                out.push(Arc::new(
-                    Clip::new(name, Vec::new()).with_key_rate(rate(unit)),
-                ));
-                out.len() - 1
-            });
-        let clip = &out[i];
-        let local = |d: glam::Vec3| to_skeleton * d * inv_scale;
-        let Ok(moved) = spline.mapped(
-            clip.keys_per_second() / rate(unit),
-            |v| bones.base + local(v - first),
-            local,
-        ) else {
-            continue;
-        };
-        // On every root, as a base offset is.
-        let mut tracks = clip.tracks().to_vec();
-        tracks.extend(roots.iter().map(|&joint| JointTrack {
-            joint,
-            curve: JointCurve::Translation(moved.clone()),
-        }));
-        let duration = clip.duration().max(moved_end(spline, rate(unit)));
-        out[i] = Arc::new(
-            Clip::new(name, tracks)
-                .with_key_rate(clip.keys_per_second())
-                .with_duration(duration),
-        );
-    }
-    out
-}
-
-/// The seconds a spline keyed at `keys_per_second` runs to its last key.
-fn moved_end(spline: &Spline<glam::Vec3>, keys_per_second: f32) -> f32 {
-    spline
-        .knots()
-        .times()
-        .last()
-        .map_or(0.0, |&t| t / keys_per_second)
-}
-
-/// The joint whose root motion moves a played skeleton whose own entity has
-/// translation tracks: its first root. (Every root of the bone model sits at the base
-/// plus its offset, so [`pose_skeletons`] puts the others where this one is.) `None`
-/// for a skeleton without bones.
-pub fn root_motion_root(skeleton: &Skeleton) -> Option<u32> {
-    let bones = &skeleton.rig;
-    (0..bones.bones.len())
-        .find(|&i| bones.parent_of(i).is_none())
-        .map(|r| r as u32)
-}
-
-/// The name of a skeleton clip made of sources that name no clip.
-pub const UNNAMED_CLIP: &str = "animation";
-
-/// Whether `track` is one of `skeleton`'s clip sources: it poses a bone or the base
-/// offset of that entity, or moves, turns or scales the entity itself.
-fn poses_skeleton(own: Entity, track: &SplineTrack, skeleton: Entity) -> bool {
-    matches!(
-        track.target,
-        TrackTarget::BonePose(_)
-            | TrackTarget::BaseOffset
-            | TrackTarget::Translation
-            | TrackTarget::Rotation
-            | TrackTarget::Scale
-    ) && track.entity.unwrap_or(own) == skeleton
-}
-
-/// Whether a played skeleton's translation tracks among `own` (the tracks of its own
-/// entity) become root motion: it has a root, and no track turns or scales the entity
-/// (root motion moves a character in its own axes, which those would change under it)
-/// or animates its base offset (which moves the roots already). Otherwise they stay on
-/// its transform.
-pub(crate) fn walks_by_root_motion<'a>(
-    skeleton: &Skeleton,
-    mut own: impl Iterator<Item = &'a SplineTrack>,
-) -> bool {
-    root_motion_root(skeleton).is_some()
-        && !own.any(|t| {
-            matches!(
-                t.target,
-                TrackTarget::Rotation | TrackTarget::Scale | TrackTarget::BaseOffset
-            )
-        })
-}
-
-/// Makes the Scotty3D skeleton `skeleton` a character played by an [`Animator`]: its
-/// clips ([`skeleton_clips`]) go into its [`Character`] now, and it gets an animator
-/// playing the first of them (unless it has one). From then on the animator, not
-/// [`ActiveClip`](crate::ActiveClip), says what its bones do: cross-fades, layers, blend
-/// spaces, events and root motion work as on a glTF character, and IK still starts from
-/// the blended pose. Bones no clip animates sit in their bind pose. Returns the asset,
-/// or `None` (and changes nothing) when the entity is not a skeleton or has no clips.
-pub fn play_skeleton_clips(world: &mut World, skeleton: Entity) -> Option<Arc<CharacterAsset>> {
-    let frame_rate = world.get_resource::<Clock>().map_or(24.0, |c| c.frame_rate);
-    let mut q = world.query::<(Entity, &SplineTrack)>();
-    let tracks: Vec<&SplineTrack> = q
-        .iter(world)
-        .filter(|(own, t)| poses_skeleton(*own, t, skeleton))
-        .map(|(_, t)| t)
-        .collect();
-    let bones = world.get::<Skeleton>(skeleton)?;
-    let frame = world
-        .get::<Transform>(skeleton)
-        .copied()
-        .unwrap_or_default();
-    let clips = skeleton_clips(
-        bones,
-        world.get::<SkeletonClips>(skeleton),
-        tracks.iter().copied(),
-        frame_rate,
-        &frame,
-    );
-    if clips.is_empty() {
-        return None;
-    }
-    // A track that walks the character moves it by root motion now.
-    let root = root_motion_root(bones).filter(|_| {
-        walks_by_root_motion(bones, tracks.iter().copied())
-            && tracks
-                .iter()
-                .any(|t| matches!(t.target, TrackTarget::Translation))
-    });
-    let asset = Arc::new(skeleton_asset(bones, clips));
-    let mut e = world.entity_mut(skeleton);
-    e.insert(Character(asset.clone()));
-    if !e.contains::<Animator>() {
-        e.insert(Animator(AnimationPlayer::playing(0)));
-    }
-    if let (Some(joint), Some(mut animator)) = (root, e.get_mut::<Animator>())
-        && animator.0.root_motion.is_none()
-    {
-        animator.0.root_motion = Some(RootMotion {
-            joint,
-            up: glam::Vec3::Y,
-        });
-    }
-    Some(asset)
-}
-
-/// A played skeleton's asset: its joint rig with the bind pose as rest, and `clips`.
-fn skeleton_asset(skeleton: &Skeleton, clips: Vec<Arc<Clip>>) -> CharacterAsset {
-    let mut rig = skeleton.rig.joint_rig(&skeleton.names);
-    skeleton.rig.bind_local_pose_into(&mut rig.rest);
-    CharacterAsset {
-        rig,
-        markers: vec![Vec::new(); clips.len()],
-        clips,
-    }
-}
-
-/// Whether `asset` still fits `skeleton`: the same parents and names and, for a played
-/// skeleton, the same bone offsets in its rest pose and the same rotation axes in its
-/// clips (an edit of an extent or a roll rebuilds it).
-fn asset_fits(asset: &CharacterAsset, skeleton: &Skeleton, played: bool) -> bool {
-    let bones = &skeleton.rig;
-    let rig = &asset.rig;
-    let n = bones.bones.len();
-    let shape = rig.len() == n
-        && (0..n).all(|i| {
-            rig.parents[i] == bones.parent_of(i).map_or(NO_PARENT, |p| p as u32)
-                && skeleton.names.get(i).map_or_else(
-                    || is_default_bone_name(&rig.names[i], i),
-                    |name| rig.names[i] == *name,
-                )
-        });
-    if !shape || !played {
-        return shape;
-    }
-    let offsets = (0..n).all(|i| match bones.parent_of(i) {
-        Some(p) => rig.rest[i].translation == bones.bones[p].extent,
-        None => true,
-    });
-    offsets
-        && asset
-            .clips
-            .iter()
-            .flat_map(|c| c.tracks())
-            .all(|t| match &t.curve {
-                JointCurve::EulerRotation { axes, .. } => bones
-                    .bones
-                    .get(t.joint as usize)
-                    .is_some_and(|b| b.rotation_axes() == *axes),
-                _ => true,
-            })
-}
-
-/// Animate (first): keeps every Scotty3D skeleton's [`Character`] and [`CharacterSkin`]
-/// in step with its bones, skeletons in parallel. The rig is rebuilt only when an edit
-/// changes the bones' parents or names (for a skeleton played by an [`Animator`], also
-/// its extents, rolls or clip sources); the skin names every bone with the inverse of its
-/// bind transform (a translation, so always invertible).
-#[allow(clippy::type_complexity)]
-pub fn rig_skeletons(
-    clock: Res<Clock>,
-    mut skeletons: Query<(
-        Entity,
-        &Skeleton,
-        &mut Character,
-        &mut CharacterSkin,
-        Option<Ref<SkeletonClips>>,
-        Has<Animator>,
-        Option<&Transform>,
-    )>,
-    tracks: Query<(Entity, &SplineTrack)>,
-    changed: Query<(), Changed<SplineTrack>>,
-    mut removed: RemovedComponents<SplineTrack>,
-) {
-    let tracks_changed = !changed.is_empty() || removed.read().next().is_some();
-    let mut items: Vec<_> = skeletons.iter_mut().collect();
-    items
-        .par_iter_mut()
-        .for_each(|(e, skeleton, character, skin, clips, played, frame)| {
-            let sources_changed =
-                *played && (tracks_changed || clips.as_ref().is_some_and(|c| c.is_changed()));
-            if sources_changed || !asset_fits(&character.0, skeleton, *played) {
-                character.0 = Arc::new(if *played {
-                    let own = tracks
-                        .iter()
-                        .filter(|(o, t)| poses_skeleton(*o, t, *e))
-                        .map(|(_, t)| t);
-                    let clips = skeleton_clips(
-                        skeleton,
-                        clips.as_deref(),
-                        own,
-                        clock.frame_rate,
-                        &(*frame).copied().unwrap_or_default(),
-                    );
-                    skeleton_asset(skeleton, clips)
-                } else {
-                    CharacterAsset {
-                        rig: skeleton.rig.joint_rig(&skeleton.names),
-                        ..Default::default()
-                    }
-                });
-            }
-            let n = skeleton.rig.bones.len();
-            let skin = &mut **skin;
-            skin.character = Some(*e);
-            if skin.joints.len() != n {
-                skin.joints = (0..n as u32).collect();
-            }
-            skin.inverse_bind.resize(n, Affine3A::IDENTITY);
-            skeleton.rig.inverse_bind_into(&mut skin.inverse_bind);
-        });
-}
-
-/// Animate (last): every Scotty3D skeleton's bones and its character's local pose are
-/// made one, skeletons in parallel. Without an [`Animator`] the bone model (as clips,
-/// tracks and setters left it) becomes the local pose. With one, the animator's pose
-/// becomes the bones' Euler angles (the nearest to their last angles, [`pose_angles`])
-/// and, where a clip moved a root, the base offset: IK then starts from the blended pose,
-/// and the editor shows it.
-pub fn pose_skeletons(mut skeletons: Query<(&mut Skeleton, &mut CharacterPose, Has<Animator>)>) {
-    let mut items: Vec<_> = skeletons.iter_mut().collect();
-    items.par_iter_mut().for_each(|(skeleton, pose, played)| {
-        let n = skeleton.rig.bones.len();
-        if !*played || pose.local.len() != n {
-            pose.local.resize(n, Local::IDENTITY);
-            skeleton.rig.current_local_pose_into(&mut pose.local);
-            return;
-        }
-        let rig = &mut skeleton.bypass_change_detection().rig;
-        let root = (0..n).find(|&i| rig.parent_of(i).is_none());
-        for (bone, local) in rig.bones.iter_mut().zip(&pose.local) {
-            bone.pose = pose_angles(&bone.rotation_axes(), local.rotation, bone.pose);
-        }
-        if let Some(r) = root {
-            if rig.base + rig.base_offset != pose.local[r].translation
-                && pose.local[r].translation.is_finite()
-            {
-                rig.base_offset = pose.local[r].translation - rig.base;
-            }
-            // Every root sits where the first does (root motion moves that one).
-            let at = pose.local[r].translation;
-            for i in r + 1..n {
-                if rig.parent_of(i).is_none() {
-                    pose.local[i].translation = at;
-                }
-            }
-        }
-    });
-}
-
-/// Whether `name` is `bone<i>`, the name [`BoneRig::joint_rig`] gives a bone without
-/// one, checked without formatting it (this runs every tick).
-///
-/// [`BoneRig::joint_rig`]: tendon_core::skeleton::BoneRig::joint_rig
-fn is_default_bone_name(name: &str, i: usize) -> bool {
-    name.strip_prefix("bone").is_some_and(|d| {
-        d.bytes().all(|b| b.is_ascii_digit())
-            && (d == "0" || !d.starts_with('0'))
-            && d.parse::<usize>() == Ok(i)
-    })
-}
-
 /// FK: every character's model-space pose from its local pose
 /// ([`CharacterPose::run_fk`]), characters in parallel.
 pub fn pose_characters(mut characters: Query<(&Character, &GlobalTransform, &mut CharacterPose)>) {
@@ -701,4 +315,17 @@ pub fn follow_joints(
             None => warnings.once(e, "joint's character or joint is missing"),
         }
     }
+}
+
+/// An entity that follows joint `joint` of `character` (to attach a sword, a camera, a
+/// sound; a Scotty3D [`Skeleton`](crate::Skeleton) is a character whose joints are its bones): after IK,
+/// its `Transform` and `GlobalTransform` become that joint's world transform. Give it
+/// no parent, since the transform it gets is already world space.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+#[require(Transform)]
+pub struct Joint {
+    /// The character (or skeleton) entity.
+    pub character: Entity,
+    /// The joint (bone) followed, an index into the character's rig.
+    pub joint: u32,
 }

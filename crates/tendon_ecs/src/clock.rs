@@ -1,6 +1,7 @@
-//! The animation clock.
+//! The animation clock, and the system that makes it follow bevy_time in a Bevy app.
 
-use bevy_ecs::prelude::Resource;
+use bevy_ecs::prelude::{Res, ResMut, Resource};
+use bevy_time::Time;
 
 /// Animation time: what the Animate set samples, and the step the Simulate set advances.
 ///
@@ -109,6 +110,12 @@ impl Clock {
             _ => t,
         }
     }
+}
+
+/// `PreUpdate`: the clock follows bevy_time's `Time` (virtual time: paused and
+/// scaled as the app says), on top of the clock's own speed and pause.
+pub fn advance_clock_from_time(time: Res<Time>, mut clock: ResMut<Clock>) {
+    clock.advance(time.delta_secs_f64());
 }
 
 #[cfg(test)]

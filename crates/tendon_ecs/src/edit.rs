@@ -31,11 +31,13 @@ use tendon_core::skeleton::Bone;
 use tendon_core::skin::{PackedInfluences, SkinError, assign_bone_weights};
 use tendon_core::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline, StepSpline};
 
-use crate::{
-    ActiveClip, Animator, Channel, Character, Clock, Emitter, IkHandle, IkMethod, IkSolver,
-    KeyError, Skeleton, SkeletonClips, SkinWeights, SkinnedMesh, SplineTrack, TrackTarget,
-    TrackValue,
-};
+use crate::character::{Animator, Character};
+use crate::clock::Clock;
+use crate::ik::{IkHandle, IkMethod, IkSolver};
+use crate::particles::Emitter;
+use crate::skeleton::{Skeleton, SkeletonClips};
+use crate::skin::{SkinWeights, SkinnedMesh};
+use crate::tracks::{ActiveClip, Channel, KeyError, SplineTrack, TrackTarget, TrackValue};
 
 /// What made an edit (a UI widget's id): edits of one component by the same widget
 /// merge into one undo step until [`History::close`].

@@ -7,7 +7,10 @@ use bevy_app::{App, PostUpdate};
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::SingleThreadedExecutor;
 
-use crate::{Clock, Emitter, IkSolver, TendonPlugin};
+use crate::clock::Clock;
+use crate::ik::IkSolver;
+use crate::particles::Emitter;
+use crate::plugin::TendonPlugin;
 
 /// Tendon's own runner. Systems run one after another on the calling thread (the sets
 /// are a chain anyway); each parallelises inside on its rayon pool, which

@@ -12,10 +12,13 @@ use tendon_core::skeleton::{Bone, JointLimits};
 use tendon_core::skin::{BoneWeights, PackedInfluences};
 use tendon_core::spline::{Interpolation, Spline};
 
-use crate::{
-    ActiveClip, Channel, Collider, Emitter, Extrapolation, IkHandle, IkSolver, RigidMesh, Skeleton,
-    SkeletonClip, SkeletonClips, SkinnedMesh, SplineTrack, TrackTarget,
-};
+use crate::collider::Collider;
+use crate::ik::{IkHandle, IkSolver};
+use crate::mesh::RigidMesh;
+use crate::particles::Emitter;
+use crate::skeleton::{Skeleton, SkeletonClip, SkeletonClips};
+use crate::skin::SkinnedMesh;
+use crate::tracks::{ActiveClip, Channel, Extrapolation, SplineTrack, TrackTarget};
 
 /// The built-in scenes, by name.
 pub const NAMES: [&str; 4] = ["default", "human", "waterfall", "crowd"];

@@ -5,9 +5,11 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::GlobalTransform;
 use serde::{Deserialize, Serialize};
 
-use crate::{
-    Character, CharacterPose, CharacterSkin, Clock, Emitter, JointSkin, RigidMesh, SkinnedMesh,
-};
+use crate::character::{Character, CharacterPose, CharacterSkin};
+use crate::clock::Clock;
+use crate::mesh::RigidMesh;
+use crate::particles::Emitter;
+use crate::skin::{JointSkin, SkinnedMesh};
 
 /// Everything a scene shows at one time, world space.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -11,7 +11,8 @@ use tendon_core::skin::PackedInfluences;
 use tendon_io::gltf::{Asset, SkinRig};
 
 use super::LoadError;
-use crate::{Animator, Character, CharacterAsset, CharacterSkin, SkinnedMesh};
+use crate::character::{Animator, Character, CharacterAsset, CharacterSkin};
+use crate::skin::SkinnedMesh;
 
 /// A glTF skin ready to be spawned many times: the shared [`CharacterAsset`] (rig,
 /// clips) and the skinned meshes each instance gets a copy of.
@@ -25,8 +26,8 @@ pub struct CharacterTemplate {
     meshes: Vec<(
         String,
         SkinnedMesh,
-        Option<crate::MeshColor>,
-        Option<crate::Surface>,
+        Option<crate::mesh::MeshColor>,
+        Option<crate::mesh::Surface>,
     )>,
 }
 
@@ -41,8 +42,8 @@ impl CharacterTemplate {
         })?;
         let (shared, character_skin) = character_parts(asset, &rig, skin);
         let mut meshes = Vec::new();
-        let colors = crate::MeshColor::of_materials(asset);
-        let surfaces = crate::Surface::of_primitives(asset);
+        let colors = crate::mesh::MeshColor::of_materials(asset);
+        let surfaces = crate::mesh::Surface::of_primitives(asset);
         for n in asset.nodes.iter().filter(|n| n.skin == Some(skin)) {
             let Some(mesh) = n.mesh.and_then(|m| asset.meshes.get(m)) else {
                 continue;
@@ -123,6 +124,7 @@ pub(super) fn character_parts(
         rig: rig.rig.clone(),
         clips,
         markers: file_markers(asset),
+        walks_by_tracks: false,
     };
     let inverse_bind = asset.skins.get(skin).map_or_else(Vec::new, |s| {
         s.inverse_bind

@@ -14,10 +14,10 @@ use std::sync::Arc;
 
 use tendon_core::animation::AnimationPlayer;
 
-use crate::{
-    ActiveClip, Animator, Channel, Character, CharacterSkin, Clock, FollowClock, Joint,
-    MorphTargets, MorphWeights, SkinnedMesh, SplineTrack, TrackTarget,
-};
+use crate::character::{Animator, Character, CharacterSkin, FollowClock, Joint};
+use crate::clock::Clock;
+use crate::skin::{MorphTargets, MorphWeights, SkinnedMesh};
+use crate::tracks::{ActiveClip, Channel, SplineTrack, TrackTarget};
 
 /// One primitive's morph-target deltas (positions, normals, tangents), shared by the
 /// nodes that draw it.
@@ -58,7 +58,7 @@ pub fn spawn_gltf(
             },
         })?),
     };
-    let limit = crate::LoadLimits::of(world).max_vertices;
+    let limit = crate::load::LoadLimits::of(world).max_vertices;
     let vertices: u64 = asset
         .nodes
         .iter()
@@ -145,8 +145,8 @@ pub fn spawn_gltf(
             world.entity_mut(e).insert(ChildOf(parent));
         }
     }
-    let colors = crate::MeshColor::of_materials(asset);
-    let surfaces = crate::Surface::of_primitives(asset);
+    let colors = crate::mesh::MeshColor::of_materials(asset);
+    let surfaces = crate::mesh::Surface::of_primitives(asset);
     // Every node drawing a mesh shares its primitives' bind data (skinned weights and
     // rigid ones apart, as nodes may draw one mesh both ways): made once, on first use.
     let mut shared: HashMap<(usize, usize, bool), SkinnedMesh> = HashMap::new();

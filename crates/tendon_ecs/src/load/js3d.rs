@@ -10,16 +10,23 @@ use tendon_core::skin::PackedInfluences;
 use std::collections::HashMap;
 
 use super::LoadError;
-use crate::{Channel, LoadLimits, SkinnedMesh, SplineTrack, TrackTarget};
+use super::LoadLimits;
+use crate::skin::SkinnedMesh;
+use crate::tracks::{Channel, SplineTrack, TrackTarget};
 
 /// Spawns a Scotty3D scene: transforms as entities; each instance as a child of its
-/// transform (rigid meshes as [`RigidMesh`](crate::RigidMesh) and, when they collide, colliders: fixed unless
+/// transform (rigid meshes as [`RigidMesh`](crate::mesh::RigidMesh) and, when they collide, colliders: fixed unless
 /// an animator spline moves their transform; skinned meshes with their skeleton, IK
 /// handles and stored weights; particle systems with their live particles); animator
 /// splines as frame-keyed tracks. An emitter past the world's [`LoadLimits`] (the
 /// default limits when it has none) is refused before anything is spawned.
 pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(), LoadError> {
-    use crate::{Collider, Emitter, IkHandle, IkSolver, KeyUnit, RigidMesh, Skeleton};
+    use crate::collider::Collider;
+    use crate::ik::{IkHandle, IkSolver};
+    use crate::mesh::RigidMesh;
+    use crate::particles::Emitter;
+    use crate::skeleton::Skeleton;
+    use crate::tracks::KeyUnit;
     use tendon_core::particles::ParticleSystem;
     use tendon_core::skin::BoneWeights;
     use tendon_io::js3d::{InstanceKind, Knots};
@@ -101,7 +108,7 @@ pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(
             e.insert(ChildOf(transforms[t]));
         }
         if let Some([r, g, b]) = inst.albedo {
-            e.insert(crate::MeshColor([r, g, b, 1.0]));
+            e.insert(crate::mesh::MeshColor([r, g, b, 1.0]));
         }
         let id = e.id();
         let to_world = inst.transform.map_or(Affine3A::IDENTITY, world_of);

@@ -16,6 +16,35 @@ pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
 
+/// What a loaded file may make the runtime create (the defaults when the world has no
+/// such resource): each limit refused at load with the limit's name.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoadLimits {
+    /// Given to every emitter a loader spawns.
+    pub particles: tendon_core::particles::ParticleLimits,
+    /// Mesh vertices (morph targets' included) after instancing: every node that draws
+    /// a mesh gets its own skinned output (positions and normals, 24 bytes a vertex)
+    /// and its own morph targets, while the bind data is shared between them. 10
+    /// million by default, about 250 MB of output.
+    pub max_vertices: usize,
+}
+
+impl LoadLimits {
+    /// The world's limits, or the defaults when it has none.
+    pub fn of(world: &bevy_ecs::world::World) -> Self {
+        world.get_resource::<Self>().copied().unwrap_or_default()
+    }
+}
+
+impl Default for LoadLimits {
+    fn default() -> Self {
+        Self {
+            particles: Default::default(),
+            max_vertices: 10_000_000,
+        }
+    }
+}
+
 /// The file types [`spawn`] reads, as the user sees them in messages.
 pub const FILE_TYPES: &str = ".gltf, .glb or .js3d";
 
@@ -62,7 +91,7 @@ pub enum LoadError {
         /// Its extension as written (empty when it has none).
         ext: String,
     },
-    /// A file would make more vertices than the world's [`LoadLimits`](crate::LoadLimits) allow.
+    /// A file would make more vertices than the world's [`LoadLimits`] allow.
     #[error(
         "{file}: {vertices} mesh vertices after instancing (each node drawing a mesh gets its own skinned copy), over the limit of {limit} (raise LoadLimits::max_vertices, or --max-vertices in the program)"
     )]
@@ -74,7 +103,7 @@ pub enum LoadError {
         /// The limit.
         limit: usize,
     },
-    /// An emitter would make more particles than the world's [`LoadLimits`](crate::LoadLimits) allow.
+    /// An emitter would make more particles than the world's [`LoadLimits`] allow.
     #[error("emitter `{emitter}`: {source}")]
     Emitter {
         /// The emitter's name.

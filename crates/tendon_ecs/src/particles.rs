@@ -1,0 +1,127 @@
+//! Particle emitters ([`Emitter`]): spherical particles under gravity, stepped by the
+//! Simulate set against every [`Collider`] as it is this tick, their parameters
+//! animated by emitter tracks.
+
+use bevy_ecs::prelude::*;
+use bevy_transform::components::{GlobalTransform, Transform};
+use tendon_core::collide::{Colliders, RayCast};
+use tendon_core::particles::ParticleSystem;
+
+use crate::clock::Clock;
+use crate::collider::Collider;
+use crate::tracks::{
+    ActiveClip, MISSING_TARGET, SplineTrack, TrackTarget, TrackValue, WRONG_VALUE, playing_tracks,
+};
+use crate::warnings::Warnings;
+
+/// One particle (position, velocity, seconds left). Particles live in their [`Emitter`]
+/// as one contiguous array rather than as entities, so a step touches no entity storage.
+pub use tendon_core::particles::Particle;
+
+/// A particle emitter at its entity's transform (particles start at its origin and fly
+/// around its +y axis) with its live particles.
+#[derive(Component, Debug, Clone)]
+#[require(Transform)]
+pub struct Emitter {
+    /// The emitter and its particles, world space.
+    pub system: ParticleSystem,
+}
+
+/// Animate: samples every emitter track ([`TrackTarget::EmitterRate`],
+/// [`EmitterSpeed`](TrackTarget::EmitterSpeed), [`EmitterSpread`](TrackTarget::EmitterSpread),
+/// [`EmitterLifetime`](TrackTarget::EmitterLifetime)) into its emitter's parameters. An
+/// invalid value (a negative rate, NaN) keeps the last good one.
+pub fn animate_emitter_tracks(
+    clock: Res<Clock>,
+    active: Res<ActiveClip>,
+    tracks: Query<(Entity, &SplineTrack)>,
+    mut emitters: Query<&mut Emitter>,
+    mut warnings: ResMut<Warnings>,
+) {
+    let emitter_target = |t: &TrackTarget| {
+        matches!(
+            t,
+            TrackTarget::EmitterRate
+                | TrackTarget::EmitterSpeed
+                | TrackTarget::EmitterSpread
+                | TrackTarget::EmitterLifetime
+        )
+    };
+    for s in playing_tracks(&clock, &active, &tracks, emitter_target) {
+        let TrackValue::Scalar(x) = s.value else {
+            warnings.once(s.own, WRONG_VALUE);
+            continue;
+        };
+        let set = emitters.get_mut(s.entity).is_ok_and(|mut e| {
+            let mut p = *e.system.params();
+            match s.target {
+                TrackTarget::EmitterRate => p.rate = x,
+                TrackTarget::EmitterSpeed => p.initial_velocity = x,
+                TrackTarget::EmitterSpread => p.spread_angle = x,
+                _ => p.lifetime = x,
+            }
+            e.system.set_params(p).is_ok()
+        });
+        if !set {
+            warnings.once(s.own, MISSING_TARGET);
+        }
+    }
+}
+
+/// Simulate: moving colliders first push the particles they swept since the last
+/// simulated tick (rigid ones by their transform's motion, skinned ones by their
+/// triangles' motion since the last refit), then every emitter advances by the clock's delta (fixed steps inside
+/// each emitter's accumulator) against every collider as it is this tick.
+pub fn simulate_particles(
+    clock: Res<Clock>,
+    mut colliders: Query<&mut Collider>,
+    mut emitters: Query<(&GlobalTransform, &mut Emitter)>,
+) {
+    if clock.delta <= 0.0 || clock.delta.is_nan() {
+        return;
+    }
+    // Colliders that moved since the last step push what they swept first: rigid ones
+    // from their transform, skinned ones from their triangles' motion since the last
+    // refit.
+    for c in colliders.iter() {
+        match c {
+            Collider::Moving {
+                still,
+                simulated_at: Some(from),
+                at,
+                ..
+            } => {
+                for (_, mut e) in &mut emitters {
+                    e.system.carry(&**still, from, at, clock.delta);
+                }
+            }
+            Collider::Skinned(Some(b)) => {
+                for (_, mut e) in &mut emitters {
+                    e.system.carry_deforming(b, clock.delta);
+                }
+            }
+            _ => {}
+        }
+    }
+    for mut c in &mut colliders {
+        if let Collider::Moving {
+            simulated_at, at, ..
+        } = &mut *c
+        {
+            *simulated_at = Some(*at);
+        }
+    }
+    let colliders = colliders.as_readonly();
+    let refs: Vec<&dyn RayCast> = colliders
+        .iter()
+        .filter_map(|c| match c {
+            Collider::Fixed(s) => Some(s as &dyn RayCast),
+            Collider::Moving { bvh, .. } => Some(bvh as &dyn RayCast),
+            Collider::Skinned(b) => b.as_ref().map(|b| b as &dyn RayCast),
+        })
+        .collect();
+    let scene = Colliders(&refs);
+    for (g, mut e) in &mut emitters {
+        e.system.advance(&scene, &g.affine(), clock.delta);
+    }
+}
