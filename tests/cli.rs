@@ -30,11 +30,7 @@ fn no_adapter(o: &Output) -> bool {
     if o.status.success() || !stderr(o).contains("no graphics adapter") {
         return false;
     }
-    assert!(
-        std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
-        "{}",
-        stderr(o)
-    );
+    assert!(!tendon::render::adapter_required(), "{}", stderr(o));
     println!("skipped: {}", stderr(o));
     true
 }

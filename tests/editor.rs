@@ -6,7 +6,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use tendon_ecs::bevy_ecs::prelude::*;
 use tendon_ecs::{Clock, Headless, IkHandle, Skeleton, SplineTrack, TrackTarget, scenes};
-use tendon_render::editor::Editor;
+use tendon_editor::Editor;
 
 struct State {
     editor: Editor,

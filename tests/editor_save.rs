@@ -5,7 +5,7 @@ use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use tendon::ecs::{Clock, Headless, Skeleton, SkeletonClips, snapshot};
-use tendon::render::editor::Editor;
+use tendon::editor::Editor;
 use tendon_core::glam::Mat4;
 use tendon_ecs::bevy_ecs::prelude::*;
 

@@ -8,23 +8,10 @@ use tendon_core::glam::Vec3;
 use tendon_ecs::{Headless, scenes, snapshot};
 use tendon_render::{Camera, Renderer, Style, bounds};
 
-/// A renderer, or `None` (printed) when the machine has no adapter; with
-/// `TENDON_REQUIRE_GPU=1` (CI) a missing adapter fails instead.
+/// A renderer, or `None` (printed) when the machine has no adapter (a failure where
+/// one is required: CI).
 fn renderer() -> Option<Renderer> {
-    match Renderer::new() {
-        Ok(r) => {
-            println!("adapter: {}", r.adapter);
-            Some(r)
-        }
-        Err(e) => {
-            assert!(
-                std::env::var("TENDON_REQUIRE_GPU").as_deref() != Ok("1"),
-                "{e}"
-            );
-            println!("skipped: {e}");
-            None
-        }
-    }
+    Renderer::for_test()
 }
 
 const W: u32 = 320;

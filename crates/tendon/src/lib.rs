@@ -12,6 +12,8 @@ pub mod bench;
 pub use tendon_core as core;
 pub use tendon_ecs as ecs;
 pub use tendon_ecs::{bake, load};
+#[cfg(feature = "render")]
+pub use tendon_editor as editor;
 pub use tendon_io as io;
 #[cfg(feature = "render")]
 pub use tendon_render as render;

@@ -883,8 +883,8 @@ fn play(
     exit_after: Option<f64>,
     look: tendon::render::Look,
 ) -> Result<()> {
-    use tendon::render::editor::Editor;
-    use tendon::render::viewer::{ViewerOptions, run};
+    use tendon::editor::Editor;
+    use tendon::editor::viewer::{ViewerOptions, run};
     let (w, h) = parse_size(size)?;
     if let Some(t) = exit_after {
         check_time("--exit-after", t)?;

@@ -1,7 +1,7 @@
 //! The editing model, without any UI: undoable [`Edit`]s kept in a [`History`], the
 //! keyable properties ([`Prop`]), keying where a track or clip animates a property and
 //! setting it elsewhere, automatic weights, and the animation's keys and range. The
-//! egui editor (`tendon_render::editor`) is its panels; scripts and tests drive the
+//! egui editor (`tendon_editor`) is its panels; scripts and tests drive the
 //! same model directly.
 //!
 //! ```

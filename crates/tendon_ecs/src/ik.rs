@@ -11,11 +11,8 @@ use rayon::prelude::*;
 use tendon_core::skeleton::{IkReport, IkWorkspace, LmOptions};
 
 use crate::character::{Character, CharacterPose};
-use crate::clock::Clock;
 use crate::skeleton::Skeleton;
-use crate::tracks::{
-    ActiveClip, MISSING_TARGET, SplineTrack, TrackTarget, TrackValue, WRONG_VALUE, playing_tracks,
-};
+use crate::tracks::{Applied, PlayingTracks, TrackTarget, TrackValue};
 use crate::warnings::Warnings;
 
 /// How a skeleton's IK handles are solved each tick.
@@ -70,27 +67,14 @@ pub struct IkHandle {
 }
 
 /// Animate: samples every [`TrackTarget::IkEnabled`] track into its handle.
-pub fn animate_ik_tracks(
-    clock: Res<Clock>,
-    active: Res<ActiveClip>,
-    tracks: Query<(Entity, &SplineTrack)>,
-    mut handles: Query<&mut IkHandle>,
-    mut warnings: ResMut<Warnings>,
-) {
+pub fn animate_ik_tracks(mut tracks: PlayingTracks, mut handles: Query<&mut IkHandle>) {
     let ik_target = |t: &TrackTarget| matches!(t, TrackTarget::IkEnabled);
-    for s in playing_tracks(&clock, &active, &tracks, ik_target) {
+    tracks.apply(ik_target, |s| {
         let TrackValue::Flag(f) = s.value else {
-            warnings.once(s.own, WRONG_VALUE);
-            continue;
+            return Applied::WrongValue;
         };
-        if handles
-            .get_mut(s.entity)
-            .map(|mut h| h.enabled = f)
-            .is_err()
-        {
-            warnings.once(s.own, MISSING_TARGET);
-        }
-    }
+        handles.get_mut(s.entity).map(|mut h| h.enabled = f).into()
+    });
 }
 
 /// IK: gathers each skeleton's [`IkHandle`]s (targets into skeleton space), solves from

@@ -57,8 +57,8 @@ pub use skin::{
 };
 pub use snapshot::{JointState, MeshState, ParticleState, SkeletonState, Snapshot, snapshot};
 pub use tracks::{
-    ActiveClip, Channel, Extrapolation, KeyError, KeyUnit, Setter, SplineTrack, TrackTarget,
-    TrackValue, animate_setters, animate_tracks,
+    ActiveClip, Channel, Extrapolation, KeyError, KeyUnit, PlayingTracks, Setter, SplineTrack,
+    TrackTarget, TrackValue, animate_setters, animate_tracks,
 };
 pub use warnings::Warnings;
 

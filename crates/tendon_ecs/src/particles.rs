@@ -9,10 +9,7 @@ use tendon_core::particles::ParticleSystem;
 
 use crate::clock::Clock;
 use crate::collider::Collider;
-use crate::tracks::{
-    ActiveClip, MISSING_TARGET, SplineTrack, TrackTarget, TrackValue, WRONG_VALUE, playing_tracks,
-};
-use crate::warnings::Warnings;
+use crate::tracks::{Applied, PlayingTracks, TrackTarget, TrackValue};
 
 /// One particle (position, velocity, seconds left). Particles live in their [`Emitter`]
 /// as one contiguous array rather than as entities, so a step touches no entity storage.
@@ -31,13 +28,7 @@ pub struct Emitter {
 /// [`EmitterSpeed`](TrackTarget::EmitterSpeed), [`EmitterSpread`](TrackTarget::EmitterSpread),
 /// [`EmitterLifetime`](TrackTarget::EmitterLifetime)) into its emitter's parameters. An
 /// invalid value (a negative rate, NaN) keeps the last good one.
-pub fn animate_emitter_tracks(
-    clock: Res<Clock>,
-    active: Res<ActiveClip>,
-    tracks: Query<(Entity, &SplineTrack)>,
-    mut emitters: Query<&mut Emitter>,
-    mut warnings: ResMut<Warnings>,
-) {
+pub fn animate_emitter_tracks(mut tracks: PlayingTracks, mut emitters: Query<&mut Emitter>) {
     let emitter_target = |t: &TrackTarget| {
         matches!(
             t,
@@ -47,25 +38,24 @@ pub fn animate_emitter_tracks(
                 | TrackTarget::EmitterLifetime
         )
     };
-    for s in playing_tracks(&clock, &active, &tracks, emitter_target) {
+    tracks.apply(emitter_target, |s| {
         let TrackValue::Scalar(x) = s.value else {
-            warnings.once(s.own, WRONG_VALUE);
-            continue;
+            return Applied::WrongValue;
         };
-        let set = emitters.get_mut(s.entity).is_ok_and(|mut e| {
-            let mut p = *e.system.params();
-            match s.target {
-                TrackTarget::EmitterRate => p.rate = x,
-                TrackTarget::EmitterSpeed => p.initial_velocity = x,
-                TrackTarget::EmitterSpread => p.spread_angle = x,
-                _ => p.lifetime = x,
-            }
-            e.system.set_params(p).is_ok()
-        });
-        if !set {
-            warnings.once(s.own, MISSING_TARGET);
+        let Ok(mut e) = emitters.get_mut(s.entity) else {
+            return Applied::MissingTarget;
+        };
+        let mut p = *e.system.params();
+        match s.target {
+            TrackTarget::EmitterRate => p.rate = x,
+            TrackTarget::EmitterSpeed => p.initial_velocity = x,
+            TrackTarget::EmitterSpread => p.spread_angle = x,
+            _ => p.lifetime = x,
         }
-    }
+        // Refused (a negative rate, NaN): the last good value stays, and it is warned
+        // about as a target that cannot take it.
+        e.system.set_params(p).into()
+    });
 }
 
 /// Simulate: moving colliders first push the particles they swept since the last

@@ -20,10 +20,8 @@ use tendon_core::spline::{BakedTracks, Cursor, Spline};
 use crate::character::{Animator, Character, CharacterAsset, CharacterPose, CharacterSkin};
 use crate::clock::Clock;
 use crate::tracks::{
-    ActiveClip, Channel, KeyUnit, MISSING_TARGET, SplineTrack, TrackTarget, TrackValue,
-    WRONG_VALUE, playing_tracks,
+    ActiveClip, Applied, Channel, KeyUnit, PlayingTracks, SplineTrack, TrackTarget, TrackValue,
 };
-use crate::warnings::Warnings;
 
 /// A skeleton's clips, on the skeleton's entity: each plays while
 /// [`ActiveClip`] selects it.
@@ -135,37 +133,27 @@ pub fn animate_skeleton_clips(
 /// track into its skeleton's bones. A skeleton with an [`Animator`] plays these tracks
 /// as its clips instead ([`play_skeleton_clips`]).
 pub fn animate_bone_tracks(
-    clock: Res<Clock>,
-    active: Res<ActiveClip>,
-    tracks: Query<(Entity, &SplineTrack)>,
+    mut tracks: PlayingTracks,
     mut skeletons: Query<(&mut Skeleton, Has<Animator>)>,
-    mut warnings: ResMut<Warnings>,
 ) {
     let bone_target =
         |t: &TrackTarget| matches!(t, TrackTarget::BonePose(_) | TrackTarget::BaseOffset);
-    for s in playing_tracks(&clock, &active, &tracks, bone_target) {
+    tracks.apply(bone_target, |s| {
         let mut skeleton = skeletons.get_mut(s.entity).ok();
         if skeleton.as_ref().is_some_and(|(_, played)| *played) {
-            continue;
+            return Applied::Done;
         }
-        let ok = match (s.target, s.value) {
+        match (s.target, s.value) {
             (TrackTarget::BonePose(b), TrackValue::Vector(v)) => skeleton
                 .as_mut()
                 .and_then(|(s, _)| s.rig.bones.get_mut(b as usize).map(|bone| bone.pose = v))
-                .is_some(),
-            (TrackTarget::BaseOffset, TrackValue::Vector(v)) => skeleton
-                .as_mut()
-                .map(|(s, _)| s.rig.base_offset = v)
-                .is_some(),
-            _ => {
-                warnings.once(s.own, WRONG_VALUE);
-                continue;
+                .into(),
+            (TrackTarget::BaseOffset, TrackValue::Vector(v)) => {
+                skeleton.as_mut().map(|(s, _)| s.rig.base_offset = v).into()
             }
-        };
-        if !ok {
-            warnings.once(s.own, MISSING_TARGET);
+            _ => Applied::WrongValue,
         }
-    }
+    });
 }
 
 /// Where a playing Scotty3D skeleton's clips come from: its [`SkeletonClips`] (each

@@ -15,11 +15,8 @@ use tendon_core::collide::DeformableCollider;
 use tendon_core::skin::{PackedInfluences, Palette, SkinningJob, blend_morph_targets};
 
 use crate::character::{CharacterPose, CharacterSkin};
-use crate::clock::Clock;
 use crate::collider::Collider;
-use crate::tracks::{
-    ActiveClip, MISSING_TARGET, SplineTrack, TrackTarget, TrackValue, WRONG_VALUE, playing_tracks,
-};
+use crate::tracks::{Applied, PlayingTracks, TrackTarget, TrackValue};
 use crate::warnings::Warnings;
 
 /// Per-vertex joint influences of a skinned mesh (1 to 8 per vertex).
@@ -156,27 +153,18 @@ impl MorphTargets {
 
 /// Animate: samples every [`TrackTarget::MorphWeight`] track into its entity's
 /// [`MorphWeights`].
-pub fn animate_morph_tracks(
-    clock: Res<Clock>,
-    active: Res<ActiveClip>,
-    tracks: Query<(Entity, &SplineTrack)>,
-    mut morphs: Query<&mut MorphWeights>,
-    mut warnings: ResMut<Warnings>,
-) {
+pub fn animate_morph_tracks(mut tracks: PlayingTracks, mut morphs: Query<&mut MorphWeights>) {
     let morph_target = |t: &TrackTarget| matches!(t, TrackTarget::MorphWeight(_));
-    for s in playing_tracks(&clock, &active, &tracks, morph_target) {
+    tracks.apply(morph_target, |s| {
         let (TrackTarget::MorphWeight(i), TrackValue::Scalar(x)) = (s.target, s.value) else {
-            warnings.once(s.own, WRONG_VALUE);
-            continue;
+            return Applied::WrongValue;
         };
-        let set = morphs
+        morphs
             .get_mut(s.entity)
             .ok()
-            .and_then(|mut m| m.0.get_mut(i as usize).map(|w| *w = x));
-        if set.is_none() {
-            warnings.once(s.own, MISSING_TARGET);
-        }
-    }
+            .and_then(|mut m| m.0.get_mut(i as usize).map(|w| *w = x))
+            .into()
+    });
 }
 
 /// What a skinned mesh's `skeleton` can be: a character's skin (a Scotty3D skeleton

@@ -2,7 +2,7 @@
 //! the systems that sample them at the clock's time. The transform targets and
 //! [`TrackTarget::Setter`]s are applied here; each other target is applied by the
 //! file of the component it drives ([`crate::skeleton`], [`crate::ik`],
-//! [`crate::skin`], [`crate::particles`]), through [`playing_tracks`]. Which clip's
+//! [`crate::skin`], [`crate::particles`]), through [`PlayingTracks`]. Which clip's
 //! tracks play is the [`ActiveClip`] resource.
 
 use bevy_ecs::prelude::*;
@@ -308,15 +308,8 @@ impl ActiveClip {
     }
 }
 
-/// What the warnings say of a track that could not be applied.
-pub(crate) const WRONG_VALUE: &str = "track value type does not fit its target";
-/// What the warnings say of a track whose entity lacks the driven component.
-pub(crate) const MISSING_TARGET: &str = "track target entity lacks the driven component";
-
 /// One playing track's sample this tick, for the system that applies its target.
 pub(crate) struct Sampled {
-    /// The track's own entity (what a warning names).
-    pub own: Entity,
     /// The entity it drives.
     pub entity: Entity,
     /// What it drives.
@@ -325,24 +318,71 @@ pub(crate) struct Sampled {
     pub value: TrackValue,
 }
 
-/// Every track of `tracks` whose clip plays and whose target `applies` takes, sampled at
-/// the clock's time in its key unit, in query order: what each target's system
-/// applies.
-pub(crate) fn playing_tracks<'a>(
-    clock: &'a Clock,
-    active: &'a ActiveClip,
-    tracks: &'a Query<(Entity, &SplineTrack)>,
-    applies: impl Fn(&TrackTarget) -> bool + 'a,
-) -> impl Iterator<Item = Sampled> + 'a {
-    tracks
-        .iter()
-        .filter(move |(_, t)| applies(&t.target) && active.plays(&t.clip))
-        .map(|(own, t)| Sampled {
-            own,
-            entity: t.entity.unwrap_or(own),
-            target: t.target,
-            value: t.sample(t.keys.now(clock)),
-        })
+/// What applying a sampled track did.
+pub(crate) enum Applied {
+    /// The property took the value, or the track is played another way and skipped.
+    Done,
+    /// The value's kind is not the target's (a scalar for a bone pose, say).
+    WrongValue,
+    /// The driven entity lacks the component (or the bone, or the weight) it drives.
+    MissingTarget,
+}
+
+impl<T, E> From<Result<T, E>> for Applied {
+    fn from(r: Result<T, E>) -> Self {
+        if r.is_ok() {
+            Applied::Done
+        } else {
+            Applied::MissingTarget
+        }
+    }
+}
+
+impl<T> From<Option<T>> for Applied {
+    fn from(o: Option<T>) -> Self {
+        o.ok_or(()).into()
+    }
+}
+
+/// The tracks a target's system applies: every [`SplineTrack`] whose clip plays,
+/// sampled at the clock's time in its key unit, with the warnings for those that do not
+/// fit their target (each logged once).
+#[derive(bevy_ecs::system::SystemParam)]
+pub struct PlayingTracks<'w, 's> {
+    clock: Res<'w, Clock>,
+    active: Res<'w, ActiveClip>,
+    tracks: Query<'w, 's, (Entity, &'static SplineTrack)>,
+    warnings: ResMut<'w, Warnings>,
+}
+
+impl PlayingTracks<'_, '_> {
+    /// Hands each playing track whose target `takes` accepts, in query order, to
+    /// `apply`, and warns about the ones it could not apply.
+    pub(crate) fn apply(
+        &mut self,
+        takes: impl Fn(&TrackTarget) -> bool,
+        mut apply: impl FnMut(&Sampled) -> Applied,
+    ) {
+        for (own, t) in &self.tracks {
+            if !takes(&t.target) || !self.active.plays(&t.clip) {
+                continue;
+            }
+            let sampled = Sampled {
+                entity: t.entity.unwrap_or(own),
+                target: t.target,
+                value: t.sample(t.keys.now(&self.clock)),
+            };
+            match apply(&sampled) {
+                Applied::Done => {}
+                Applied::WrongValue => self
+                    .warnings
+                    .once(own, "track value type does not fit its target"),
+                Applied::MissingTarget => self
+                    .warnings
+                    .once(own, "track target entity lacks the driven component"),
+            }
+        }
+    }
 }
 
 /// Animate: samples every transform track ([`TrackTarget::Translation`],
@@ -351,12 +391,9 @@ pub(crate) fn playing_tracks<'a>(
 /// [`Animator`] walks it by root motion made from those tracks (a played Scotty3D
 /// skeleton: [`CharacterAsset::walks_by_tracks`](crate::character::CharacterAsset::walks_by_tracks)).
 pub fn animate_tracks(
-    clock: Res<Clock>,
-    active: Res<ActiveClip>,
-    tracks: Query<(Entity, &SplineTrack)>,
+    mut tracks: PlayingTracks,
     mut transforms: Query<&mut Transform>,
     walked: Query<&Character, With<Animator>>,
-    mut warnings: ResMut<Warnings>,
 ) {
     let transform_target = |t: &TrackTarget| {
         matches!(
@@ -364,34 +401,26 @@ pub fn animate_tracks(
             TrackTarget::Translation | TrackTarget::Rotation | TrackTarget::Scale
         )
     };
-    for s in playing_tracks(&clock, &active, &tracks, transform_target) {
+    tracks.apply(transform_target, |s| {
         if matches!(s.target, TrackTarget::Translation)
             && walked.get(s.entity).is_ok_and(|c| c.0.walks_by_tracks)
         {
-            continue;
+            return Applied::Done;
         }
-        let ok = match (s.target, s.value) {
-            (TrackTarget::Translation, TrackValue::Vector(v)) => transforms
-                .get_mut(s.entity)
-                .map(|mut t| t.translation = v)
-                .is_ok(),
-            (TrackTarget::Rotation, TrackValue::Rotation(q)) => transforms
-                .get_mut(s.entity)
-                .map(|mut t| t.rotation = q)
-                .is_ok(),
-            (TrackTarget::Scale, TrackValue::Vector(v)) => transforms
-                .get_mut(s.entity)
-                .map(|mut t| t.scale = v)
-                .is_ok(),
-            _ => {
-                warnings.once(s.own, WRONG_VALUE);
-                continue;
+        let transform = transforms.get_mut(s.entity);
+        match (s.target, s.value) {
+            (TrackTarget::Translation, TrackValue::Vector(v)) => {
+                transform.map(|mut t| t.translation = v).into()
             }
-        };
-        if !ok {
-            warnings.once(s.own, MISSING_TARGET);
+            (TrackTarget::Rotation, TrackValue::Rotation(q)) => {
+                transform.map(|mut t| t.rotation = q).into()
+            }
+            (TrackTarget::Scale, TrackValue::Vector(v)) => {
+                transform.map(|mut t| t.scale = v).into()
+            }
+            _ => Applied::WrongValue,
         }
-    }
+    });
 }
 
 /// Animate: runs [`TrackTarget::Setter`] tracks, which need world access.

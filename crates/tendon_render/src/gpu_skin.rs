@@ -437,7 +437,9 @@ impl GpuSkins {
 
 #[cfg(test)]
 mod tests {
-    use crate::{Camera, Renderer, Style};
+    use crate::camera::Camera;
+    use crate::renderer::Renderer;
+    use crate::style::Style;
     use tendon_ecs::bevy_ecs::prelude::*;
     use tendon_ecs::{Headless, SkinTarget, SkinWeights, SkinnedMesh, scenes};
 
@@ -449,7 +451,7 @@ mod tests {
 
     #[test]
     fn buffers_are_kept_while_the_mesh_is_unchanged_and_dropped_when_it_is_gone() {
-        let Some(r) = crate::test_renderer() else {
+        let Some(r) = Renderer::for_test() else {
             return;
         };
         if !r.gpu_skinning() {
@@ -498,7 +500,7 @@ mod tests {
 
     #[test]
     fn instances_of_one_mesh_draw_from_one_set_of_static_buffers() {
-        let Some(r) = crate::test_renderer() else {
+        let Some(r) = Renderer::for_test() else {
             return;
         };
         if !r.gpu_skinning() {

@@ -443,13 +443,15 @@ fn bind_group(
 #[cfg(test)]
 mod tests {
     use super::MaterialKey;
-    use crate::{Camera, Style};
+    use crate::camera::Camera;
+    use crate::renderer::Renderer;
+    use crate::style::Style;
     use tendon_ecs::Headless;
     use tendon_ecs::bevy_transform::components::Transform;
 
     #[test]
     fn instances_of_one_file_share_one_texture_and_one_material() {
-        let Some(r) = crate::test_renderer() else {
+        let Some(r) = Renderer::for_test() else {
             return;
         };
         let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");

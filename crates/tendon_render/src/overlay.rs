@@ -8,9 +8,10 @@ use tendon_ecs::{
     ActiveClip, Channel, CharacterPose, IkHandle, JointSkin, Skeleton, SplineTrack, TrackTarget,
 };
 
-use crate::bevy_ecs_reexport::*;
-use crate::scene::Scene;
+use crate::draw_list::DrawList;
 use crate::vertex::LineVertex;
+use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::bevy_transform::components::GlobalTransform;
 
 /// Which overlays are drawn, and their colours (linear RGB).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,12 +78,18 @@ fn rgba(c: [f32; 3]) -> [f32; 4] {
     [c[0], c[1], c[2], 1.0]
 }
 
-/// Gathers the switched-on overlays into `s`.
-pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
+/// Gathers the switched-on overlays into `s`, sized from `drawn` (the bounds of what the
+/// scene draws; `None` when it draws nothing).
+pub(crate) fn gather(
+    world: &mut World,
+    o: &Overlays,
+    drawn: Option<(Vec3, Vec3)>,
+    s: &mut DrawList,
+) {
     if !o.any() {
         return;
     }
-    let (lo, hi) = crate::scene::bounds(world).unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
+    let (lo, hi) = drawn.unwrap_or((Vec3::splat(-1.0), Vec3::splat(1.0)));
     // Dots and handles are sized from the scene (joint dots and handles no bigger than
     // their skeleton's bones make sensible).
     let r = ((hi - lo).length() * 0.006).clamp(1e-3, 1.0);
@@ -218,7 +225,7 @@ pub(crate) fn gather(world: &mut World, o: &Overlays, s: &mut Scene) {
 }
 
 /// An octahedral bone from `a` (joint) to `b` (tip), its widest at a fifth of its length.
-fn octahedron(s: &mut Scene, a: Vec3, b: Vec3) {
+fn octahedron(s: &mut DrawList, a: Vec3, b: Vec3) {
     let d = b - a;
     let len = d.length();
     if !(len.is_finite() && len > 1e-6) {
@@ -239,7 +246,7 @@ fn octahedron(s: &mut Scene, a: Vec3, b: Vec3) {
 }
 
 /// Paths of the active translation tracks, sampled over each track's key range.
-fn motion_paths(world: &mut World, o: &Overlays, r: f32, s: &mut Scene) {
+fn motion_paths(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
     let active = world
         .get_resource::<ActiveClip>()
         .cloned()
@@ -315,7 +322,7 @@ fn key_dots(
 }
 
 /// Lines on y = 0 covering the scene's bounds `lo..hi`, spaced at a power of ten (10 to 100 cells across).
-fn grid(lo: Vec3, hi: Vec3, o: &Overlays, s: &mut Scene) {
+fn grid(lo: Vec3, hi: Vec3, o: &Overlays, s: &mut DrawList) {
     let extent = (hi - lo).max_element().max(1.0) * 1.5;
     let step = 10f32.powf((extent / 10.0).log10().floor());
     let center = ((lo + hi) * 0.5 / step).round() * step;

@@ -19,7 +19,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use crate::editor::Editor;
-use crate::{CameraLeash, Orbit, RenderError, Renderer, bounds, first_view};
+use tendon_render::{CameraLeash, Orbit, RenderError, Renderer, bounds, first_view, wgpu};
 
 /// How the window opens.
 #[derive(Debug, Clone)]
@@ -150,7 +150,7 @@ impl Viewer {
         .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("tendon viewer"),
-            required_limits: crate::device_limits(&adapter),
+            required_limits: tendon_render::device_limits(&adapter),
             ..Default::default()
         }))
         .map_err(|e| RenderError::Device(e.to_string()))?;
