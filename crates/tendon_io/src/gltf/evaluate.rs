@@ -1,10 +1,10 @@
 //! The reference evaluator: a glTF asset posed, placed and deformed by the rules of the
 //! specification, independent of the runtime it checks.
 
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, Vec3, Vec3A};
 use tendon_core::skin::blend_morph_targets;
 
-use super::*;
+use super::model::*;
 
 impl Asset {
     /// A clip by name or by index (as text).

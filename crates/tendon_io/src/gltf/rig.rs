@@ -3,7 +3,7 @@
 use tendon_core::animation::{Clip, JointCurve, JointTrack};
 use tendon_core::skeleton::{JointRig, NO_PARENT};
 
-use super::{Asset, Curve, RotationCurve};
+use super::model::{Asset, Curve, RotationCurve};
 
 /// A skin's skeleton as a [`JointRig`]: its joints and every node above them (so the rig
 /// is a whole hierarchy from the scene's roots, parents first), rest transforms from the
