@@ -786,3 +786,98 @@ fn the_human_s_skin_does_not_tear_wherever_ik_takes_the_hand() {
         "an edge stretched {worst}x its bind length (target {at})"
     );
 }
+
+/// Containment through the world, as a scene runs it: a closed sphere collider that
+/// moves, turns (and scales) every tick of 1/10 s for 20 s, with an emitter of 60,000
+/// particles of radius 1e-5 at its centre, 360° at 15 m/s. The Simulate set carries what the sphere
+/// sweeps, then steps the emitter against its refitted shape. No particle may be
+/// outside it in its own space after any tick.
+#[test]
+fn no_particle_leaves_a_moving_turning_sphere_in_the_world() {
+    use tendon_core::particles::{EmitterParams, Integrator, ParticleSystem};
+    use tendon_ecs::bevy_transform::components::Transform;
+    let (p, i) = tendon_core::shapes::uv_sphere(1.0, 24, 48);
+    let poses: [(&str, fn(f32) -> Transform); 3] = [
+        ("moving, turning, scaling", |t| {
+            let w = std::f32::consts::TAU * 2.0 * t;
+            Transform {
+                translation: Vec3::new(0.25 * w.sin(), 0.25 * (w * 1.3).cos() - 0.25, 0.0),
+                rotation: Quat::from_rotation_y(0.3 * w.sin()),
+                scale: Vec3::new(
+                    1.0 + 0.2 * (w * 0.7).sin(),
+                    1.0 + 0.15 * (w * 0.9).cos(),
+                    1.0 - 0.1 * (w * 1.1).sin(),
+                ),
+            }
+        }),
+        ("spinning", |t| Transform {
+            translation: Vec3::new(0.3 * (t * 3.0).sin(), 0.0, 0.2 * (t * 2.0).cos()),
+            rotation: Quat::from_axis_angle(Vec3::new(0.3, 1.0, 0.2).normalize(), 4.0 * t),
+            scale: Vec3::ONE,
+        }),
+        ("lurching, scaled up", |t| Transform {
+            translation: Vec3::new((t * 5.0).sin(), 0.5 * (t * 4.0).sin(), 0.0),
+            rotation: Quat::from_rotation_z(1.5 * (t * 3.0).sin()),
+            scale: Vec3::splat(2.5),
+        }),
+    ];
+    let mut table =
+        String::from("| sphere | integrator | particle-ticks | outside |\n|---|---|---|---|\n");
+    let mut total = 0;
+    for (k, (name, pose_at)) in poses.into_iter().enumerate() {
+        let integrator = if k % 2 == 0 {
+            Integrator::Scotty3D
+        } else {
+            Integrator::Ballistic
+        };
+        let mut app = Headless::new();
+        let w = app.world_mut();
+        let sphere = w
+            .spawn((pose_at(0.0), Collider::moving(&p, &i).unwrap()))
+            .id();
+        let params = EmitterParams {
+            gravity: Vec3::new(0.0, -9.8, 0.0),
+            radius: 1e-5,
+            initial_velocity: 15.0,
+            spread_angle: 360.0,
+            lifetime: 5.0,
+            rate: 3000.0,
+            step_size: 0.1,
+            seed: 7 + k as u32,
+            integrator,
+        };
+        let emitter = w
+            .spawn((
+                pose_at(0.0),
+                Emitter {
+                    system: ParticleSystem::new(params).unwrap(),
+                },
+            ))
+            .id();
+        let (mut outside, mut steps) = (0, 0);
+        for tick in 1..=200 {
+            let pose = pose_at(tick as f32 * 0.1);
+            for e in [sphere, emitter] {
+                *app.world_mut().get_mut::<Transform>(e).unwrap() = pose;
+            }
+            app.tick(0.1);
+            let back = pose.compute_affine().inverse();
+            let particles = &app
+                .world()
+                .get::<Emitter>(emitter)
+                .unwrap()
+                .system
+                .particles;
+            steps += particles.len();
+            outside += particles
+                .iter()
+                .filter(|q| back.transform_point3(q.position).length() > 1.0001)
+                .count();
+        }
+        table += &format!("| {name} | {integrator:?} | {steps} | {outside} |\n");
+        total += outside;
+        assert!(steps > 2_000_000, "{table}");
+    }
+    println!("{table}");
+    assert_eq!(total, 0, "{table}");
+}
