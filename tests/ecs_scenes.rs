@@ -797,7 +797,8 @@ fn no_particle_leaves_a_moving_turning_sphere_in_the_world() {
     use tendon_core::particles::{EmitterParams, Integrator, ParticleSystem};
     use tendon_ecs::bevy_transform::components::Transform;
     let (p, i) = tendon_core::shapes::uv_sphere(1.0, 24, 48);
-    let poses: [(&str, fn(f32) -> Transform); 3] = [
+    type Pose = fn(f32) -> Transform;
+    let poses: [(&str, Pose); 3] = [
         ("moving, turning, scaling", |t| {
             let w = std::f32::consts::TAU * 2.0 * t;
             Transform {
