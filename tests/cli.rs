@@ -868,28 +868,90 @@ fn emitters_past_the_particle_limits_are_refused_with_the_flag_that_raises_them(
     let Some(dir) = shared::dir("scotty3d") else {
         return;
     };
-    let mut scene: serde_json::Value =
+    let scene: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("A4-particles.js3d")).unwrap()).unwrap();
-    scene["scene"]["particles"]["Particles"]["rate"] = 1e8.into();
-    let file = std::env::temp_dir().join(format!("tendon-rate-{}.js3d", std::process::id()));
-    std::fs::write(&file, serde_json::to_vec(&scene).unwrap()).unwrap();
-    let name = file.to_str().unwrap();
+    let with = |field: &str, value: serde_json::Value, more: Option<(&str, serde_json::Value)>| {
+        let mut s = scene.clone();
+        s["scene"]["particles"]["Particles"][field] = value;
+        let changed = if more.is_some() { "2" } else { "1" };
+        if let Some((f, v)) = more {
+            s["scene"]["particles"]["Particles"][f] = v;
+        }
+        let file = std::env::temp_dir().join(format!(
+            "tendon-{field}-{}-{changed}.js3d",
+            std::process::id()
+        ));
+        std::fs::write(&file, serde_json::to_vec(&s).unwrap()).unwrap();
+        file
+    };
+    // 10⁸ a second spawn 10⁶ a step (of 1/100 s): refused at load, whatever the run.
+    let fast = with("rate", 1e8.into(), None);
+    let name = fast.to_str().unwrap();
     fails_with(
         &tendon(&["run", name, "--seconds", "0.1"]),
-        "emitter `Particles`: the emitter makes 200000000 particles alive, over the limit of 10000000 (raise ParticleLimits::max_alive, or --max-particles in the program)",
+        "emitter `Particles`: the emitter makes 1000000 particles a step, over the limit of 100000 (raise ParticleLimits::max_spawns_per_step, or --max-spawns in the program)",
+    );
+    // Allowed those spawns, the run would have the file's saved particles and 11 million
+    // more alive within 0.1 s (and a step).
+    let saved = scene["scene"]["particles"]["Particles"]["particles"]
+        .as_array()
+        .unwrap()
+        .len();
+    fails_with(
+        &tendon(&["run", name, "--seconds", "0.1", "--max-spawns", "2000000"]),
+        &format!(
+            "emitter `Particles_instance`: the emitter would have {} particles alive within 0.1 s, over the limit of 10000000 (raise ParticleLimits::max_alive, or --max-particles in the program)",
+            11_000_000 + saved
+        ),
+    );
+    // A long lifetime bounds nothing a short run makes: 15,000 a second living 10,000 s
+    // are 150 million at steady state, 45,000 after 3 s (150 a step; the file's saved
+    // particles had less than that to live).
+    let long = with("rate", 15_000.into(), Some(("lifetime", 10_000.into())));
+    let name = long.to_str().unwrap();
+    let o = tendon(&["run", name, "--seconds", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains(" 45000 particles alive"),
+        "{}",
+        stdout(&o)
+    );
+    fails_with(
+        &tendon(&["run", name, "--seconds", "1000", "--tick", "1/10"]),
+        &format!(
+            "emitter `Particles_instance`: the emitter would have {} particles alive within 1000 s, over the limit of 10000000 (raise ParticleLimits::max_alive, or --max-particles in the program)",
+            15_000_150 + saved
+        ),
+    );
+    // A step of a microsecond: a million steps in one second, refused at once.
+    let tiny = with("step_size", 1e-6.into(), None);
+    let name = tiny.to_str().unwrap();
+    let start = std::time::Instant::now();
+    fails_with(
+        &tendon(&["run", name, "--seconds", "1"]),
+        &format!(
+            "{name}: 1 s is 1000000 emitter steps (emitter `Particles_instance` steps every 0.000001 s), over the limit of 500000 (raise it with --max-substeps)"
+        ),
     );
     fails_with(
         &tendon(&[
-            "run",
+            "simulate",
             name,
             "--seconds",
-            "0.1",
-            "--max-particles",
-            "300000000",
+            "0.01",
+            "--max-substeps",
+            "1000",
         ]),
-        "emitter `Particles`: the emitter makes 1000000 particles a step, over the limit of 100000 (raise ParticleLimits::max_spawns_per_step, or --max-spawns in the program)",
+        &format!(
+            "{name}: 0.01 s is 10000 emitter steps (emitter `Particles_instance` steps every 0.000001 s), over the limit of 1000 (raise it with --max-substeps)"
+        ),
     );
-    std::fs::remove_file(&file).ok();
+    assert!(start.elapsed().as_secs() < 10, "refused at once");
+    let o = tendon(&["run", name, "--seconds", "0.001"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for file in [fast, long, tiny] {
+        std::fs::remove_file(&file).ok();
+    }
 }
 
 #[test]

@@ -882,3 +882,49 @@ fn no_particle_leaves_a_moving_turning_sphere_in_the_world() {
     println!("{table}");
     assert_eq!(total, 0, "{table}");
 }
+
+/// An emitter that would pass its limit of particles alive (the viewer runs with no
+/// end) spawns up to it, then only as particles die, and says so once.
+#[test]
+fn an_emitter_at_its_particle_limit_stops_spawning_with_one_warning() {
+    use tendon_core::particles::{EmitterParams, ParticleLimits, ParticleSystem};
+    let mut app = Headless::new();
+    let limits = ParticleLimits {
+        max_alive: 500,
+        max_spawns_per_step: 1000,
+    };
+    let params = EmitterParams {
+        rate: 10_000.0,
+        lifetime: 100.0,
+        step_size: 0.01,
+        ..Default::default()
+    };
+    let emitter = app
+        .world_mut()
+        .spawn(Emitter {
+            system: ParticleSystem::with_limits(params, limits).unwrap(),
+        })
+        .id();
+    for _ in 0..30 {
+        app.tick(1.0 / 60.0);
+    }
+    let w = app.world_mut();
+    assert_eq!(
+        w.get::<Emitter>(emitter).unwrap().system.particles.len(),
+        500
+    );
+    let warned = w.resource_mut::<Warnings>().take_new();
+    assert_eq!(warned.len(), 1, "{warned:?}");
+    assert_eq!(warned[0].0, emitter);
+    assert!(
+        warned[0].1.contains("limit of particles alive"),
+        "{warned:?}"
+    );
+    app.tick(1.0 / 60.0);
+    assert!(
+        app.world_mut()
+            .resource_mut::<Warnings>()
+            .take_new()
+            .is_empty()
+    );
+}

@@ -541,3 +541,38 @@ fn a_skeleton_goes_onto_the_animation_player_and_cross_fades_its_clips() {
     assert!(p.fading(), "the click starts a fade");
     assert!(world.get::<FollowClock>(body).is_none());
 }
+
+/// What the systems warn about while the viewer plays (an emitter at its particle
+/// limit) reaches the status line.
+#[test]
+fn an_emitter_at_its_limit_is_told_in_the_status_line() {
+    use tendon_core::particles::{EmitterParams, ParticleLimits, ParticleSystem};
+    use tendon_ecs::Emitter;
+    use tendon_ecs::bevy_ecs::name::Name;
+    let mut app = Headless::new();
+    let limits = ParticleLimits {
+        max_alive: 100,
+        max_spawns_per_step: 1000,
+    };
+    let params = EmitterParams {
+        rate: 10_000.0,
+        lifetime: 100.0,
+        ..Default::default()
+    };
+    app.world_mut().spawn((
+        Name::new("fountain"),
+        Emitter {
+            system: ParticleSystem::with_limits(params, limits).unwrap(),
+        },
+    ));
+    let mut editor = Editor::default();
+    assert!(editor.status.is_empty());
+    editor.step(&mut app, 0.1);
+    assert!(
+        editor
+            .status
+            .starts_with("fountain: emitter reached its limit of particles alive"),
+        "{}",
+        editor.status
+    );
+}

@@ -494,7 +494,8 @@ fn bad_collision_and_emitter_input_is_typed() {
 #[test]
 fn emitters_stay_within_their_particle_limits() {
     use tendon_core::particles::ParticleLimits;
-    // A file's rate of 10³⁰ (which exhausted memory) and 10⁸ (which never finished).
+    // A file's rate of 10³⁰ (which exhausted memory) and 10⁸ (which never finished):
+    // past the spawns a step at once.
     for rate in [1e30, 1e8] {
         let params = EmitterParams {
             rate,
@@ -503,11 +504,27 @@ fn emitters_stay_within_their_particle_limits() {
         let err = ParticleSystem::new(params).unwrap_err().to_string();
         assert!(
             err.contains(
-                "particles alive, over the limit of 10000000 (raise ParticleLimits::max_alive"
+                "particles a step, over the limit of 100000 (raise ParticleLimits::max_spawns_per_step"
             ),
             "{err}"
         );
     }
+    // A long lifetime is no reason to refuse a short run: 15,000 a second living
+    // 10,000 s reach 150 million only after 10,000 s; 3 s make 45,000 (and a step).
+    let long_lived = EmitterParams {
+        rate: 15_000.0,
+        lifetime: 10_000.0,
+        step_size: 0.01,
+        ..Default::default()
+    };
+    let s = ParticleSystem::new(long_lived).unwrap();
+    assert_eq!(s.alive_within(3.0), 45_150.0);
+    assert!(s.check_run(3.0).is_ok());
+    assert_eq!(
+        s.check_run(1000.0).unwrap_err().to_string(),
+        "the emitter would have 15000150 particles alive within 1000 s, over the limit of 10000000 (raise ParticleLimits::max_alive, or --max-particles in the program)"
+    );
+    assert_eq!(s.steps_within(3.0), 300.0);
     let fast = EmitterParams {
         rate: 2e7,
         lifetime: 0.1,
@@ -544,6 +561,7 @@ fn emitters_stay_within_their_particle_limits() {
         s.step(&empty, &Affine3A::IDENTITY);
     }
     assert_eq!(s.particles.len(), 5, "rate × lifetime");
+    assert!(!s.reached_limit());
     let saved = Particle {
         position: Vec3::ZERO,
         velocity: Vec3::ZERO,
@@ -552,6 +570,23 @@ fn emitters_stay_within_their_particle_limits() {
     s.particles = vec![saved; 12];
     s.step(&empty, &Affine3A::IDENTITY);
     assert_eq!(s.particles.len(), 12, "no room, no spawn");
+    assert!(s.reached_limit());
+    // Past the limit at steady state, it spawns up to it and says so.
+    let crowded = EmitterParams {
+        rate: 400.0,
+        lifetime: 100.0,
+        step_size: 0.01,
+        ..Default::default()
+    };
+    let mut s = ParticleSystem::with_limits(crowded, small).unwrap();
+    for _ in 0..5 {
+        s.step(&empty, &Affine3A::IDENTITY);
+    }
+    // Four a step: 4, 8, then 10 of the 12 the third step wanted.
+    assert_eq!(s.particles.len(), 10);
+    assert!(s.reached_limit());
+    s.reset();
+    assert!(!s.reached_limit());
 }
 
 /// A closed mesh, and whether a point of its own space is inside it.

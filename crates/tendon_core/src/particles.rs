@@ -58,6 +58,19 @@ pub enum ParticleError {
         /// The program's flag that sets it.
         flag: &'static str,
     },
+    /// A run would have more particles alive than the [`ParticleLimits`] allow.
+    #[error(
+        "the emitter would have {} particles alive within {seconds} s, over the limit of {limit} (raise ParticleLimits::max_alive, or --max-particles in the program)",
+        count_text(*count)
+    )]
+    AliveOverLimit {
+        /// The most alive at once within the run ([`ParticleSystem::alive_within`]).
+        count: f64,
+        /// The run's length.
+        seconds: f64,
+        /// The limit.
+        limit: usize,
+    },
 }
 
 /// A count as a whole number, or in scientific notation past 10¹⁵ (a rate of 10³⁰).
@@ -70,12 +83,15 @@ fn count_text(count: f64) -> String {
 }
 
 /// Caps on what one emitter may create, so a parameter (a file's `rate` of 10³⁰) cannot
-/// exhaust memory or stall a tick: checked against the parameters when a system is made
-/// or its parameters change, and enforced on every spawn.
+/// exhaust memory or stall a tick. Spawns a step are checked against the parameters
+/// when a system is made or its parameters change; particles alive are bounded at every
+/// spawn (a spawn that would pass the bound is cut short, and
+/// [`ParticleSystem::reached_limit`] says so), and a run of known length is checked
+/// before it starts ([`ParticleSystem::check_run`]): a long lifetime is no reason to
+/// refuse a short run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ParticleLimits {
-    /// Particles alive at once (`rate × lifetime` at steady state): 10 million by
-    /// default, about 300 MB.
+    /// Particles alive at once: 10 million by default, about 300 MB.
     pub max_alive: usize,
     /// Particles spawned in one step (`rate × step_size`): 100,000 by default.
     pub max_spawns_per_step: usize,
@@ -91,37 +107,17 @@ impl Default for ParticleLimits {
 }
 
 impl ParticleLimits {
-    /// Checks that `params` stay within these limits.
+    /// Checks that `params` spawn no more a step than these limits allow.
     pub fn check(&self, params: &EmitterParams) -> Result<(), ParticleError> {
-        let rate = f64::from(params.rate);
-        let alive = (rate * f64::from(params.lifetime.max(0.0))).ceil();
-        let per_step = (rate * f64::from(params.step_size)).ceil();
-        let limits = [
-            (
-                "particles alive",
-                alive,
-                self.max_alive,
-                "max_alive",
-                "--max-particles",
-            ),
-            (
-                "particles a step",
-                per_step,
-                self.max_spawns_per_step,
-                "max_spawns_per_step",
-                "--max-spawns",
-            ),
-        ];
-        for (what, count, limit, field, flag) in limits {
-            if count > limit as f64 {
-                return Err(ParticleError::OverLimit {
-                    what,
-                    count,
-                    limit,
-                    field,
-                    flag,
-                });
-            }
+        let per_step = (f64::from(params.rate) * f64::from(params.step_size)).ceil();
+        if per_step > self.max_spawns_per_step as f64 {
+            return Err(ParticleError::OverLimit {
+                what: "particles a step",
+                count: per_step,
+                limit: self.max_spawns_per_step,
+                field: "max_spawns_per_step",
+                flag: "--max-spawns",
+            });
         }
         Ok(())
     }
@@ -598,6 +594,8 @@ pub struct ParticleSystem {
     current_step: u64,
     rng: Mt19937,
     alive: Vec<bool>,
+    /// Whether a spawn was cut short by `limits.max_alive` since the last reset.
+    reached_limit: bool,
 }
 
 /// Particles per parallel task.
@@ -624,6 +622,7 @@ impl ParticleSystem {
             current_step: 0,
             rng: Mt19937::new(params.seed),
             alive: Vec::new(),
+            reached_limit: false,
         })
     }
 
@@ -646,8 +645,53 @@ impl ParticleSystem {
         self.current_step
     }
 
+    /// The limits it was made with.
+    pub fn limits(&self) -> &ParticleLimits {
+        &self.limits
+    }
+
+    /// Whether a spawn has been cut short by [`ParticleLimits::max_alive`] since the
+    /// last reset: it spawns again as particles die.
+    pub fn reached_limit(&self) -> bool {
+        self.reached_limit
+    }
+
+    /// The most particles it can have alive at once over the next `seconds` of
+    /// [`advance`](Self::advance): those alive now, and what it spawns in the last
+    /// `lifetime` (or all `seconds`, if shorter) plus one step, at its rate now.
+    pub fn alive_within(&self, seconds: f64) -> f64 {
+        let p = &self.params;
+        let span = f64::from(p.lifetime.max(0.0)).min(seconds.max(0.0)) + f64::from(p.step_size);
+        self.particles.len() as f64 + (f64::from(p.rate) * span).ceil()
+    }
+
+    /// The steps [`advance`](Self::advance) takes over the next `seconds` (to within one:
+    /// its accumulator sums in `f32`).
+    pub fn steps_within(&self, seconds: f64) -> f64 {
+        if !(self.params.step_size >= 1e-6) || !(seconds > 0.0) {
+            return 0.0;
+        }
+        ((f64::from(self.step_accum) + seconds) / f64::from(self.params.step_size)).floor()
+    }
+
+    /// Refuses a run of `seconds` that would have more particles alive at once
+    /// ([`alive_within`](Self::alive_within)) than its limits allow, so a run of
+    /// known length is never cut short silently.
+    pub fn check_run(&self, seconds: f64) -> Result<(), ParticleError> {
+        let count = self.alive_within(seconds);
+        if count > self.limits.max_alive as f64 {
+            return Err(ParticleError::AliveOverLimit {
+                count,
+                seconds,
+                limit: self.limits.max_alive,
+            });
+        }
+        Ok(())
+    }
+
     /// Removes every particle and restarts the clock and generator.
     pub fn reset(&mut self) {
+        self.reached_limit = false;
         self.particles.clear();
         self.step_accum = 0.0;
         self.current_step = 0;
@@ -757,10 +801,11 @@ impl ParticleSystem {
             let end = ((self.current_step + 1) as f64 * p.step_size as f64 * p.rate as f64).ceil();
             // Within the limits whatever the particles already alive (a file's saved
             // particles, a rate raised between steps).
-            let room = self.limits.max_alive.saturating_sub(self.particles.len());
-            let count = ((end.max(0.0) - begin.max(0.0)) as u64)
-                .min(self.limits.max_spawns_per_step as u64)
-                .min(room as u64);
+            let room = self.limits.max_alive.saturating_sub(self.particles.len()) as u64;
+            let wanted = ((end.max(0.0) - begin.max(0.0)) as u64)
+                .min(self.limits.max_spawns_per_step as u64);
+            self.reached_limit |= wanted > room;
+            let count = wanted.min(room);
             let origin = to_world.transform_point3(Vec3::ZERO);
             for _ in 0..count {
                 let y = cos + (1.0 - cos) * self.rng.unit();

@@ -22,18 +22,22 @@ pub fn uv_sphere(radius: f32, rings: u32, segments: u32) -> (Vec<Vec3>, Vec<u32>
         idx.extend_from_slice(&[0, ring(1, s + 1), ring(1, s)]);
         idx.extend_from_slice(&[bottom, ring(rings - 1, s), ring(rings - 1, s + 1)]);
     }
-    for r in 1..rings - 1 {
-        for s in 0..segments {
-            let (a, b, c, d) = (
-                ring(r, s),
-                ring(r, s + 1),
-                ring(r + 1, s),
-                ring(r + 1, s + 1),
-            );
-            idx.extend_from_slice(&[a, b, d, a, d, c]);
-        }
+    for [a, b, c, d] in ring_quads(1, rings - 1, segments) {
+        idx.extend_from_slice(&[a, b, d, a, d, c]);
     }
     (p, idx)
+}
+
+/// The quads between consecutive rings of a swept surface: `rings` rings of `segments`
+/// vertices each, ring `r` starting at vertex `first + r · segments`. Each quad is
+/// `[a, b, c, d]`: segments `s` and `s + 1` (wrapping at the seam) of ring `r`, then
+/// the same of ring `r + 1`, ring by ring and segment by segment; the caller splits it
+/// into the two triangles its winding wants.
+pub fn ring_quads(first: u32, rings: u32, segments: u32) -> impl Iterator<Item = [u32; 4]> {
+    let at = move |r: u32, s: u32| first + r * segments + s % segments;
+    (0..rings.saturating_sub(1)).flat_map(move |r| {
+        (0..segments).map(move |s| [at(r, s), at(r, s + 1), at(r + 1, s), at(r + 1, s + 1)])
+    })
 }
 
 /// An axis-aligned box with half extents `half` about the origin: 8 corners, 12 triangles.
@@ -83,11 +87,8 @@ pub fn tube(
             ));
         }
     }
-    for r in 0..rings - 1 {
-        for s in 0..segments {
-            let (a, b) = (r * segments + s, r * segments + (s + 1) % segments);
-            idx.extend_from_slice(&[a, b + segments, b, a, a + segments, b + segments]);
-        }
+    for [a, b, c, d] in ring_quads(0, rings, segments) {
+        idx.extend_from_slice(&[a, d, b, a, c, d]);
     }
     (p, n, idx)
 }
@@ -106,4 +107,41 @@ pub fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
         }
     }
     n.into_iter().map(|v| v.normalize_or(Vec3::Y)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ring_quads_join_each_ring_to_the_next_and_wrap_at_the_seam() {
+        let quads: Vec<[u32; 4]> = ring_quads(10, 3, 4).collect();
+        assert_eq!(quads.len(), 2 * 4);
+        assert_eq!(quads[0], [10, 11, 14, 15]);
+        // The last segment of a ring joins its first vertex.
+        assert_eq!(quads[3], [13, 10, 17, 14]);
+        assert_eq!(quads[7], [17, 14, 21, 18]);
+        assert_eq!(ring_quads(0, 1, 4).count(), 0);
+    }
+
+    #[test]
+    fn a_uv_sphere_is_closed_and_wound_outward() {
+        let (p, idx) = uv_sphere(2.0, 6, 8);
+        assert_eq!(p.len(), 2 + 5 * 8);
+        assert_eq!(idx.len(), 3 * (2 * 8 + 2 * 4 * 8));
+        // Every edge is shared by exactly two triangles, in opposite directions.
+        let mut edges = std::collections::HashMap::new();
+        for t in idx.chunks_exact(3) {
+            for k in 0..3 {
+                *edges.entry((t[k], t[(k + 1) % 3])).or_insert(0) += 1;
+            }
+            let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
+            assert!((b - a).cross(c - a).dot(a + b + c) > 0.0, "outward");
+        }
+        assert!(
+            edges
+                .iter()
+                .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1))
+        );
+    }
 }

@@ -10,6 +10,7 @@ use tendon_core::particles::ParticleSystem;
 use crate::clock::Clock;
 use crate::collider::Collider;
 use crate::tracks::{Applied, PlayingTracks, TrackTarget, TrackValue};
+use crate::warnings::Warnings;
 
 /// One particle (position, velocity, seconds left). Particles live in their [`Emitter`]
 /// as one contiguous array rather than as entities, so a step touches no entity storage.
@@ -65,7 +66,8 @@ pub fn animate_emitter_tracks(mut tracks: PlayingTracks, mut emitters: Query<&mu
 pub fn simulate_particles(
     clock: Res<Clock>,
     mut colliders: Query<&mut Collider>,
-    mut emitters: Query<(&GlobalTransform, &mut Emitter)>,
+    mut emitters: Query<(Entity, &GlobalTransform, &mut Emitter)>,
+    mut warnings: ResMut<Warnings>,
 ) {
     if clock.delta <= 0.0 || clock.delta.is_nan() {
         return;
@@ -81,12 +83,12 @@ pub fn simulate_particles(
                 at,
                 ..
             } => {
-                for (_, mut e) in &mut emitters {
+                for (_, _, mut e) in &mut emitters {
                     e.system.carry(&**still, from, at, clock.delta);
                 }
             }
             Collider::Skinned(Some(b)) => {
-                for (_, mut e) in &mut emitters {
+                for (_, _, mut e) in &mut emitters {
                     e.system.carry_deforming(b, clock.delta);
                 }
             }
@@ -111,7 +113,13 @@ pub fn simulate_particles(
         })
         .collect();
     let scene = Colliders(&refs);
-    for (g, mut e) in &mut emitters {
+    for (entity, g, mut e) in &mut emitters {
         e.system.advance(&scene, &g.affine(), clock.delta);
+        if e.system.reached_limit() {
+            warnings.notice(
+                entity,
+                "emitter reached its limit of particles alive (ParticleLimits::max_alive, --max-particles in the program): it spawns again as particles die",
+            );
+        }
     }
 }

@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 use bevy_transform::components::Transform;
 use glam::{Affine3A, Quat, Vec3};
 use tendon_core::particles::{EmitterParams, ParticleSystem};
-use tendon_core::shapes::box_mesh;
+use tendon_core::shapes::{box_mesh, ring_quads};
 use tendon_core::skeleton::{Bone, JointLimits};
 use tendon_core::skin::{BoneWeights, PackedInfluences};
 use tendon_core::spline::{Interpolation, Spline};
@@ -404,17 +404,10 @@ pub fn character_body(skeleton: &Skeleton) -> (Vec<Vec3>, Vec<Vec3>, Vec<u32>, B
         }
         // Quads between consecutive rings, then a fan to a pole at each end.
         let ring = |i: usize, k: usize| first + (i * BODY_SEGMENTS + k % BODY_SEGMENTS) as u32;
-        for i in 0..stations.len() - 1 {
-            for k in 0..BODY_SEGMENTS {
-                let (a, b, c, d) = (
-                    ring(i, k),
-                    ring(i, k + 1),
-                    ring(i + 1, k),
-                    ring(i + 1, k + 1),
-                );
-                // Counter-clockwise seen from outside.
-                idx.extend_from_slice(&[a, b, c, b, d, c]);
-            }
+        let segments = BODY_SEGMENTS as u32;
+        for [a, b, c, d] in ring_quads(first, stations.len() as u32, segments) {
+            // Counter-clockwise seen from outside.
+            idx.extend_from_slice(&[a, b, c, b, d, c]);
         }
         for (end, station, sign) in [
             (0usize, stations[0], -1.0f32),

@@ -1,5 +1,7 @@
 //! Problems the systems meet in the world's data (a track on a missing entity, a skin
-//! naming a joint its rig lacks): logged once per entity, and skipped.
+//! naming a joint its rig lacks), and things a user should know (an emitter at its
+//! particle limit): logged once per entity, and kept for whoever shows them
+//! ([`Warnings::take_new`]: the viewer prints them).
 
 use std::collections::HashSet;
 
@@ -7,18 +9,36 @@ use bevy_ecs::prelude::*;
 
 /// Entities already warned about, so a broken entity logs once, not every tick.
 #[derive(Resource, Default)]
-pub struct Warnings(HashSet<(Entity, &'static str)>);
+pub struct Warnings {
+    seen: HashSet<(Entity, &'static str)>,
+    fresh: Vec<(Entity, String)>,
+}
 
 impl Warnings {
-    /// Logs `what` about `entity` the first time only.
+    /// Logs that `entity` is skipped for `what`, the first time only.
     pub fn once(&mut self, entity: Entity, what: &'static str) {
-        if self.0.insert((entity, what)) {
-            tracing::warn!("{entity}: {what}; skipped");
+        self.first(entity, what, "; skipped");
+    }
+
+    /// Logs `what` about `entity` (nothing is skipped), the first time only.
+    pub fn notice(&mut self, entity: Entity, what: &'static str) {
+        self.first(entity, what, "");
+    }
+
+    fn first(&mut self, entity: Entity, what: &'static str, then: &str) {
+        if self.seen.insert((entity, what)) {
+            tracing::warn!("{entity}: {what}{then}");
+            self.fresh.push((entity, format!("{what}{then}")));
         }
     }
 
     /// How many distinct problems were logged.
     pub fn count(&self) -> usize {
-        self.0.len()
+        self.seen.len()
+    }
+
+    /// The warnings logged since the last call, in order, with the entity each is about.
+    pub fn take_new(&mut self) -> Vec<(Entity, String)> {
+        std::mem::take(&mut self.fresh)
     }
 }

@@ -18,8 +18,11 @@ use crate::tracks::{Channel, SplineTrack, TrackTarget};
 /// transform (rigid meshes as [`RigidMesh`](crate::mesh::RigidMesh) and, when they collide, colliders: fixed unless
 /// an animator spline moves their transform; skinned meshes with their skeleton, IK
 /// handles and stored weights; particle systems with their live particles); animator
-/// splines as frame-keyed tracks. An emitter past the world's [`LoadLimits`] (the
-/// default limits when it has none) is refused before anything is spawned.
+/// splines as frame-keyed tracks. An emitter that would spawn more a step than the
+/// world's [`LoadLimits`] allow (the default limits when it has none) is refused before
+/// anything is spawned; particles alive are bounded as it runs
+/// ([`ParticleSystem::check_run`](tendon_core::particles::ParticleSystem::check_run)
+/// for a run of known length).
 pub fn spawn_js3d(world: &mut World, scene: &tendon_io::js3d::Scene) -> Result<(), LoadError> {
     use crate::collider::Collider;
     use crate::ik::{IkHandle, IkSolver};

@@ -11,10 +11,12 @@ use crate::scenes;
 mod character;
 mod gltf;
 mod js3d;
+mod options;
 
 pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
+pub use options::{ClipMix, ClipOptions, LoadOptions, OptionsError};
 
 /// What a loaded file may make the runtime create (the defaults when the world has no
 /// such resource): each limit refused at load with the limit's name.
@@ -103,7 +105,8 @@ pub enum LoadError {
         /// The limit.
         limit: usize,
     },
-    /// An emitter would make more particles than the world's [`LoadLimits`] allow.
+    /// An emitter would make more particles than the world's [`LoadLimits`] allow (a
+    /// step's spawns at load, or those alive within a run a command checks).
     #[error("emitter `{emitter}`: {source}")]
     Emitter {
         /// The emitter's name.
@@ -111,6 +114,12 @@ pub enum LoadError {
         /// Which limit, by how much.
         source: tendon_core::particles::ParticleError,
     },
+    /// Load options that cannot be right for any scene (a negative fade time, say).
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    /// A cross-fade or blend asked of a scene with nothing that plays clips.
+    #[error("{0} has no characters or skeletons with clips to cross-fade or blend")]
+    NothingToMix(String),
     /// Neither a built-in scene nor a path to a file.
     #[error(
         "unknown scene `{0}` (built-in scenes: {builtin}; or a {FILE_TYPES} file)",
@@ -165,6 +174,26 @@ pub fn spawn(world: &mut World, scene: &str, clip: Option<&str>) -> Result<Loade
         loaded
             .warnings
             .push(format!("{scene} holds nothing to animate or draw"));
+    }
+    Ok(loaded)
+}
+
+/// [`spawn`] with options: they are checked first, the limits go into the world, then
+/// the scene is spawned with its clip, its characters mixed as the options say, and
+/// its clock held at its ends where they clamp it.
+pub fn spawn_with(
+    world: &mut World,
+    scene: &str,
+    options: &LoadOptions,
+) -> Result<Loaded, LoadError> {
+    options.clips.validate()?;
+    world.insert_resource(options.limits);
+    let loaded = spawn(world, scene, options.clips.clip.as_deref())?;
+    options::mix_clips(world, scene, &options.clips)?;
+    if options.clips.clamp
+        && let Some(mut clock) = world.get_resource_mut::<crate::clock::Clock>()
+    {
+        clock.loop_range = None;
     }
     Ok(loaded)
 }

@@ -8,7 +8,7 @@ use tendon_core::animation::FadeCurve;
 use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
 use tendon_ecs::bevy_ecs::prelude::*;
 use tendon_ecs::bevy_transform::components::{GlobalTransform, Transform};
-use tendon_ecs::edit::{self, Edit, History, Prop};
+use tendon_ecs::edit::{self, Edit, History, Prop, name_of};
 use tendon_ecs::{Clock, Emitter, Headless, IkHandle, RealTime, Skeleton, SplineTrack, TrackValue};
 use tendon_render::{GROUND, Overlays, SKY, Style};
 
@@ -89,8 +89,20 @@ impl Default for Editor {
 
 impl Editor {
     /// Real-time playback: `real_dt` seconds in fixed ticks ([`Headless::play_real_time`]).
+    /// The warnings the systems raise (an emitter at its particle limit, a broken
+    /// track) are printed to stderr once each and shown in the status line.
     pub fn step(&mut self, app: &mut Headless, real_dt: f32) {
         app.play_real_time(f64::from(real_dt), &mut self.playback);
+        let world = app.world_mut();
+        let fresh = world
+            .get_resource_mut::<tendon_ecs::Warnings>()
+            .map(|mut w| w.take_new())
+            .unwrap_or_default();
+        for (e, what) in fresh {
+            let line = format!("{}: {what}", name_of(world, e));
+            eprintln!("warning: {line}");
+            self.status = line;
+        }
     }
 
     /// Sets `prop` of `e` to `value` through [`edit::prop_edit`] and records it.

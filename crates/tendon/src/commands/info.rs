@@ -2,9 +2,33 @@
 //! meshes and morph targets; for js3d, transforms, skeletons, emitters, splines), read
 //! by the importers without spawning anything.
 
+use clap::Args;
 use serde::Serialize;
 use tendon::ecs::{load, scenes};
 use tendon::io as tendon_io;
+
+use crate::args::SCENE_HELP;
+use crate::error::{print_json, say};
+
+/// `tendon info`'s arguments.
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    #[arg(help = SCENE_HELP)]
+    pub scene: String,
+    /// Print JSON (otherwise one line per item).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Prints the scene's inventory.
+pub fn print(args: &InfoArgs) -> crate::error::Result<()> {
+    let inventory = info(&args.scene)?;
+    if args.json {
+        print_json(&inventory)
+    } else {
+        say(inventory.to_string().trim_end())
+    }
+}
 
 /// A file's inventory, as printed (`--json` prints this structure).
 #[derive(Debug, Serialize)]
