@@ -9,10 +9,10 @@ use std::sync::Arc;
 
 use glam::{Quat, Vec3};
 
-use super::{
-    AnimationError, BlendLayer, BlendingJob, Clip, SamplingCache, SamplingJob, additive_delta,
-    blend_pair_in_place,
-};
+use super::blending::{BlendLayer, BlendingJob, additive_delta, blend_pair_in_place};
+use super::clip::Clip;
+use super::error::AnimationError;
+use super::sampling::{SamplingCache, SamplingJob};
 use crate::skeleton::Transform;
 
 /// How a clip's time runs past its ends.
@@ -866,9 +866,9 @@ fn root_channels(
     joint: u32,
 ) -> (
     Option<&crate::spline::Spline<Vec3>>,
-    Option<&super::JointCurve>,
+    Option<&super::clip::JointCurve>,
 ) {
-    use super::JointCurve;
+    use super::clip::JointCurve;
     let mut translation = None;
     let mut rotation = None;
     for t in clip.tracks().iter().filter(|t| t.joint == joint) {
@@ -884,11 +884,11 @@ fn root_channels(
 }
 
 /// A rotation curve's value at clip time `c` (as [`SamplingJob`] samples it).
-fn rotation_at(curve: &super::JointCurve, c: f32) -> Quat {
+fn rotation_at(curve: &super::clip::JointCurve, c: f32) -> Quat {
     match curve {
-        super::JointCurve::Rotation(q) => q.at(c),
-        super::JointCurve::CubicRotation(v) => super::cubic_rotation(v.at(c)),
-        super::JointCurve::EulerRotation { axes, degrees } => {
+        super::clip::JointCurve::Rotation(q) => q.at(c),
+        super::clip::JointCurve::CubicRotation(v) => super::cubic_rotation(v.at(c)),
+        super::clip::JointCurve::EulerRotation { axes, degrees } => {
             crate::skeleton::pose_rotation(axes, degrees.at(c))
         }
         _ => Quat::IDENTITY,

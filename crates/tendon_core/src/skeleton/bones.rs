@@ -4,8 +4,6 @@
 use glam::{Affine3A, EulerRot, Mat3, Mat4, Quat, Vec3, Vec3A};
 
 use super::{JointRig, NO_PARENT, SkeletonError, Transform};
-use crate::animation::{Clip, JointCurve, JointTrack};
-use crate::spline::Spline;
 
 /// Per-axis limits on a bone's Euler pose, in degrees, honoured by every IK solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -378,47 +376,6 @@ impl BoneRig {
         }
     }
 
-    /// A Scotty3D animation of this bone model as a [`Clip`] of its
-    /// [`joint_rig`](Self::joint_rig): each `(bone, spline)` of `poses` (Euler angles in
-    /// degrees) becomes a [`JointCurve::EulerRotation`] about that bone's axes, so the
-    /// clip's rotations are the ones the bone model gives for those angles, bit for bit;
-    /// `base_offset`, when animated, becomes every root's translation (`base +
-    /// base_offset`). Key times are in `1 / keys_per_second` seconds (frames at 24 fps
-    /// for a js3d file, 1 for seconds). Entries for bones the model lacks are dropped.
-    pub fn euler_clip(
-        &self,
-        name: &str,
-        poses: &[(u32, &Spline<Vec3>)],
-        base_offset: Option<&Spline<Vec3>>,
-        keys_per_second: f32,
-    ) -> Clip {
-        let mut tracks: Vec<JointTrack> = poses
-            .iter()
-            .filter_map(|&(bone, degrees)| {
-                let axes = self.bones.get(bone as usize)?.rotation_axes();
-                Some(JointTrack {
-                    joint: bone,
-                    curve: JointCurve::EulerRotation {
-                        axes,
-                        degrees: degrees.clone(),
-                    },
-                })
-            })
-            .collect();
-        if let Some(offset) = base_offset.filter(|s| s.any()) {
-            let root = shifted(offset, self.base);
-            tracks.extend(
-                (0..self.bones.len())
-                    .filter(|&i| self.parent_of(i).is_none())
-                    .map(|i| JointTrack {
-                        joint: i as u32,
-                        curve: JointCurve::Translation(root.clone()),
-                    }),
-            );
-        }
-        Clip::new(name, tracks).with_key_rate(keys_per_second)
-    }
-
     /// The bone model as a general joint rig: one joint per bone (named `names[i]`, or
     /// `bone<i>`), the same parents, and its current pose as the rest pose. FK of that
     /// rig gives [`BoneRig::current_pose`] bit for bit.
@@ -536,11 +493,4 @@ pub fn pose_angles(axes: &[Vec3; 3], rotation: Quat, near: Vec3) -> Vec3 {
     } else {
         b
     }
-}
-
-/// `spline` moved by `by`: values and Bezier control points shifted, tangents kept.
-fn shifted(spline: &Spline<Vec3>, by: Vec3) -> Spline<Vec3> {
-    spline
-        .mapped(1.0, |v| v + by, |d| d)
-        .unwrap_or_else(|_| spline.clone())
 }
