@@ -7,6 +7,12 @@
 //! runs every chain first and every normalisation after: many short independent
 //! iterations that the processor overlaps, instead of one long one it stalls on.
 //!
+//! The lane operations of a 3-vector per lane (`Soa`: products, cross and dot
+//! products, the point transform, the cofactor normal and its normalisation, loads and
+//! stores of packed `Vec3`s) are written once (`soa!`) and made for 128-bit registers
+//! (four vertices) and 256-bit ones (eight vertices, as two sets of four in the halves);
+//! only the blend of each vertex's matrices and the transposes differ between widths.
+//!
 //! One body, two instruction sets:
 //! - `sse2` (every x86-64 CPU) performs the operations of `lbs_vertex` and `unit_or` in
 //!   their order, so it gives the portable path's bits exactly;
@@ -17,7 +23,7 @@
 
 use core::arch::x86_64::*;
 
-use glam::Affine3A;
+use glam::{Affine3A, Vec3};
 
 use super::VertexStream;
 
@@ -44,22 +50,268 @@ fn mul_sub_sse2(a: __m128, b: __m128, c: __m128) -> __m128 {
     _mm_sub_ps(_mm_mul_ps(a, b), c)
 }
 
-/// The kernel for one instruction set: `$mul_add(a, b, c) = a·b + c` and
-/// `$mul_sub(a, b, c) = a·b − c`. Written so that with separate roundings every
-/// operation matches the portable path (addition is commutative, so `a·b + c` is `c + a·b`).
+/// `mask ? a : b` over 128 bits (mask lanes all ones or all zeros).
+#[inline]
+#[target_feature(enable = "sse2")]
+fn select128(mask: __m128, a: __m128, b: __m128) -> __m128 {
+    _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b))
+}
+
+/// Four packed `Vec3`s (12 floats) as three registers: `x0 y0 z0 x1`, `y1 z1 x2 y2`,
+/// `z2 x3 y3 z3`.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn load128(v: &[Vec3; 4]) -> (__m128, __m128, __m128) {
+    // SAFETY: `Vec3` is `repr(C)` of three f32, so four of them are 12 contiguous
+    // floats; the three unaligned loads read exactly those.
+    unsafe {
+        let p = v.as_ptr().cast::<f32>();
+        (
+            _mm_loadu_ps(p),
+            _mm_loadu_ps(p.add(4)),
+            _mm_loadu_ps(p.add(8)),
+        )
+    }
+}
+
+/// Writes [`load128`]'s three registers back as four packed `Vec3`s.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn store128(out: &mut [Vec3; 4], a: __m128, b: __m128, c: __m128) {
+    // SAFETY: as in `load128`, the 48 bytes of four `Vec3`s, written once each.
+    unsafe {
+        let p = out.as_mut_ptr().cast::<f32>();
+        _mm_storeu_ps(p, a);
+        _mm_storeu_ps(p.add(4), b);
+        _mm_storeu_ps(p.add(8), c);
+    }
+}
+
+/// `mask ? a : b` over 256 bits (mask lanes all ones or all zeros).
+#[inline]
+#[target_feature(enable = "avx,fma")]
+fn select256(mask: __m256, a: __m256, b: __m256) -> __m256 {
+    _mm256_blendv_ps(b, a, mask)
+}
+
+/// `a < b` lane by lane over 256 bits (ordered: false for NaN), as `_mm_cmplt_ps`.
+#[inline]
+#[target_feature(enable = "avx,fma")]
+fn lt256(a: __m256, b: __m256) -> __m256 {
+    _mm256_cmp_ps::<_CMP_LT_OQ>(a, b)
+}
+
+/// `a > b` lane by lane over 256 bits (ordered), as `_mm_cmpgt_ps`.
+#[inline]
+#[target_feature(enable = "avx,fma")]
+fn gt256(a: __m256, b: __m256) -> __m256 {
+    _mm256_cmp_ps::<_CMP_GT_OQ>(a, b)
+}
+
+/// Eight packed `Vec3`s (24 floats) as [`load128`]'s registers of vertices 0–3 in the
+/// low halves and of vertices 4–7 in the high halves.
+#[inline]
+#[target_feature(enable = "avx,fma")]
+fn load256(v: &[Vec3; 8]) -> (__m256, __m256, __m256) {
+    // SAFETY: eight `repr(C)` `Vec3`s are 24 contiguous floats; the six unaligned
+    // 16-byte loads read exactly those.
+    unsafe {
+        let p = v.as_ptr().cast::<f32>();
+        (
+            _mm256_loadu2_m128(p.add(12), p),
+            _mm256_loadu2_m128(p.add(16), p.add(4)),
+            _mm256_loadu2_m128(p.add(20), p.add(8)),
+        )
+    }
+}
+
+/// Writes [`load256`]'s three registers back as eight packed `Vec3`s.
+#[inline]
+#[target_feature(enable = "avx,fma")]
+fn store256(out: &mut [Vec3; 8], a: __m256, b: __m256, c: __m256) {
+    // SAFETY: as in `load256`, the 96 bytes of eight `Vec3`s, written once each.
+    unsafe {
+        let p = out.as_mut_ptr().cast::<f32>();
+        _mm256_storeu2_m128(p.add(12), p, a);
+        _mm256_storeu2_m128(p.add(16), p.add(4), b);
+        _mm256_storeu2_m128(p.add(20), p.add(8), c);
+    }
+}
+
+/// A 3-vector per lane (`Soa`) and its operations, for one register width and
+/// instruction set: `$v` registers of `$n` vertices, `$mul_add(a, b, c) = a·b + c` and
+/// `$mul_sub(a, b, c) = a·b − c` (fused or not), the width's intrinsics for the rest,
+/// and its helpers for selecting, testing lengths, loading and storing. Written so
+/// that with separate roundings every operation matches the portable path (addition
+/// is commutative, so `a·b + c` is `c + a·b`).
+macro_rules! soa {
+    (
+        $feature:literal, $v:ty, $n:literal,
+        mul: $mul:ident, add: $add:ident, mul_add: $mul_add:ident, mul_sub: $mul_sub:ident,
+        and: $and:ident, xor: $xor:ident, div: $div:ident, sqrt: $sqrt:ident,
+        set1: $set1:ident, zero: $zero:ident, lt: $lt:ident, gt: $gt:ident,
+        movemask: $movemask:ident, all: $all:literal, shuffle: $shuffle:ident,
+        select: $select:ident, load: $load:ident, store: $store:ident $(,)?
+    ) => {
+        /// A 3-vector per lane.
+        #[derive(Clone, Copy)]
+        struct Soa {
+            x: $v,
+            y: $v,
+            z: $v,
+        }
+
+        impl Soa {
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn mul(self, s: $v) -> Self {
+                Self {
+                    x: $mul(self.x, s),
+                    y: $mul(self.y, s),
+                    z: $mul(self.z, s),
+                }
+            }
+
+            /// `self · s + o`.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn mul_add(self, s: $v, o: Self) -> Self {
+                Self {
+                    x: $mul_add(self.x, s, o.x),
+                    y: $mul_add(self.y, s, o.y),
+                    z: $mul_add(self.z, s, o.z),
+                }
+            }
+
+            /// The formula of `Vec3A::cross`, operand for operand.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn cross(self, o: Self) -> Self {
+                Self {
+                    x: $mul_sub(self.y, o.z, $mul(o.y, self.z)),
+                    y: $mul_sub(self.z, o.x, $mul(o.z, self.x)),
+                    z: $mul_sub(self.x, o.y, $mul(o.x, self.y)),
+                }
+            }
+
+            /// `(x·x' + y·y') + z·z'`, the order of `Vec3A::dot`.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn dot(self, o: Self) -> $v {
+                $mul_add(self.z, o.z, $mul_add(self.y, o.y, $mul(self.x, o.x)))
+            }
+
+            /// `mask ? a : b`, lane by lane.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn select(mask: $v, a: Self, b: Self) -> Self {
+                Self {
+                    x: $select(mask, a.x, b.x),
+                    y: $select(mask, a.y, b.y),
+                    z: $select(mask, a.z, b.z),
+                }
+            }
+
+            /// Packed `Vec3`s: the loads, then shuffles within each 128-bit lane.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn load(v: &[Vec3; $n]) -> Self {
+                // a = x0 y0 z0 x1, b = y1 z1 x2 y2, c = z2 x3 y3 z3
+                let (a, b, c) = $load(v);
+                let b2c1 = $shuffle::<{ sel(2, 2, 1, 1) }>(b, c);
+                let a1b0 = $shuffle::<{ sel(1, 1, 0, 0) }>(a, b);
+                let b3c2 = $shuffle::<{ sel(3, 3, 2, 2) }>(b, c);
+                let a2b1 = $shuffle::<{ sel(2, 2, 1, 1) }>(a, b);
+                Self {
+                    x: $shuffle::<{ sel(0, 3, 0, 2) }>(a, b2c1),
+                    y: $shuffle::<{ sel(0, 2, 0, 2) }>(a1b0, b3c2),
+                    z: $shuffle::<{ sel(0, 2, 0, 3) }>(a2b1, c),
+                }
+            }
+
+            /// Writes packed `Vec3`s: [`load`](Self::load)'s shuffles undone.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn store(self, out: &mut [Vec3; $n]) {
+                let (x, y, z) = (self.x, self.y, self.z);
+                let x0y0 = $shuffle::<{ sel(0, 0, 0, 0) }>(x, y);
+                let z0x1 = $shuffle::<{ sel(0, 0, 1, 1) }>(z, x);
+                let y1z1 = $shuffle::<{ sel(1, 1, 1, 1) }>(y, z);
+                let x2y2 = $shuffle::<{ sel(2, 2, 2, 2) }>(x, y);
+                let z2x3 = $shuffle::<{ sel(2, 2, 3, 3) }>(z, x);
+                let y3z3 = $shuffle::<{ sel(3, 3, 3, 3) }>(y, z);
+                let a = $shuffle::<{ sel(0, 2, 0, 2) }>(x0y0, z0x1);
+                let b = $shuffle::<{ sel(0, 2, 0, 2) }>(y1z1, x2y2);
+                let c = $shuffle::<{ sel(0, 2, 0, 2) }>(z2x3, y3z3);
+                $store(out, a, b, c);
+            }
+
+            /// `x·p.x + y·p.y + z·p.z + t`, left to right as `Affine3A::transform_point3`.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn transform_point(x: Self, y: Self, z: Self, t: Self, p: Self) -> Self {
+                let xyz = z.mul_add(p.z, y.mul_add(p.y, x.mul(p.x)));
+                Self {
+                    x: $add(xyz.x, t.x),
+                    y: $add(xyz.y, t.y),
+                    z: $add(xyz.z, t.z),
+                }
+            }
+
+            /// `cofactor_normal` and the squared length of its result.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn cofactor_normal(x: Self, y: Self, z: Self, n: Self) -> (Self, $v) {
+                let cx = y.cross(z);
+                let cy = z.cross(x);
+                let cz = x.cross(y);
+                // Times copysign(1, det): flipping the sign bit is the same for numbers.
+                let sign = $and(x.dot(cx), $set1(-0.0));
+                let r = cz.mul_add(n.z, cy.mul_add(n.y, cx.mul(n.x)));
+                let flip = |v| $xor(v, sign);
+                let r = Self {
+                    x: flip(r.x),
+                    y: flip(r.y),
+                    z: flip(r.z),
+                };
+                (r, r.dot(r))
+            }
+
+            /// `unit_or`: `r / |r|`, or the bind normal where `r` has no usable length.
+            #[inline]
+            #[target_feature(enable = $feature)]
+            fn unit_or(r: Self, len2: $v, n: Self) -> Self {
+                let inv_len = $div($set1(1.0), $sqrt(len2));
+                let finite = $lt(inv_len, $set1(f32::INFINITY));
+                let usable = $and(finite, $gt(inv_len, $zero()));
+                let unit = r.mul(inv_len);
+                // Nearly always every lane is usable; then there is nothing to select.
+                if $movemask(usable) == $all {
+                    unit
+                } else {
+                    Self::select(usable, unit, n)
+                }
+            }
+        }
+    };
+}
+
+/// The four-wide kernel for one instruction set: `$mul_add(a, b, c) = a·b + c` and
+/// `$mul_sub(a, b, c) = a·b − c` (see [`soa`]).
 macro_rules! isa_kernel {
     ($isa:ident, $feature:literal, $mul_add:ident, $mul_sub:ident) => {
         mod $isa {
             use super::*;
             use glam::Vec3;
 
-            /// A 3-vector per lane.
-            #[derive(Clone, Copy)]
-            struct Soa {
-                x: __m128,
-                y: __m128,
-                z: __m128,
-            }
+            soa!(
+                $feature, __m128, 4,
+                mul: _mm_mul_ps, add: _mm_add_ps, mul_add: $mul_add, mul_sub: $mul_sub,
+                and: _mm_and_ps, xor: _mm_xor_ps, div: _mm_div_ps, sqrt: _mm_sqrt_ps,
+                set1: _mm_set1_ps, zero: _mm_setzero_ps, lt: _mm_cmplt_ps, gt: _mm_cmpgt_ps,
+                movemask: _mm_movemask_ps, all: 0b1111, shuffle: _mm_shuffle_ps,
+                select: select128, load: load128, store: store128,
+            );
 
             impl Soa {
                 #[inline]
@@ -67,57 +319,6 @@ macro_rules! isa_kernel {
                 fn zero() -> Self {
                     let z = _mm_setzero_ps();
                     Self { x: z, y: z, z }
-                }
-
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn mul(self, s: __m128) -> Self {
-                    Self {
-                        x: _mm_mul_ps(self.x, s),
-                        y: _mm_mul_ps(self.y, s),
-                        z: _mm_mul_ps(self.z, s),
-                    }
-                }
-
-                /// `self · s + o`.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn mul_add(self, s: __m128, o: Self) -> Self {
-                    Self {
-                        x: $mul_add(self.x, s, o.x),
-                        y: $mul_add(self.y, s, o.y),
-                        z: $mul_add(self.z, s, o.z),
-                    }
-                }
-
-                /// The formula of `Vec3A::cross`, operand for operand.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn cross(self, o: Self) -> Self {
-                    Self {
-                        x: $mul_sub(self.y, o.z, _mm_mul_ps(o.y, self.z)),
-                        y: $mul_sub(self.z, o.x, _mm_mul_ps(o.z, self.x)),
-                        z: $mul_sub(self.x, o.y, _mm_mul_ps(o.x, self.y)),
-                    }
-                }
-
-                /// `(x·x' + y·y') + z·z'`, the order of `Vec3A::dot`.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn dot(self, o: Self) -> __m128 {
-                    $mul_add(self.z, o.z, $mul_add(self.y, o.y, _mm_mul_ps(self.x, o.x)))
-                }
-
-                /// `mask ? a : b`, lane by lane.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn select(mask: __m128, a: Self, b: Self) -> Self {
-                    let pick = |a, b| _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b));
-                    Self {
-                        x: pick(a.x, b.x),
-                        y: pick(a.y, b.y),
-                        z: pick(a.z, b.z),
-                    }
                 }
 
                 /// Rows `x`, `y`, `z` of four column vectors (lane 3 of each is ignored).
@@ -132,102 +333,6 @@ macro_rules! isa_kernel {
                         x: _mm_movelh_ps(ab_lo, cd_lo),
                         y: _mm_movehl_ps(cd_lo, ab_lo),
                         z: _mm_movelh_ps(ab_hi, cd_hi),
-                    }
-                }
-
-                /// Four packed `Vec3`s (12 floats).
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn load(v: &[Vec3; 4]) -> Self {
-                    // SAFETY: `Vec3` is `repr(C)` of three f32, so four of them are 12
-                    // contiguous floats; the three unaligned loads read exactly those.
-                    let (a, b, c) = unsafe {
-                        let p = v.as_ptr().cast::<f32>();
-                        (
-                            _mm_loadu_ps(p),
-                            _mm_loadu_ps(p.add(4)),
-                            _mm_loadu_ps(p.add(8)),
-                        )
-                    };
-                    // a = x0 y0 z0 x1, b = y1 z1 x2 y2, c = z2 x3 y3 z3
-                    let b2c1 = _mm_shuffle_ps::<{ sel(2, 2, 1, 1) }>(b, c);
-                    let a1b0 = _mm_shuffle_ps::<{ sel(1, 1, 0, 0) }>(a, b);
-                    let b3c2 = _mm_shuffle_ps::<{ sel(3, 3, 2, 2) }>(b, c);
-                    let a2b1 = _mm_shuffle_ps::<{ sel(2, 2, 1, 1) }>(a, b);
-                    Self {
-                        x: _mm_shuffle_ps::<{ sel(0, 3, 0, 2) }>(a, b2c1),
-                        y: _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(a1b0, b3c2),
-                        z: _mm_shuffle_ps::<{ sel(0, 2, 0, 3) }>(a2b1, c),
-                    }
-                }
-
-                /// Writes four packed `Vec3`s.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn store(self, out: &mut [Vec3; 4]) {
-                    let (x, y, z) = (self.x, self.y, self.z);
-                    let x0y0 = _mm_shuffle_ps::<{ sel(0, 0, 0, 0) }>(x, y);
-                    let z0x1 = _mm_shuffle_ps::<{ sel(0, 0, 1, 1) }>(z, x);
-                    let y1z1 = _mm_shuffle_ps::<{ sel(1, 1, 1, 1) }>(y, z);
-                    let x2y2 = _mm_shuffle_ps::<{ sel(2, 2, 2, 2) }>(x, y);
-                    let z2x3 = _mm_shuffle_ps::<{ sel(2, 2, 3, 3) }>(z, x);
-                    let y3z3 = _mm_shuffle_ps::<{ sel(3, 3, 3, 3) }>(y, z);
-                    let a = _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(x0y0, z0x1);
-                    let b = _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(y1z1, x2y2);
-                    let c = _mm_shuffle_ps::<{ sel(0, 2, 0, 2) }>(z2x3, y3z3);
-                    // SAFETY: as in `load`, the 48 bytes of four `Vec3`s, written once each.
-                    unsafe {
-                        let p = out.as_mut_ptr().cast::<f32>();
-                        _mm_storeu_ps(p, a);
-                        _mm_storeu_ps(p.add(4), b);
-                        _mm_storeu_ps(p.add(8), c);
-                    }
-                }
-
-                /// `x·p.x + y·p.y + z·p.z + t`, left to right as `Affine3A::transform_point3`.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn transform_point(x: Self, y: Self, z: Self, t: Self, p: Self) -> Self {
-                    let xyz = z.mul_add(p.z, y.mul_add(p.y, x.mul(p.x)));
-                    Self {
-                        x: _mm_add_ps(xyz.x, t.x),
-                        y: _mm_add_ps(xyz.y, t.y),
-                        z: _mm_add_ps(xyz.z, t.z),
-                    }
-                }
-
-                /// `cofactor_normal` and the squared length of its result.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn cofactor_normal(x: Self, y: Self, z: Self, n: Self) -> (Self, __m128) {
-                    let cx = y.cross(z);
-                    let cy = z.cross(x);
-                    let cz = x.cross(y);
-                    // Times copysign(1, det): flipping the sign bit is the same for numbers.
-                    let sign = _mm_and_ps(x.dot(cx), _mm_set1_ps(-0.0));
-                    let r = cz.mul_add(n.z, cy.mul_add(n.y, cx.mul(n.x)));
-                    let flip = |v| _mm_xor_ps(v, sign);
-                    let r = Self {
-                        x: flip(r.x),
-                        y: flip(r.y),
-                        z: flip(r.z),
-                    };
-                    (r, r.dot(r))
-                }
-
-                /// `unit_or`: `r / |r|`, or the bind normal where `r` has no usable length.
-                #[inline]
-                #[target_feature(enable = $feature)]
-                fn unit_or(r: Self, len2: __m128, n: Self) -> Self {
-                    let inv_len = _mm_div_ps(_mm_set1_ps(1.0), _mm_sqrt_ps(len2));
-                    let finite = _mm_cmplt_ps(inv_len, _mm_set1_ps(f32::INFINITY));
-                    let usable = _mm_and_ps(finite, _mm_cmpgt_ps(inv_len, _mm_setzero_ps()));
-                    let unit = r.mul(inv_len);
-                    // Nearly always every lane is usable; then there is nothing to select.
-                    if _mm_movemask_ps(usable) == 0b1111 {
-                        unit
-                    } else {
-                        Self::select(usable, unit, n)
                     }
                 }
             }
@@ -336,163 +441,15 @@ mod fma8 {
     use super::*;
     use glam::Vec3;
 
-    /// A 3-vector per lane, vertices 0–3 in the low half and 4–7 in the high half.
-    #[derive(Clone, Copy)]
-    struct Soa {
-        x: __m256,
-        y: __m256,
-        z: __m256,
-    }
-
-    impl Soa {
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn mul(self, s: __m256) -> Self {
-            Self {
-                x: _mm256_mul_ps(self.x, s),
-                y: _mm256_mul_ps(self.y, s),
-                z: _mm256_mul_ps(self.z, s),
-            }
-        }
-
-        /// `self · s + o`.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn mul_add(self, s: __m256, o: Self) -> Self {
-            Self {
-                x: _mm256_fmadd_ps(self.x, s, o.x),
-                y: _mm256_fmadd_ps(self.y, s, o.y),
-                z: _mm256_fmadd_ps(self.z, s, o.z),
-            }
-        }
-
-        /// As the four-wide kernel's `cross`.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn cross(self, o: Self) -> Self {
-            Self {
-                x: _mm256_fmsub_ps(self.y, o.z, _mm256_mul_ps(o.y, self.z)),
-                y: _mm256_fmsub_ps(self.z, o.x, _mm256_mul_ps(o.z, self.x)),
-                z: _mm256_fmsub_ps(self.x, o.y, _mm256_mul_ps(o.x, self.y)),
-            }
-        }
-
-        /// As the four-wide kernel's `dot`.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn dot(self, o: Self) -> __m256 {
-            _mm256_fmadd_ps(
-                self.z,
-                o.z,
-                _mm256_fmadd_ps(self.y, o.y, _mm256_mul_ps(self.x, o.x)),
-            )
-        }
-
-        /// `mask ? a : b`, lane by lane (mask lanes are all ones or all zeros).
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn select(mask: __m256, a: Self, b: Self) -> Self {
-            Self {
-                x: _mm256_blendv_ps(b.x, a.x, mask),
-                y: _mm256_blendv_ps(b.y, a.y, mask),
-                z: _mm256_blendv_ps(b.z, a.z, mask),
-            }
-        }
-
-        /// Eight packed `Vec3`s (24 floats): the four-wide load's shuffles on both halves.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn load(v: &[Vec3; 8]) -> Self {
-            // SAFETY: eight `repr(C)` `Vec3`s are 24 contiguous floats; the six unaligned
-            // 16-byte loads read exactly those.
-            let (a, b, c) = unsafe {
-                let p = v.as_ptr().cast::<f32>();
-                (
-                    _mm256_loadu2_m128(p.add(12), p),
-                    _mm256_loadu2_m128(p.add(16), p.add(4)),
-                    _mm256_loadu2_m128(p.add(20), p.add(8)),
-                )
-            };
-            let b2c1 = _mm256_shuffle_ps::<{ sel(2, 2, 1, 1) }>(b, c);
-            let a1b0 = _mm256_shuffle_ps::<{ sel(1, 1, 0, 0) }>(a, b);
-            let b3c2 = _mm256_shuffle_ps::<{ sel(3, 3, 2, 2) }>(b, c);
-            let a2b1 = _mm256_shuffle_ps::<{ sel(2, 2, 1, 1) }>(a, b);
-            Self {
-                x: _mm256_shuffle_ps::<{ sel(0, 3, 0, 2) }>(a, b2c1),
-                y: _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(a1b0, b3c2),
-                z: _mm256_shuffle_ps::<{ sel(0, 2, 0, 3) }>(a2b1, c),
-            }
-        }
-
-        /// Writes eight packed `Vec3`s.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn store(self, out: &mut [Vec3; 8]) {
-            let (x, y, z) = (self.x, self.y, self.z);
-            let x0y0 = _mm256_shuffle_ps::<{ sel(0, 0, 0, 0) }>(x, y);
-            let z0x1 = _mm256_shuffle_ps::<{ sel(0, 0, 1, 1) }>(z, x);
-            let y1z1 = _mm256_shuffle_ps::<{ sel(1, 1, 1, 1) }>(y, z);
-            let x2y2 = _mm256_shuffle_ps::<{ sel(2, 2, 2, 2) }>(x, y);
-            let z2x3 = _mm256_shuffle_ps::<{ sel(2, 2, 3, 3) }>(z, x);
-            let y3z3 = _mm256_shuffle_ps::<{ sel(3, 3, 3, 3) }>(y, z);
-            let a = _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(x0y0, z0x1);
-            let b = _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(y1z1, x2y2);
-            let c = _mm256_shuffle_ps::<{ sel(0, 2, 0, 2) }>(z2x3, y3z3);
-            // SAFETY: as in `load`, the 96 bytes of eight `Vec3`s, written once each.
-            unsafe {
-                let p = out.as_mut_ptr().cast::<f32>();
-                _mm256_storeu2_m128(p.add(12), p, a);
-                _mm256_storeu2_m128(p.add(16), p.add(4), b);
-                _mm256_storeu2_m128(p.add(20), p.add(8), c);
-            }
-        }
-
-        /// As the four-wide kernel's `transform_point`.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn transform_point(x: Self, y: Self, z: Self, t: Self, p: Self) -> Self {
-            let xyz = z.mul_add(p.z, y.mul_add(p.y, x.mul(p.x)));
-            Self {
-                x: _mm256_add_ps(xyz.x, t.x),
-                y: _mm256_add_ps(xyz.y, t.y),
-                z: _mm256_add_ps(xyz.z, t.z),
-            }
-        }
-
-        /// As the four-wide kernel's `cofactor_normal`.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn cofactor_normal(x: Self, y: Self, z: Self, n: Self) -> (Self, __m256) {
-            let cx = y.cross(z);
-            let cy = z.cross(x);
-            let cz = x.cross(y);
-            let sign = _mm256_and_ps(x.dot(cx), _mm256_set1_ps(-0.0));
-            let r = cz.mul_add(n.z, cy.mul_add(n.y, cx.mul(n.x)));
-            let flip = |v| _mm256_xor_ps(v, sign);
-            let r = Self {
-                x: flip(r.x),
-                y: flip(r.y),
-                z: flip(r.z),
-            };
-            (r, r.dot(r))
-        }
-
-        /// As the four-wide kernel's `unit_or`.
-        #[inline]
-        #[target_feature(enable = "avx,fma")]
-        fn unit_or(r: Self, len2: __m256, n: Self) -> Self {
-            let inv_len = _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_sqrt_ps(len2));
-            let finite = _mm256_cmp_ps::<_CMP_LT_OQ>(inv_len, _mm256_set1_ps(f32::INFINITY));
-            let positive = _mm256_cmp_ps::<_CMP_GT_OQ>(inv_len, _mm256_setzero_ps());
-            let usable = _mm256_and_ps(finite, positive);
-            let unit = r.mul(inv_len);
-            if _mm256_movemask_ps(usable) == 0xff {
-                unit
-            } else {
-                Self::select(usable, unit, n)
-            }
-        }
-    }
+    // Vertices 0–3 in the low halves, 4–7 in the high halves.
+    soa!(
+        "avx,fma", __m256, 8,
+        mul: _mm256_mul_ps, add: _mm256_add_ps, mul_add: _mm256_fmadd_ps, mul_sub: _mm256_fmsub_ps,
+        and: _mm256_and_ps, xor: _mm256_xor_ps, div: _mm256_div_ps, sqrt: _mm256_sqrt_ps,
+        set1: _mm256_set1_ps, zero: _mm256_setzero_ps, lt: lt256, gt: gt256,
+        movemask: _mm256_movemask_ps, all: 0xff, shuffle: _mm256_shuffle_ps,
+        select: select256, load: load256, store: store256,
+    );
 
     /// Four vertices' blended matrices, each as two registers `[x_axis | y_axis]` and
     /// `[z_axis | translation]`: an influence is two 32-byte loads of its joint's
