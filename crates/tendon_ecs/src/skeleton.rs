@@ -7,6 +7,7 @@
 //! direction turns round: its clips become player clips, the player poses it, and the
 //! pose is written back into the bones.
 
+use std::collections::HashSet;
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
@@ -93,6 +94,11 @@ impl SkeletonClip {
 /// written back into the bones. FK, IK's write-back, skinning,
 /// [`Joint`](crate::Joint) followers, snapshots and export then all read one pose of one skeleton
 /// model, whichever file it came from.
+///
+/// The Animate set writes the bones' poses (and the base offset) every tick without
+/// marking the component changed: a change of a `Skeleton` is an edit (of its bones'
+/// parents, extents, rolls or names, or a pose set by hand), and only then does
+/// [`rig_skeletons`] check its rig and skin again.
 #[derive(Component, Debug, Clone, Default)]
 #[require(Character, CharacterPose, CharacterSkin, Transform)]
 pub struct Skeleton {
@@ -119,7 +125,8 @@ pub fn animate_skeleton_clips(
             }
             clip.poses
                 .sample_all(t, &mut clip.cursors, &mut clip.scratch);
-            let bones = &mut skeleton.rig.bones;
+            // A pose, not an edit: see `Skeleton`.
+            let bones = &mut skeleton.bypass_change_detection().rig.bones;
             for (&b, &pose) in clip.bones.iter().zip(&clip.scratch) {
                 if let Some(bone) = bones.get_mut(b as usize) {
                     bone.pose = pose;
@@ -143,13 +150,16 @@ pub fn animate_bone_tracks(
         if skeleton.as_ref().is_some_and(|(_, played)| *played) {
             return Applied::Done;
         }
+        // Poses, not edits: see `Skeleton`.
+        let rig = skeleton
+            .as_mut()
+            .map(|(s, _)| &mut s.bypass_change_detection().rig);
         match (s.target, s.value) {
-            (TrackTarget::BonePose(b), TrackValue::Vector(v)) => skeleton
-                .as_mut()
-                .and_then(|(s, _)| s.rig.bones.get_mut(b as usize).map(|bone| bone.pose = v))
+            (TrackTarget::BonePose(b), TrackValue::Vector(v)) => rig
+                .and_then(|r| r.bones.get_mut(b as usize).map(|bone| bone.pose = v))
                 .into(),
             (TrackTarget::BaseOffset, TrackValue::Vector(v)) => {
-                skeleton.as_mut().map(|(s, _)| s.rig.base_offset = v).into()
+                rig.map(|r| r.base_offset = v).into()
             }
             _ => Applied::WrongValue,
         }
@@ -448,24 +458,43 @@ pub fn rig_skeletons(
     clock: Res<Clock>,
     mut skeletons: Query<(
         Entity,
-        &Skeleton,
+        Ref<Skeleton>,
         &mut Character,
         &mut CharacterSkin,
         Option<Ref<SkeletonClips>>,
-        Has<Animator>,
+        Option<Ref<Animator>>,
         Option<&Transform>,
     )>,
     tracks: Query<(Entity, &SplineTrack)>,
     changed: Query<(), Changed<SplineTrack>>,
     mut removed: RemovedComponents<SplineTrack>,
+    mut unplayed: RemovedComponents<Animator>,
 ) {
     let tracks_changed = !changed.is_empty() || removed.read().next().is_some();
-    let mut items: Vec<_> = skeletons.iter_mut().collect();
+    let unplayed: HashSet<Entity> = unplayed.read().collect();
+    // Nothing to redo for a skeleton unless it, its character or skin, or what plays it
+    // changed since the last tick (the Animate set's own pose writes do not count):
+    // nearly always none has, and they are found without going parallel.
+    let sources_changed = |clips: &Option<Ref<SkeletonClips>>, played: bool| {
+        played && (tracks_changed || clips.as_ref().is_some_and(|c| c.is_changed()))
+    };
+    let mut items: Vec<_> = skeletons
+        .iter_mut()
+        .filter(|(e, skeleton, character, skin, clips, animator, _)| {
+            skeleton.is_changed()
+                || character.is_changed()
+                || skin.is_changed()
+                || sources_changed(clips, animator.is_some())
+                || animator.as_ref().is_some_and(|a| a.is_added())
+                || unplayed.contains(e)
+        })
+        .collect();
     items
         .par_iter_mut()
-        .for_each(|(e, skeleton, character, skin, clips, played, frame)| {
-            let sources_changed =
-                *played && (tracks_changed || clips.as_ref().is_some_and(|c| c.is_changed()));
+        .for_each(|(e, skeleton, character, skin, clips, animator, frame)| {
+            let played = &animator.is_some();
+            let sources_changed = sources_changed(clips, *played);
+            let skeleton = &**skeleton;
             if sources_changed || !asset_fits(&character.0, skeleton, *played) {
                 character.0 = Arc::new(if *played {
                     let own: Vec<&SplineTrack> = tracks
