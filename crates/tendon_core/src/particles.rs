@@ -46,10 +46,9 @@ pub enum ParticleError {
         count_text(*count)
     )]
     OverLimit {
-        /// What is counted ("particles alive", "particles a step").
+        /// What is counted ("particles a step").
         what: &'static str,
-        /// How many the parameters make (`rate × lifetime` alive, `rate × step_size` a
-        /// step, rounded up).
+        /// How many the parameters make (`rate × step_size`, rounded up).
         count: f64,
         /// The limit.
         limit: usize,

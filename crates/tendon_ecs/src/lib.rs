@@ -11,6 +11,24 @@
 //! Every system is thin: it gathers components, runs `tendon_core` on them and writes
 //! the results back. Work on independent entities runs in parallel on rayon's pool and
 //! gives the same bits on any number of threads.
+//!
+//! One file per concept, each with its components and systems; none imports a file
+//! built on it:
+//!
+//! | file | what |
+//! |---|---|
+//! | `clock.rs`, `warnings.rs` | the [`Clock`]; [`Warnings`] about broken data, once each |
+//! | `character.rs` | [`Character`], [`Animator`], [`CharacterPose`], [`CharacterSkin`], [`Joint`]: the player, FK, skin palettes, joint followers |
+//! | `tracks.rs` | [`SplineTrack`] and its channels; the transform and setter targets; [`PlayingTracks`], which every target's system samples through |
+//! | `skeleton.rs` | Scotty3D's bone model ([`Skeleton`], [`SkeletonClips`]), its bone tracks, and how it plays as a character |
+//! | `ik.rs` | [`IkSolver`], [`IkHandle`] |
+//! | `collider.rs` | [`Collider`]: fixed, moving and skinned |
+//! | `skin.rs` | [`SkinnedMesh`], [`JointSkin`], [`MorphTargets`], [`MorphWeights`] and their tracks |
+//! | `mesh.rs` | [`RigidMesh`], [`MeshColor`], [`Surface`] |
+//! | `particles.rs` | [`Emitter`] and its tracks; the Simulate set |
+//! | `plugin.rs` | [`TendonPlugin`]: the systems in the five [`TendonSet`]s |
+//! | `runner.rs`, `threads.rs` | the [`Headless`] runner, worker pools |
+//! | `load/`, `bake.rs`, `snapshot.rs`, `edit.rs`, `scenes.rs` | files into a world (with [`load::LoadOptions`]), worlds into glTF, plain-data snapshots, the editing model, the built-in scenes |
 
 #![warn(missing_docs)]
 
