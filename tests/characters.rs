@@ -347,3 +347,75 @@ fn instances_of_a_mesh_share_its_bind_data_and_keep_their_own_skin() {
     assert_eq!(first_x, [0.0, 5.0, 10.0]);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Load options: what cannot be right for any scene is refused before anything loads;
+/// a mix names the file's clips and gives every character its blend; a clamp stops the
+/// clock's loop.
+#[test]
+fn load_options_are_checked_first_and_mix_the_files_clips() {
+    use tendon_ecs::load::{
+        ClipMix, ClipOptions, LoadError, LoadOptions, OptionsError, spawn_with,
+    };
+    use tendon_ecs::{ClockBlend, Headless};
+    let fox = "../../assets/Fox.glb";
+    let with = |clips: ClipOptions| LoadOptions {
+        clips,
+        ..Default::default()
+    };
+    let fade = |to: &str, at: f32, seconds: f32| ClipOptions {
+        clip: Some("Walk".into()),
+        mix: Some(ClipMix::Fade {
+            to: to.into(),
+            at,
+            seconds,
+        }),
+        ..Default::default()
+    };
+    let mut app = Headless::new();
+    let before = app.world().entities().len();
+    let err = spawn_with(app.world_mut(), fox, &with(fade("Run", -1.0, 0.5))).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LoadError::Options(OptionsError::FadeTime { what: "start", .. })
+        ),
+        "{err}"
+    );
+    let weights = ClipOptions {
+        mix: Some(ClipMix::Weights(vec![("Walk".into(), f32::NAN)])),
+        ..Default::default()
+    };
+    assert!(matches!(
+        spawn_with(app.world_mut(), fox, &with(weights)).unwrap_err(),
+        LoadError::Options(OptionsError::Weight { .. })
+    ));
+    assert_eq!(app.world().entities().len(), before, "nothing loaded");
+    let err = spawn_with(app.world_mut(), fox, &with(fade("Dance", 1.0, 0.5))).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!("{fox}: no clip `Dance` (clips: Survey, Walk, Run)")
+    );
+    let mut app = Headless::new();
+    spawn_with(
+        app.world_mut(),
+        fox,
+        &with(ClipOptions {
+            clamp: true,
+            ..fade("Run", 1.0, 0.5)
+        }),
+    )
+    .unwrap();
+    let w = app.world_mut();
+    let blends: Vec<ClockBlend> = w.query::<&ClockBlend>().iter(w).cloned().collect();
+    assert_eq!(
+        blends,
+        vec![ClockBlend::Fade {
+            from: 1,
+            to: 2,
+            at: 1.0,
+            seconds: 0.5,
+            curve: tendon_core::animation::FadeCurve::Smoothstep,
+        }]
+    );
+    assert_eq!(w.resource::<tendon_ecs::Clock>().loop_range, None);
+}

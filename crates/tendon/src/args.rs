@@ -290,9 +290,10 @@ pub struct Frames {
 }
 
 impl Frames {
-    /// How many frames: at 0, 1/fps, ..., up to `seconds`.
-    pub fn count(&self) -> u64 {
-        (self.seconds * f64::from(self.fps)).floor() as u64 + 1
+    /// How many frames: at 0, 1/fps, ..., up to `seconds` (as a float, so a count past
+    /// `u64` still reads right in a message).
+    pub fn count(&self) -> f64 {
+        (self.seconds * f64::from(self.fps)).floor() + 1.0
     }
 
     /// The tick the scene is run in between frames: 1/60 s, or a frame where frames

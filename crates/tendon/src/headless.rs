@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use tendon::ecs::bevy_ecs::name::Name;
 use tendon::ecs::{Animator, Emitter, Headless, TickStats};
 
-use crate::args::{Limits, SceneArgs};
+use crate::args::{Frames, Limits, SceneArgs};
 use crate::error::{CliError, Result};
 
 /// The scene the arguments name, loaded with their options into a runner of `threads`
@@ -25,9 +25,15 @@ pub fn load(args: &SceneArgs, threads: Option<usize>) -> Result<Headless> {
     Ok(app)
 }
 
+/// The ticks of `tick` that reach `seconds` (a last tick shorter than `tick` counts;
+/// one within 10⁻⁶ of a whole tick's end does not).
+fn tick_count(seconds: f64, tick: f64) -> f64 {
+    (seconds / tick - 1e-6).ceil().max(0.0)
+}
+
 /// Refuses a run of `seconds` in ticks of `tick` past `limit` ticks.
 pub fn check_ticks(seconds: f64, tick: f64, limit: u64) -> Result<()> {
-    let ticks = (seconds / tick - 1e-6).ceil().max(0.0);
+    let ticks = tick_count(seconds, tick);
     if ticks <= limit as f64 {
         Ok(())
     } else {
@@ -40,16 +46,16 @@ pub fn check_ticks(seconds: f64, tick: f64, limit: u64) -> Result<()> {
     }
 }
 
-/// Refuses a bake or render of `seconds` at `fps` past `limit` frames.
-pub fn check_frames(seconds: f64, fps: f32, limit: u64) -> Result<()> {
-    let frames = (seconds * f64::from(fps)).floor() + 1.0;
-    if frames <= limit as f64 {
+/// Refuses a bake or render of more than `limit` frames.
+pub fn check_frames(frames: &Frames, limit: u64) -> Result<()> {
+    let count = frames.count();
+    if count <= limit as f64 {
         Ok(())
     } else {
         Err(CliError::TooManyFrames {
-            seconds,
-            fps,
-            frames,
+            seconds: frames.seconds,
+            fps: frames.fps,
+            frames: count,
             limit,
         })
     }
@@ -133,7 +139,7 @@ pub fn progress_bar(len: u64, unit: &str) -> ProgressBar {
 /// of 1/60) and the run ends on `seconds` exactly.
 pub fn run_with_progress(app: &mut Headless, seconds: f64, tick: f64) -> TickStats {
     let from = app.clock().elapsed;
-    let total = ((seconds - from) / tick - 1e-6).ceil().max(0.0) as u64;
+    let total = tick_count(seconds - from, tick) as u64;
     let bar = progress_bar(total, "ticks");
     let start = Instant::now();
     let mut done = 0;

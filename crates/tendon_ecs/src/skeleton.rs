@@ -492,11 +492,11 @@ pub fn rig_skeletons(
     items
         .par_iter_mut()
         .for_each(|(e, skeleton, character, skin, clips, animator, frame)| {
-            let played = &animator.is_some();
-            let sources_changed = sources_changed(clips, *played);
+            let played = animator.is_some();
+            let sources_changed = sources_changed(clips, played);
             let skeleton = &**skeleton;
-            if sources_changed || !asset_fits(&character.0, skeleton, *played) {
-                character.0 = Arc::new(if *played {
+            if sources_changed || !asset_fits(&character.0, skeleton, played) {
+                character.0 = Arc::new(if played {
                     let own: Vec<&SplineTrack> = tracks
                         .iter()
                         .filter(|(o, t)| poses_skeleton(*o, t, *e))

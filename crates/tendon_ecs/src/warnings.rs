@@ -37,6 +37,11 @@ impl Warnings {
         self.seen.len()
     }
 
+    /// Whether warnings were logged since the last [`take_new`](Self::take_new).
+    pub fn has_new(&self) -> bool {
+        !self.fresh.is_empty()
+    }
+
     /// The warnings logged since the last call, in order, with the entity each is about.
     pub fn take_new(&mut self) -> Vec<(Entity, String)> {
         std::mem::take(&mut self.fresh)

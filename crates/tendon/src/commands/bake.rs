@@ -25,11 +25,11 @@ pub struct BakeArgs {
 /// Bakes the frames and writes the file.
 pub fn bake(args: &BakeArgs, limits: &Limits) -> Result<()> {
     let Frames { seconds, fps } = args.frames;
-    check_frames(seconds, fps, limits.max_frames)?;
+    check_frames(&args.frames, limits.max_frames)?;
     check_ticks(seconds, args.frames.tick(), limits.max_ticks)?;
     let mut app = load(&args.scene, None)?;
     check_emitters(&mut app, &args.scene.scene, seconds, limits)?;
-    let bar = progress_bar(args.frames.count(), "frames");
+    let bar = progress_bar(args.frames.count() as u64, "frames");
     let baked = tendon::bake::bake_with_progress(&mut app, seconds as f32, fps, |done, _| {
         bar.set_position(done as u64)
     });

@@ -76,7 +76,7 @@ impl RenderArgs {
 /// Renders every frame into the output folder (and the GIF and video).
 pub fn render(args: &RenderArgs, limits: &Limits) -> Result<()> {
     let Frames { seconds, fps } = args.frames;
-    check_frames(seconds, fps, limits.max_frames)?;
+    check_frames(&args.frames, limits.max_frames)?;
     check_ticks(seconds, args.frames.tick(), limits.max_ticks)?;
     let (w, h) = args.size;
     // Found before anything is rendered: a missing encoder is one line, at once.
@@ -120,7 +120,7 @@ pub fn render(args: &RenderArgs, limits: &Limits) -> Result<()> {
     };
     let out = args.out.as_path();
     std::fs::create_dir_all(out).map_err(write_err(out))?;
-    let frames = args.frames.count();
+    let frames = args.frames.count() as u64;
     let bar = progress_bar(frames, "frames");
     let start = Instant::now();
     let encode = |e: tendon::render::image::ImageError| CliError::Encode(e.to_string());

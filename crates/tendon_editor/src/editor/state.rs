@@ -94,10 +94,14 @@ impl Editor {
     pub fn step(&mut self, app: &mut Headless, real_dt: f32) {
         app.play_real_time(f64::from(real_dt), &mut self.playback);
         let world = app.world_mut();
-        let fresh = world
-            .get_resource_mut::<tendon_ecs::Warnings>()
-            .map(|mut w| w.take_new())
-            .unwrap_or_default();
+        // Read first: taking them is a write, which every frame need not make.
+        if !world
+            .get_resource::<tendon_ecs::Warnings>()
+            .is_some_and(|w| w.has_new())
+        {
+            return;
+        }
+        let fresh = world.resource_mut::<tendon_ecs::Warnings>().take_new();
         for (e, what) in fresh {
             let line = format!("{}: {what}", name_of(world, e));
             eprintln!("warning: {line}");
