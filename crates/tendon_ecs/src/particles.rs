@@ -118,7 +118,7 @@ pub fn simulate_particles(
         if e.system.reached_limit() {
             warnings.notice(
                 entity,
-                "emitter reached its limit of particles alive (ParticleLimits::max_alive, --max-particles in the program): it spawns again as particles die",
+                "emitter reached its limit of particles alive: it spawns again as they die (raise ParticleLimits::max_alive, or --max-particles in the program)",
             );
         }
     }

@@ -54,7 +54,8 @@ impl Editor {
                 };
             }
             ui.separator();
-            ui.label(&self.status);
+            // A long line ends in an ellipsis within the toolbar; hovering shows it whole.
+            ui.add(egui::Label::new(&self.status).truncate());
         });
     }
 }
