@@ -3,7 +3,7 @@
 //! determinism across thread counts, refitted colliders, bad input).
 
 use tendon_core::collide::{
-    CollideError, CollisionWorld, DeformableCollider, RayCast, StaticCollider,
+    CollideError, Colliders, CollisionWorld, DeformableCollider, RayCast, StaticCollider,
 };
 use tendon_core::glam::{Affine3A, Quat, Vec3, Vec3A};
 use tendon_core::particles::{EmitterParams, Particle, ParticleError, ParticleSystem};
@@ -1293,4 +1293,105 @@ fn tangents_turn_with_the_skin_and_flip_their_sign_in_a_mirror() {
             ..
         })
     ));
+}
+
+/// 20,000 directions spread evenly over the sphere (a Fibonacci lattice).
+fn fibonacci_directions(n: usize) -> impl Iterator<Item = Vec3> {
+    (0..n).map(move |k| {
+        let a = k as f32 * 2.399_963;
+        let z = 1.0 - 2.0 * (k as f32 + 0.5) / n as f32;
+        let r = (1.0 - z * z).sqrt();
+        Vec3::new(r * a.cos(), z, r * a.sin())
+    })
+}
+
+#[test]
+fn a_wall_just_ahead_of_a_ray_is_met_by_every_collider() {
+    // obvhs's wide BVH skips boxes a ray leaves within 1e-4 of its start: cast outward
+    // from 5e-5 inside a sphere, 7 of 20,000 rays met nothing at all, and a particle there
+    // left the sphere. Every collider must meet the wall where the triangles put it.
+    let (local, idx) = uv_sphere(1.0, 24, 48);
+    for offset in [Vec3::ZERO, Vec3::new(100.0, 50.0, -80.0)] {
+        let p: Vec<Vec3> = local.iter().map(|&v| v + offset).collect();
+        let fixed = StaticCollider::new(&p, &idx).unwrap();
+        let mut moving = DeformableCollider::new(&p, &idx).unwrap();
+        moving.refit(&p).unwrap();
+        let tolerance = 2e-6 + 2e-7 * offset.length();
+        let mut wrong = Vec::new();
+        // Nearer than 1e-5 is below f32's reach here (the reference itself is 1e-6 off
+        // at the pole's slivers), and particles stop MIN_CONTACT_RADIUS from walls.
+        for gap in [1e-4, 5e-5, 2e-5, 1e-5] {
+            for dir in fibonacci_directions(20_000) {
+                let wall = brute_force_hit(&p, &idx, offset, dir, 10.0).unwrap();
+                let origin = offset + dir * (wall - gap);
+                let ahead = brute_force_hit(&p, &idx, origin, dir, 10.0).unwrap_or(gap);
+                for (name, scene) in [
+                    ("static", &fixed as &dyn RayCast),
+                    ("deformable", &moving as &dyn RayCast),
+                ] {
+                    let got = scene.closest_hit(origin.into(), dir.into(), 10.0);
+                    if got.is_none_or(|h| (h.distance - ahead).abs() > tolerance) {
+                        wrong.push(format!("{name} at {offset}, gap {gap}, dir {dir}: {got:?}"));
+                    }
+                    // A particle there moving into the wall bounces back inside.
+                    let mut q = Particle {
+                        position: origin,
+                        velocity: dir,
+                        age: 1.0,
+                    };
+                    q.update(&Colliders(&[scene]), Vec3::ZERO, 1e-5, 0.1);
+                    let out = q.position - offset;
+                    let reach = brute_force_hit(&p, &idx, offset, out.normalize(), 10.0).unwrap();
+                    if out.length() >= reach {
+                        wrong.push(format!("{name} at {offset}, gap {gap}, dir {dir}: left"));
+                    }
+                }
+            }
+        }
+        assert!(
+            wrong.is_empty(),
+            "{} wrong, first {:?}",
+            wrong.len(),
+            &wrong[..wrong.len().min(4)]
+        );
+    }
+}
+
+#[test]
+fn a_moving_wall_carries_particles_resting_just_inside_it() {
+    // Particles resting 5e-5 inside a sphere (nearer than the wide BVH's reach) as the
+    // sphere shrinks, moves and turns: seen from the sphere each moves straight at its
+    // wall, which must carry it; none is left outside.
+    let (p, idx) = uv_sphere(1.0, 24, 48);
+    let still = StaticCollider::new(&p, &idx).unwrap();
+    let mut sys = ParticleSystem::new(EmitterParams {
+        radius: 1e-5,
+        rate: 0.0,
+        ..Default::default()
+    })
+    .unwrap();
+    sys.particles = fibonacci_directions(20_000)
+        .map(|dir| Particle {
+            position: dir * (brute_force_hit(&p, &idx, Vec3::ZERO, dir, 10.0).unwrap() - 5e-5),
+            velocity: Vec3::ZERO,
+            age: 1.0,
+        })
+        .collect();
+    let to = Affine3A::from_scale_rotation_translation(
+        Vec3::splat(0.97),
+        Quat::from_axis_angle(Vec3::new(0.2, 1.0, 0.4).normalize(), 0.01),
+        Vec3::new(0.002, -0.001, 0.001),
+    );
+    sys.carry(&still, &Affine3A::IDENTITY, &to, 0.1);
+    let back = to.inverse();
+    let outside = sys
+        .particles
+        .iter()
+        .filter(|q| {
+            let local = back.transform_point3(q.position);
+            let reach = brute_force_hit(&p, &idx, Vec3::ZERO, local.normalize(), 10.0).unwrap();
+            local.length() >= reach
+        })
+        .count();
+    assert_eq!(outside, 0, "of {}", sys.particles.len());
 }

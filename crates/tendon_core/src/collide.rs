@@ -110,9 +110,10 @@ impl RtTri {
         })
     }
 
-    /// Möller-Trumbore with a little edge slack; `f32::INFINITY` for a miss.
+    /// Möller-Trumbore with a little edge slack: the hit `t` with `t_min < t < t_max`,
+    /// `f32::INFINITY` for a miss.
     #[inline(always)]
-    fn intersect(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> f32 {
+    fn intersect(&self, origin: Vec3A, dir: Vec3A, t_min: f32, t_max: f32) -> f32 {
         let p = dir.cross(self.e2);
         let det = self.e1.dot(p);
         if det.abs() < 1e-20 {
@@ -130,7 +131,7 @@ impl RtTri {
             return f32::INFINITY;
         }
         let t = self.e2.dot(q) * inv;
-        if t > 0.0 && t < t_max {
+        if t > t_min && t < t_max {
             t
         } else {
             f32::INFINITY
@@ -408,16 +409,30 @@ impl StaticCollider {
     }
 }
 
+/// How far behind its origin a ray through the wide BVH starts (metres, plus rounding
+/// at the origin's magnitude): obvhs's wide traversal skips every box the ray leaves
+/// within 10⁻⁴ of its start, so a wall nearer than that was missed (7 of 20,000 rays
+/// cast outward from 5·10⁻⁵ inside a sphere met nothing at all). Started this far back,
+/// every wall ahead of the true origin is beyond that reach.
+const WIDE_BVH_BACKOFF: f32 = 2e-4;
+
 impl RayCast for StaticCollider {
     #[inline]
     fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
+        let back = WIDE_BVH_BACKOFF + origin.abs().max_element() * (8.0 * f32::EPSILON);
+        let start = origin - dir * back;
+        // Walls between the backed-off start and the true origin are behind the ray.
         nearest_hit(
             &self.bvh,
             &self.tris,
             &self.starts,
             |id| id,
-            Ray::new(origin, dir, 0.0, t_max),
+            (Ray::new(start, dir, 0.0, t_max + back), back),
         )
+        .map(|h| Hit {
+            distance: h.distance - back,
+            ..h
+        })
     }
 }
 
@@ -440,15 +455,15 @@ impl Traverse for Bvh2 {
     }
 }
 
-/// The nearest of `tris` along `ray`, through `bvh` whose primitive `id` is group
-/// `slot(id)` of `starts` (see [`Groups`]).
+/// The nearest of `tris` along `ray` beyond `t_min`, through `bvh` whose primitive `id`
+/// is group `slot(id)` of `starts` (see [`Groups`]).
 #[inline]
 fn nearest_hit(
     bvh: &impl Traverse,
     tris: &[RtTri],
     starts: &[u32],
     slot: impl Fn(usize) -> usize,
-    ray: Ray,
+    (ray, t_min): (Ray, f32),
 ) -> Option<Hit> {
     if tris.is_empty() {
         return None;
@@ -459,10 +474,10 @@ fn nearest_hit(
         let members = Groups::members(starts, slot(id));
         let (mut t, mut at) = (f32::INFINITY, members.start);
         if members.len() == 1 {
-            t = tris[at].intersect(r.origin, r.direction, r.tmax);
+            t = tris[at].intersect(r.origin, r.direction, t_min, r.tmax);
         } else {
             for i in members {
-                let ti = tris[i].intersect(r.origin, r.direction, r.tmax.min(t));
+                let ti = tris[i].intersect(r.origin, r.direction, t_min, r.tmax.min(t));
                 if ti < t {
                     (t, at) = (ti, i);
                 }
@@ -789,7 +804,7 @@ impl RayCast for DeformableCollider {
             &self.tris,
             &self.starts,
             |id| prim[id] as usize,
-            Ray::new(origin, dir, 0.0, t_max),
+            (Ray::new(origin, dir, 0.0, t_max), 0.0),
         )
     }
 }

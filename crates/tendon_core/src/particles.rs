@@ -140,8 +140,7 @@ const MAX_BOUNCES: u32 = 32;
 /// The smallest radius a particle collides with (metres). A smaller sphere (radius 0
 /// included) collides as this one: its centre stops this far from a surface, never on
 /// it, where rounding puts it on either side (95% of radius-0 particles left a closed
-/// sphere), and rays from it to the surface stay longer than the BVH's traversal
-/// epsilon (obvhs's wide BVH skips hits nearer than 10⁻⁴).
+/// sphere).
 pub const MIN_CONTACT_RADIUS: f32 = 2e-4;
 
 impl Particle {

@@ -296,11 +296,18 @@ pub fn pose_characters(mut characters: Query<(&Character, &GlobalTransform, &mut
         .for_each(|(c, g, pose)| pose.run_fk(&c.0.rig, g.affine()));
 }
 
-/// Skin (first): [`Joint`] entities take their joint's world transform.
+/// Skin (first): [`Joint`] entities take their joint's world transform, and what hangs
+/// under them (a hat under the head, a sword in a hand: entities parented to a joint
+/// follower) is placed from it in the same tick. Bevy's propagation ran before the
+/// joints were posed, so without this they would show the last tick's joint, or on
+/// the first tick the joint's rest transform taken as world.
 pub fn follow_joints(
     poses: Query<&CharacterPose>,
     mut joints: Query<(Entity, &Joint, &mut Transform, &mut GlobalTransform)>,
+    children: Query<&Children>,
+    mut hung: Query<(&Transform, &mut GlobalTransform), Without<Joint>>,
     mut warnings: ResMut<Warnings>,
+    mut stack: bevy_ecs::system::Local<Vec<(Entity, Affine3A)>>,
 ) {
     for (e, joint, mut t, mut g) in &mut joints {
         match poses
@@ -311,8 +318,20 @@ pub fn follow_joints(
             Some(world) => {
                 *t = Transform::from_matrix(world.into());
                 *g = GlobalTransform::from(world);
+                stack.push((e, world));
             }
             None => warnings.once(e, "joint's character or joint is missing"),
+        }
+    }
+    // Down every follower's subtree, parents before children. A joint follower met on
+    // the way is placed by its own joint (above), not by its parent.
+    while let Some((parent, world)) = stack.pop() {
+        for &child in children.get(parent).into_iter().flatten() {
+            if let Ok((local, mut g)) = hung.get_mut(child) {
+                let placed = world * local.compute_affine();
+                *g = GlobalTransform::from(placed);
+                stack.push((child, placed));
+            }
         }
     }
 }
