@@ -445,6 +445,23 @@ impl BoneRig {
         models[bone].transform_point3a(Vec3A::from(self.bones[bone].extent))
     }
 
+    /// Turns `bone` by a local correction (its rotation becomes `rotation · correction`),
+    /// written back as the Euler pose angles nearest its current ones: how the analytic
+    /// IK jobs' corrections ([`TwoBoneIk`](super::TwoBoneIk), [`AimIk`](super::AimIk))
+    /// reach the bone model. Joint limits are not applied. A missing bone, or a
+    /// non-finite or identity correction, changes nothing.
+    pub fn turn_bone(&mut self, bone: usize, correction: Quat) {
+        let Some(b) = self.bones.get_mut(bone) else {
+            return;
+        };
+        if correction == Quat::IDENTITY || !correction.is_finite() {
+            return;
+        }
+        let axes = b.rotation_axes();
+        let turned = pose_rotation(&axes, b.pose) * correction;
+        b.pose = pose_angles(&axes, turned, b.pose);
+    }
+
     /// Tip of `bone` in the current pose (skeleton-local).
     pub fn tip_in_current_pose(&self, bone: usize) -> Option<Vec3> {
         if bone >= self.bones.len() {

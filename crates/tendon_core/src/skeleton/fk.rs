@@ -99,6 +99,15 @@ impl Transform {
         scale: Vec3::ONE,
     };
 
+    /// A translation alone.
+    pub const fn from_translation(translation: Vec3) -> Self {
+        Self {
+            translation,
+            rotation: Quat::IDENTITY,
+            scale: Vec3::ONE,
+        }
+    }
+
     /// The affine matrix `T · R · S`.
     #[inline]
     pub fn to_affine(&self) -> Affine3A {

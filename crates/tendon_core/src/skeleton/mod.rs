@@ -2,7 +2,10 @@
 //! glTF-style rigs ([`JointRig`]), forward kinematics shared by both
 //! ([`LocalToModelJob`]), and inverse kinematics on the bone model: Scotty3D's gradient
 //! descent ([`BoneRig::solve_ik`]) and Levenberg-Marquardt ([`BoneRig::solve_ik_lm`]),
-//! both reporting what they did in an [`IkReport`].
+//! both reporting what they did in an [`IkReport`]. The analytic jobs work on model
+//! transforms of either model: [`TwoBoneIkJob`] (a limb onto a target, bent towards a
+//! pole), [`AimIkJob`] (a joint's line through a target) and [`AimChainJob`] (a look-at
+//! spread over a spine, neck and head).
 //!
 //! Both models reduce to the same thing for FK: a parents-first list of parent
 //! indices and one local transform per joint, composed by [`LocalToModelJob`]
@@ -30,18 +33,22 @@
 //! assert!((report.max_residual - 7.0).abs() < 1e-2);
 //! ```
 
+mod aim;
 mod bones;
 mod fk;
 mod ik;
 mod ik_descent;
 mod ik_lm;
+mod two_bone;
 
 use glam::Vec3;
 
+pub use aim::{AimChainJob, AimIk, AimIkJob};
 pub use bones::{Bone, BoneFrame, BoneRig, IkGoal, JointLimits, pose_angles, pose_rotation};
 pub use fk::{JointPose, JointRig, LocalToModelJob, Transform, check_parents};
 pub use ik::{IkReport, IkStop, IkWorkspace};
 pub use ik_lm::LmOptions;
+pub use two_bone::{TwoBoneIk, TwoBoneIkJob};
 
 /// Marks a joint without a parent in parent-index slices.
 pub const NO_PARENT: u32 = u32::MAX;
@@ -98,6 +105,17 @@ pub enum SkeletonError {
     NonFiniteTarget {
         /// The handle.
         handle: usize,
+    },
+    /// An IK job's input it cannot solve with (NaN, a zero axis, a soften outside
+    /// `(0, 1]`).
+    #[error("{job}: {field} {problem}")]
+    InvalidIkInput {
+        /// Which job.
+        job: &'static str,
+        /// Which input.
+        field: &'static str,
+        /// What is wrong with it.
+        problem: &'static str,
     },
     /// Slices that must match in length do not.
     #[error("{what}: expected {expected} entries, got {got}")]
