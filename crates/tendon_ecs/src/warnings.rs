@@ -20,6 +20,21 @@ impl Warnings {
         self.first(entity, what, "; skipped");
     }
 
+    /// Logs that `entity` is skipped for `what`, with a detail (the error that says
+    /// where), the first time `what` is met for it only.
+    pub fn once_because(
+        &mut self,
+        entity: Entity,
+        what: &'static str,
+        detail: impl std::fmt::Display,
+    ) {
+        if self.seen.insert((entity, what)) {
+            tracing::warn!("{entity}: {what}: {detail}; skipped");
+            self.fresh
+                .push((entity, format!("{what}: {detail}; skipped")));
+        }
+    }
+
     /// Logs `what` about `entity` (nothing is skipped), the first time only.
     pub fn notice(&mut self, entity: Entity, what: &'static str) {
         self.first(entity, what, "");
