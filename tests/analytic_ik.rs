@@ -6,6 +6,7 @@
 
 use std::f32::consts::{PI, TAU};
 
+use tendon_core::collide::{Colliders, RayCast};
 use tendon_core::glam::{Affine3A, DAffine3, Mat4, Quat, Vec3};
 use tendon_core::skeleton::{
     AimChainJob, AimIkJob, BoneRig, SkeletonError, Transform, TwoBoneIk, TwoBoneIkJob,
@@ -710,4 +711,272 @@ fn the_jobs_work_on_the_scotty3d_bone_model() {
             .normalize()
             .abs_diff_eq((target - base).normalize(), 1e-5)
     );
+}
+
+/// A biped's lower body: pelvis (root) 0.92 m up, two legs of 0.43 m bones, ankles
+/// 0.06 m above the floor; the knees bend about x and point +z.
+fn legs_rig() -> (
+    tendon_core::skeleton::JointRig,
+    Vec<tendon_core::skeleton::Leg>,
+) {
+    use tendon_core::skeleton::{JointRig, Leg, NO_PARENT};
+    let t = |x: f32, y: f32| Transform::from_translation(Vec3::new(x, y, 0.0));
+    let rig = JointRig {
+        names: [
+            "pelvis", "hip_l", "knee_l", "ankle_l", "hip_r", "knee_r", "ankle_r",
+        ]
+        .map(String::from)
+        .to_vec(),
+        parents: vec![NO_PARENT, 0, 1, 2, 0, 4, 5],
+        rest: vec![
+            t(0.0, 0.92),
+            t(0.1, 0.0),
+            t(0.0, -0.43),
+            t(0.0, -0.43),
+            t(-0.1, 0.0),
+            t(0.0, -0.43),
+            t(0.0, -0.43),
+        ],
+    };
+    let leg = |j: [u32; 3]| Leg {
+        joints: j,
+        ankle_height: 0.06,
+        mid_axis: Vec3::X,
+        pole: Vec3::Z,
+    };
+    (rig, vec![leg([1, 2, 3]), leg([4, 5, 6])])
+}
+
+/// Ground: a quad of `half` metres about `centre` with normal `normal`.
+fn ground(centre: Vec3, normal: Vec3, half: f32) -> tendon_core::collide::StaticCollider {
+    let n = normal.normalize();
+    let a = n.any_orthonormal_vector();
+    let b = n.cross(a);
+    let p = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .map(|(u, v)| centre + (a * u + b * v) * half)
+        .to_vec();
+    tendon_core::collide::StaticCollider::new(&p, &[0, 1, 2, 0, 2, 3]).unwrap()
+}
+
+/// Runs foot placement on the rig's pose (the rest pose, or `lift_left` raising the
+/// left ankle by bending that knee) over `ground`, with the character at `world`.
+fn place(
+    ground: &dyn RayCast,
+    world: Affine3A,
+    lift_left: f32,
+    weight: f32,
+) -> (
+    Vec<Transform>,
+    Vec<Affine3A>,
+    Vec<tendon_core::skeleton::FootContact>,
+    Vec<Affine3A>,
+) {
+    use tendon_core::skeleton::{FootContact, FootPlacementJob, LocalToModelJob};
+    let (rig, legs) = legs_rig();
+    let mut locals = rig.rest.clone();
+    let mut models = vec![Affine3A::IDENTITY; rig.len()];
+    let mut scratch: Vec<Affine3A> = locals.iter().map(|t| t.to_affine()).collect();
+    LocalToModelJob {
+        parents: &rig.parents,
+        locals: &scratch,
+        root: Affine3A::IDENTITY,
+        models: &mut models,
+    }
+    .run()
+    .unwrap();
+    if lift_left > 0.0 {
+        // Lift the left ankle straight up by solving the leg to a raised point.
+        let ik = TwoBoneIkJob {
+            parent: models[0],
+            start: models[1],
+            mid: models[2],
+            end: models[3].translation.into(),
+            target: Vec3::from(models[3].translation) + Vec3::Y * lift_left,
+            pole: Vec3::Z,
+            mid_axis: Vec3::X,
+            ..TwoBoneIkJob::default()
+        }
+        .run()
+        .unwrap();
+        locals[1].rotation = TwoBoneIk::apply(locals[1].rotation, ik.start_correction);
+        locals[2].rotation = TwoBoneIk::apply(locals[2].rotation, ik.mid_correction);
+        for (s, t) in scratch.iter_mut().zip(&locals) {
+            *s = t.to_affine();
+        }
+        LocalToModelJob {
+            parents: &rig.parents,
+            locals: &scratch,
+            root: Affine3A::IDENTITY,
+            models: &mut models,
+        }
+        .run()
+        .unwrap();
+    }
+    let mut contacts = vec![FootContact::default(); legs.len()];
+    let clip = models.clone();
+    FootPlacementJob {
+        rig: &rig,
+        locals: &mut locals,
+        models: &mut models,
+        world,
+        ground: &Colliders(&[ground]),
+        legs: &legs,
+        pelvis: Some(0),
+        up: Vec3::Y,
+        reach_above: 0.5,
+        reach_below: 0.5,
+        max_pelvis_drop: 0.4,
+        max_tilt: 0.5,
+        weight,
+        contacts: &mut contacts,
+        scratch: &mut scratch,
+    }
+    .run()
+    .unwrap();
+    (locals, models, contacts, clip)
+}
+
+fn at(models: &[Affine3A], j: usize) -> Vec3 {
+    models[j].translation.into()
+}
+
+#[test]
+fn feet_stand_on_flat_ground_steps_and_holes_as_they_are_put() {
+    let flat = ground(Vec3::ZERO, Vec3::Y, 5.0);
+    for (name, world) in [
+        ("at the origin", Affine3A::IDENTITY),
+        (
+            "moved and turned",
+            Affine3A::from_rotation_translation(
+                Quat::from_rotation_y(1.1),
+                Vec3::new(3.0, 0.0, -2.0),
+            ),
+        ),
+    ] {
+        // Flat ground where the clip's floor is: nothing moves.
+        let g = ground(world.transform_point3(Vec3::ZERO), Vec3::Y, 5.0);
+        let (_, models, contacts, _) = place(&g, world, 0.0, 1.0);
+        assert!(
+            contacts.iter().all(|c| c.grounded && c.reached),
+            "{name}: {contacts:?}"
+        );
+        assert!(
+            at(&models, 3).abs_diff_eq(Vec3::new(0.1, 0.06, 0.0), 1e-5),
+            "{name}"
+        );
+        assert!(
+            at(&models, 0).abs_diff_eq(Vec3::new(0.0, 0.92, 0.0), 1e-6),
+            "{name}: the pelvis moved"
+        );
+    }
+    let _ = flat;
+    // A 0.1 m step under the left foot: it stands on it, the pelvis stays.
+    let step = ground(Vec3::new(0.1, 0.1, 0.0), Vec3::Y, 0.05);
+    let both = tendon_core::collide::CollisionWorld {
+        statics: vec![step, ground(Vec3::ZERO, Vec3::Y, 5.0)],
+        deformables: vec![],
+    };
+    let (_, models, contacts, _) = place(&both, Affine3A::IDENTITY, 0.0, 1.0);
+    assert!(
+        at(&models, 3).abs_diff_eq(Vec3::new(0.1, 0.16, 0.0), 1e-5),
+        "{}",
+        at(&models, 3)
+    );
+    assert!(at(&models, 6).abs_diff_eq(Vec3::new(-0.1, 0.06, 0.0), 1e-5));
+    assert!(at(&models, 0).abs_diff_eq(Vec3::new(0.0, 0.92, 0.0), 1e-6));
+    assert!(contacts.iter().all(|c| c.reached));
+    // A 0.15 m hole under the right foot: the pelvis is lowered until it reaches.
+    let hole = tendon_core::collide::CollisionWorld {
+        statics: vec![
+            ground(Vec3::new(-0.1, -0.15, 0.0), Vec3::Y, 0.05),
+            ground(Vec3::new(1.0, 0.0, 0.0), Vec3::Y, 0.95),
+        ],
+        deformables: vec![],
+    };
+    let (_, models, contacts, _) = place(&hole, Affine3A::IDENTITY, 0.0, 1.0);
+    assert!(
+        contacts.iter().all(|c| c.grounded && c.reached),
+        "{contacts:?}"
+    );
+    assert!(
+        at(&models, 6).abs_diff_eq(Vec3::new(-0.1, -0.09, 0.0), 1e-5),
+        "{}",
+        at(&models, 6)
+    );
+    let drop = 0.92 - at(&models, 0).y;
+    assert!(drop > 0.14 && drop < 0.16, "the pelvis dropped {drop}");
+    assert!(at(&models, 3).abs_diff_eq(Vec3::new(0.1, 0.06, 0.0), 1e-5));
+}
+
+#[test]
+fn a_foot_on_a_slope_is_turned_to_it_and_a_lifted_foot_stays_lifted() {
+    let normal = Vec3::new(0.0, 1.0, -0.25).normalize(); // ~14° up towards +z
+    let slope = ground(Vec3::ZERO, normal, 5.0);
+    let (locals, models, contacts, _) = place(&slope, Affine3A::IDENTITY, 0.0, 1.0);
+    let (rig, _) = legs_rig();
+    for (leg, contact) in [3, 6].into_iter().zip(&contacts) {
+        // The ankle is ankle-height above the slope along its normal.
+        let ankle = at(&models, leg);
+        let above = ankle.dot(normal);
+        assert!(
+            (above - 0.06).abs() < 1e-5,
+            "ankle {leg} is {above} above the slope"
+        );
+        // The foot's up (the clip's up, +y at rest) now follows the normal.
+        let foot_up = models[leg].transform_vector3(Vec3::Y).normalize();
+        assert!(
+            foot_up.angle_between(normal) < 1e-4,
+            "{foot_up} vs {normal}"
+        );
+        assert!(contact.reached && contact.normal.abs_diff_eq(normal, 1e-5));
+    }
+    // Bone lengths hold.
+    for (j, p) in [(2usize, 1usize), (3, 2), (5, 4), (6, 5)] {
+        let l = at(&models, j).distance(at(&models, p));
+        assert!(
+            (l - rig.rest[j].translation.length()).abs() < 1e-5,
+            "{j}: {l}"
+        );
+    }
+    let _ = locals;
+    // A foot the clip lifts 0.2 m stays 0.2 m above where the ground puts it, turned
+    // as the clip turns it (a lift past twice the ankle's height takes no tilt).
+    let (_, models, contacts, clip) = place(&slope, Affine3A::IDENTITY, 0.2, 1.0);
+    assert!(
+        (contacts[0].lift - 0.2).abs() < 1e-4,
+        "{}",
+        contacts[0].lift
+    );
+    let ankle = at(&models, 3);
+    let planted = contacts[0].ground + normal * 0.06;
+    assert!(
+        (ankle - planted - Vec3::Y * contacts[0].lift).length() < 1e-4,
+        "{ankle} vs {planted}"
+    );
+    let foot_up = models[3].transform_vector3(Vec3::Y).normalize();
+    let clip_up = clip[3].transform_vector3(Vec3::Y).normalize();
+    assert!(
+        foot_up.angle_between(clip_up) < 1e-4,
+        "a lifted foot is not turned: {foot_up} vs {clip_up}"
+    );
+}
+
+#[test]
+fn feet_with_no_ground_or_no_weight_are_left_as_the_clip_has_them() {
+    let (rig, _) = legs_rig();
+    let far = ground(Vec3::new(0.0, -3.0, 0.0), Vec3::Y, 5.0);
+    for (g, weight) in [
+        (&far, 1.0),
+        (&ground(Vec3::new(0.0, 0.1, 0.0), Vec3::Y, 5.0), 0.0),
+    ] {
+        let (locals, _, contacts, _) = place(g, Affine3A::IDENTITY, 0.0, weight);
+        for (a, b) in locals.iter().zip(&rig.rest) {
+            assert_eq!(
+                a.rotation.to_array().map(f32::to_bits),
+                b.rotation.to_array().map(f32::to_bits)
+            );
+            assert_eq!(a.translation, b.translation);
+        }
+        assert!(contacts.iter().all(|c| !c.grounded && !c.reached));
+    }
 }

@@ -1395,3 +1395,39 @@ fn a_moving_wall_carries_particles_resting_just_inside_it() {
         .count();
     assert_eq!(outside, 0, "of {}", sys.particles.len());
 }
+
+#[test]
+fn a_ray_straight_down_as_minus_y_meets_a_flat_floor() {
+    // (-0, -1, -0): obvhs's wide BVH read -0.0 as both signs at once and missed the
+    // floor (and a slightly tilted one) right under the ray.
+    for normal in [
+        Vec3::Y,
+        Vec3::new(0.01, 1.0, 0.0).normalize(),
+        Vec3::new(-0.3, 1.0, 0.2).normalize(),
+    ] {
+        let a = normal.any_orthonormal_vector();
+        let b = normal.cross(a);
+        let p: Vec<Vec3> = [(-1.0f32, -1.0f32), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            .map(|(u, v)| (a * u + b * v) * 5.0)
+            .to_vec();
+        let idx = [0, 1, 2, 0, 2, 3];
+        let fixed = StaticCollider::new(&p, &idx).unwrap();
+        let mut moving = DeformableCollider::new(&p, &idx).unwrap();
+        moving.refit(&p).unwrap();
+        for dir in [
+            -Vec3::Y,
+            Vec3::new(-0.0, -1.0, 0.0),
+            Vec3::new(0.0, -1.0, -0.0),
+        ] {
+            let origin = Vec3::new(0.1, 0.5, -0.2);
+            let want = brute_force_hit(&p, &idx, origin, dir, 2.0).unwrap();
+            for (name, scene) in [("static", &fixed as &dyn RayCast), ("deformable", &moving)] {
+                let hit = scene.closest_hit(origin.into(), dir.into(), 2.0);
+                assert!(
+                    hit.is_some_and(|h| (h.distance - want).abs() < 1e-5),
+                    "{name}, floor normal {normal}, ray {dir:?}: {hit:?}"
+                );
+            }
+        }
+    }
+}

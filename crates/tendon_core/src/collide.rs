@@ -420,6 +420,10 @@ impl RayCast for StaticCollider {
     #[inline]
     fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
         let back = WIDE_BVH_BACKOFF + origin.abs().max_element() * (8.0 * f32::EPSILON);
+        // -0.0 becomes +0.0: obvhs's wide traversal takes a component's octant from its
+        // sign bit and its inverse from `signum`, which disagree on -0.0, so a ray
+        // straight down as `-Vec3::Y` (-0, -1, -0) missed a floor under it.
+        let dir = dir + Vec3A::ZERO;
         let start = origin - dir * back;
         // Walls between the backed-off start and the true origin are behind the ray.
         nearest_hit(
@@ -799,6 +803,9 @@ impl RayCast for DeformableCollider {
     #[inline]
     fn closest_hit(&self, origin: Vec3A, dir: Vec3A, t_max: f32) -> Option<Hit> {
         let prim = &self.bvh.primitive_indices;
+        // No -0.0 components (see StaticCollider's): the binary traversal takes them
+        // well today, but one rule for both trees.
+        let dir = dir + Vec3A::ZERO;
         nearest_hit(
             &self.bvh,
             &self.tris,

@@ -4,8 +4,9 @@
 //! descent ([`BoneRig::solve_ik`]) and Levenberg-Marquardt ([`BoneRig::solve_ik_lm`]),
 //! both reporting what they did in an [`IkReport`]. The analytic jobs work on model
 //! transforms of either model: [`TwoBoneIkJob`] (a limb onto a target, bent towards a
-//! pole), [`AimIkJob`] (a joint's line through a target) and [`AimChainJob`] (a look-at
-//! spread over a spine, neck and head).
+//! pole), [`AimIkJob`] (a joint's line through a target), [`AimChainJob`] (a look-at
+//! spread over a spine, neck and head) and [`FootPlacementJob`] (feet on the ground
+//! under them, the pelvis lowered to let them reach).
 //!
 //! Both models reduce to the same thing for FK: a parents-first list of parent
 //! indices and one local transform per joint, composed by [`LocalToModelJob`]
@@ -35,6 +36,7 @@
 
 mod aim;
 mod bones;
+mod feet;
 mod fk;
 mod ik;
 mod ik_descent;
@@ -45,6 +47,7 @@ use glam::Vec3;
 
 pub use aim::{AimChainJob, AimIk, AimIkJob};
 pub use bones::{Bone, BoneFrame, BoneRig, IkGoal, JointLimits, pose_angles, pose_rotation};
+pub use feet::{FootContact, FootPlacementJob, Leg};
 pub use fk::{JointPose, JointRig, LocalToModelJob, Transform, check_parents};
 pub use ik::{IkReport, IkStop, IkWorkspace};
 pub use ik_lm::LmOptions;
