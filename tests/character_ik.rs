@@ -233,3 +233,110 @@ fn joints_that_do_not_fit_warn_once_and_leave_the_pose() {
     let warnings = app.world().resource::<Warnings>();
     assert_eq!(warnings.count(), 4, "one warning each");
 }
+
+/// A quad of `half` about `centre` facing `normal`, as a fixed collider entity.
+fn ground(app: &mut Headless, centre: Vec3, normal: Vec3, half: f32) {
+    let n = normal.normalize();
+    let a = n.any_orthonormal_vector();
+    let b = n.cross(a);
+    let p: Vec<Vec3> = [(-1.0f32, -1.0f32), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .map(|(u, v)| centre + (a * u + b * v) * half)
+        .to_vec();
+    app.world_mut()
+        .spawn(tendon_ecs::Collider::fixed(&p, &[0, 1, 2, 0, 2, 3]).unwrap());
+}
+
+/// Every grounded foot stands where its contact says, never below the ground by more
+/// than `slack`; returns how many were grounded.
+fn check_feet(app: &Headless, character: Entity, feet: &[&str], slack: f32) -> usize {
+    let placement = app
+        .world()
+        .get::<tendon_ecs::FootPlacement>(character)
+        .unwrap();
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert_eq!(placement.contacts.len(), feet.len());
+    let mut grounded = 0;
+    for (name, c) in feet.iter().zip(&placement.contacts) {
+        if !c.grounded {
+            continue;
+        }
+        grounded += 1;
+        let j = joint_index(app, character, name);
+        let ankle = Vec3::from(pose.joint_world(j).unwrap().translation);
+        let sent = pose.world.transform_point3(c.target);
+        assert!(c.reached, "{name}: {c:?}");
+        assert!(
+            ankle.distance(sent) < slack,
+            "{name} at {ankle}, sent to {sent}"
+        );
+        let above = (ankle - c.ground).dot(c.normal);
+        assert!(above > -slack, "{name} is {above} under the ground");
+    }
+    grounded
+}
+
+#[test]
+fn the_human_stands_on_a_slope_and_a_step_with_its_pelvis_lowered() {
+    let mut app = Headless::new();
+    tendon_ecs::scenes::spawn(app.world_mut(), "human", None).unwrap();
+    let human = app
+        .world_mut()
+        .query_filtered::<Entity, With<tendon_ecs::Skeleton>>()
+        .single(app.world())
+        .unwrap();
+    // A slope rising 12° towards +z under the left foot, a 0.12 m hole under the right.
+    ground(
+        &mut app,
+        Vec3::new(2.02, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, -0.21),
+        2.0,
+    );
+    ground(&mut app, Vec3::new(-2.02, -0.12, 0.0), Vec3::Y, 2.0);
+    let feet = ["foot_l", "foot_r"];
+    app.world_mut()
+        .entity_mut(human)
+        .insert(tendon_ecs::FootPlacement::new(
+            feet.iter().map(|&f| JointRef::from(f)).collect(),
+            1.8,
+        ));
+    app.tick(0.0);
+    let spine = joint_index(&app, human, "spine");
+    let mut lowest = f32::INFINITY;
+    for _ in 0..30 {
+        app.tick(1.0 / 30.0);
+        assert_eq!(check_feet(&app, human, &feet, 1e-4), 2);
+        lowest = lowest.min(joint_world(&app, human, spine).translation.y);
+    }
+    // The spine's base starts 1 m up; the hole takes the pelvis down with it.
+    assert!(lowest < 0.95, "the pelvis was never lowered: {lowest}");
+    assert_eq!(app.world().resource::<Warnings>().count(), 0);
+}
+
+#[test]
+fn a_fox_stands_on_uneven_ground_on_four_paws() {
+    let (mut app, fox) = fox_world();
+    // Ground tilted 10° about x and z, the fox's back paws on a ledge 6 units up.
+    ground(
+        &mut app,
+        Vec3::new(30.0, 0.0, -20.0),
+        Vec3::new(0.17, 1.0, -0.17),
+        200.0,
+    );
+    let paws = [
+        "b_LeftFoot01_017",
+        "b_RightFoot01_021",
+        "b_LeftHand_011",
+        "b_RightHand_08",
+    ];
+    app.world_mut()
+        .entity_mut(fox)
+        .insert(tendon_ecs::FootPlacement::new(
+            paws.iter().map(|&f| JointRef::from(f)).collect(),
+            100.0,
+        ));
+    for _ in 0..30 {
+        app.tick(1.0 / 30.0);
+        assert_eq!(check_feet(&app, fox, &paws, 1e-3), 4);
+    }
+    assert_eq!(app.world().resource::<Warnings>().count(), 0);
+}

@@ -136,6 +136,12 @@ pub struct CharacterPose {
 }
 
 impl CharacterPose {
+    /// The local pose and the model pose at once (for a job that corrects one and
+    /// reads the other); [`run_fk`](Self::run_fk) afterwards keeps them consistent.
+    pub fn local_and_model_mut(&mut self) -> (&mut [Local], &mut [Affine3A]) {
+        (&mut self.local, &mut self.model)
+    }
+
     /// Joint `j`'s world transform.
     pub fn joint_world(&self, j: usize) -> Option<Affine3A> {
         self.model.get(j).map(|m| self.world * *m)

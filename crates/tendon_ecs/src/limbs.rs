@@ -1,6 +1,7 @@
 //! Analytic IK on any character, glTF rigs and Scotty3D skeletons alike: [`LimbIk`]
-//! (two-bone IK: a leg or an arm onto a target entity, bent towards a pole) and
-//! [`LookAt`] (a look-at spread over a spine, neck and head). Both run in the IK set
+//! (two-bone IK: a leg or an arm onto a target entity, bent towards a pole),
+//! [`LookAt`] (a look-at spread over a spine, neck and head) and [`FootPlacement`]
+//! (feet on the scene's colliders). Both run in the IK set
 //! after the player (and after Scotty3D's handle solver), on each character's
 //! [`CharacterPose`], and redo its FK; turning one on or off fades it over
 //! [`IkBlend::seconds`].
@@ -12,7 +13,8 @@ use bevy_transform::components::GlobalTransform;
 use glam::{Affine3A, Quat, Vec3};
 use rayon::prelude::*;
 use tendon_core::skeleton::{
-    AimChainJob, JointRig, NO_PARENT, SkeletonError, TwoBoneIk, TwoBoneIkJob,
+    AimChainJob, FootContact, FootPlacementJob, JointRig, Leg, NO_PARENT, SkeletonError, TwoBoneIk,
+    TwoBoneIkJob,
 };
 
 use crate::character::{Character, CharacterPose};
@@ -525,5 +527,287 @@ pub fn solve_limbs(
             }
             Err(err) => warnings.once_because(e, "IK left the pose as the player posed it", err),
         }
+    }
+}
+
+/// Feet planted on the ground: on a character (or Scotty3D skeleton) entity, each
+/// listed ankle (or paw) joint, with its parent as the knee and grandparent as the hip,
+/// is placed on the scene's colliders by [`FootPlacementJob`] every tick after the
+/// player: the pelvis lowered so the lowest foot reaches, each leg solved, each foot
+/// turned to the slope. Each leg bends in the plane the clip bends it (its pole is the
+/// clip's knee), so two- and four-legged rigs alike keep their knees and hocks. The
+/// character's own skinned colliders are not ground to it.
+#[derive(Component, Debug, Clone, PartialEq)]
+pub struct FootPlacement {
+    /// The ankle (or paw) joints.
+    pub feet: Vec<JointRef>,
+    /// Each foot's ankle height over a flat floor (model units); `None` takes each
+    /// ankle's height in the rig's rest pose.
+    pub ankle_heights: Option<Vec<f32>>,
+    /// The joint lowered so feet reach; `None` takes the hips' deepest common ancestor
+    /// (every root, when the hips have none).
+    pub pelvis: Option<JointRef>,
+    /// How far above the floor a foot looks for ground (model units).
+    pub reach_above: f32,
+    /// How far below.
+    pub reach_below: f32,
+    /// The most the pelvis is lowered.
+    pub max_pelvis_drop: f32,
+    /// The most a foot turns to a slope (radians).
+    pub max_tilt: f32,
+    /// Fading on and off.
+    pub blend: IkBlend,
+    /// Output: one contact per foot this tick (empty while the joints do not fit).
+    pub contacts: Vec<FootContact>,
+}
+
+impl FootPlacement {
+    /// Placement of these feet on a character about `height` tall (model units): it
+    /// looks for ground `height / 4` above and below the floor, lowers the pelvis by at
+    /// most `height / 4`, and turns feet by up to 30°.
+    pub fn new(feet: Vec<JointRef>, height: f32) -> Self {
+        Self {
+            feet,
+            ankle_heights: None,
+            pelvis: None,
+            reach_above: 0.25 * height,
+            reach_below: 0.25 * height,
+            max_pelvis_drop: 0.25 * height,
+            max_tilt: 30f32.to_radians(),
+            blend: IkBlend::default(),
+            contacts: Vec::new(),
+        }
+    }
+
+    /// The ankles, knees and hips in `rig` (each ankle's parent and grandparent), the
+    /// pelvis, and each ankle's height.
+    pub fn resolve(
+        &self,
+        rig: &JointRig,
+    ) -> Result<(Vec<[u32; 3]>, Option<u32>, Vec<f32>), LimbError> {
+        let mut legs = Vec::with_capacity(self.feet.len());
+        for f in &self.feet {
+            let a = f.resolve(rig)?;
+            let k = rig.parents[a as usize];
+            let h = if k == NO_PARENT {
+                NO_PARENT
+            } else {
+                rig.parents[k as usize]
+            };
+            if h == NO_PARENT {
+                return Err(LimbError::NotAChain {
+                    parent: k,
+                    parent_name: String::from("(no knee and hip above it)"),
+                    child: a,
+                    child_name: rig.names[a as usize].clone(),
+                });
+            }
+            legs.push([h, k, a]);
+        }
+        let pelvis = match &self.pelvis {
+            Some(p) => Some(p.resolve(rig)?),
+            None => common_ancestor(rig, legs.iter().map(|l| l[0])),
+        };
+        let heights = match &self.ankle_heights {
+            Some(h) if h.len() == legs.len() => h.clone(),
+            Some(h) => {
+                return Err(LimbError::Weights {
+                    joints: legs.len(),
+                    weights: h.len(),
+                });
+            }
+            None => {
+                let mut models = vec![Affine3A::IDENTITY; rig.len()];
+                let locals: Vec<Affine3A> = rig.rest.iter().map(|t| t.to_affine()).collect();
+                let _ = tendon_core::skeleton::LocalToModelJob {
+                    parents: &rig.parents,
+                    locals: &locals,
+                    root: Affine3A::IDENTITY,
+                    models: &mut models,
+                }
+                .run();
+                legs.iter()
+                    .map(|l| models[l[2] as usize].translation.y.max(0.0))
+                    .collect()
+            }
+        };
+        Ok((legs, pelvis, heights))
+    }
+}
+
+/// The deepest joint that every one of `joints` is below (or is), if any.
+fn common_ancestor(rig: &JointRig, joints: impl Iterator<Item = u32>) -> Option<u32> {
+    let mut common: Option<u32> = None;
+    for j in joints {
+        let up = match rig.parents[j as usize] {
+            NO_PARENT => return None,
+            p => p,
+        };
+        common = Some(match common {
+            None => up,
+            Some(c) => {
+                // Walk `c` up until `up` is below it (or is it).
+                let mut c = c;
+                loop {
+                    if c == up || is_below(rig, c, up) {
+                        break c;
+                    }
+                    match rig.parents[c as usize] {
+                        NO_PARENT => return None,
+                        p => c = p,
+                    }
+                }
+            }
+        });
+    }
+    common
+}
+
+/// A scene's colliders less those a character stands in (its own skin).
+struct GroundFor<'a> {
+    all: &'a [(Option<Entity>, &'a dyn tendon_core::collide::RayCast)],
+    character: Entity,
+}
+
+impl tendon_core::collide::RayCast for GroundFor<'_> {
+    fn closest_hit(
+        &self,
+        origin: glam::Vec3A,
+        dir: glam::Vec3A,
+        t_max: f32,
+    ) -> Option<tendon_core::collide::Hit> {
+        let mut best = None;
+        let mut limit = t_max;
+        for (owner, c) in self.all {
+            if *owner == Some(self.character) {
+                continue;
+            }
+            if let Some(h) = c.closest_hit(origin, dir, limit) {
+                limit = h.distance;
+                best = Some(h);
+            }
+        }
+        best
+    }
+}
+
+/// IK (after the handle solver, before [`solve_limbs`]): every [`FootPlacement`] on the
+/// scene's colliders as they were last refitted, characters in parallel. Joints that
+/// do not fit are warned about once; the pose stays the player's.
+#[allow(clippy::type_complexity)]
+pub fn place_feet(
+    clock: Res<Clock>,
+    colliders: Query<(
+        &crate::collider::Collider,
+        Option<&crate::skin::SkinnedMesh>,
+    )>,
+    mut characters: Query<(Entity, &Character, &mut CharacterPose, &mut FootPlacement)>,
+    mut warnings: ResMut<Warnings>,
+) {
+    use crate::collider::Collider;
+    if characters.is_empty() {
+        return;
+    }
+    let all: Vec<(Option<Entity>, &dyn tendon_core::collide::RayCast)> = colliders
+        .iter()
+        .filter_map(|(c, skin)| {
+            let owner = skin.map(|s| s.skeleton);
+            match c {
+                Collider::Fixed(s) => Some((None, s as &dyn tendon_core::collide::RayCast)),
+                Collider::Moving { bvh, .. } => {
+                    Some((None, bvh as &dyn tendon_core::collide::RayCast))
+                }
+                Collider::Skinned(b) => b
+                    .as_ref()
+                    .map(|b| (owner, b as &dyn tendon_core::collide::RayCast)),
+            }
+        })
+        .collect();
+    let dt = clock.delta;
+    let mut items: Vec<_> = characters.iter_mut().collect();
+    let failures: Vec<(Entity, LimbError)> = items
+        .par_iter_mut()
+        .filter_map(|(e, c, pose, feet)| {
+            let e = *e;
+            let feet = &mut **feet;
+            feet.blend.advance(dt);
+            let weight = feet.blend.factor();
+            if weight <= 0.0 {
+                feet.contacts.clear();
+                return None;
+            }
+            let rig = &c.0.rig;
+            let (joints, pelvis, heights) = match feet.resolve(rig) {
+                Ok(r) => r,
+                Err(err) => {
+                    feet.contacts.clear();
+                    return Some((e, err));
+                }
+            };
+            let pose = &mut **pose;
+            if pose.model.len() != rig.len() {
+                return None;
+            }
+            // Each leg bends as the clip bends it: its hinge and pole from the pose.
+            let legs: Vec<Leg> = joints
+                .iter()
+                .zip(&heights)
+                .map(|(&[h, k, a], &height)| {
+                    let [ph, pk, pa] =
+                        [h, k, a].map(|j| Vec3::from(pose.model[j as usize].translation));
+                    let line = (pa - ph).normalize_or_zero();
+                    let off = (pk - ph) - line * (pk - ph).dot(line);
+                    let pole = if off.length_squared() > 1e-12 {
+                        off
+                    } else {
+                        Vec3::Z
+                    };
+                    let hinge_model = (pk - ph).cross(pa - pk);
+                    let hinge_model = if hinge_model.length_squared() > 1e-12 {
+                        hinge_model
+                    } else {
+                        Vec3::Y.cross(pole)
+                    };
+                    let knee = pose.model[k as usize];
+                    Leg {
+                        joints: [h, k, a],
+                        ankle_height: height,
+                        mid_axis: knee.matrix3.inverse().mul_vec3(hinge_model.into()).into(),
+                        pole,
+                    }
+                })
+                .collect();
+            feet.contacts.resize(legs.len(), FootContact::default());
+            let mut scratch = vec![Affine3A::IDENTITY; rig.len()];
+            let ground = GroundFor {
+                all: &all,
+                character: e,
+            };
+            let world = pose.world;
+            let (locals, models) = pose.local_and_model_mut();
+            let out = FootPlacementJob {
+                rig,
+                locals,
+                models,
+                world,
+                ground: &ground,
+                legs: &legs,
+                pelvis,
+                up: Vec3::Y,
+                reach_above: feet.reach_above,
+                reach_below: feet.reach_below,
+                max_pelvis_drop: feet.max_pelvis_drop,
+                max_tilt: feet.max_tilt,
+                weight,
+                contacts: &mut feet.contacts,
+                scratch: &mut scratch,
+            }
+            .run();
+            pose.run_fk(rig, world);
+            out.err().map(|err| (e, LimbError::Input(err)))
+        })
+        .collect();
+    for (e, err) in failures {
+        warnings.once_because(e, "foot placement's joints do not fit its rig", err);
     }
 }

@@ -15,7 +15,7 @@ use crate::character::{AnimationEvent, animate_characters, follow_joints, pose_c
 use crate::clock::{Clock, advance_clock_from_time};
 use crate::collider::move_colliders;
 use crate::ik::{animate_ik_tracks, inverse_kinematics};
-use crate::limbs::solve_limbs;
+use crate::limbs::{place_feet, solve_limbs};
 use crate::particles::{animate_emitter_tracks, simulate_particles};
 use crate::skeleton::{animate_bone_tracks, animate_skeleton_clips, pose_skeletons, rig_skeletons};
 use crate::skin::{animate_morph_tracks, skin_meshes};
@@ -117,7 +117,9 @@ impl Plugin for TendonPlugin {
         .add_systems(PostUpdate, pose_characters.in_set(Fk))
         .add_systems(
             PostUpdate,
-            (inverse_kinematics, solve_limbs).chain().in_set(Ik),
+            (inverse_kinematics, place_feet, solve_limbs)
+                .chain()
+                .in_set(Ik),
         )
         .add_systems(
             PostUpdate,
