@@ -62,7 +62,8 @@ pub use clock::{Clock, advance_clock_from_time};
 pub use collider::{Collider, move_colliders};
 pub use ik::{IkHandle, IkMethod, IkSolver, animate_ik_tracks, inverse_kinematics};
 pub use limbs::{
-    FootPlacement, IkBlend, JointRef, LimbError, LimbIk, LookAt, place_feet, solve_limbs,
+    FootPlacement, IkBlend, JointRef, LimbError, LimbIk, LookAt, ResolvedFeet, place_feet,
+    solve_limbs,
 };
 pub use load::LoadLimits;
 pub use mesh::{MeshColor, RigidMesh, Surface};

@@ -581,10 +581,7 @@ impl FootPlacement {
 
     /// The ankles, knees and hips in `rig` (each ankle's parent and grandparent), the
     /// pelvis, and each ankle's height.
-    pub fn resolve(
-        &self,
-        rig: &JointRig,
-    ) -> Result<(Vec<[u32; 3]>, Option<u32>, Vec<f32>), LimbError> {
+    pub fn resolve(&self, rig: &JointRig) -> Result<ResolvedFeet, LimbError> {
         let mut legs = Vec::with_capacity(self.feet.len());
         for f in &self.feet {
             let a = f.resolve(rig)?;
@@ -634,6 +631,10 @@ impl FootPlacement {
         Ok((legs, pelvis, heights))
     }
 }
+
+/// What [`FootPlacement::resolve`] finds in a rig: each leg's hip, knee and ankle, the
+/// pelvis, and each ankle's height.
+pub type ResolvedFeet = (Vec<[u32; 3]>, Option<u32>, Vec<f32>);
 
 /// The deepest joint that every one of `joints` is below (or is), if any.
 fn common_ancestor(rig: &JointRig, joints: impl Iterator<Item = u32>) -> Option<u32> {
@@ -772,7 +773,7 @@ pub fn place_feet(
                     Leg {
                         joints: [h, k, a],
                         ankle_height: height,
-                        mid_axis: knee.matrix3.inverse().mul_vec3(hinge_model.into()).into(),
+                        mid_axis: knee.matrix3.inverse().mul_vec3(hinge_model),
                         pole,
                     }
                 })
