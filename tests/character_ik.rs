@@ -340,3 +340,38 @@ fn a_fox_stands_on_uneven_ground_on_four_paws() {
     }
     assert_eq!(app.world().resource::<Warnings>().count(), 0);
 }
+
+#[test]
+fn the_terrain_walker_climbs_with_feet_on_the_ground_and_eyes_on_the_target() {
+    let mut app = Headless::new();
+    tendon_ecs::scenes::spawn(app.world_mut(), "terrain", None).unwrap();
+    let human = app
+        .world_mut()
+        .query_filtered::<Entity, With<tendon_ecs::Skeleton>>()
+        .single(app.world())
+        .unwrap();
+    let feet = ["foot_l", "foot_r"];
+    let (mut grounded, mut looked, mut ticks) = (0, 0, 0);
+    for _ in 0..330 {
+        app.tick(1.0 / 30.0);
+        grounded += check_feet(&app, human, &feet, 1e-3);
+        let look = app
+            .world_mut()
+            .query::<&LookAt>()
+            .single(app.world())
+            .unwrap();
+        looked += usize::from(look.reached);
+        ticks += 1;
+    }
+    // Both feet found ground every tick, and the gaze its target.
+    assert_eq!(grounded, 2 * ticks);
+    assert_eq!(looked, ticks);
+    // He ends on the top landing: 4 m of 8° slope and five 0.14 m steps up.
+    let summit = 4.0 * 8f32.to_radians().tan() + 5.0 * 0.14;
+    let y = app.world().get::<Transform>(human).unwrap().translation.y;
+    assert!(
+        (y - summit).abs() < 0.02,
+        "he ends {y} m up, the top is {summit}"
+    );
+    assert_eq!(app.world().resource::<Warnings>().count(), 0);
+}

@@ -620,12 +620,12 @@ fn scene_paths_that_are_not_scenes_say_what_they_are() {
     fails_with(
         &tendon(&["run", o]),
         &format!(
-            "{o}: unsupported file type `.obj` (Tendon reads .gltf, .glb or .js3d files, or a built-in scene: default, human, waterfall, crowd)"
+            "{o}: unsupported file type `.obj` (Tendon reads .gltf, .glb or .js3d files, or a built-in scene: default, human, waterfall, crowd, terrain)"
         ),
     );
     fails_with(
         &tendon(&["run", "dancer"]),
-        "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd; or a .gltf, .glb or .js3d file)",
+        "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd, terrain; or a .gltf, .glb or .js3d file)",
     );
     let empty = dir.join("empty.js3d");
     std::fs::write(&empty, br#"{"scene": {}}"#).unwrap();
@@ -743,7 +743,7 @@ fn info_lists_what_a_file_holds() {
     assert!(stdout(&o).contains("skeleton 0 `human`: 20 joints, 1 IK handles\n"));
     fails_with(
         &tendon(&["info", "dancer"]),
-        "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd; or a .gltf, .glb or .js3d file)",
+        "unknown scene `dancer` (built-in scenes: default, human, waterfall, crowd, terrain; or a .gltf, .glb or .js3d file)",
     );
 }
 

@@ -3,12 +3,13 @@
 //! every number as clap reads it (a [`RangeError`] becomes `--flag must be ..., not X`).
 
 use clap::Args;
+use tendon::core::glam::Vec3;
 use tendon::ecs::LoadLimits;
-use tendon::load::{ClipMix, ClipOptions, LoadOptions};
+use tendon::load::{ClipMix, ClipOptions, IkOptions, LoadOptions};
 
 /// What a scene argument accepts.
 pub const SCENE_HELP: &str =
-    "A built-in scene (default, human, waterfall, crowd) or a .gltf, .glb or .js3d file";
+    "A built-in scene (default, human, waterfall, crowd, terrain) or a .gltf, .glb or .js3d file";
 
 /// Ticks one command may run unless `--max-ticks` says otherwise: 4.6 hours of
 /// simulated time at 60 ticks a second. It bounds the wait a mistyped number can cause.
@@ -136,6 +137,35 @@ pub fn size(text: &str) -> Parsed<(u32, u32)> {
     }
 }
 
+/// A point `X,Y,Z` of three finite numbers.
+pub fn point(text: &str) -> Parsed<Vec3> {
+    let parts: Vec<Option<f32>> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f32>().ok().filter(|x| x.is_finite()))
+        .collect();
+    match parts.as_slice() {
+        [Some(x), Some(y), Some(z)] => Ok(Vec3::new(*x, *y, *z)),
+        _ => Err(Box::new(RangeError(format!(
+            "must be X,Y,Z (three finite numbers, for example 1,1.6,2), not `{text}`"
+        )))),
+    }
+}
+
+/// Joint names `NAME,NAME,...`, none empty.
+pub fn joint_names(text: &str) -> Parsed<JointNames> {
+    let names: Vec<String> = text.split(',').map(|n| n.trim().to_owned()).collect();
+    if names.iter().any(String::is_empty) {
+        return Err(Box::new(RangeError(format!(
+            "must be joint names separated by commas (for example foot_l,foot_r), not `{text}`"
+        ))));
+    }
+    Ok(JointNames(names))
+}
+
+/// Joint names, in the order given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointNames(pub Vec<String>);
+
 /// Clips and their weights.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Weights(pub Vec<(String, f32)>);
@@ -220,6 +250,16 @@ pub struct SceneArgs {
     /// Blend a file's characters' clips at fixed weights: CLIP:WEIGHT,CLIP:WEIGHT,...
     #[arg(long, value_parser = weights)]
     pub blend: Option<Weights>,
+    /// Place these ankle (or paw) joints' feet on the scene's meshes: NAME,NAME,...
+    /// (each character that has them all; its pelvis lowers so the lowest foot reaches).
+    #[arg(long, value_parser = joint_names)]
+    pub feet: Option<JointNames>,
+    /// Turn every character's head (and the two joints above it) towards X,Y,Z (world).
+    #[arg(long, value_parser = point, allow_negative_numbers = true)]
+    pub look_at: Option<Vec3>,
+    /// The head joint for --look-at (default: the first joint whose name holds `head`).
+    #[arg(long, requires = "look_at")]
+    pub head: Option<String>,
     /// Most particles one emitter may have alive at once within the run (default
     /// 10,000,000); the viewer stops an emitter's spawning there, with a warning.
     #[arg(long)]
@@ -243,6 +283,9 @@ impl SceneArgs {
             fade_at: 0.0,
             fade_time: 0.5,
             blend: None,
+            feet: None,
+            look_at: None,
+            head: None,
             max_particles: None,
             max_spawns: None,
             max_vertices: None,
@@ -266,6 +309,11 @@ impl SceneArgs {
                 clip: self.clip.clone(),
                 clamp: self.clamp,
                 mix,
+            },
+            ik: IkOptions {
+                feet: self.feet.as_ref().map_or_else(Vec::new, |f| f.0.clone()),
+                look_at: self.look_at,
+                head: self.head.clone(),
             },
             limits: LoadLimits {
                 particles: tendon::core::particles::ParticleLimits {

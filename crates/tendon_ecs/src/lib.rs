@@ -22,7 +22,7 @@
 //! | `tracks.rs` | [`SplineTrack`] and its channels; the transform and setter targets; [`PlayingTracks`], which every target's system samples through |
 //! | `skeleton.rs` | Scotty3D's bone model ([`Skeleton`], [`SkeletonClips`]), its bone tracks, and how it plays as a character |
 //! | `ik.rs` | [`IkSolver`], [`IkHandle`]: Scotty3D's handles on its skeletons |
-//! | `limbs.rs` | [`LimbIk`], [`LookAt`], [`FootPlacement`], [`IkBlend`]: analytic IK on any character |
+//! | `limbs.rs` | [`LimbIk`], [`LookAt`], [`FootPlacement`], [`GroundFollow`], [`IkBlend`]: analytic IK on any character, feet on the ground |
 //! | `collider.rs` | [`Collider`]: fixed, moving and skinned |
 //! | `skin.rs` | [`SkinnedMesh`], [`JointSkin`], [`MorphTargets`], [`MorphWeights`] and their tracks |
 //! | `mesh.rs` | [`RigidMesh`], [`MeshColor`], [`Surface`] |
@@ -62,8 +62,8 @@ pub use clock::{Clock, advance_clock_from_time};
 pub use collider::{Collider, move_colliders};
 pub use ik::{IkHandle, IkMethod, IkSolver, animate_ik_tracks, inverse_kinematics};
 pub use limbs::{
-    FootPlacement, IkBlend, JointRef, LimbError, LimbIk, LookAt, ResolvedFeet, place_feet,
-    solve_limbs,
+    FootPlacement, GroundFollow, IkBlend, JointRef, LimbError, LimbIk, LookAt, ResolvedFeet,
+    follow_ground, place_feet, solve_limbs,
 };
 pub use load::LoadLimits;
 pub use mesh::{MeshColor, RigidMesh, Surface};

@@ -812,3 +812,101 @@ pub fn place_feet(
         warnings.once_because(e, "foot placement's joints do not fit its rig", err);
     }
 }
+
+/// Keeps a character's entity on the ground under it: each tick (in the Animate set,
+/// after tracks and root motion have placed it) its height follows the first collider
+/// below its origin, eased over `seconds` so a step up or down is a rise, not a pop.
+/// With [`FootPlacement`] a walker goes up slopes and stairs: this carries the body,
+/// foot placement puts each foot on its step.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub struct GroundFollow {
+    /// How far above the entity's own height ground is looked for (a step's height).
+    pub reach_above: f32,
+    /// How far below.
+    pub reach_below: f32,
+    /// Seconds the height takes to settle (about two thirds of the way in this time).
+    pub seconds: f32,
+    /// The height added to the entity's translation last tick (`None` before the
+    /// first).
+    pub applied: Option<f32>,
+    /// The translation it left the entity at last tick (to tell whether a track has
+    /// placed it afresh since).
+    pub placed: Option<Vec3>,
+}
+
+impl GroundFollow {
+    /// Looking `reach` above and below, settling in `seconds`.
+    pub fn new(reach: f32, seconds: f32) -> Self {
+        Self {
+            reach_above: reach,
+            reach_below: reach,
+            seconds,
+            applied: None,
+            placed: None,
+        }
+    }
+}
+
+/// Animate (after tracks): every [`GroundFollow`] entity's height onto the ground under
+/// it (colliders as last refitted, less its own skin).
+#[allow(clippy::type_complexity)]
+pub fn follow_ground(
+    clock: Res<Clock>,
+    colliders: Query<(
+        &crate::collider::Collider,
+        Option<&crate::skin::SkinnedMesh>,
+    )>,
+    mut followers: Query<(
+        Entity,
+        &mut bevy_transform::components::Transform,
+        &mut GroundFollow,
+    )>,
+) {
+    use crate::collider::Collider;
+    use tendon_core::collide::RayCast;
+    if followers.is_empty() {
+        return;
+    }
+    let all: Vec<(Option<Entity>, &dyn RayCast)> = colliders
+        .iter()
+        .filter_map(|(c, skin)| match c {
+            Collider::Fixed(s) => Some((None, s as &dyn RayCast)),
+            Collider::Moving { bvh, .. } => Some((None, bvh as &dyn RayCast)),
+            Collider::Skinned(b) => b
+                .as_ref()
+                .map(|b| (skin.map(|s| s.skeleton), b as &dyn RayCast)),
+        })
+        .collect();
+    for (e, mut t, mut follow) in &mut followers {
+        // Where the entity would be without the ground: as a track set it this tick,
+        // or (nothing moved it since) less what was added last tick.
+        let own = if follow.placed == Some(t.translation) {
+            t.translation - Vec3::Y * follow.applied.unwrap_or(0.0)
+        } else {
+            t.translation
+        };
+        // Looked for around where the ground held it last tick.
+        let last = follow.applied.unwrap_or(0.0);
+        let from = own + Vec3::Y * (last + follow.reach_above);
+        let ground = GroundFor {
+            all: &all,
+            character: e,
+        };
+        let length = follow.reach_above + follow.reach_below;
+        let Some(hit) = ground.closest_hit(from.into(), glam::Vec3A::new(0.0, -1.0, 0.0), length)
+        else {
+            continue;
+        };
+        let wanted = last + follow.reach_above - hit.distance;
+        let height = match follow.applied {
+            None => wanted,
+            Some(h) if follow.seconds > 0.0 && clock.delta.is_finite() => {
+                h + (wanted - h) * (1.0 - (-clock.delta.abs() / follow.seconds).exp())
+            }
+            Some(_) => wanted,
+        };
+        t.translation = own + Vec3::Y * height;
+        follow.applied = Some(height);
+        follow.placed = Some(t.translation);
+    }
+}

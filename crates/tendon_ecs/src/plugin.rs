@@ -15,7 +15,7 @@ use crate::character::{AnimationEvent, animate_characters, follow_joints, pose_c
 use crate::clock::{Clock, advance_clock_from_time};
 use crate::collider::move_colliders;
 use crate::ik::{animate_ik_tracks, inverse_kinematics};
-use crate::limbs::{place_feet, solve_limbs};
+use crate::limbs::{follow_ground, place_feet, solve_limbs};
 use crate::particles::{animate_emitter_tracks, simulate_particles};
 use crate::skeleton::{animate_bone_tracks, animate_skeleton_clips, pose_skeletons, rig_skeletons};
 use crate::skin::{animate_morph_tracks, skin_meshes};
@@ -108,13 +108,17 @@ impl Plugin for TendonPlugin {
                 animate_morph_tracks,
                 animate_emitter_tracks,
                 animate_setters,
+                // Walkers onto the ground under them, after their tracks placed them.
+                follow_ground,
                 // Last: the bones as clips, tracks and setters left them.
                 pose_skeletons,
             )
                 .chain()
                 .in_set(Animate),
         )
-        .add_systems(PostUpdate, pose_characters.in_set(Fk))
+        // Rigid colliders follow their entity before IK too, so feet stand on where
+        // the ground is this tick (the Skin set refits them again after joints move).
+        .add_systems(PostUpdate, (pose_characters, move_colliders).in_set(Fk))
         .add_systems(
             PostUpdate,
             (inverse_kinematics, place_feet, solve_limbs)

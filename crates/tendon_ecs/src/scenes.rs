@@ -1,5 +1,6 @@
-//! The example scenes, built by code: `human`, `waterfall`, `crowd` and the built-in
-//! default (a human under a waterfall).
+//! The example scenes, built by code: `human`, `waterfall`, `crowd`, `terrain` (the
+//! human walking up a slope and a flight of stairs, feet planted, looking at a moving
+//! target) and the built-in default (a human under a waterfall).
 
 use bevy_ecs::hierarchy::ChildOf;
 use bevy_ecs::name::Name;
@@ -21,13 +22,13 @@ use crate::skin::SkinnedMesh;
 use crate::tracks::{ActiveClip, Channel, Extrapolation, SplineTrack, TrackTarget};
 
 /// The built-in scenes, by name.
-pub const NAMES: [&str; 4] = ["default", "human", "waterfall", "crowd"];
+pub const NAMES: [&str; 5] = ["default", "human", "waterfall", "crowd", "terrain"];
 
 /// Why a scene could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SceneError {
     /// No scene has this name.
-    #[error("unknown scene `{0}` (built-in scenes: default, human, waterfall, crowd)")]
+    #[error("unknown scene `{0}` (built-in scenes: default, human, waterfall, crowd, terrain)")]
     UnknownScene(String),
     /// The scene has no clip of this name.
     #[error("scene `{scene}` has no clip `{clip}` (clips: {known})")]
@@ -78,6 +79,7 @@ pub fn spawn(world: &mut World, name: &str, clip: Option<&str>) -> Result<(), Sc
         }
         "waterfall" => waterfall(world),
         "crowd" => crowd(world, 100),
+        "terrain" => terrain(world),
         _ => default_scene(world),
     }
     Ok(())
@@ -570,11 +572,16 @@ pub fn human(world: &mut World, at: Vec3, reach: bool, root_motion: bool) -> Ent
 }
 
 fn slab(world: &mut World, name: &'static str, center: Vec3, half: Vec3) {
+    tilted_slab(world, name, center, half, Quat::IDENTITY);
+}
+
+/// A box of half-extents `half` at `center`, turned by `turn`: drawn and collided with.
+fn tilted_slab(world: &mut World, name: &'static str, center: Vec3, half: Vec3, turn: Quat) {
     let (p, idx) = box_mesh(half);
-    let world_p: Vec<Vec3> = p.iter().map(|&v| v + center).collect();
+    let world_p: Vec<Vec3> = p.iter().map(|&v| turn * v + center).collect();
     let mut e = world.spawn((
         Name::new(name),
-        Transform::from_translation(center),
+        Transform::from_translation(center).with_rotation(turn),
         RigidMesh {
             positions: p,
             normals: Vec::new(),
@@ -640,6 +647,101 @@ pub fn waterfall(world: &mut World) {
 pub fn default_scene(world: &mut World) {
     waterfall(world);
     human(world, Vec3::new(0.6, 0.0, 0.0), true, false);
+}
+
+/// The terrain walk: flat ground, a slope rising 8° over 4 m, a landing, five steps of
+/// 0.14 m up, and a top landing. The human walks up it by root motion (1.2 m/s), his
+/// body carried on the ground ([`GroundFollow`]), each foot planted on the slope or its
+/// step ([`FootPlacement`]), his head turning to a target that moves ahead of him
+/// ([`LookAt`]).
+pub fn terrain(world: &mut World) {
+    use crate::limbs::{FootPlacement, GroundFollow, JointRef, LookAt};
+    let rise = 8f32.to_radians();
+    let slope_len = 4.0;
+    let top = slope_len * rise.tan();
+    slab(
+        world,
+        "ground",
+        Vec3::new(0.0, -0.1, -1.0),
+        Vec3::new(2.0, 0.1, 2.0),
+    );
+    // The ramp's top face runs from (z = 1, y = 0) to (z = 5, y = top).
+    let along = slope_len / rise.cos();
+    let mid = Vec3::new(0.0, top / 2.0, 1.0 + slope_len / 2.0);
+    let down = Quat::from_rotation_x(-rise) * Vec3::new(0.0, -0.1, 0.0);
+    tilted_slab(
+        world,
+        "slope",
+        mid + down,
+        Vec3::new(2.0, 0.1, along / 2.0 + 0.02),
+        Quat::from_rotation_x(-rise),
+    );
+    slab(
+        world,
+        "landing",
+        Vec3::new(0.0, top - 0.1, 5.75),
+        Vec3::new(2.0, 0.1, 0.75),
+    );
+    let (step_h, step_d) = (0.14, 0.35);
+    for k in 0..5 {
+        let y = top + step_h * (k + 1) as f32;
+        let z = 6.5 + step_d * (k as f32 + 0.5);
+        let names = ["step 1", "step 2", "step 3", "step 4", "step 5"];
+        slab(
+            world,
+            names[k],
+            Vec3::new(0.0, y / 2.0, z),
+            Vec3::new(2.0, y / 2.0, step_d / 2.0),
+        );
+    }
+    let summit = top + step_h * 5.0;
+    slab(
+        world,
+        "top landing",
+        Vec3::new(0.0, summit / 2.0, 10.75),
+        Vec3::new(2.0, summit / 2.0, 2.5),
+    );
+
+    let body = human(world, Vec3::new(0.0, 0.0, -1.5), false, true);
+    world.entity_mut(body).insert((
+        GroundFollow::new(0.3, 0.15),
+        FootPlacement::new(
+            vec![JointRef::from("foot_l"), JointRef::from("foot_r")],
+            1.8,
+        ),
+    ));
+    // Ahead of him, sweeping side to side at head height, rising with the ground.
+    let path: Vec<(f32, Vec3)> = (0..=24)
+        .map(|k| {
+            let t = k as f32 * 0.5;
+            let z = -1.5 + WALK_SPEED * t + 2.5;
+            let ground = ((z - 1.0) / slope_len).clamp(0.0, 1.0) * top
+                + ((z - 6.5) / (5.0 * step_d)).clamp(0.0, 1.0) * 5.0 * step_h;
+            (
+                t,
+                Vec3::new(
+                    1.2 * (t * 0.9).sin(),
+                    ground + 1.5 + 0.3 * (t * 1.7).sin(),
+                    z,
+                ),
+            )
+        })
+        .collect();
+    let target = world
+        .spawn((
+            Name::new("look-at target"),
+            Transform::from_translation(path[0].1),
+            SplineTrack::new(
+                Channel::Vector(keys(Interpolation::CatmullRom, &path)),
+                TrackTarget::Translation,
+            ),
+        ))
+        .id();
+    let neck = ["chest", "neck", "head"].map(JointRef::from).to_vec();
+    let mut look = LookAt::new(body, neck, target);
+    look.weights = vec![0.25, 0.5, 1.0];
+    look.offset = Vec3::new(0.0, 0.1, 0.08);
+    world.spawn((Name::new("look-at"), look));
 }
 
 /// `n` walking characters of 24 joints (2,474 vertices each) on a grid, phases

@@ -199,10 +199,11 @@ pub fn subject_center(world: &mut World) -> Option<Vec3> {
     (n > 0).then(|| sum / n as f32)
 }
 
-/// A camera on a leash: it slides over the ground (never up or down) after the animated
-/// bodies ([`subject_center`]) once they are more than `slack` from where they were when
-/// it was set, so a character walking by root motion stays in view and one moving on
-/// the spot leaves the camera still.
+/// A camera on a leash: it slides after the animated bodies ([`subject_center`]) once
+/// they are more than `slack` from where they were when it was set, over the ground,
+/// and more than a quarter of it up or down (a walk up a flight of stairs), so a character walking by
+/// root motion stays in view and one moving on the spot (or jumping within the slack)
+/// leaves the camera still.
 #[derive(Debug, Clone, Copy)]
 pub struct CameraLeash {
     /// The camera as framed at the start.
@@ -235,10 +236,17 @@ impl CameraLeash {
     pub fn follow(&mut self, world: &mut World) -> Camera {
         if let Some(now) = subject_center(world) {
             let mut d = now - self.anchor - self.shift;
+            let rise = d.y;
             d.y = 0.0;
             let len = d.length();
             if len > self.slack {
                 self.shift += d * (1.0 - self.slack / len);
+            }
+            // A frame is shallower than it is wide: up and down gets a quarter of the
+            // play.
+            let play = self.slack / 4.0;
+            if rise.abs() > play {
+                self.shift.y += rise - play * rise.signum();
             }
         }
         Camera {

@@ -16,7 +16,7 @@ mod options;
 pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
-pub use options::{ClipMix, ClipOptions, LoadOptions, OptionsError};
+pub use options::{ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError};
 
 /// What a loaded file may make the runtime create (the defaults when the world has no
 /// such resource): each limit refused at load with the limit's name.
@@ -59,6 +59,16 @@ pub enum LoadError {
     /// The file could not be imported.
     #[error(transparent)]
     Import(#[from] tendon_io::IoError),
+    /// No character of the scene has a joint an option names.
+    #[error("{scene}: no character has a joint `{joint}` (joints: {known})")]
+    UnknownJoint {
+        /// The scene.
+        scene: String,
+        /// The joint asked for.
+        joint: String,
+        /// The joints the scene's first character has.
+        known: String,
+    },
     /// The file has no such clip.
     #[error("{file}: no clip `{clip}` (clips: {known})")]
     UnknownClip {
@@ -187,9 +197,11 @@ pub fn spawn_with(
     options: &LoadOptions,
 ) -> Result<Loaded, LoadError> {
     options.clips.validate()?;
+    options.ik.validate()?;
     world.insert_resource(options.limits);
     let loaded = spawn(world, scene, options.clips.clip.as_deref())?;
     options::mix_clips(world, scene, &options.clips)?;
+    options::add_ik(world, scene, &options.ik)?;
     if options.clips.clamp
         && let Some(mut clock) = world.get_resource_mut::<crate::clock::Clock>()
     {

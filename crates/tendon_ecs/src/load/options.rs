@@ -11,6 +11,7 @@ use tendon_core::animation::FadeCurve;
 use super::{LoadError, LoadLimits};
 use crate::character::{Character, CharacterAsset, ClockBlend, FollowClock};
 use crate::clock::Clock;
+use crate::limbs::{FootPlacement, JointRef, LookAt};
 use crate::skeleton::{Skeleton, play_skeleton_clips};
 
 /// How a loaded scene's clips play.
@@ -64,6 +65,12 @@ pub enum OptionsError {
     /// Weights over no clip at all.
     #[error("a blend needs at least one CLIP:WEIGHT")]
     NoWeights,
+    /// A look-at point that is not finite.
+    #[error("the look-at point must be finite, not {0}")]
+    LookAt(glam::Vec3),
+    /// An empty joint name among the feet.
+    #[error("a foot's joint name is empty")]
+    EmptyJointName,
 }
 
 impl ClipOptions {
@@ -97,11 +104,41 @@ impl ClipOptions {
     }
 }
 
+/// IK a load turns on for every character (and Scotty3D skeleton) of the scene.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct IkOptions {
+    /// Ankle (or paw) joints whose feet are placed on the scene's colliders
+    /// ([`FootPlacement`]); every character with all of them gets it.
+    pub feet: Vec<String>,
+    /// A world point every character's head looks at ([`LookAt`]).
+    pub look_at: Option<glam::Vec3>,
+    /// The head joint for `look_at` (by default the first joint whose name holds
+    /// `head`, any case); the look-at spreads over it and the two joints above it.
+    pub head: Option<String>,
+}
+
+impl IkOptions {
+    /// Checks what can be checked without the scene: a finite point, names given.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        if let Some(p) = self.look_at
+            && !p.is_finite()
+        {
+            return Err(OptionsError::LookAt(p));
+        }
+        if self.feet.iter().any(|f| f.trim().is_empty()) {
+            return Err(OptionsError::EmptyJointName);
+        }
+        Ok(())
+    }
+}
+
 /// Everything a load takes besides the scene.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoadOptions {
     /// How its clips play.
     pub clips: ClipOptions,
+    /// IK turned on for its characters.
+    pub ik: IkOptions,
     /// What it may create (put in the world as a resource before the scene loads).
     pub limits: LoadLimits,
 }
@@ -170,4 +207,147 @@ pub(super) fn mix_clips(
         clock.loop_range = None;
     }
     Ok(())
+}
+
+/// The joint names of every character and Scotty3D skeleton of a loaded world.
+fn rigs(world: &mut World) -> Vec<(Entity, Vec<String>, tendon_core::skeleton::JointRig)> {
+    // A skeleton's character is made from its bones at the first tick: its bones name
+    // its joints.
+    let mut out: Vec<(Entity, Vec<String>, tendon_core::skeleton::JointRig)> = world
+        .query_filtered::<(Entity, &Character), Without<Skeleton>>()
+        .iter(world)
+        .map(|(e, c)| (e, c.0.rig.names.clone(), c.0.rig.clone()))
+        .collect();
+    let skeletons: Vec<(Entity, Vec<String>, tendon_core::skeleton::JointRig)> = world
+        .query::<(Entity, &Skeleton)>()
+        .iter(world)
+        .map(|(e, s)| (e, s.names.clone(), s.rig.joint_rig(&s.names)))
+        .collect();
+    out.extend(skeletons);
+    out.sort_by_key(|(e, ..)| *e);
+    out
+}
+
+/// [`IkOptions`] applied to a loaded world: a [`FootPlacement`] on every character
+/// with all the feet named, and a [`LookAt`] at one target entity on every character
+/// with a head. Feet or a head that no character has are refused, naming the joints
+/// the scene's first character has.
+pub(super) fn add_ik(world: &mut World, scene: &str, ik: &IkOptions) -> Result<(), LoadError> {
+    if ik.feet.is_empty() && ik.look_at.is_none() {
+        return Ok(());
+    }
+    let rigs = rigs(world);
+    let known =
+        |names: Option<&Vec<String>>| names.map_or_else(|| "none".to_owned(), |n| n.join(", "));
+    if !ik.feet.is_empty() {
+        ground_rigid_meshes(world);
+        let mut placed = 0;
+        for (e, names, rig) in &rigs {
+            if !ik.feet.iter().all(|f| names.contains(f)) {
+                continue;
+            }
+            // The character's height: its highest joint in the rest pose.
+            let mut models = vec![glam::Affine3A::IDENTITY; rig.len()];
+            let mut locals = vec![glam::Affine3A::IDENTITY; rig.len()];
+            let _ = rig.model_transforms_into(
+                &rig.rest_pose(),
+                glam::Affine3A::IDENTITY,
+                &mut locals,
+                &mut models,
+            );
+            let height = models
+                .iter()
+                .map(|m| m.translation.y)
+                .fold(0.0f32, f32::max);
+            let height = if height > 0.0 { height } else { 1.0 };
+            let feet = ik.feet.iter().map(|f| JointRef::Name(f.clone())).collect();
+            world
+                .entity_mut(*e)
+                .insert(FootPlacement::new(feet, height));
+            placed += 1;
+        }
+        if placed == 0 {
+            let missing = ik
+                .feet
+                .iter()
+                .find(|f| !rigs.first().is_some_and(|(_, n, _)| n.contains(f)))
+                .cloned()
+                .unwrap_or_default();
+            return Err(LoadError::UnknownJoint {
+                scene: scene.to_owned(),
+                joint: missing,
+                known: known(rigs.first().map(|r| &r.1)),
+            });
+        }
+    }
+    if let Some(point) = ik.look_at {
+        let target = world
+            .spawn((
+                bevy_ecs::name::Name::new("look-at target"),
+                bevy_transform::components::Transform::from_translation(point),
+            ))
+            .id();
+        let mut looking = 0;
+        for (e, names, rig) in &rigs {
+            let head = match &ik.head {
+                Some(h) => names.iter().position(|n| n == h),
+                None => names
+                    .iter()
+                    .position(|n| n.to_ascii_lowercase().contains("head")),
+            };
+            let Some(head) = head else { continue };
+            // The head and up to two joints above it, parents first.
+            let mut chain = vec![head as u32];
+            while chain.len() < 3 {
+                match rig.parents[chain[0] as usize] {
+                    tendon_core::skeleton::NO_PARENT => break,
+                    p => chain.insert(0, p),
+                }
+            }
+            let chain = chain.into_iter().map(JointRef::Index).collect();
+            world.spawn(LookAt::new(*e, chain, target));
+            looking += 1;
+        }
+        if looking == 0 {
+            return Err(LoadError::UnknownJoint {
+                scene: scene.to_owned(),
+                joint: ik
+                    .head
+                    .clone()
+                    .unwrap_or_else(|| "a joint named *head*".to_owned()),
+                known: known(rigs.first().map(|r| &r.1)),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Gives every rigid mesh (a mesh following a node that is not a character) a moving
+/// collider at its node, unless the node has one: what feet stand on in a file.
+fn ground_rigid_meshes(world: &mut World) {
+    use crate::collider::Collider;
+    use crate::skin::SkinnedMesh;
+    let rigid: Vec<(Entity, Vec<glam::Vec3>, Vec<u32>)> = world
+        .query::<&SkinnedMesh>()
+        .iter(world)
+        .filter(|m| !m.indices.is_empty())
+        .map(|m| (m.skeleton, m.bind_positions.to_vec(), m.indices.to_vec()))
+        .collect();
+    for (node, positions, indices) in rigid {
+        let Ok(e) = world.get_entity(node) else {
+            continue;
+        };
+        // A mesh on a character's joint (a hat, a sword) is the character's, not ground.
+        if e.contains::<Character>()
+            || e.contains::<Skeleton>()
+            || e.contains::<Collider>()
+            || e.contains::<crate::character::Joint>()
+        {
+            continue;
+        }
+        // A mesh whose triangles are all degenerate collides with nothing.
+        if let Ok(c) = Collider::moving(&positions, &indices) {
+            world.entity_mut(node).insert(c);
+        }
+    }
 }
