@@ -1291,3 +1291,155 @@ fn render_looks_standard_by_default_and_flat_on_request() {
         stderr(&o)
     );
 }
+
+/// A biped standing over two floor levels (left half 0.1 up, right half 0.1 down),
+/// written as glTF with its ground as a rigid mesh: the legs' joints and the file.
+fn write_biped_over_a_step(dir: &std::path::Path) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let ground: [[f32; 3]; 8] = [
+        [-1.0, 0.1, -1.0],
+        [0.0, 0.1, -1.0],
+        [0.0, 0.1, 1.0],
+        [-1.0, 0.1, 1.0],
+        [0.0, -0.1, -1.0],
+        [1.0, -0.1, -1.0],
+        [1.0, -0.1, 1.0],
+        [0.0, -0.1, 1.0],
+    ];
+    let indices: [u16; 12] = [0, 3, 2, 0, 2, 1, 4, 7, 6, 4, 6, 5];
+    let mut bytes: Vec<u8> = ground
+        .iter()
+        .flatten()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    bytes.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join("biped.bin"), &bytes).unwrap();
+    let leg = |name: &str, x: f32, first: usize| {
+        [
+            serde_json::json!({"name": format!("Hip{name}"), "translation": [x, 0, 0], "children": [first + 1]}),
+            serde_json::json!({"name": format!("Knee{name}"), "translation": [0, -0.5, 0.02], "children": [first + 2]}),
+            serde_json::json!({"name": format!("Ankle{name}"), "translation": [0, -0.45, -0.02]}),
+        ]
+    };
+    let mut nodes = vec![
+        serde_json::json!({"name": "Pelvis", "translation": [0, 1, 0], "children": [1, 4, 7]}),
+    ];
+    nodes.extend(leg("L", -0.2, 1));
+    nodes.extend(leg("R", 0.2, 4));
+    nodes.extend([
+        serde_json::json!({"name": "Spine", "translation": [0, 0.3, 0], "children": [8]}),
+        serde_json::json!({"name": "Neck", "translation": [0, 0.2, 0], "children": [9]}),
+        serde_json::json!({"name": "Head", "translation": [0, 0.1, 0]}),
+        serde_json::json!({"name": "Ground", "mesh": 0}),
+    ]);
+    let gltf = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": [0, 10]}],
+        "nodes": nodes,
+        "skins": [{"joints": [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "buffers": [{"byteLength": bytes.len(), "uri": "biped.bin"}],
+        "bufferViews": [
+            {"buffer": 0, "byteLength": 96},
+            {"buffer": 0, "byteOffset": 96, "byteLength": 24}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3", "min": [-1, -0.1, -1], "max": [1, 0.1, 1]},
+            {"bufferView": 1, "componentType": 5123, "count": 12, "type": "SCALAR"}
+        ]
+    });
+    let path = dir.join("biped.gltf");
+    std::fs::write(&path, serde_json::to_vec(&gltf).unwrap()).unwrap();
+    path
+}
+
+/// Each named joint's world transform in `tendon sample --json`'s output.
+fn sampled_joints(o: &Output, names: &[&str]) -> Vec<tendon_core::glam::Mat4> {
+    assert!(o.status.success(), "{}", stderr(o));
+    let value: serde_json::Value = serde_json::from_str(&stdout(o)).expect("valid JSON");
+    let joints = value["skeletons"][0]["joints"].as_array().unwrap();
+    names
+        .iter()
+        .map(|name| {
+            let j = joints
+                .iter()
+                .find(|j| j["name"] == *name)
+                .unwrap_or_else(|| panic!("no joint {name}"));
+            let m: Vec<f32> = j["world"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap() as f32)
+                .collect();
+            tendon_core::glam::Mat4::from_cols_slice(&m)
+        })
+        .collect()
+}
+
+/// `--feet` puts each ankle its rest height over the ground under it (one foot up a
+/// step, one down: the pelvis lowered so the low foot reaches, the high knee bent) and
+/// `--look-at` turns the head's gaze (+z) through the point; without them the rest pose.
+#[test]
+fn feet_and_look_at_flags_place_a_files_characters() {
+    use tendon_core::glam::Vec3;
+    let dir = std::env::temp_dir().join(format!("tendon-biped-{}", std::process::id()));
+    let path = write_biped_over_a_step(&dir);
+    let file = path.to_str().unwrap();
+    let names = ["AnkleL", "AnkleR", "Pelvis", "Head", "HipL", "KneeL"];
+    let plain = sampled_joints(
+        &tendon(&["sample", file, "--time", "0.5", "--json"]),
+        &names,
+    );
+    for a in &plain[..2] {
+        assert!((a.w_axis.y - 0.05).abs() < 1e-5, "rest ankle {}", a.w_axis);
+    }
+    let target = Vec3::new(3.0, 1.2, 1.0);
+    let placed = sampled_joints(
+        &tendon(&[
+            "sample",
+            file,
+            "--time",
+            "0.5",
+            "--json",
+            "--feet",
+            "AnkleL,AnkleR",
+            "--look-at",
+            "3,1.2,1",
+        ]),
+        &names,
+    );
+    let [left, right, pelvis, head, hip, knee] = placed[..] else {
+        unreachable!()
+    };
+    // Each ankle over where it stood, its rest height (0.05) over its floor.
+    assert!(
+        (left.w_axis.y - 0.15).abs() < 1e-4,
+        "left ankle {}",
+        left.w_axis
+    );
+    assert!(
+        (right.w_axis.y + 0.05).abs() < 1e-4,
+        "right ankle {}",
+        right.w_axis
+    );
+    for (p, q) in [(left, plain[0]), (right, plain[1])] {
+        assert!((p.w_axis.x - q.w_axis.x).abs() < 1e-4 && (p.w_axis.z - q.w_axis.z).abs() < 1e-4);
+    }
+    // The right leg (0.9508 long) reaches 1.05 below its hip only with the pelvis down.
+    let reach = Vec3::new(0.0, -0.5, 0.02).length() + Vec3::new(0.0, -0.45, -0.02).length();
+    let drop = plain[2].w_axis.y - pelvis.w_axis.y;
+    assert!(
+        (drop - (1.05 - reach)).abs() < 1e-3,
+        "pelvis dropped {drop}"
+    );
+    // Bone lengths hold; the high knee bends forward (+z), as the file bends it.
+    let len = |a: Vec3, b: Vec3| a.distance(b);
+    assert!((len(hip.w_axis.truncate(), knee.w_axis.truncate()) - 0.5004).abs() < 1e-4);
+    assert!(knee.w_axis.z > 0.05, "knee {}", knee.w_axis);
+    // The gaze passes through the target.
+    let eyes = head.w_axis.truncate();
+    let gaze = head.z_axis.truncate().normalize();
+    let to = (target - eyes).normalize();
+    assert!(gaze.dot(to) > 1.0 - 1e-4, "gaze {gaze}, target along {to}");
+    std::fs::remove_dir_all(&dir).ok();
+}

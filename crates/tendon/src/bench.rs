@@ -33,28 +33,67 @@ pub struct Row {
     pub cpu_per_wall: f64,
 }
 
-/// Every benchmark; `quick` shrinks sizes and repetitions to run in seconds.
-pub fn run(quick: bool, mut progress: impl FnMut(&str)) -> Vec<Row> {
+/// The names [`run`]'s `only` picks rows by, in the order they run.
+pub const NAMES: [&str; 10] = [
+    "splines",
+    "fk",
+    "skinning",
+    "particles",
+    "deforming-particles",
+    "crowd",
+    "foxes",
+    "fading-foxes",
+    "pinned-foxes",
+    "footed-foxes",
+];
+
+/// Every benchmark, or where `only` names some (from [`NAMES`]) just those; `quick`
+/// shrinks sizes and repetitions to run in seconds.
+pub fn run(quick: bool, only: &[String], mut progress: impl FnMut(&str)) -> Vec<Row> {
     let reps = if quick { 5 } else { 15 };
     let scale = if quick { 10 } else { 1 };
+    let wanted = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
     let mut rows = Vec::new();
     let mut push = |row: Row, progress: &mut dyn FnMut(&str)| {
         progress(&row.work);
         rows.push(row);
     };
-    push(splines(10_000 / scale, reps), &mut progress);
-    push(fk(1000 / scale, reps), &mut progress);
-    push(skinning(1_000_000 / scale, reps), &mut progress);
-    push(particles(100_000 / scale, quick, reps), &mut progress);
-    push(
-        deforming_particles(100_000 / scale, quick, reps),
-        &mut progress,
-    );
-    push(crowd(1000 / scale, reps), &mut progress);
+    if wanted("splines") {
+        push(splines(10_000 / scale, reps), &mut progress);
+    }
+    if wanted("fk") {
+        push(fk(1000 / scale, reps), &mut progress);
+    }
+    if wanted("skinning") {
+        push(skinning(1_000_000 / scale, reps), &mut progress);
+    }
+    if wanted("particles") {
+        push(particles(100_000 / scale, quick, reps), &mut progress);
+    }
+    if wanted("deforming-particles") {
+        let r = deforming_particles(100_000 / scale, quick, reps);
+        push(r, &mut progress);
+    }
+    if wanted("crowd") {
+        push(crowd(1000 / scale, reps), &mut progress);
+    }
+    let fox_rows = ["foxes", "fading-foxes", "pinned-foxes", "footed-foxes"];
+    if !fox_rows.iter().any(|n| wanted(n)) {
+        return rows;
+    }
     if let Some(fox) = fox() {
-        push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
-        push(foxes(&fox, 1000 / scale, reps, true), &mut progress);
-        push(pinned_foxes(&fox, 1000 / scale, reps), &mut progress);
+        if wanted("foxes") {
+            push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
+        }
+        if wanted("fading-foxes") {
+            push(foxes(&fox, 1000 / scale, reps, true), &mut progress);
+        }
+        if wanted("pinned-foxes") {
+            push(pinned_foxes(&fox, 1000 / scale, reps), &mut progress);
+        }
+        if wanted("footed-foxes") {
+            push(footed_foxes(&fox, 1000 / scale, reps), &mut progress);
+        }
     }
     rows
 }
@@ -224,6 +263,69 @@ fn spawn_foxes(
         }
     }
     app.tick(1.0 / 60.0);
+}
+
+/// Rolling ground under the Fox grid of [`spawn_foxes`]: a 64 × 64 quad heightfield,
+/// bumps of ±8 units (a Fox is about 100 long), as a fixed collider.
+fn rolling_ground(app: &mut Headless, count: usize) {
+    let side = 150.0 * (count.div_ceil(32).max(32)) as f32;
+    let (p, idx) = tendon_core::shapes::height_grid(
+        glam::Vec2::splat(-150.0),
+        glam::Vec2::splat(side - 150.0),
+        64,
+        |x, z| 8.0 * (x * 0.013).sin() * (z * 0.017).cos(),
+    );
+    if let Ok(c) = tendon_ecs::Collider::fixed(&p, &idx) {
+        app.world_mut().spawn(c);
+    }
+}
+
+/// The Fox tick of [`foxes`] with every Fox's four paws placed on rolling ground (a ray
+/// each, the pelvis lowered, four two-bone solves, paws turned to the slope) against
+/// the same Foxes over the same ground without it.
+fn footed_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Row {
+    use tendon_ecs::load::CharacterTemplate;
+    let dt = 1.0 / 60.0;
+    let work = format!("{count} Foxes running with four paws placed on rolling ground, per tick");
+    let Ok(template) = CharacterTemplate::from_gltf(asset, "Fox.glb", 0) else {
+        return row(work, Timing::NONE, "none");
+    };
+    let paws = [
+        "b_LeftFoot01_017",
+        "b_RightFoot01_021",
+        "b_LeftHand_011",
+        "b_RightHand_08",
+    ];
+    let foxes = |footed: bool| {
+        let mut app = Headless::new();
+        rolling_ground(&mut app, count);
+        spawn_foxes(&mut app, &template, count, false);
+        if footed {
+            let characters: Vec<_> = app
+                .world_mut()
+                .query_filtered::<tendon_ecs::bevy_ecs::entity::Entity, tendon_ecs::bevy_ecs::query::With<tendon_ecs::Animator>>()
+                .iter(app.world())
+                .collect();
+            for e in characters {
+                let feet = paws
+                    .iter()
+                    .map(|&p| tendon_ecs::JointRef::from(p))
+                    .collect();
+                app.world_mut()
+                    .entity_mut(e)
+                    .insert(tendon_ecs::FootPlacement::new(feet, 100.0));
+            }
+            app.tick(dt);
+        }
+        app
+    };
+    let (mut a, mut b) = (foxes(true), foxes(false));
+    let t = paired(reps, |tendon| if tendon { a.tick(dt) } else { b.tick(dt) });
+    row(
+        work,
+        t,
+        "the same Foxes over the same ground, unplaced (animate + FK + palettes)",
+    )
 }
 
 /// The Fox tick of [`foxes`] on a pool of pinned workers ([`tendon_ecs::threads`])

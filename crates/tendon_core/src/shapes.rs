@@ -66,6 +66,37 @@ pub fn box_mesh(half: Vec3) -> (Vec<Vec3>, Vec<u32>) {
     (p, idx)
 }
 
+/// Ground over the rectangle from `min` to `max` (x, z) as a grid of `cells` × `cells`
+/// quads (at least 1), each vertex at the height `height(x, z)`: positions and triangle
+/// indices wound counter-clockwise seen from above (+y). Non-finite heights are 0.
+pub fn height_grid(
+    min: glam::Vec2,
+    max: glam::Vec2,
+    cells: u32,
+    height: impl Fn(f32, f32) -> f32,
+) -> (Vec<Vec3>, Vec<u32>) {
+    let n = cells.max(1);
+    let row = n + 1;
+    let mut p = Vec::with_capacity((row * row) as usize);
+    for j in 0..=n {
+        for i in 0..=n {
+            let f = glam::Vec2::new(i as f32, j as f32) / n as f32;
+            let at = min + (max - min) * f;
+            let y = height(at.x, at.y);
+            p.push(Vec3::new(at.x, if y.is_finite() { y } else { 0.0 }, at.y));
+        }
+    }
+    let mut idx = Vec::with_capacity((n * n * 6) as usize);
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * row + i;
+            let b = a + row;
+            idx.extend_from_slice(&[a, b, a + 1, a + 1, b, b + 1]);
+        }
+    }
+    (p, idx)
+}
+
 /// An open tube of `radius` along +y from 0 to `height`: `rings` (>= 2) rings of
 /// `segments` (>= 3) vertices, with outward normals and triangle indices.
 pub fn tube(

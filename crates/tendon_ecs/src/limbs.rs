@@ -559,6 +559,41 @@ pub struct FootPlacement {
     pub blend: IkBlend,
     /// Output: one contact per foot this tick (empty while the joints do not fit).
     pub contacts: Vec<FootContact>,
+    /// Output: how far the pelvis was lowered this tick (model units).
+    pub pelvis_drop: f32,
+    /// The joints as last resolved, and the solve's buffers (kept so a tick neither
+    /// looks names up nor allocates).
+    cache: FeetCache,
+}
+
+/// What [`FeetCache`] was resolved from: the character's asset (held weakly, so its
+/// address cannot be reused while the cache names it), the feet, the pelvis and the
+/// ankle heights asked for.
+type FeetKey = (
+    std::sync::Weak<crate::character::CharacterAsset>,
+    Vec<JointRef>,
+    Option<JointRef>,
+    Option<Vec<f32>>,
+);
+
+/// [`FootPlacement`]'s resolved joints for one rig and what its solve reuses.
+#[derive(Debug, Clone, Default)]
+struct FeetCache {
+    /// The rig they were resolved in and what they were resolved from.
+    key: Option<FeetKey>,
+    legs: Vec<[u32; 3]>,
+    pelvis: Option<u32>,
+    heights: Vec<f32>,
+    solve: Vec<Leg>,
+    scratch: Vec<Affine3A>,
+}
+
+/// A cache is what its inputs make it: two placements are equal by their settings
+/// and outputs, whatever either has cached.
+impl PartialEq for FeetCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl FootPlacement {
@@ -576,6 +611,8 @@ impl FootPlacement {
             max_tilt: 30f32.to_radians(),
             blend: IkBlend::default(),
             contacts: Vec::new(),
+            pelvis_drop: 0.0,
+            cache: FeetCache::default(),
         }
     }
 
@@ -735,51 +772,75 @@ pub fn place_feet(
             let weight = feet.blend.factor();
             if weight <= 0.0 {
                 feet.contacts.clear();
+                feet.pelvis_drop = 0.0;
                 return None;
             }
             let rig = &c.0.rig;
-            let (joints, pelvis, heights) = match feet.resolve(rig) {
-                Ok(r) => r,
-                Err(err) => {
-                    feet.contacts.clear();
-                    return Some((e, err));
+            let fresh = feet.cache.key.as_ref().is_some_and(|(a, f, p, h)| {
+                std::ptr::eq(a.as_ptr(), std::sync::Arc::as_ptr(&c.0))
+                    && *f == feet.feet
+                    && *p == feet.pelvis
+                    && *h == feet.ankle_heights
+            });
+            if !fresh {
+                let key = (
+                    std::sync::Arc::downgrade(&c.0),
+                    feet.feet.clone(),
+                    feet.pelvis.clone(),
+                    feet.ankle_heights.clone(),
+                );
+                match feet.resolve(rig) {
+                    Ok((legs, pelvis, heights)) => {
+                        feet.cache = FeetCache {
+                            key: Some(key),
+                            legs,
+                            pelvis,
+                            heights,
+                            solve: Vec::new(),
+                            scratch: vec![Affine3A::IDENTITY; rig.len()],
+                        };
+                    }
+                    Err(err) => {
+                        feet.contacts.clear();
+                        feet.pelvis_drop = 0.0;
+                        feet.cache = FeetCache::default();
+                        return Some((e, err));
+                    }
                 }
-            };
+            }
             let pose = &mut **pose;
             if pose.model.len() != rig.len() {
                 return None;
             }
             // Each leg bends as the clip bends it: its hinge and pole from the pose.
-            let legs: Vec<Leg> = joints
-                .iter()
-                .zip(&heights)
-                .map(|(&[h, k, a], &height)| {
-                    let [ph, pk, pa] =
-                        [h, k, a].map(|j| Vec3::from(pose.model[j as usize].translation));
-                    let line = (pa - ph).normalize_or_zero();
-                    let off = (pk - ph) - line * (pk - ph).dot(line);
-                    let pole = if off.length_squared() > 1e-12 {
-                        off
-                    } else {
-                        Vec3::Z
-                    };
-                    let hinge_model = (pk - ph).cross(pa - pk);
-                    let hinge_model = if hinge_model.length_squared() > 1e-12 {
-                        hinge_model
-                    } else {
-                        Vec3::Y.cross(pole)
-                    };
-                    let knee = pose.model[k as usize];
-                    Leg {
-                        joints: [h, k, a],
-                        ankle_height: height,
-                        mid_axis: knee.matrix3.inverse().mul_vec3(hinge_model),
-                        pole,
-                    }
-                })
-                .collect();
-            feet.contacts.resize(legs.len(), FootContact::default());
-            let mut scratch = vec![Affine3A::IDENTITY; rig.len()];
+            let cache = &mut feet.cache;
+            cache.solve.clear();
+            for (&[h, k, a], &height) in cache.legs.iter().zip(&cache.heights) {
+                let [ph, pk, pa] =
+                    [h, k, a].map(|j| Vec3::from(pose.model[j as usize].translation));
+                let line = (pa - ph).normalize_or_zero();
+                let off = (pk - ph) - line * (pk - ph).dot(line);
+                let pole = if off.length_squared() > 1e-12 {
+                    off
+                } else {
+                    Vec3::Z
+                };
+                let hinge_model = (pk - ph).cross(pa - pk);
+                let hinge_model = if hinge_model.length_squared() > 1e-12 {
+                    hinge_model
+                } else {
+                    Vec3::Y.cross(pole)
+                };
+                let knee = pose.model[k as usize];
+                cache.solve.push(Leg {
+                    joints: [h, k, a],
+                    ankle_height: height,
+                    mid_axis: knee.matrix3.inverse().mul_vec3(hinge_model),
+                    pole,
+                });
+            }
+            feet.contacts
+                .resize(cache.solve.len(), FootContact::default());
             let ground = GroundFor {
                 all: &all,
                 character: e,
@@ -792,8 +853,8 @@ pub fn place_feet(
                 models,
                 world,
                 ground: &ground,
-                legs: &legs,
-                pelvis,
+                legs: &cache.solve,
+                pelvis: cache.pelvis,
                 up: Vec3::Y,
                 reach_above: feet.reach_above,
                 reach_below: feet.reach_below,
@@ -801,10 +862,10 @@ pub fn place_feet(
                 max_tilt: feet.max_tilt,
                 weight,
                 contacts: &mut feet.contacts,
-                scratch: &mut scratch,
+                scratch: &mut cache.scratch,
             }
             .run();
-            pose.run_fk(rig, world);
+            feet.pelvis_drop = *out.as_ref().unwrap_or(&0.0);
             out.err().map(|err| (e, LimbError::Input(err)))
         })
         .collect();
@@ -829,8 +890,9 @@ pub struct GroundFollow {
     /// The height added to the entity's translation last tick (`None` before the
     /// first).
     pub applied: Option<f32>,
-    /// The translation it left the entity at last tick (to tell whether a track has
-    /// placed it afresh since).
+    /// The translation it left the entity at last tick (to tell whether anything has
+    /// set its height since: a height left as it was is taken to hold last tick's
+    /// offset).
     pub placed: Option<Vec3>,
 }
 
@@ -878,32 +940,35 @@ pub fn follow_ground(
         })
         .collect();
     for (e, mut t, mut follow) in &mut followers {
-        // Where the entity would be without the ground: as a track set it this tick,
-        // or (nothing moved it since) less what was added last tick.
-        let own = if follow.placed == Some(t.translation) {
-            t.translation - Vec3::Y * follow.applied.unwrap_or(0.0)
-        } else {
-            t.translation
-        };
-        // Looked for around where the ground held it last tick.
+        // Where the entity would be without the ground: its height as a track (or the
+        // game) set it this tick, or, where nothing set its height since last tick
+        // (game code moving it across, say), that height less what was added.
         let last = follow.applied.unwrap_or(0.0);
+        let mut own = t.translation;
+        if follow.placed.is_some_and(|p| p.y == t.translation.y) {
+            own.y -= last;
+        }
+        // Looked for around where the ground held it last tick.
         let from = own + Vec3::Y * (last + follow.reach_above);
         let ground = GroundFor {
             all: &all,
             character: e,
         };
         let length = follow.reach_above + follow.reach_below;
-        let Some(hit) = ground.closest_hit(from.into(), glam::Vec3A::new(0.0, -1.0, 0.0), length)
-        else {
-            continue;
-        };
-        let wanted = last + follow.reach_above - hit.distance;
-        let height = match follow.applied {
-            None => wanted,
-            Some(h) if follow.seconds > 0.0 && clock.delta.is_finite() => {
-                h + (wanted - h) * (1.0 - (-clock.delta.abs() / follow.seconds).exp())
+        let height = match ground.closest_hit(from.into(), glam::Vec3A::new(0.0, -1.0, 0.0), length)
+        {
+            // No ground within reach (off an edge): it keeps the height it had.
+            None => last,
+            Some(hit) => {
+                let wanted = last + follow.reach_above - hit.distance;
+                match follow.applied {
+                    None => wanted,
+                    Some(h) if follow.seconds > 0.0 && clock.delta.is_finite() => {
+                        h + (wanted - h) * (1.0 - (-clock.delta.abs() / follow.seconds).exp())
+                    }
+                    Some(_) => wanted,
+                }
             }
-            Some(_) => wanted,
         };
         t.translation = own + Vec3::Y * height;
         follow.applied = Some(height);

@@ -16,11 +16,15 @@ pub struct BenchArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Run only the named rows (repeatable): splines, fk, skinning, particles,
+    /// deforming-particles, crowd, foxes, fading-foxes, pinned-foxes, footed-foxes.
+    #[arg(long, value_name = "ROW", value_parser = clap::builder::PossibleValuesParser::new(bench::NAMES))]
+    pub only: Vec<String>,
 }
 
 /// Runs the benchmarks and prints their rows.
 pub fn bench(args: &BenchArgs) -> Result<()> {
-    let rows = bench::run(args.quick, |w| {
+    let rows = bench::run(args.quick, &args.only, |w| {
         if !args.json {
             eprintln!("done: {w}");
         }

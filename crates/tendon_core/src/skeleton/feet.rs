@@ -99,6 +99,7 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
         crate::check_len("models", n, self.models.len())?;
         crate::check_len("contacts", self.legs.len(), self.contacts.len())?;
         crate::check_len("scratch", n, self.scratch.len())?;
+        super::fk::check_parents(&self.rig.parents)?;
         let job = "foot placement";
         for (field, ok) in [
             ("world", self.world.is_finite()),
@@ -159,15 +160,16 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
         Ok(())
     }
 
-    /// Runs, after [`validate`](Self::validate).
-    pub fn run(self) -> Result<(), SkeletonError> {
+    /// Runs, after [`validate`](Self::validate); returns how far the pelvis was
+    /// lowered (model units, along `up`).
+    pub fn run(self) -> Result<f32, SkeletonError> {
         self.validate()?;
         let weight = self.weight.clamp(0.0, 1.0);
         for c in self.contacts.iter_mut() {
             *c = FootContact::default();
         }
         if weight == 0.0 || self.legs.is_empty() {
-            return Ok(());
+            return Ok(0.0);
         }
         let up = self.up.normalize();
         let world_up = self.world.transform_vector3(up).normalize();
@@ -253,14 +255,16 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
                 let shift = parent.inverse().transform_vector3(-up * drop);
                 self.locals[j].translation += shift;
             }
-            fk(self.rig, self.locals, self.scratch, self.models)?;
+            match self.pelvis {
+                Some(p) => fk_below(self.rig, self.locals, self.models, p as usize),
+                None => fk(self.rig, self.locals, self.scratch, self.models)?,
+            }
         }
 
         // Each leg onto its target, then its foot turned to the slope: the foot keeps
         // the turn the clip gives it in the character's space, tilted from the clip's
         // up to the ground's normal (less as the clip lifts it), whatever the leg's
         // correction turned it by.
-        let mut tilted = false;
         for (leg, contact) in self.legs.iter().zip(self.contacts.iter_mut()) {
             if !contact.grounded {
                 continue;
@@ -285,9 +289,9 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
             self.locals[h].rotation =
                 TwoBoneIk::apply(self.locals[h].rotation, ik.start_correction);
             self.locals[k].rotation = TwoBoneIk::apply(self.locals[k].rotation, ik.mid_correction);
-            // FK per leg: the next leg's solve starts from this one's pose (legs that
-            // share joints then compose).
-            fk(self.rig, self.locals, self.scratch, self.models)?;
+            // FK of this leg's subtree: the next leg's solve starts from this one's pose
+            // (legs that share joints then compose).
+            fk_below(self.rig, self.locals, self.models, h);
             let ankle = Vec3::from(self.models[a].translation);
             contact.reached = ik.reached
                 || ankle.distance(contact.target) <= 1e-5 * (1.0 + contact.target.length());
@@ -315,13 +319,10 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
             if delta.angle_between(Quat::IDENTITY) > 0.0 {
                 let c = as_correction(now, delta);
                 self.locals[a].rotation = TwoBoneIk::apply(self.locals[a].rotation, c);
-                tilted = true;
+                fk_below(self.rig, self.locals, self.models, a);
             }
         }
-        if tilted {
-            fk(self.rig, self.locals, self.scratch, self.models)?;
-        }
-        Ok(())
+        Ok(drop)
     }
 }
 
@@ -342,6 +343,31 @@ fn fk(
         models,
     }
     .run()
+}
+
+/// FK of the joints at and below `top` (after `validate`: parents come first, so the
+/// subtree lies after `top`), from the models above it; the rest are left as they are.
+fn fk_below(rig: &JointRig, locals: &[Transform], models: &mut [Affine3A], top: usize) {
+    let parent_model = |models: &[Affine3A], j: usize| match rig.parents[j] {
+        NO_PARENT => Affine3A::IDENTITY,
+        p => models[p as usize],
+    };
+    models[top] = parent_model(models, top) * locals[top].to_affine();
+    for j in top + 1..rig.len() {
+        // Up from `j` until `top` or a joint before it (no joint before `top` is below it).
+        let mut k = j;
+        let inside = loop {
+            match rig.parents[k] {
+                NO_PARENT => break false,
+                p if p as usize == top => break true,
+                p if (p as usize) < top => break false,
+                p => k = p as usize,
+            }
+        };
+        if inside {
+            models[j] = parent_model(models, j) * locals[j].to_affine();
+        }
+    }
 }
 
 /// Whether `child` is strictly below `parent`.
