@@ -156,6 +156,38 @@ pub(super) fn rotation_of(a: &Affine3A) -> Quat {
     r.normalize().as_quat()
 }
 
+/// A joint's rotation as a matrix: its transform's linear part with the uniform scale
+/// divided out and, for a mirrored joint, x flipped back ([`rotation_of`]'s rotation,
+/// without turning it into a quaternion), so turning a vector or a correction by it is
+/// one matrix product.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Frame(glam::Mat3A);
+
+impl Frame {
+    pub(super) fn of(a: &Affine3A) -> Self {
+        let m = a.matrix3;
+        let k = 1.0 / m.x_axis.length();
+        let x = if m.determinant() < 0.0 {
+            -m.x_axis
+        } else {
+            m.x_axis
+        };
+        Self(glam::Mat3A::from_cols(x * k, m.y_axis * k, m.z_axis * k))
+    }
+
+    /// The vector turned by the joint's rotation.
+    pub(super) fn turn(&self, v: Vec3A) -> Vec3A {
+        self.0 * v
+    }
+
+    /// A model-space rotation `delta` (about a point) as a local correction of this
+    /// joint, `joint⁻¹ · delta · joint`: delta's axis taken into the joint's space.
+    pub(super) fn correction(&self, delta: Quat) -> Quat {
+        let v = self.0.transpose() * Vec3A::new(delta.x, delta.y, delta.z);
+        Quat::from_xyzw(v.x, v.y, v.z, delta.w).normalize()
+    }
+}
+
 /// A model-space direction in the space of `inv` (a parent's inverse): directions map
 /// by the inverse's linear part.
 pub(super) fn direction_in(inv: &Affine3A, d: Vec3) -> Vec3A {
@@ -175,16 +207,37 @@ pub(super) fn turn_about(axis: Vec3A, from: Vec3A, to: Vec3A) -> Quat {
     {
         return Quat::IDENTITY;
     }
-    let angle = axis.dot(a.cross(b)).atan2(a.dot(b));
-    Quat::from_axis_angle(axis.into(), angle)
+    turn(axis, a.dot(b), axis.dot(a.cross(b)))
+}
+
+/// The rotation about unit `axis` by the angle `atan2(sin, cos)` (`cos` and `sin` any
+/// positive multiple of the angle's): its half angle's cosine and sine from the
+/// half-angle formulas, each taken where it is well conditioned, so it is as exact as
+/// the pair and costs no trigonometry.
+fn turn(axis: Vec3A, cos: f32, sin: f32) -> Quat {
+    let r = (cos * cos + sin * sin).sqrt();
+    if !(r > 0.0) {
+        return Quat::IDENTITY;
+    }
+    let (cos, sin) = (cos / r, sin / r);
+    // The half angle is in (-π/2, π/2]: its cosine is not negative.
+    let (ch, sh) = if cos >= 0.0 {
+        let ch = (0.5 * (1.0 + cos)).sqrt();
+        (ch, sin / (2.0 * ch))
+    } else {
+        let sh = (0.5 * (1.0 - cos)).sqrt().copysign(sin);
+        (sin / (2.0 * sh), sh)
+    };
+    let v = axis * sh;
+    Quat::from_xyzw(v.x, v.y, v.z, ch)
 }
 
 /// The shortest rotation taking unit `from` to unit `to`, accurate however far apart
 /// they are. glam's `from_rotation_arc` divides by `1 + cos`, and `from × to` of two
 /// nearly opposite vectors is mostly rounding: either put a limb's end 10⁻⁵ m off its
 /// target when the turn was near 180°. Here the axis is `from × (to ± from)` (the same
-/// vector; the sum or difference of two close f32 vectors is exact), and the angle
-/// `atan2(sin, cos)`; exactly opposite vectors turn about any axis across `from`.
+/// vector; the sum or difference of two close f32 vectors is exact), and the angle's
+/// sine its length; exactly opposite vectors turn about any axis across `from`.
 pub(super) fn arc(from: Vec3A, to: Vec3A) -> Quat {
     let cos = from.dot(to);
     let c = if cos < 0.0 {
@@ -200,7 +253,7 @@ pub(super) fn arc(from: Vec3A, to: Vec3A) -> Quat {
     } else {
         from.any_orthonormal_vector()
     };
-    Quat::from_axis_angle(axis.into(), sin.atan2(cos))
+    turn(axis, cos, sin)
 }
 
 /// A model-space rotation (about a point) as a local correction of a joint whose
@@ -288,12 +341,13 @@ impl TwoBoneIkJob {
         }
         let wanted = wanted.clamp((l1 - l2).abs(), reach);
 
+        let (start_frame, mid_frame) = (Frame::of(&start), Frame::of(&mid));
         // The mid joint: bend about the hinge so the end is `wanted` from the start.
         let mut mid_delta = Quat::IDENTITY;
         let mut bent_end = e;
         if l1 > DEGENERATE && l2 > DEGENERATE {
             let back = -upper / l1;
-            let hinge = Vec3A::from(rotation_of(&mid) * self.mid_axis.normalize());
+            let hinge = mid_frame.turn(Vec3A::from(self.mid_axis.normalize()));
             let mut n = across(hinge, back);
             if n.length_squared() < DEGENERATE {
                 // The hinge lies along the upper bone: bend in the plane the limb is in.
@@ -303,10 +357,10 @@ impl TwoBoneIkJob {
                 let n = n.normalize();
                 let cos =
                     ((l1 * l1 + l2 * l2 - wanted * wanted) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
-                let interior = cos.acos();
-                // The lower bone's direction at that interior angle from the upper
-                // bone's back direction, turned about the hinge.
-                let bent = Quat::from_axis_angle(n.into(), interior) * back;
+                // The lower bone's direction at that interior angle (in [0, π]) from
+                // the upper bone's back direction, turned about the hinge (across it).
+                let sin = ((1.0 - cos) * (1.0 + cos)).max(0.0).sqrt();
+                let bent = back * cos + n.cross(back) * sin;
                 mid_delta = arc(lower.normalize(), bent);
                 bent_end = m + Vec3A::from(mid_delta * Vec3::from(lower));
             }
@@ -323,15 +377,17 @@ impl TwoBoneIkJob {
             let pole = direction_in(&inv, self.pole);
             let to_pole = turn_about(axis, knee, pole);
             // Twist is right-handed in model space: a mirrored parent turns it the other way.
-            let handed = self.parent.matrix3.determinant().signum();
-            let twist = Quat::from_axis_angle(axis.into(), self.twist * handed);
-            start_delta = (twist * to_pole * aim).normalize();
+            start_delta = if self.twist == 0.0 {
+                (to_pole * aim).normalize()
+            } else {
+                let handed = self.parent.matrix3.determinant().signum();
+                let twist = Quat::from_axis_angle(axis.into(), self.twist * handed);
+                (twist * to_pole * aim).normalize()
+            };
         }
 
-        let start_rot = rotation_of(&start);
-        let mid_rot = rotation_of(&mid);
-        let start_correction = weighted(as_correction(start_rot, start_delta), weight);
-        let mid_correction = weighted(as_correction(mid_rot, mid_delta), weight);
+        let start_correction = weighted(start_frame.correction(start_delta), weight);
+        let mid_correction = weighted(mid_frame.correction(mid_delta), weight);
         // Reached: the target is where the limb can put its end, undamped, at full weight.
         let reached = weight >= 1.0
             && distance <= reach * (1.0 + 1e-6)
