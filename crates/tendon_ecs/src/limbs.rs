@@ -616,6 +616,12 @@ impl FootPlacement {
         }
     }
 
+    /// The pelvis joint the last solve lowered (its index in the character's rig;
+    /// `None` before the first solve, or where every root is lowered).
+    pub fn pelvis_joint(&self) -> Option<u32> {
+        self.cache.pelvis
+    }
+
     /// The ankles, knees and hips in `rig` (each ankle's parent and grandparent), the
     /// pelvis, and each ankle's height.
     pub fn resolve(&self, rig: &JointRig) -> Result<ResolvedFeet, LimbError> {

@@ -1,11 +1,13 @@
 //! What an animator sees on top of the scene: bones (octahedra), joints, IK handles with
-//! their links to the bone tips, spline motion paths with key dots, and a ground grid.
+//! their links to the bone tips, what analytic IK does (targets, poles, ground contacts,
+//! the lowered pelvis), spline motion paths with key dots, and a ground grid.
 //! Each is switched on or off in [`Overlays`].
 
 use glam::Vec3;
 use tendon_ecs::bevy_ecs::hierarchy::ChildOf;
 use tendon_ecs::{
-    ActiveClip, Channel, CharacterPose, IkHandle, JointSkin, Skeleton, SplineTrack, TrackTarget,
+    ActiveClip, Channel, Character, CharacterPose, FootPlacement, IkHandle, JointSkin, LimbIk,
+    LookAt, Skeleton, SplineTrack, TrackTarget,
 };
 
 use crate::draw_list::DrawList;
@@ -20,7 +22,9 @@ pub struct Overlays {
     pub bones: bool,
     /// Joints as small spheres, over the meshes.
     pub joints: bool,
-    /// IK handles as spheres (dim when disabled), each with a line to its bone's tip.
+    /// IK handles as spheres (dim when disabled), each with a line to its bone's tip;
+    /// analytic IK's targets with lines from the joints reaching for them, limb poles,
+    /// foot contacts with their ground normals and the pelvis offset ([`gather`]).
     pub ik: bool,
     /// The paths of animated translations over their key range, with a dot per key.
     pub paths: bool,
@@ -215,6 +219,7 @@ pub(crate) fn gather(
             }
         }
         s.push_spheres(handles.into_iter(), true);
+        limb_overlays(world, o, r, s);
     }
     if o.paths {
         motion_paths(world, o, r, s);
@@ -222,6 +227,97 @@ pub(crate) fn gather(
     if o.grid {
         grid(lo, hi, o, s);
     }
+}
+
+/// Analytic IK: each `LimbIk` or `LookAt` target a sphere with a line from the joint
+/// reaching for it (dim where it did not reach), a limb's pole a line from its mid joint,
+/// each foot's ground contact a dot with a line along the ground's normal (dim where the
+/// ankle fell short), and a lowered pelvis a line up to where the clip held it.
+fn limb_overlays(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
+    let lit = rgba(o.ik_color);
+    let dim = rgba(o.ik_color.map(|x| x * 0.35));
+    let mut dots: Vec<(Vec3, f32, [f32; 4])> = Vec::new();
+    let line = |s: &mut DrawList, a: Vec3, b: Vec3, c: [f32; 4]| {
+        if a.is_finite() && b.is_finite() {
+            s.over_lines.push(LineVertex::new(a, c));
+            s.over_lines.push(LineVertex::new(b, c));
+        }
+    };
+    let mut targets = world.query::<&GlobalTransform>();
+    let mut characters = world.query::<(&Character, &CharacterPose)>();
+    let mut limbs = world.query::<&LimbIk>();
+    for limb in limbs.iter(world) {
+        let (Ok((c, pose)), Ok(t)) = (
+            characters.get(world, limb.character),
+            targets.get(world, limb.target),
+        ) else {
+            continue;
+        };
+        let Ok([_, k, a]) = limb.resolve(&c.0.rig) else {
+            continue;
+        };
+        let (Some(knee), Some(end)) = (pose.joint_world(k as usize), pose.joint_world(a as usize))
+        else {
+            continue;
+        };
+        let c = if limb.reached { lit } else { dim };
+        let (knee, end, target) = (
+            Vec3::from(knee.translation),
+            Vec3::from(end.translation),
+            t.translation(),
+        );
+        line(s, end, target, c);
+        dots.push((target, r * 1.2, c));
+        let pole = limb.pole.normalize_or_zero() * knee.distance(end) * 0.5;
+        line(s, knee, knee + pole, dim);
+    }
+    let mut looks = world.query::<&LookAt>();
+    for look in looks.iter(world) {
+        let (Ok((c, pose)), Ok(t)) = (
+            characters.get(world, look.character),
+            targets.get(world, look.target),
+        ) else {
+            continue;
+        };
+        let Some(head) = look
+            .resolve(&c.0.rig)
+            .ok()
+            .and_then(|j| j.last().copied())
+            .and_then(|j| pose.joint_world(j as usize))
+        else {
+            continue;
+        };
+        let c = if look.reached { lit } else { dim };
+        let target = t.translation();
+        line(s, head.transform_point3(look.offset), target, c);
+        dots.push((target, r * 1.2, c));
+    }
+    let mut feet = world.query::<(&CharacterPose, &FootPlacement)>();
+    for (pose, placement) in feet.iter(world) {
+        for contact in placement.contacts.iter().filter(|c| c.grounded) {
+            let c = if contact.reached { lit } else { dim };
+            dots.push((contact.ground, r * 0.6, c));
+            line(
+                s,
+                contact.ground,
+                contact.ground + contact.normal * r * 6.0,
+                c,
+            );
+        }
+        if placement.pelvis_drop > 0.0
+            && let Some(p) = placement
+                .pelvis_joint()
+                .and_then(|p| pose.joint_world(p as usize))
+        {
+            let at = Vec3::from(p.translation);
+            let up = pose
+                .world
+                .transform_vector3(Vec3::Y * placement.pelvis_drop);
+            line(s, at, at + up, lit);
+            dots.push((at + up, r * 0.6, dim));
+        }
+    }
+    s.push_spheres(dots.into_iter(), true);
 }
 
 /// An octahedral bone from `a` (joint) to `b` (tip), its widest at a fifth of its length.
@@ -351,6 +447,68 @@ fn grid(lo: Vec3, hi: Vec3, o: &Overlays, s: &mut DrawList) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The terrain walker: a line up each foot's ground normal from its contact, a dot
+    /// on each contact and on the gaze's target, and a line from the eyes to it.
+    #[test]
+    fn ik_overlays_mark_contacts_normals_and_the_gaze_target() {
+        let mut app = tendon_ecs::Headless::new();
+        tendon_ecs::scenes::spawn(app.world_mut(), "terrain", None).unwrap();
+        for _ in 0..45 {
+            app.tick(1.0 / 30.0);
+        }
+        let world = app.world_mut();
+        let mut s = DrawList::default();
+        let r = 0.05;
+        limb_overlays(world, &Overlays::ALL, r, &mut s);
+        let (contacts, drop) = {
+            let mut q = world.query::<&FootPlacement>();
+            let f = q.single(world).unwrap();
+            (f.contacts.clone(), f.pelvis_drop)
+        };
+        let target = {
+            let mut q = world.query::<&LookAt>();
+            let look = q.single(world).unwrap();
+            world
+                .get::<GlobalTransform>(look.target)
+                .unwrap()
+                .translation()
+        };
+        let grounded: Vec<_> = contacts.iter().filter(|c| c.grounded).collect();
+        assert_eq!(grounded.len(), 2, "{contacts:?}");
+        let segments: Vec<(Vec3, Vec3)> = s
+            .over_lines
+            .chunks_exact(2)
+            .map(|l| (Vec3::from(l[0].position), Vec3::from(l[1].position)))
+            .collect();
+        for c in &grounded {
+            let tip = c.ground + c.normal * r * 6.0;
+            assert!(
+                segments
+                    .iter()
+                    .any(|(a, b)| a.distance(c.ground) < 1e-6 && b.distance(tip) < 1e-6),
+                "no normal line at {}",
+                c.ground
+            );
+        }
+        assert!(segments.iter().any(|(_, b)| b.distance(target) < 1e-6));
+        let dots: Vec<Vec3> = s
+            .over
+            .spheres
+            .iter()
+            .map(|i| Vec3::from(i.offset))
+            .collect();
+        let pelvis = usize::from(drop > 0.0);
+        assert_eq!(dots.len(), grounded.len() + 1 + pelvis);
+        assert!(dots.iter().any(|d| d.distance(target) < 1e-6));
+        for c in &grounded {
+            assert!(dots.iter().any(|d| d.distance(c.ground) < 1e-6));
+        }
+        // Nothing on: nothing gathered.
+        let mut none = DrawList::default();
+        gather(world, &Overlays::NONE, None, &mut none);
+        assert!(none.over_lines.is_empty() && none.over.spheres.is_empty());
+    }
 
     #[test]
     fn key_dots_keep_apart_on_crowded_paths_and_mark_every_key_on_sparse_ones() {
