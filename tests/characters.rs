@@ -4,6 +4,8 @@
 //! threads, markers arrive as messages once per crossing, and root motion moves the
 //! entity.
 
+#[path = "support/hat.rs"]
+mod hat;
 #[path = "support/shared.rs"]
 mod shared;
 #[path = "support/triangle.rs"]
@@ -425,59 +427,11 @@ fn load_options_are_checked_first_and_mix_the_files_clips() {
 /// its own, which this test computes from the numbers it writes.
 #[test]
 fn a_rigid_mesh_under_a_joint_follows_the_joint() {
-    use tendon_core::glam::{Affine3A, Quat};
     use tendon_ecs::SkinnedMesh;
     let dir = std::env::temp_dir().join(format!("tendon-hat-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let tri = [0f32, 0., 0., 0.3, 0., 0., 0., 0.3, 0.];
-    let turn = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
-    let hat_turn = Quat::from_rotation_x(0.4);
-    let floats: Vec<f32> = tri
-        .iter()
-        .copied()
-        .chain([0.0, 1.0])
-        .chain([0.0, 0.0, 0.0, 1.0])
-        .chain(turn.to_array())
-        .collect();
-    let bytes: Vec<u8> = floats.iter().flat_map(|f| f.to_le_bytes()).collect();
-    std::fs::write(dir.join("hat.bin"), &bytes).unwrap();
-    let gltf = serde_json::json!({
-        "asset": {"version": "2.0"},
-        "scenes": [{"nodes": [0]}],
-        "nodes": [
-            {"name": "Armature", "translation": [2, 0, 0], "children": [1]},
-            {"name": "Root", "children": [2]},
-            {"name": "Head", "translation": [0, 1, 0], "children": [3]},
-            {"name": "Hat", "translation": [0, 0.2, 0], "rotation": hat_turn.to_array(), "mesh": 0}
-        ],
-        "skins": [{"joints": [1, 2]}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
-        "animations": [{
-            "name": "Nod",
-            "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}],
-            "samplers": [{"input": 1, "output": 2, "interpolation": "LINEAR"}]
-        }],
-        "buffers": [{"byteLength": bytes.len(), "uri": "hat.bin"}],
-        "bufferViews": [
-            {"buffer": 0, "byteLength": 36},
-            {"buffer": 0, "byteOffset": 36, "byteLength": 8},
-            {"buffer": 0, "byteOffset": 44, "byteLength": 32}
-        ],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [0.3, 0.3, 0]},
-            {"bufferView": 1, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]},
-            {"bufferView": 2, "componentType": 5126, "count": 2, "type": "VEC4"}
-        ]
-    });
-    let path = dir.join("hat.gltf");
-    std::fs::write(&path, serde_json::to_vec(&gltf).unwrap()).unwrap();
-    let expected = |time: f32| {
-        let root = Quat::IDENTITY.slerp(turn, time);
-        Affine3A::from_translation(Vec3::new(2.0, 0.0, 0.0))
-            * Affine3A::from_quat(root)
-            * Affine3A::from_translation(Vec3::Y)
-            * Affine3A::from_rotation_translation(hat_turn, Vec3::new(0.0, 0.2, 0.0))
-    };
+    let path = hat::write(&dir);
+    let tri = hat::TRIANGLE;
+    let expected = hat::world_at;
     let mut app = Headless::new();
     tendon_ecs::load::spawn(app.world_mut(), path.to_str().unwrap(), None).unwrap();
     for (dt, time) in [(0.5, 0.5), (0.25, 0.75), (0.0, 0.75)] {

@@ -1,6 +1,8 @@
 //! Real renders on whatever adapter the machine has (lavapipe without a GPU), checked
 //! from their pixels.
 
+#[path = "support/hat.rs"]
+mod hat;
 #[path = "support/shared.rs"]
 mod shared;
 
@@ -1435,4 +1437,57 @@ fn views_frame_what_moves_and_ignore_particles_that_left_the_set() {
         tendon_render::view_bounds(app.world_mut()).unwrap(),
         (vlo, vhi)
     );
+}
+
+/// A hat on a node under a nodding joint is drawn where glTF puts it (on the joint),
+/// not where it would be without the joint: on the GPU skinning path and the CPU one.
+#[test]
+fn a_rigid_mesh_under_a_joint_is_drawn_on_the_joint() {
+    let Some(r) = renderer() else { return };
+    let dir = std::env::temp_dir().join(format!("tendon-hat-render-{}", std::process::id()));
+    let path = hat::write(&dir);
+    let mut app = Headless::new();
+    tendon_ecs::load::spawn(app.world_mut(), path.to_str().unwrap(), None).unwrap();
+    let time = 0.6;
+    app.run_to(time, 1.0 / 60.0);
+    let centroid = |m: tendon_core::glam::Affine3A| {
+        let t = hat::TRIANGLE;
+        (0..3)
+            .map(|k| m.transform_point3(Vec3::from_slice(&t[3 * k..3 * k + 3])))
+            .sum::<Vec3>()
+            / 3.0
+    };
+    let on_joint = centroid(hat::world_at(time));
+    // Where the hat would be if its node ignored the joints above it.
+    let off_joint = centroid(
+        tendon_core::glam::Affine3A::from_translation(Vec3::new(2.0, 0.0, 0.0))
+            * tendon_core::glam::Affine3A::from_translation(Vec3::new(0.0, 0.2, 0.0)),
+    );
+    let lo = on_joint.min(off_joint) - Vec3::splat(0.4);
+    let hi = on_joint.max(off_joint) + Vec3::splat(0.4);
+    let camera = Camera::framing(lo, hi, Vec3::Z);
+    for gpu_skinning in [true, false] {
+        let style = Style {
+            gpu_skinning,
+            ..Style::default()
+        };
+        let img = r.render(app.world_mut(), &camera, &style, W, H).unwrap();
+        let red = |p: Vec3| {
+            let (x, y) = camera.project(p, W, H).unwrap();
+            let c = img.get_pixel(x as u32, y as u32).0;
+            c[0] > 100 && c[0] > 3 * c[1].max(c[2])
+        };
+        img.save(std::env::temp_dir().join(format!("tendon-hat-{gpu_skinning}.png")))
+            .unwrap();
+        let how = if gpu_skinning { "GPU" } else { "CPU" };
+        assert!(
+            red(on_joint),
+            "{how} skinning: no hat on the joint at {on_joint}"
+        );
+        assert!(
+            !red(off_joint),
+            "{how} skinning: a hat where the joint is ignored"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
