@@ -651,9 +651,9 @@ pub fn default_scene(world: &mut World) {
 
 /// The terrain walk: flat ground, a slope rising 8° over 4 m, a landing, five steps of
 /// 0.14 m up, and a top landing. The human walks up it by root motion (1.2 m/s), his
-/// body carried on the ground ([`GroundFollow`]), each foot planted on the slope or its
-/// step ([`FootPlacement`]), his head turning to a target that moves ahead of him
-/// ([`LookAt`]).
+/// body carried on the ground ([`GroundFollow`](crate::GroundFollow)), each foot planted on the slope or its
+/// step ([`FootPlacement`](crate::FootPlacement)), his head turning to a target that moves ahead of him
+/// ([`LookAt`](crate::LookAt)).
 pub fn terrain(world: &mut World) {
     use crate::limbs::{FootPlacement, GroundFollow, JointRef, LookAt};
     let rise = 8f32.to_radians();

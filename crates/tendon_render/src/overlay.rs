@@ -24,7 +24,7 @@ pub struct Overlays {
     pub joints: bool,
     /// IK handles as spheres (dim when disabled), each with a line to its bone's tip;
     /// analytic IK's targets with lines from the joints reaching for them, limb poles,
-    /// foot contacts with their ground normals and the pelvis offset ([`gather`]).
+    /// foot contacts with their ground normals and the pelvis offset.
     pub ik: bool,
     /// The paths of animated translations over their key range, with a dot per key.
     pub paths: bool,
