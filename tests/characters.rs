@@ -370,6 +370,7 @@ fn load_options_are_checked_first_and_mix_the_files_clips() {
             to: to.into(),
             at,
             seconds,
+            kind: tendon_ecs::load::Transition::Fade,
         }),
         ..Default::default()
     };

@@ -1443,3 +1443,47 @@ fn feet_and_look_at_flags_place_a_files_characters() {
     assert!(gaze.dot(to) > 1.0 - 1e-4, "gaze {gaze}, target along {to}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--transition inertial` switches a file's characters at `--fade-at` without a jump and
+/// is the next clip exactly once `--fade-time` is over; it needs `--fade-to`.
+#[test]
+fn an_inertial_transition_flag_switches_without_a_jump() {
+    let fox = "../../assets/Fox.glb";
+    let joints = |extra: &[&str], time: &str| -> Vec<f64> {
+        let mut args = vec!["sample", fox, "--time", time, "--json"];
+        args.extend_from_slice(extra);
+        let o = tendon(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        v["skeletons"][0]["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|j| {
+                let w = j["world"].as_array().unwrap();
+                [12, 13, 14].map(|k| w[k].as_f64().unwrap())
+            })
+            .collect()
+    };
+    let far = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let inertial = [
+        "--clip", "Walk", "--fade-to", "Run", "--fade-at", "1", "--fade-time", "0.4",
+        "--transition", "inertial",
+    ];
+    let walk_step = far(&joints(&["--clip", "Walk"], "0.999"), &joints(&["--clip", "Walk"], "1"));
+    let across = far(&joints(&inertial, "0.999"), &joints(&inertial, "1.001"));
+    assert!(across <= 3.0 * walk_step, "{across} across the switch, Walk steps {walk_step}");
+    let hard = far(&joints(&["--clip", "Walk"], "1"), &joints(&["--clip", "Run"], "1"));
+    assert!(hard > 20.0 * walk_step, "Walk and Run differ by {hard} at 1 s");
+    let after = far(&joints(&inertial, "1.5"), &joints(&["--clip", "Run"], "1.5"));
+    assert!(after < 1e-4, "{after} from Run after the transition");
+    fails_with(
+        &tendon(&["sample", fox, "--time", "1", "--transition", "inertial"]),
+        "the following required arguments were not provided --fade-to <FADE_TO> (see --help)",
+    );
+}

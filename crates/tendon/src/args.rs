@@ -5,7 +5,7 @@
 use clap::Args;
 use tendon::core::glam::Vec3;
 use tendon::ecs::LoadLimits;
-use tendon::load::{ClipMix, ClipOptions, IkOptions, LoadOptions};
+use tendon::load::{ClipMix, ClipOptions, IkOptions, LoadOptions, Transition};
 
 /// What a scene argument accepts.
 pub const SCENE_HELP: &str =
@@ -247,6 +247,10 @@ pub struct SceneArgs {
     /// Seconds the cross-fade takes (smoothstep).
     #[arg(long, default_value = "0.5", value_parser = time, allow_negative_numbers = true)]
     pub fade_time: f64,
+    /// How --fade-to goes from clip to clip: `fade` (both sampled, blended by a
+    /// smoothstep) or `inertial` (only the next sampled, the difference decaying).
+    #[arg(long, value_enum, default_value = "fade", requires = "fade_to")]
+    pub transition: TransitionArg,
     /// Blend a file's characters' clips at fixed weights: CLIP:WEIGHT,CLIP:WEIGHT,...
     #[arg(long, value_parser = weights)]
     pub blend: Option<Weights>,
@@ -272,6 +276,15 @@ pub struct SceneArgs {
     pub max_vertices: Option<usize>,
 }
 
+/// `--transition`'s values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TransitionArg {
+    /// A smoothstep cross-fade.
+    Fade,
+    /// An inertialization.
+    Inertial,
+}
+
 impl SceneArgs {
     /// Scene `name` with its default clip, looping, unblended.
     pub fn named(name: &str) -> Self {
@@ -282,6 +295,7 @@ impl SceneArgs {
             fade_to: None,
             fade_at: 0.0,
             fade_time: 0.5,
+            transition: TransitionArg::Fade,
             blend: None,
             feet: None,
             look_at: None,
@@ -300,6 +314,10 @@ impl SceneArgs {
                 to: to.clone(),
                 at: self.fade_at as f32,
                 seconds: self.fade_time as f32,
+                kind: match self.transition {
+                    TransitionArg::Fade => Transition::Fade,
+                    TransitionArg::Inertial => Transition::Inertial,
+                },
             }),
             (None, Some(weights)) => Some(ClipMix::Weights(weights.0.clone())),
             (None, None) => None,

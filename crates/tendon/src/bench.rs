@@ -34,7 +34,7 @@ pub struct Row {
 }
 
 /// The names [`run`]'s `only` picks rows by, in the order they run.
-pub const NAMES: [&str; 10] = [
+pub const NAMES: [&str; 11] = [
     "splines",
     "fk",
     "skinning",
@@ -43,6 +43,7 @@ pub const NAMES: [&str; 10] = [
     "crowd",
     "foxes",
     "fading-foxes",
+    "inertial-foxes",
     "pinned-foxes",
     "footed-foxes",
 ];
@@ -77,16 +78,26 @@ pub fn run(quick: bool, only: &[String], mut progress: impl FnMut(&str)) -> Vec<
     if wanted("crowd") {
         push(crowd(1000 / scale, reps), &mut progress);
     }
-    let fox_rows = ["foxes", "fading-foxes", "pinned-foxes", "footed-foxes"];
+    let fox_rows = [
+        "foxes",
+        "fading-foxes",
+        "inertial-foxes",
+        "pinned-foxes",
+        "footed-foxes",
+    ];
     if !fox_rows.iter().any(|n| wanted(n)) {
         return rows;
     }
     if let Some(fox) = fox() {
         if wanted("foxes") {
-            push(foxes(&fox, 1000 / scale, reps, false), &mut progress);
+            push(foxes(&fox, 1000 / scale, reps, Switch::None), &mut progress);
         }
         if wanted("fading-foxes") {
-            push(foxes(&fox, 1000 / scale, reps, true), &mut progress);
+            push(foxes(&fox, 1000 / scale, reps, Switch::Fade), &mut progress);
+        }
+        if wanted("inertial-foxes") {
+            let r = foxes(&fox, 1000 / scale, reps, Switch::Inertial);
+            push(r, &mut progress);
         }
         if wanted("pinned-foxes") {
             push(pinned_foxes(&fox, 1000 / scale, reps), &mut progress);
@@ -188,7 +199,7 @@ fn fox() -> Option<tendon_io::gltf::Asset> {
 /// skinning): as characters (one entity each, one FK job), against the same Foxes as
 /// joint entities (a track per channel, bevy_transform propagation), or with `fade`,
 /// characters cross-fading between two clips against the same characters on one clip.
-fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) -> Row {
+fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: Switch) -> Row {
     use tendon_ecs::load::CharacterTemplate;
     let dt = 1.0 / 60.0;
     let Ok(template) = CharacterTemplate::from_gltf(asset, "Fox.glb", 0) else {
@@ -198,16 +209,21 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
             "none",
         );
     };
-    let characters = |fading: bool| {
+    let characters = |switch: Switch| {
         let mut app = Headless::new();
-        spawn_foxes(&mut app, &template, count, fading);
+        spawn_foxes(&mut app, &template, count, switch);
         app
     };
-    let (mut tendon_app, mut base_app, work, baseline) = if fade {
+    let (mut tendon_app, mut base_app, work, baseline) = if fade != Switch::None {
+        let how = if fade == Switch::Fade {
+            "cross-fading"
+        } else {
+            "in an inertialized transition from"
+        };
         (
-            characters(true),
-            characters(false),
-            format!("{count} Foxes cross-fading Run to Walk: animate + FK + palettes, per tick"),
+            characters(fade),
+            characters(Switch::None),
+            format!("{count} Foxes {how} Run to Walk: animate + FK + palettes, per tick"),
             "the same Foxes playing one clip",
         )
     } else {
@@ -225,7 +241,7 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
             .loop_range = Some((0.0, run));
         entities.tick(dt);
         (
-            characters(false),
+            characters(Switch::None),
             entities,
             format!("{count} Foxes (24 joints) running: animate + FK + palettes, per tick"),
             "the same Foxes as joint entities (a track per channel, bevy_transform propagation, a skin of joint entities)",
@@ -241,14 +257,25 @@ fn foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize, fade: bool) 
     row(work, t, baseline)
 }
 
-/// `count` Foxes on a grid playing Run (clip 2) at staggered phases, or with `fading`
-/// cross-fading to Walk (clip 1) over a fade longer than any benchmark; palettes only
-/// (no CPU skinning); then one tick.
+/// How the Foxes of [`spawn_foxes`] leave Run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Switch {
+    /// They do not.
+    None,
+    /// Cross-fading to Walk.
+    Fade,
+    /// Inertialized to Walk.
+    Inertial,
+}
+
+/// `count` Foxes on a grid playing Run (clip 2) at staggered phases, or switching to
+/// Walk (clip 1) over a transition longer than any benchmark; palettes only (no CPU
+/// skinning); then one tick.
 fn spawn_foxes(
     app: &mut Headless,
     template: &tendon_ecs::load::CharacterTemplate,
     count: usize,
-    fading: bool,
+    switch: Switch,
 ) {
     use tendon_ecs::bevy_transform::components::Transform;
     app.world_mut().insert_resource(tendon_ecs::SkinTarget::Gpu);
@@ -257,8 +284,22 @@ fn spawn_foxes(
         let e = template.spawn(app.world_mut(), at, 2);
         if let Some(mut a) = app.world_mut().get_mut::<tendon_ecs::Animator>(e) {
             a.0.seek(i as f32 * 0.0137);
-            if fading {
-                a.0.cross_fade(1, Default::default(), 1e6, Default::default());
+            match switch {
+                Switch::None => {}
+                Switch::Fade => {
+                    a.0.cross_fade(1, Default::default(), 1e6, Default::default())
+                }
+                Switch::Inertial => {
+                    let asset = &template.asset;
+                    let _ = a.0.inertialize(
+                        1,
+                        Default::default(),
+                        0.0,
+                        1e6,
+                        &asset.clips,
+                        &asset.rig.rest,
+                    );
+                }
             }
         }
     }
@@ -299,7 +340,7 @@ fn footed_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Ro
     let foxes = |footed: bool| {
         let mut app = Headless::new();
         rolling_ground(&mut app, count);
-        spawn_foxes(&mut app, &template, count, false);
+        spawn_foxes(&mut app, &template, count, Switch::None);
         if footed {
             let characters: Vec<_> = app
                 .world_mut()
@@ -346,7 +387,7 @@ fn pinned_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Ro
     };
     let foxes = |pool| {
         let mut app = Headless::with_pool(pool);
-        spawn_foxes(&mut app, &template, count, false);
+        spawn_foxes(&mut app, &template, count, Switch::None);
         app
     };
     let (mut a, mut b) = (foxes(pinned), foxes(free));

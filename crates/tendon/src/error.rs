@@ -96,10 +96,24 @@ impl CliError {
         }
         let text = e.render().to_string();
         let first = text.lines().next().unwrap_or("bad arguments");
-        Self::Usage(format!(
-            "{} (see --help)",
-            first.trim_start_matches("error: ")
-        ))
+        let first = first.trim_start_matches("error: ");
+        // Clap lists what is missing on the lines after its first: name it on that line.
+        if e.kind() == ErrorKind::MissingRequiredArgument {
+            let missing: Vec<&str> = text
+                .lines()
+                .skip(1)
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            if !missing.is_empty() {
+                return Self::Usage(format!(
+                    "{} {} (see --help)",
+                    first.trim_end_matches(':'),
+                    missing.join(", ")
+                ));
+            }
+        }
+        Self::Usage(format!("{first} (see --help)"))
     }
 }
 

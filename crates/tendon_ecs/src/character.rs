@@ -88,6 +88,19 @@ pub enum ClockBlend {
         /// Its shape.
         curve: FadeCurve,
     },
+    /// `from` alone until elapsed time `at`, then `to` alone, inertialized over
+    /// `seconds` from the pose `from` showed at `at` (a pose still depends on the time
+    /// alone: the switch is taken at `at` exactly, whatever the ticks).
+    Inertial {
+        /// The clip before.
+        from: usize,
+        /// The clip after.
+        to: usize,
+        /// Elapsed clock seconds of the switch.
+        at: f32,
+        /// How long the difference takes to decay.
+        seconds: f32,
+    },
 }
 
 impl ClockBlend {
@@ -95,6 +108,9 @@ impl ClockBlend {
     pub fn weights(&self, elapsed: f64) -> Vec<(usize, f32)> {
         match self {
             ClockBlend::Fixed(w) => w.clone(),
+            ClockBlend::Inertial { from, to, at, .. } => {
+                vec![(if elapsed < f64::from(*at) { *from } else { *to }, 1.0)]
+            }
             ClockBlend::Fade {
                 from,
                 to,
@@ -204,6 +220,38 @@ thread_local! {
     static POSE_SCRATCH: std::cell::RefCell<PoseScratch> = Default::default();
 }
 
+/// A clock-driven inertialized switch from clip `from` to `to` at elapsed `at`, over
+/// `seconds`: before it `from` alone; within the transition `to` with the offsets of the
+/// switch (made once, at `at` exactly, and kept while the player is in that
+/// transition), put where this tick's `step` of the clock will leave them at `elapsed`;
+/// after it `to` alone.
+fn follow_inertial(
+    player: &mut AnimationPlayer,
+    asset: &CharacterAsset,
+    [from, to]: [usize; 2],
+    (at, seconds): (f64, f32),
+    (elapsed, step): (f64, f32),
+    mode: LoopMode,
+) {
+    let since = (elapsed - at) as f32;
+    if elapsed < at || since >= seconds {
+        player.set_blend(&[(if elapsed < at { from } else { to }, 1.0)]);
+        player.set_inertial_elapsed(f32::MAX);
+        return;
+    }
+    let in_it =
+        player.inertialization().is_some() && player.weights().map(|(p, _)| p.clip).eq([to]);
+    if !in_it {
+        // The pose `from` showed at the switch, and its rate just before; every clip
+        // plays at the clock's time, `to` too.
+        player.set_blend(&[(from, 1.0)]);
+        player.set_time(at, mode, &asset.clips);
+        let _ = player.inertialize(to, mode, at as f32, seconds, &asset.clips, &asset.rig.rest);
+    }
+    // The tick's advance then moves it on by the step.
+    player.set_inertial_elapsed(since - step.abs());
+}
+
 /// Animate: every animator advances by the clock's step and samples its character's
 /// local pose, characters in parallel; root motion moves the character's `Transform`;
 /// crossed markers become [`AnimationEvent`]s.
@@ -229,15 +277,30 @@ pub fn animate_characters(
         .map(|(e, c, animator, pose, transform, follows, blend)| {
             let asset = &*c.0;
             let player = &mut animator.0;
-            if *follows && let Some(b) = blend {
-                player.set_blend(&b.weights(clock.elapsed));
-            }
             // Blended clips loop each on its own length (the clock then runs on).
             let mode = if clock.loop_range.is_some() || blend.is_some() {
                 LoopMode::Loop
             } else {
                 LoopMode::Once
             };
+            if *follows && let Some(b) = blend {
+                match b {
+                    ClockBlend::Inertial {
+                        from,
+                        to,
+                        at,
+                        seconds,
+                    } => follow_inertial(
+                        player,
+                        asset,
+                        [*from, *to],
+                        (f64::from(*at), *seconds),
+                        (clock.elapsed, dt),
+                        mode,
+                    ),
+                    _ => player.set_blend(&b.weights(clock.elapsed)),
+                }
+            }
             // Following the clock: cross what this tick's clock step crossed, then sit
             // exactly on the clock's time.
             let (dt, speed) = if *follows {

@@ -38,7 +38,8 @@
 
 //!
 //! One job per file: `clip` ([`Clip`] and its tracks), `sampling` ([`SamplingJob`]),
-//! `blending` ([`BlendingJob`], [`blend_pair_in_place`], [`additive_delta`]) and
+//! `blending` ([`BlendingJob`], [`blend_pair_in_place`], [`additive_delta`]),
+//! `inertial` ([`Inertialization`]: transitions that sample only the new clip) and
 //! `player` ([`AnimationPlayer`], built on the three); `bone_clip` makes a Scotty3D bone
 //! model's animation a clip ([`BoneRig::euler_clip`](crate::skeleton::BoneRig::euler_clip)).
 
@@ -46,6 +47,7 @@ mod blending;
 mod bone_clip;
 mod clip;
 mod error;
+mod inertial;
 mod player;
 mod sampling;
 
@@ -53,8 +55,9 @@ pub use blending::{BlendLayer, BlendingJob, additive_delta, blend_pair_in_place}
 pub(crate) use clip::cubic_rotation;
 pub use clip::{Clip, JointCurve, JointTrack};
 pub use error::AnimationError;
+pub use inertial::{Decay, Inertialization};
 pub use player::{
-    AnimationPlayer, ClipPlayback, Crossing, FadeCurve, Layer, LayerKind, LoopMode,
-    MAX_CROSSINGS_PER_TICK, Marker, PoseScratch, RootDelta, RootMotion,
+    AnimationPlayer, ClipPlayback, Crossing, FadeCurve, INERTIAL_RATE_STEP, Layer, LayerKind,
+    LoopMode, MAX_CROSSINGS_PER_TICK, Marker, PoseScratch, RootDelta, RootMotion,
 };
 pub use sampling::{SamplingCache, SamplingJob};

@@ -12,6 +12,7 @@ use glam::{Quat, Vec3};
 use super::blending::{BlendLayer, BlendingJob, additive_delta, blend_pair_in_place};
 use super::clip::Clip;
 use super::error::AnimationError;
+use super::inertial::Inertialization;
 use super::sampling::{SamplingCache, SamplingJob};
 use crate::skeleton::Transform;
 
@@ -321,6 +322,10 @@ fn space_weights(values: &[f32], x: f32) -> Vec<f32> {
     w
 }
 
+/// The step (player seconds) over which [`AnimationPlayer::inertialize`] takes the
+/// rates of the poses it switches between.
+pub const INERTIAL_RATE_STEP: f32 = 1e-3;
+
 /// A cross-fade in progress.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Fade {
@@ -346,6 +351,7 @@ pub struct AnimationPlayer {
     pub root_delta: RootDelta,
     base: Vec<Entry>,
     fade: Option<Fade>,
+    inertial: Option<Inertialization>,
     space: Option<BlendSpace>,
     scratch: PoseScratch,
     crossed: Vec<Crossing>,
@@ -372,9 +378,10 @@ impl AnimationPlayer {
         p
     }
 
-    /// Plays `clip` from its start, alone (any fade stops).
+    /// Plays `clip` from its start, alone (any fade or inertialization stops).
     pub fn play(&mut self, clip: usize, mode: LoopMode) {
         self.space = None;
+        self.inertial = None;
         self.base.clear();
         self.base.push(Entry {
             playback: ClipPlayback::new(clip, mode),
@@ -415,6 +422,117 @@ impl AnimationPlayer {
             duration: seconds,
             curve,
         });
+    }
+
+    /// Switches to `clip` (from `start` clip seconds) by inertialization over
+    /// `seconds` ([`Inertialization`]): from now on only `clip` is sampled, and the
+    /// difference between the pose shown now (the base blend, its layers and any
+    /// inertialization in progress) and `clip`'s, with the rate it changes at (taken
+    /// over [`INERTIAL_RATE_STEP`]), decays to zero. A switch during a transition starts
+    /// from what is shown. Layers and root motion carry on. Samples the clips four times
+    /// (it needs `clips` and the rig's `rest` pose, as [`pose`](Self::pose) does); a
+    /// duration that is not positive plays `clip` at once.
+    pub fn inertialize(
+        &mut self,
+        clip: usize,
+        mode: LoopMode,
+        start: f32,
+        seconds: f32,
+        clips: &[Arc<Clip>],
+        rest: &[Transform],
+    ) -> Result<(), AnimationError> {
+        let h = INERTIAL_RATE_STEP;
+        let n = rest.len();
+        let mut shown = vec![Transform::IDENTITY; n];
+        let mut before = vec![Transform::IDENTITY; n];
+        self.pose(clips, rest, &mut shown)?;
+        self.stepped_back(h, clips).pose(clips, rest, &mut before)?;
+        self.play(clip, mode);
+        if start.is_finite() {
+            self.seek(start);
+        }
+        if !(seconds > 0.0 && seconds.is_finite()) {
+            return Ok(());
+        }
+        let mut next = vec![Transform::IDENTITY; n];
+        let mut after = vec![Transform::IDENTITY; n];
+        self.pose(clips, rest, &mut next)?;
+        let mut ahead = self.clone();
+        ahead.advance(h, clips, &[]);
+        ahead.pose(clips, rest, &mut after)?;
+        self.inertial = Some(Inertialization::new(
+            &shown, &before, &next, &after, h, seconds,
+        ));
+        Ok(())
+    }
+
+    /// The inertialized transition in progress, if any.
+    pub fn inertialization(&self) -> Option<&Inertialization> {
+        self.inertial.as_ref()
+    }
+
+    /// Puts the inertialized transition in progress `elapsed` seconds after its switch
+    /// (what a player driven by an outside clock does). Past its end it stops; before
+    /// its switch (a negative time) it shows the switch's offsets whole.
+    pub fn set_inertial_elapsed(&mut self, elapsed: f32) {
+        if let Some(i) = &mut self.inertial
+            && !elapsed.is_nan()
+        {
+            i.elapsed = elapsed;
+            if i.done() {
+                self.inertial = None;
+            }
+        }
+    }
+
+    /// This player as it was `h` seconds ago: clip times, fade weights and the
+    /// inertialization stepped back (no markers, no root motion).
+    fn stepped_back(&self, h: f32, clips: &[Arc<Clip>]) -> Self {
+        let mut p = self.clone();
+        let dt = if p.paused || !p.speed.is_finite() {
+            0.0
+        } else {
+            h * p.speed
+        };
+        let rate: f32 = if p.space.is_some() {
+            p.base
+                .iter()
+                .map(|e| {
+                    let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
+                    if d > 0.0 { e.weight / d } else { 0.0 }
+                })
+                .sum()
+        } else {
+            0.0
+        };
+        let in_space = p.space.is_some();
+        for e in &mut p.base {
+            let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
+            let step = if in_space {
+                dt * rate * d
+            } else {
+                dt * e.playback.speed
+            };
+            let mut t = e.playback.time - step;
+            if e.playback.mode == LoopMode::Once && d > 0.0 {
+                t = t.clamp(0.0, d);
+            }
+            e.playback.time = t;
+        }
+        for l in &mut p.layers {
+            l.playback.time -= dt * l.playback.speed;
+        }
+        if let Some(f) = &mut p.fade {
+            f.elapsed = (f.elapsed - dt.abs()).max(0.0);
+            let s = f.curve.at(f.elapsed / f.duration);
+            for e in &mut p.base {
+                e.weight = e.from + (e.to - e.from) * s;
+            }
+        }
+        if let Some(i) = &mut p.inertial {
+            i.elapsed = (i.elapsed - dt.abs()).max(0.0);
+        }
+        p
     }
 
     /// Sets every base clip's play time to `time` clip seconds (a scrub: no marker is
@@ -621,6 +739,12 @@ impl AnimationPlayer {
             l.playback.advance(dt, clips, markers, &mut self.crossed);
         }
         self.crossed.sort_by(|a, b| a.at.total_cmp(&b.at));
+        if let Some(i) = &mut self.inertial {
+            i.elapsed += dt.abs();
+            if i.done() {
+                self.inertial = None;
+            }
+        }
         if let Some(f) = &mut self.fade {
             f.elapsed += dt.abs();
             let s = f.curve.at(f.elapsed / f.duration);
@@ -691,6 +815,9 @@ impl AnimationPlayer {
                     * root.rotation)
                     .normalize();
             }
+        }
+        if let Some(i) = &self.inertial {
+            i.apply(out);
         }
         Ok(())
     }

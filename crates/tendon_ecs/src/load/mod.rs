@@ -16,7 +16,7 @@ mod options;
 pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
-pub use options::{ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError};
+pub use options::{ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError, Transition};
 
 /// What a loaded file may make the runtime create (the defaults when the world has no
 /// such resource): each limit refused at load with the limit's name.

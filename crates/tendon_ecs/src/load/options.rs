@@ -30,7 +30,7 @@ pub struct ClipOptions {
 #[derive(Debug, Clone, PartialEq)]
 pub enum ClipMix {
     /// From the played clip ([`ClipOptions::clip`], else the first) to `to`, starting at
-    /// clock time `at`, over `seconds` (smoothstep).
+    /// clock time `at`, over `seconds`: a smoothstep cross-fade or an inertialization.
     Fade {
         /// The clip faded to.
         to: String,
@@ -38,9 +38,23 @@ pub enum ClipMix {
         at: f32,
         /// How long it takes.
         seconds: f32,
+        /// Cross-fade or inertialization.
+        kind: Transition,
     },
     /// These clips at these weights, all the time.
     Weights(Vec<(String, f32)>),
+}
+
+/// How a [`ClipMix::Fade`] goes from one clip to the next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Transition {
+    /// Both clips sampled and blended by a smoothstep of the fade's time.
+    #[default]
+    Fade,
+    /// Only the next clip sampled from the switch on, the difference from what was
+    /// shown decaying to zero (the player's
+    /// [`inertialize`](tendon_core::animation::AnimationPlayer::inertialize)).
+    Inertial,
 }
 
 /// Why clip options were refused (before anything is loaded).
@@ -187,12 +201,28 @@ pub(super) fn mix_clips(
             })
         };
         let blend = match mix {
-            ClipMix::Fade { to, at, seconds } => ClockBlend::Fade {
+            ClipMix::Fade {
+                to,
+                at,
+                seconds,
+                kind: Transition::Fade,
+            } => ClockBlend::Fade {
                 from: clips.clip.as_deref().map_or(Ok(0), clip)?,
                 to: clip(to)?,
                 at: *at,
                 seconds: *seconds,
                 curve: FadeCurve::Smoothstep,
+            },
+            ClipMix::Fade {
+                to,
+                at,
+                seconds,
+                kind: Transition::Inertial,
+            } => ClockBlend::Inertial {
+                from: clips.clip.as_deref().map_or(Ok(0), clip)?,
+                to: clip(to)?,
+                at: *at,
+                seconds: *seconds,
             },
             ClipMix::Weights(weights) => ClockBlend::Fixed(
                 weights

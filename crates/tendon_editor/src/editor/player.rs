@@ -1,5 +1,5 @@
-//! The player's controls of a character: its clips (a click cross-fades), fade time
-//! and curve, speed, a 1D blend space, layer weights, root motion and camera follow.
+//! The player's controls of a character: its clips (a click cross-fades or
+//! inertializes), fade time and curve, speed, a 1D blend space, layer weights, root motion and camera follow.
 
 use egui::Ui;
 use glam::Vec3;
@@ -29,7 +29,11 @@ impl Editor {
                 .map_or_else(|| format!("clip {i}"), |c| c.name().to_owned())
         };
         let weights: Vec<(usize, f32)> = player.weights().map(|(p, w)| (p.clip, w)).collect();
-        ui.label("Clips (click to cross-fade)");
+        ui.label(if c.inertial {
+            "Clips (click to switch, inertialized)"
+        } else {
+            "Clips (click to cross-fade)"
+        });
         for (i, clip) in asset.clips.iter().enumerate() {
             let w = weights.iter().find(|x| x.0 == i).map_or(0.0, |x| x.1);
             let label = format!(
@@ -43,7 +47,12 @@ impl Editor {
                 }
             );
             if ui.selectable_label(w > 0.0, label).clicked() {
-                player.cross_fade(i, LoopMode::Loop, c.fade_seconds, c.fade_curve);
+                if c.inertial {
+                    let (clips, rest) = (&asset.clips, &asset.rig.rest);
+                    let _ = player.inertialize(i, LoopMode::Loop, 0.0, c.fade_seconds, clips, rest);
+                } else {
+                    player.cross_fade(i, LoopMode::Loop, c.fade_seconds, c.fade_curve);
+                }
             }
         }
         ui.horizontal(|ui| {
@@ -56,6 +65,11 @@ impl Editor {
             );
             ui.radio_value(&mut c.fade_curve, FadeCurve::Linear, "linear");
             ui.radio_value(&mut c.fade_curve, FadeCurve::Smoothstep, "smooth");
+        });
+        ui.horizontal(|ui| {
+            ui.label("switch by");
+            ui.radio_value(&mut c.inertial, false, "cross-fade");
+            ui.radio_value(&mut c.inertial, true, "inertialization");
         });
         ui.horizontal(|ui| {
             ui.checkbox(&mut player.paused, "paused");

@@ -43,6 +43,9 @@ pub struct PlayerControls {
     pub fade_seconds: f32,
     /// The fade's curve.
     pub fade_curve: FadeCurve,
+    /// A picked clip is switched to by inertialization (only it sampled, the
+    /// difference decaying over the fade time) instead of a cross-fade.
+    pub inertial: bool,
     /// The blend space's two clips (placed at 0 and 1).
     pub blend_clips: (usize, usize),
     /// The blend space's parameter, 0 (first clip) to 1 (second).
@@ -58,6 +61,7 @@ impl Default for PlayerControls {
         Self {
             fade_seconds: 0.3,
             fade_curve: FadeCurve::Smoothstep,
+            inertial: false,
             blend_clips: (0, 1),
             blend: 0.5,
             follow: None,
