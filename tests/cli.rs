@@ -1472,15 +1472,38 @@ fn an_inertial_transition_flag_switches_without_a_jump() {
             .fold(0.0, f64::max)
     };
     let inertial = [
-        "--clip", "Walk", "--fade-to", "Run", "--fade-at", "1", "--fade-time", "0.4",
-        "--transition", "inertial",
+        "--clip",
+        "Walk",
+        "--fade-to",
+        "Run",
+        "--fade-at",
+        "1",
+        "--fade-time",
+        "0.4",
+        "--transition",
+        "inertial",
     ];
-    let walk_step = far(&joints(&["--clip", "Walk"], "0.999"), &joints(&["--clip", "Walk"], "1"));
+    let walk_step = far(
+        &joints(&["--clip", "Walk"], "0.999"),
+        &joints(&["--clip", "Walk"], "1"),
+    );
     let across = far(&joints(&inertial, "0.999"), &joints(&inertial, "1.001"));
-    assert!(across <= 3.0 * walk_step, "{across} across the switch, Walk steps {walk_step}");
-    let hard = far(&joints(&["--clip", "Walk"], "1"), &joints(&["--clip", "Run"], "1"));
-    assert!(hard > 20.0 * walk_step, "Walk and Run differ by {hard} at 1 s");
-    let after = far(&joints(&inertial, "1.5"), &joints(&["--clip", "Run"], "1.5"));
+    assert!(
+        across <= 3.0 * walk_step,
+        "{across} across the switch, Walk steps {walk_step}"
+    );
+    let hard = far(
+        &joints(&["--clip", "Walk"], "1"),
+        &joints(&["--clip", "Run"], "1"),
+    );
+    assert!(
+        hard > 20.0 * walk_step,
+        "Walk and Run differ by {hard} at 1 s"
+    );
+    let after = far(
+        &joints(&inertial, "1.5"),
+        &joints(&["--clip", "Run"], "1.5"),
+    );
     assert!(after < 1e-4, "{after} from Run after the transition");
     fails_with(
         &tendon(&["sample", fox, "--time", "1", "--transition", "inertial"]),
