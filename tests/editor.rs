@@ -401,6 +401,22 @@ fn the_animation_player_panel_fades_blends_moves_the_root_and_follows() {
     assert!(!p.fading(), "a 0.3 s fade is over after 0.5 s");
     assert_eq!(p.current().unwrap().clip, walk);
     h.run();
+    // Switched by inertialization instead: Run alone at once, the difference decaying.
+    h.get_by_label("inertialization").click();
+    h.run();
+    let run = asset.clip("Run").unwrap();
+    let label = format!("Run ({:.2} s)", asset.clips[run].duration());
+    h.get_by_label(&label).click();
+    h.run();
+    let p = animator(&h);
+    assert!(!p.fading() && p.inertialization().is_some());
+    assert_eq!(p.weights().map(|(c, _)| c.clip).collect::<Vec<_>>(), [run]);
+    for _ in 0..30 {
+        h.state_mut().app.tick(1.0 / 60.0);
+    }
+    assert!(animator(&h).inertialization().is_none(), "over after 0.5 s");
+    h.get_by_label("cross-fade").click();
+    h.run();
     // The blend space: the first two clips at 0 and 1, the parameter at 0.5.
     h.get_by_label("Play blend").click();
     h.run();
