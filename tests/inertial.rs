@@ -72,6 +72,32 @@ fn jumps(frames: &[Vec<Vec3>], k: usize) -> (f32, f32) {
     (moved, turned)
 }
 
+/// Asserts the switch before frame `at` moves no joint, and changes no velocity, more
+/// than 1.5 times the most any step of `around` does; returns that most moved.
+fn assert_smooth(
+    frames: &[Vec<Vec3>],
+    at: usize,
+    around: impl Iterator<Item = usize>,
+    what: &str,
+) -> f32 {
+    let (mut moved, mut turned) = (0f32, 0f32);
+    for k in around {
+        let (m, t) = jumps(frames, k);
+        moved = moved.max(m);
+        turned = turned.max(t);
+    }
+    let (m, t) = jumps(frames, at);
+    assert!(
+        m <= 1.5 * moved,
+        "{what} moved a joint {m}; steps at most {moved}"
+    );
+    assert!(
+        t <= 1.5 * turned,
+        "{what} changed a velocity by {t}; steps by at most {turned}"
+    );
+    moved
+}
+
 #[test]
 fn an_inertial_switch_moves_no_joint_more_than_the_clips_do() {
     let (clips, rig) = fox();
@@ -82,20 +108,11 @@ fn an_inertial_switch_moves_no_joint_more_than_the_clips_do() {
             .unwrap();
     });
     // What the pose does per step around the switch, the switch excluded.
-    let (mut moved, mut turned) = (0f32, 0f32);
-    for k in (2..at).chain(at + 1..frames.len()) {
-        let (m, t) = jumps(&frames, k);
-        moved = moved.max(m);
-        turned = turned.max(t);
-    }
-    let (m, t) = jumps(&frames, at);
-    assert!(
-        m <= 1.5 * moved,
-        "the switch moved a joint {m}; steps move at most {moved}"
-    );
-    assert!(
-        t <= 1.5 * turned,
-        "the switch changed a velocity by {t}; steps by at most {turned}"
+    let moved = assert_smooth(
+        &frames,
+        at,
+        (2..at).chain(at + 1..frames.len()),
+        "the switch",
     );
     // A hard switch at the same moment jumps: what the test would see without inertia.
     let hard = run(&clips, &rig, walk, 60, at, |p| {
@@ -161,21 +178,8 @@ fn a_switch_during_a_transition_starts_from_what_is_shown() {
         again.push(positions(&mut p, &clips, &rig));
     }
     assert_eq!(frames[second - 1], again[second - 1]);
-    let (mut moved, mut turned) = (0f32, 0f32);
-    for k in (second - 60..second).chain(second + 1..second + 60) {
-        let (m, t) = jumps(&again, k);
-        moved = moved.max(m);
-        turned = turned.max(t);
-    }
-    let (m, t) = jumps(&again, second);
-    assert!(
-        m <= 1.5 * moved,
-        "the second switch moved a joint {m}; steps {moved}"
-    );
-    assert!(
-        t <= 1.5 * turned,
-        "the second switch changed a velocity by {t}; steps {turned}"
-    );
+    let around = (second - 60..second).chain(second + 1..second + 60);
+    assert_smooth(&again, second, around, "the second switch");
 }
 
 /// Every character joint's world position in a loaded world.

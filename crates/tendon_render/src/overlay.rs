@@ -247,9 +247,12 @@ fn limb_overlays(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
     let mut characters = world.query::<(&Character, &CharacterPose)>();
     let mut limbs = world.query::<&LimbIk>();
     for limb in limbs.iter(world) {
-        let (Ok((c, pose)), Ok(t)) = (
-            characters.get(world, limb.character),
-            targets.get(world, limb.target),
+        let Some((c, pose, target)) = reaching(
+            world,
+            &mut characters,
+            &mut targets,
+            limb.character,
+            limb.target,
         ) else {
             continue;
         };
@@ -261,11 +264,7 @@ fn limb_overlays(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
             continue;
         };
         let c = if limb.reached { lit } else { dim };
-        let (knee, end, target) = (
-            Vec3::from(knee.translation),
-            Vec3::from(end.translation),
-            t.translation(),
-        );
+        let (knee, end) = (Vec3::from(knee.translation), Vec3::from(end.translation));
         line(s, end, target, c);
         dots.push((target, r * 1.2, c));
         let pole = limb.pole.normalize_or_zero() * knee.distance(end) * 0.5;
@@ -273,9 +272,12 @@ fn limb_overlays(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
     }
     let mut looks = world.query::<&LookAt>();
     for look in looks.iter(world) {
-        let (Ok((c, pose)), Ok(t)) = (
-            characters.get(world, look.character),
-            targets.get(world, look.target),
+        let Some((c, pose, target)) = reaching(
+            world,
+            &mut characters,
+            &mut targets,
+            look.character,
+            look.target,
         ) else {
             continue;
         };
@@ -288,7 +290,6 @@ fn limb_overlays(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
             continue;
         };
         let c = if look.reached { lit } else { dim };
-        let target = t.translation();
         line(s, head.transform_point3(look.offset), target, c);
         dots.push((target, r * 1.2, c));
     }
@@ -318,6 +319,20 @@ fn limb_overlays(world: &mut World, o: &Overlays, r: f32, s: &mut DrawList) {
         }
     }
     s.push_spheres(dots.into_iter(), true);
+}
+
+/// An IK component's character (rig and pose) and its target entity's position, when
+/// both are there.
+fn reaching<'w>(
+    world: &'w World,
+    characters: &mut QueryState<(&Character, &CharacterPose)>,
+    targets: &mut QueryState<&GlobalTransform>,
+    character: Entity,
+    target: Entity,
+) -> Option<(&'w Character, &'w CharacterPose, Vec3)> {
+    let (c, pose) = characters.get(world, character).ok()?;
+    let t = targets.get(world, target).ok()?;
+    Some((c, pose, t.translation()))
 }
 
 /// An octahedral bone from `a` (joint) to `b` (tip), its widest at a fifth of its length.

@@ -485,6 +485,21 @@ impl AnimationPlayer {
         }
     }
 
+    /// How fast a blend space's shared phase runs (cycles a second at speed 1): its
+    /// clips' weights over their durations; 0 without a blend space.
+    fn space_rate(&self, clips: &[Arc<Clip>]) -> f32 {
+        if self.space.is_none() {
+            return 0.0;
+        }
+        self.base
+            .iter()
+            .map(|e| {
+                let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
+                if d > 0.0 { e.weight / d } else { 0.0 }
+            })
+            .sum()
+    }
+
     /// This player as it was `h` seconds ago: clip times, fade weights and the
     /// inertialization stepped back (no markers, no root motion).
     fn stepped_back(&self, h: f32, clips: &[Arc<Clip>]) -> Self {
@@ -494,17 +509,7 @@ impl AnimationPlayer {
         } else {
             h * p.speed
         };
-        let rate: f32 = if p.space.is_some() {
-            p.base
-                .iter()
-                .map(|e| {
-                    let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
-                    if d > 0.0 { e.weight / d } else { 0.0 }
-                })
-                .sum()
-        } else {
-            0.0
-        };
+        let rate = p.space_rate(clips);
         let in_space = p.space.is_some();
         for e in &mut p.base {
             let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
@@ -695,15 +700,8 @@ impl AnimationPlayer {
             };
         self.root_delta = RootDelta::default();
         // A blend space moves one shared phase; each clip steps its share of it.
+        let rate = self.space_rate(clips);
         let phase_step = self.space.as_mut().map(|s| {
-            let rate: f32 = self
-                .base
-                .iter()
-                .map(|e| {
-                    let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
-                    if d > 0.0 { e.weight / d } else { 0.0 }
-                })
-                .sum();
             s.phase += dt * rate;
             dt * rate
         });

@@ -205,25 +205,26 @@ pub(super) fn mix_clips(
                 to,
                 at,
                 seconds,
-                kind: Transition::Fade,
-            } => ClockBlend::Fade {
-                from: clips.clip.as_deref().map_or(Ok(0), clip)?,
-                to: clip(to)?,
-                at: *at,
-                seconds: *seconds,
-                curve: FadeCurve::Smoothstep,
-            },
-            ClipMix::Fade {
-                to,
-                at,
-                seconds,
-                kind: Transition::Inertial,
-            } => ClockBlend::Inertial {
-                from: clips.clip.as_deref().map_or(Ok(0), clip)?,
-                to: clip(to)?,
-                at: *at,
-                seconds: *seconds,
-            },
+                kind,
+            } => {
+                let (from, to) = (clips.clip.as_deref().map_or(Ok(0), clip)?, clip(to)?);
+                let (at, seconds) = (*at, *seconds);
+                match kind {
+                    Transition::Fade => ClockBlend::Fade {
+                        from,
+                        to,
+                        at,
+                        seconds,
+                        curve: FadeCurve::Smoothstep,
+                    },
+                    Transition::Inertial => ClockBlend::Inertial {
+                        from,
+                        to,
+                        at,
+                        seconds,
+                    },
+                }
+            }
             ClipMix::Weights(weights) => ClockBlend::Fixed(
                 weights
                     .iter()
