@@ -104,6 +104,34 @@ proptest! {
     }
 
     #[test]
+    fn fk_of_trs_locals_equals_fk_of_their_matrices_bit_for_bit(seed in 0u64..1_000_000, bones in 1usize..20) {
+        // The job composes a TRS pose as it reads it; the result must be what the
+        // matrices made first give, to the bit (the ECS's FK relies on it).
+        let s = random_skeleton(seed, bones, 0);
+        let parents = s.parents();
+        let mut trs = vec![Transform::IDENTITY; bones];
+        s.current_local_pose_into(&mut trs);
+        for (i, t) in trs.iter_mut().enumerate() {
+            t.scale = Vec3::new(1.0 + 0.1 * i as f32, 0.7, 1.3);
+        }
+        let matrices: Vec<Affine3A> = trs.iter().map(Transform::to_affine).collect();
+        let root = Affine3A::from_translation(Vec3::new(0.5, -2.0, 3.0));
+        let (mut a, mut b) = (vec![Affine3A::IDENTITY; bones], vec![Affine3A::IDENTITY; bones]);
+        LocalToModelJob { parents: &parents, locals: &trs, root, models: &mut a }.run().unwrap();
+        LocalToModelJob { parents: &parents, locals: &matrices, root, models: &mut b }.run().unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            prop_assert_eq!(x.to_cols_array().map(f32::to_bits), y.to_cols_array().map(f32::to_bits));
+        }
+        // Out of order is refused for either kind of local.
+        if bones > 1 {
+            let mut bad = parents.clone();
+            bad[0] = 1;
+            let refused = LocalToModelJob { parents: &bad, locals: &trs, root, models: &mut a }.run();
+            prop_assert!(refused.is_err());
+        }
+    }
+
+    #[test]
     fn bone_model_fk_equals_local_to_model_job(seed in 0u64..1_000_000, bones in 1usize..20) {
         let s = random_skeleton(seed, bones, 0);
         let mut direct = vec![Affine3A::IDENTITY; bones];

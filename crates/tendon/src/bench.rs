@@ -49,9 +49,16 @@ pub const NAMES: [&str; 11] = [
 ];
 
 /// Every benchmark, or where `only` names some (from [`NAMES`]) just those; `quick`
-/// shrinks sizes and repetitions to run in seconds.
-pub fn run(quick: bool, only: &[String], mut progress: impl FnMut(&str)) -> Vec<Row> {
-    let reps = if quick { 5 } else { 15 };
+/// shrinks sizes and repetitions to run in seconds; `reps` (at least 1) sets how many
+/// timed pairs each row's medians come from at least (default 15, 5 when quick; a
+/// fast row runs more, until half a second is timed).
+pub fn run(
+    quick: bool,
+    reps: Option<usize>,
+    only: &[String],
+    mut progress: impl FnMut(&str),
+) -> Vec<Row> {
+    let reps = reps.unwrap_or(if quick { 5 } else { 15 }).max(1);
     let scale = if quick { 10 } else { 1 };
     let wanted = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
     let mut rows = Vec::new();
@@ -433,13 +440,20 @@ fn paired(reps: usize, mut work: impl FnMut(bool)) -> Timing {
     };
     time(true);
     time(false);
-    let (mut ta, mut tb): (Vec<f64>, Vec<f64>) =
-        (0..reps).map(|_| (time(true), time(false))).unzip();
+    // At least `reps` pairs, and more (up to 20 times as many) until half a second has
+    // been timed: a row of a millisecond or less needs hundreds of pairs for its median
+    // to settle on a shared machine.
+    let started = Instant::now();
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    while ta.len() < reps || (started.elapsed().as_secs_f64() < 0.5 && ta.len() < reps * 20) {
+        ta.push(time(true));
+        tb.push(time(false));
+    }
     ta.sort_by(f64::total_cmp);
     tb.sort_by(f64::total_cmp);
     Timing {
-        tendon_ms: ta[reps / 2],
-        base_ms: tb[reps / 2],
+        tendon_ms: ta[ta.len() / 2],
+        base_ms: tb[tb.len() / 2],
         cpu_per_wall: if wall > 0.0 { cpu / wall } else { f64::NAN },
     }
 }

@@ -148,7 +148,6 @@ pub struct CharacterPose {
     pub model: Vec<Affine3A>,
     /// The character entity's world transform this tick.
     pub world: Affine3A,
-    locals: Vec<Affine3A>,
 }
 
 impl CharacterPose {
@@ -171,15 +170,11 @@ impl CharacterPose {
         if self.local.len() != n {
             self.local.clone_from(&rig.rest);
         }
-        self.locals.resize(n, Affine3A::IDENTITY);
         self.model.resize(n, Affine3A::IDENTITY);
-        for (l, t) in self.locals.iter_mut().zip(&self.local) {
-            *l = t.to_affine();
-        }
         // A rig that fails validation keeps its last model pose.
         let _ = LocalToModelJob {
             parents: &rig.parents,
-            locals: &self.locals,
+            locals: &self.local,
             root: Affine3A::IDENTITY,
             models: &mut self.model,
         }

@@ -131,9 +131,12 @@ impl Headless {
         // The main sub-app is what `App::update` runs when there are no others; unlike
         // the `App`, it can move to the pool's threads.
         let main = self.app.main_mut();
+        // The tick runs on one of the pool's threads: each system's parallel loop then
+        // starts from a worker (the caller joins in and the others steal) instead of
+        // handing its work across from outside the pool and sleeping until it is done.
         match &self.pool {
             Some(pool) => pool.install(|| main.update()),
-            None => main.update(),
+            None => rayon::scope(|_| main.update()),
         }
     }
 

@@ -6,6 +6,8 @@ use bevy_ecs::hierarchy::ChildOf;
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use bevy_transform::components::Transform;
+use std::sync::Arc;
+
 use glam::{Affine3A, Quat, Vec3};
 use tendon_core::particles::{EmitterParams, ParticleSystem};
 use tendon_core::shapes::{box_mesh, ring_quads};
@@ -749,7 +751,10 @@ pub fn terrain(world: &mut World) {
 pub fn crowd(world: &mut World, n: usize) {
     let skeleton = character_skeleton(true);
     let (p, nrm, idx, weights) = character_body(&skeleton);
-    let packed = PackedInfluences::from_sparse(&weights, 4).unwrap_or_default();
+    // One body shared by every walker, as instances of a loaded model share theirs.
+    let packed = Arc::new(PackedInfluences::from_sparse(&weights, 4).unwrap_or_default());
+    let (p, nrm): (Arc<[Vec3]>, Arc<[Vec3]>) = (p.into(), nrm.into());
+    let idx: Arc<[u32]> = idx.into();
     let side = (n as f32).sqrt().ceil().max(1.0) as usize;
     for i in 0..n {
         let at = Vec3::new((i % side) as f32, 0.0, (i / side) as f32) * 1.5;

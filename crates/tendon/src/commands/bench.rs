@@ -20,11 +20,16 @@ pub struct BenchArgs {
     /// deforming-particles, crowd, foxes, fading-foxes, inertial-foxes, pinned-foxes, footed-foxes.
     #[arg(long, value_name = "ROW", value_parser = clap::builder::PossibleValuesParser::new(bench::NAMES))]
     pub only: Vec<String>,
+    /// The fewest timed pairs per row (each row reports medians; default 15, and a
+    /// fast row runs more until half a second is timed): more for steadier ratios on a
+    /// busy machine.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub reps: Option<u32>,
 }
 
 /// Runs the benchmarks and prints their rows.
 pub fn bench(args: &BenchArgs) -> Result<()> {
-    let rows = bench::run(args.quick, &args.only, |w| {
+    let rows = bench::run(args.quick, args.reps.map(|r| r as usize), &args.only, |w| {
         if !args.json {
             eprintln!("done: {w}");
         }

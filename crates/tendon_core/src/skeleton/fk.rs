@@ -29,19 +29,43 @@ use crate::check_len;
 /// let bad = LocalToModelJob { parents: &[1, NO_PARENT], locals: &locals, root: Affine3A::IDENTITY, models: &mut models };
 /// assert!(bad.run().is_err());
 /// ```
+///
+/// The locals are affine matrices or [`Transform`]s ([`LocalTransform`]): a TRS pose is
+/// composed as it is read, with no matrix buffer between the pose and FK.
 #[derive(Debug)]
-pub struct LocalToModelJob<'a> {
+pub struct LocalToModelJob<'a, L: LocalTransform = Affine3A> {
     /// Parent of each joint (`NO_PARENT` for roots); every parent precedes its child.
     pub parents: &'a [u32],
     /// Local (joint-to-parent) transforms.
-    pub locals: &'a [Affine3A],
+    pub locals: &'a [L],
     /// Applied to roots (the skeleton's placement in its model).
     pub root: Affine3A,
     /// Output: joint-to-model transforms.
     pub models: &'a mut [Affine3A],
 }
 
-impl LocalToModelJob<'_> {
+/// A joint's local transform as FK reads it: an affine matrix, or translation, rotation
+/// and scale made into one.
+pub trait LocalTransform {
+    /// The joint-to-parent matrix.
+    fn to_affine(&self) -> Affine3A;
+}
+
+impl LocalTransform for Affine3A {
+    #[inline]
+    fn to_affine(&self) -> Affine3A {
+        *self
+    }
+}
+
+impl LocalTransform for Transform {
+    #[inline]
+    fn to_affine(&self) -> Affine3A {
+        Transform::to_affine(self)
+    }
+}
+
+impl<L: LocalTransform> LocalToModelJob<'_, L> {
     /// Checks lengths and that parents come first.
     pub fn validate(&self) -> Result<(), SkeletonError> {
         check_len("locals", self.parents.len(), self.locals.len())?;
@@ -54,10 +78,11 @@ impl LocalToModelJob<'_> {
         self.validate()?;
         for i in 0..self.parents.len() {
             let p = self.parents[i];
+            let local = self.locals[i].to_affine();
             self.models[i] = if p == NO_PARENT {
-                self.root * self.locals[i]
+                self.root * local
             } else {
-                self.models[p as usize] * self.locals[i]
+                self.models[p as usize] * local
             };
         }
         Ok(())

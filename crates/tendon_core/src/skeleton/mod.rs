@@ -48,7 +48,7 @@ use glam::Vec3;
 pub use aim::{AimChainJob, AimIk, AimIkJob};
 pub use bones::{Bone, BoneFrame, BoneRig, IkGoal, JointLimits, pose_angles, pose_rotation};
 pub use feet::{FootContact, FootPlacementJob, Leg};
-pub use fk::{JointPose, JointRig, LocalToModelJob, Transform, check_parents};
+pub use fk::{JointPose, JointRig, LocalToModelJob, LocalTransform, Transform, check_parents};
 pub use ik::{IkReport, IkStop, IkWorkspace};
 pub use ik_lm::LmOptions;
 pub use two_bone::{TwoBoneIk, TwoBoneIkJob};
