@@ -38,11 +38,14 @@
 
 //!
 //! One job per file: `clip` ([`Clip`] and its tracks), `sampling` ([`SamplingJob`]),
+//! `blend_space` (where a blend space's clips sit and their weights: [`line_weights`],
+//! [`plane_weights`]),
 //! `blending` ([`BlendingJob`], [`blend_pair_in_place`], [`additive_delta`]),
 //! `inertial` ([`Inertialization`]: transitions that sample only the new clip) and
 //! `player` ([`AnimationPlayer`], built on the three); `bone_clip` makes a Scotty3D bone
 //! model's animation a clip ([`BoneRig::euler_clip`](crate::skeleton::BoneRig::euler_clip)).
 
+mod blend_space;
 mod blending;
 mod bone_clip;
 mod clip;
@@ -51,6 +54,7 @@ mod inertial;
 mod player;
 mod sampling;
 
+pub use blend_space::{BlendPoints, line_weights, plane_weights};
 pub use blending::{BlendLayer, BlendingJob, additive_delta, blend_pair_in_place};
 pub(crate) use clip::cubic_rotation;
 pub use clip::{Clip, JointCurve, JointTrack};

@@ -7,8 +7,9 @@
 
 use std::sync::Arc;
 
-use glam::{Quat, Vec3};
+use glam::{Quat, Vec2, Vec3};
 
+use super::blend_space::{BlendPoints, line_weights, plane_weights};
 use super::blending::{BlendLayer, BlendingJob, additive_delta, blend_pair_in_place};
 use super::clip::Clip;
 use super::error::AnimationError;
@@ -293,33 +294,22 @@ struct Entry {
     to: f32,
 }
 
-/// A 1D blend space in play: the base entries' parameter values, in order.
+/// Where a playing blend space's clips sit.
 #[derive(Debug, Clone, PartialEq)]
-struct BlendSpace {
-    values: Vec<f32>,
-    parameter: f32,
-    phase: f32,
+enum Placement {
+    Line(Vec<f32>),
+    Plane(Vec<Vec2>),
 }
 
-/// Weights of clips at `values` (ascending) for `x`: the two neighbours share it
-/// linearly; outside the range the end clip takes it all.
-fn space_weights(values: &[f32], x: f32) -> Vec<f32> {
-    let mut w = vec![0.0; values.len()];
-    let Some(last) = values.len().checked_sub(1) else {
-        return w;
-    };
-    let i = values.partition_point(|&v| v <= x);
-    if i == 0 {
-        w[0] = 1.0;
-    } else if i > last {
-        w[last] = 1.0;
-    } else {
-        let (a, b) = (values[i - 1], values[i]);
-        let t = if b > a { (x - a) / (b - a) } else { 1.0 };
-        w[i - 1] = 1.0 - t;
-        w[i] = t;
-    }
-    w
+/// A blend space in play: the base entries from `start` on are its clips, placed by
+/// `placement` (entries before `start` are fading out).
+#[derive(Debug, Clone, PartialEq)]
+struct BlendSpace {
+    placement: Placement,
+    parameter: Vec2,
+    phase: f32,
+    start: usize,
+    weights: Vec<f32>,
 }
 
 /// The step (player seconds) over which [`AnimationPlayer::inertialize`] takes the
@@ -441,16 +431,32 @@ impl AnimationPlayer {
         clips: &[Arc<Clip>],
         rest: &[Transform],
     ) -> Result<(), AnimationError> {
+        self.inertialize_with(seconds, clips, rest, |p| {
+            p.play(clip, mode);
+            if start.is_finite() {
+                p.seek(start);
+            }
+        })
+    }
+
+    /// [`inertialize`](Self::inertialize) into whatever `enter` sets up by playing it
+    /// outright ([`play`](Self::play), [`play_blend_space_2d`](Self::play_blend_space_2d),
+    /// layers): the pose shown now and its rate are taken, `enter` runs, and the
+    /// difference from the new pose decays over `seconds`.
+    pub fn inertialize_with(
+        &mut self,
+        seconds: f32,
+        clips: &[Arc<Clip>],
+        rest: &[Transform],
+        enter: impl FnOnce(&mut Self),
+    ) -> Result<(), AnimationError> {
         let h = INERTIAL_RATE_STEP;
         let n = rest.len();
         let mut shown = vec![Transform::IDENTITY; n];
         let mut before = vec![Transform::IDENTITY; n];
         self.pose(clips, rest, &mut shown)?;
         self.stepped_back(h, clips).pose(clips, rest, &mut before)?;
-        self.play(clip, mode);
-        if start.is_finite() {
-            self.seek(start);
-        }
+        enter(self);
         if !(seconds > 0.0 && seconds.is_finite()) {
             return Ok(());
         }
@@ -487,17 +493,23 @@ impl AnimationPlayer {
 
     /// How fast a blend space's shared phase runs (cycles a second at speed 1): its
     /// clips' weights over their durations; 0 without a blend space.
+    /// (The space's own weights: fading in does not slow it.)
     fn space_rate(&self, clips: &[Arc<Clip>]) -> f32 {
-        if self.space.is_none() {
+        let Some(s) = &self.space else {
             return 0.0;
-        }
-        self.base
+        };
+        self.base[s.start..]
             .iter()
             .map(|e| {
                 let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
-                if d > 0.0 { e.weight / d } else { 0.0 }
+                if d > 0.0 { e.to / d } else { 0.0 }
             })
             .sum()
+    }
+
+    /// Where the blend space's entries start (past the end without one).
+    fn space_start(&self) -> usize {
+        self.space.as_ref().map_or(usize::MAX, |s| s.start)
     }
 
     /// This player as it was `h` seconds ago: clip times, fade weights and the
@@ -510,10 +522,10 @@ impl AnimationPlayer {
             h * p.speed
         };
         let rate = p.space_rate(clips);
-        let in_space = p.space.is_some();
-        for e in &mut p.base {
+        let start = p.space_start();
+        for (i, e) in p.base.iter_mut().enumerate() {
             let d = clips.get(e.playback.clip).map_or(0.0, |c| c.duration());
-            let step = if in_space {
+            let step = if i >= start {
                 dt * rate * d
             } else {
                 dt * e.playback.speed
@@ -557,29 +569,105 @@ impl AnimationPlayer {
     /// together) whatever their lengths; markers come from the heaviest clip only.
     /// Looping; any fade stops.
     pub fn play_blend_space(&mut self, points: &[(usize, f32)], parameter: f32) {
-        let mut points: Vec<(usize, f32)> =
-            points.iter().copied().filter(|p| p.1.is_finite()).collect();
-        points.sort_by(|a, b| a.1.total_cmp(&b.1));
-        self.fade = None;
-        self.base = points
-            .iter()
-            .map(|&(clip, _)| Entry {
-                playback: ClipPlayback::new(clip, LoopMode::Loop),
-                weight: 0.0,
-                from: 0.0,
-                to: 0.0,
-            })
-            .collect();
+        self.start_space(BlendPoints::Line(points), Vec2::new(parameter, 0.0), None);
+    }
+
+    /// Plays a 2D blend space: each `(clip, point)` placed on two parameters (x and z
+    /// velocity, say), weighted by gradient-band interpolation
+    /// ([`plane_weights`](super::plane_weights)); phases shared as in
+    /// [`play_blend_space`](Self::play_blend_space).
+    pub fn play_blend_space_2d(&mut self, points: &[(usize, Vec2)], parameter: Vec2) {
+        self.start_space(BlendPoints::Plane(points), parameter, None);
+    }
+
+    /// Cross-fades from what plays now into a blend space (1D or 2D, from phase 0) over
+    /// `seconds`: what played fades out on its own clocks while the space fades in,
+    /// its weights following its parameter throughout. A duration that is not positive
+    /// plays the space at once.
+    pub fn cross_fade_blend_space(
+        &mut self,
+        points: BlendPoints<'_>,
+        parameter: Vec2,
+        seconds: f32,
+        curve: FadeCurve,
+    ) {
+        let fade = (seconds > 0.0 && seconds.is_finite()).then_some((seconds, curve));
+        self.start_space(points, parameter, fade);
+    }
+
+    fn start_space(
+        &mut self,
+        points: BlendPoints<'_>,
+        parameter: Vec2,
+        fade: Option<(f32, FadeCurve)>,
+    ) {
+        let (clips, placement): (Vec<usize>, Placement) = match points {
+            BlendPoints::Line(p) => {
+                let mut p: Vec<(usize, f32)> =
+                    p.iter().copied().filter(|p| p.1.is_finite()).collect();
+                p.sort_by(|a, b| a.1.total_cmp(&b.1));
+                (
+                    p.iter().map(|p| p.0).collect(),
+                    Placement::Line(p.iter().map(|p| p.1).collect()),
+                )
+            }
+            BlendPoints::Plane(p) => {
+                let p: Vec<(usize, Vec2)> =
+                    p.iter().copied().filter(|p| p.1.is_finite()).collect();
+                (
+                    p.iter().map(|p| p.0).collect(),
+                    Placement::Plane(p.iter().map(|p| p.1).collect()),
+                )
+            }
+        };
+        match fade {
+            Some((duration, curve)) => {
+                // What plays fades out from where it is (no longer a space of its own).
+                for e in &mut self.base {
+                    e.from = e.weight;
+                    e.to = 0.0;
+                }
+                self.fade = Some(Fade {
+                    elapsed: 0.0,
+                    duration,
+                    curve,
+                });
+            }
+            None => {
+                self.fade = None;
+                self.inertial = None;
+                self.base.clear();
+            }
+        }
+        let start = self.base.len();
+        self.base.extend(clips.iter().map(|&clip| Entry {
+            playback: ClipPlayback::new(clip, LoopMode::Loop),
+            weight: 0.0,
+            from: 0.0,
+            to: 0.0,
+        }));
         self.space = Some(BlendSpace {
-            values: points.iter().map(|p| p.1).collect(),
-            parameter,
+            placement,
+            parameter: if parameter.is_finite() {
+                parameter
+            } else {
+                Vec2::ZERO
+            },
             phase: 0.0,
+            start,
+            weights: vec![0.0; clips.len()],
         });
         self.weigh_space();
     }
 
-    /// Moves a blend space's parameter (nothing without one).
+    /// Moves a 1D blend space's parameter (nothing without a blend space).
     pub fn set_blend_parameter(&mut self, parameter: f32) {
+        let y = self.space.as_ref().map_or(0.0, |s| s.parameter.y);
+        self.set_blend_parameter_2d(Vec2::new(parameter, y));
+    }
+
+    /// Moves a blend space's parameters (a 1D space reads `x`; nothing without one).
+    pub fn set_blend_parameter_2d(&mut self, parameter: Vec2) {
         if let Some(s) = &mut self.space
             && parameter.is_finite()
         {
@@ -593,14 +681,24 @@ impl AnimationPlayer {
         self.space.as_ref().map(|s| s.phase)
     }
 
-    /// Weights of the blend space's clips from its parameter.
+    /// Weights of the blend space's clips from its parameter (scaled by a fade in).
     fn weigh_space(&mut self) {
-        let Some(s) = &self.space else {
+        let Some(s) = &mut self.space else {
             return;
         };
-        let w = space_weights(&s.values, s.parameter);
-        for (e, w) in self.base.iter_mut().zip(w) {
-            (e.weight, e.from, e.to) = (w, w, w);
+        match &s.placement {
+            Placement::Line(v) => line_weights(v, s.parameter.x, &mut s.weights),
+            Placement::Plane(p) => plane_weights(p, s.parameter, &mut s.weights),
+        }
+        let shown = self
+            .fade
+            .map_or(1.0, |f| f.curve.at(f.elapsed / f.duration));
+        for (e, &w) in self.base[s.start..].iter_mut().zip(&s.weights) {
+            e.to = w;
+            e.weight = e.from + (w - e.from) * shown;
+            if self.fade.is_none() {
+                e.from = w;
+            }
         }
     }
 
@@ -707,18 +805,19 @@ impl AnimationPlayer {
         });
         // In a blend space the clips cross their markers together: only the heaviest
         // (the leader) reports them, once.
+        let start = self.space_start();
         let leader = phase_step.and_then(|_| {
-            (0..self.base.len())
+            (start..self.base.len())
                 .max_by(|&a, &b| self.base[a].weight.total_cmp(&self.base[b].weight))
         });
         for (i, e) in self.base.iter_mut().enumerate() {
             let from = e.playback.time;
-            let markers = if leader.is_some_and(|l| l != i) {
+            let markers = if i >= start && leader.is_some_and(|l| l != i) {
                 &[][..]
             } else {
                 markers
             };
-            let step = match phase_step {
+            let step = match phase_step.filter(|_| i >= start) {
                 Some(p) => {
                     e.playback.speed = 1.0;
                     p * clips.get(e.playback.clip).map_or(0.0, |c| c.duration())
@@ -750,7 +849,14 @@ impl AnimationPlayer {
                 e.weight = e.from + (e.to - e.from) * s;
             }
             if f.elapsed >= f.duration {
-                self.base.retain(|e| e.to > 0.0);
+                match &mut self.space {
+                    // A space keeps its clips at weight 0: its parameter may move.
+                    Some(space) => {
+                        self.base.drain(..space.start);
+                        space.start = 0;
+                    }
+                    None => self.base.retain(|e| e.to > 0.0),
+                }
                 for e in &mut self.base {
                     e.weight = e.to;
                     e.from = e.to;
