@@ -5,7 +5,7 @@
 use clap::Args;
 use tendon::core::glam::Vec3;
 use tendon::ecs::LoadLimits;
-use tendon::load::{ClipMix, ClipOptions, IkOptions, LoadOptions, Transition};
+use tendon::load::{ClipMix, ClipOptions, IkOptions, LoadOptions, StatesOptions, Transition};
 
 /// What a scene argument accepts.
 pub const SCENE_HELP: &str =
@@ -188,6 +188,52 @@ pub fn weights(text: &str) -> Parsed<Weights> {
     Ok(Weights(weights))
 }
 
+/// A state machine parameter over time: `NAME=VALUE` (all the time) or
+/// `NAME=VALUE@SECONDS,VALUE@SECONDS,...` (keys, linear between, held past the ends).
+pub fn param(text: &str) -> Parsed<tendon::core::animation::ParamKeys> {
+    let bad = || {
+        Box::new(RangeError(format!(
+            "must be NAME=VALUE or NAME=VALUE@SECONDS,... (times ascending, numbers finite), not `{text}`"
+        )))
+    };
+    let (name, values) = text.split_once('=').ok_or_else(bad)?;
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(bad());
+    }
+    let mut keys = Vec::new();
+    for key in values.split(',') {
+        let (v, t) = match key.split_once('@') {
+            Some((v, t)) => (v, Some(t)),
+            None => (key, None),
+        };
+        let v: f32 = v.trim().parse().map_err(|_| bad())?;
+        let t = match t {
+            Some(t) => time(t)? as f32,
+            None if values.contains(',') => return Err(bad()),
+            None => 0.0,
+        };
+        if !v.is_finite() || keys.last().is_some_and(|&(lt, _): &(f32, f32)| t < lt) {
+            return Err(bad());
+        }
+        keys.push((t, v));
+    }
+    Ok(tendon::core::animation::ParamKeys {
+        name: name.to_owned(),
+        keys,
+    })
+}
+
+/// A trigger at a time: `NAME@SECONDS`.
+pub fn trigger(text: &str) -> Parsed<(String, f32)> {
+    match text.split_once('@') {
+        Some((name, t)) if !name.trim().is_empty() => Ok((name.trim().to_owned(), time(t)? as f32)),
+        _ => Err(Box::new(RangeError(format!(
+            "must be NAME@SECONDS, not `{text}`"
+        )))),
+    }
+}
+
 /// Where meshes are skinned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Skinning {
@@ -264,6 +310,17 @@ pub struct SceneArgs {
     /// The head joint for --look-at (default: the first joint whose name holds `head`).
     #[arg(long, requires = "look_at")]
     pub head: Option<String>,
+    /// A state machine for the scene's characters (default: NAME.states.json beside
+    /// the scene, where there is one): it decides what they play.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["fade_to", "blend"])]
+    pub states: Option<std::path::PathBuf>,
+    /// Set a state machine parameter: NAME=VALUE, or keyed over time
+    /// NAME=VALUE@SECONDS,... (linear between keys); a boolean is 0 or 1. Repeatable.
+    #[arg(long, value_name = "NAME=V[@T,...]", value_parser = param, allow_negative_numbers = true)]
+    pub param: Vec<tendon::core::animation::ParamKeys>,
+    /// Fire a state machine trigger at a time: NAME@SECONDS. Repeatable.
+    #[arg(long, value_name = "NAME@T", value_parser = trigger)]
+    pub trigger: Vec<(String, f32)>,
     /// Most particles one emitter may have alive at once within the run (default
     /// 10,000,000); the viewer stops an emitter's spawning there, with a warning.
     #[arg(long)]
@@ -300,6 +357,9 @@ impl SceneArgs {
             feet: None,
             look_at: None,
             head: None,
+            states: None,
+            param: Vec::new(),
+            trigger: Vec::new(),
             max_particles: None,
             max_spawns: None,
             max_vertices: None,
@@ -332,6 +392,13 @@ impl SceneArgs {
                 feet: self.feet.as_ref().map_or_else(Vec::new, |f| f.0.clone()),
                 look_at: self.look_at,
                 head: self.head.clone(),
+            },
+            states: StatesOptions {
+                file: self.states.clone(),
+                script: tendon::core::animation::ParamScript {
+                    values: self.param.clone(),
+                    triggers: self.trigger.clone(),
+                },
             },
             limits: LoadLimits {
                 particles: tendon::core::particles::ParticleLimits {

@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon::ecs::bevy_ecs::name::Name;
-use tendon::ecs::{Animator, Emitter, Headless, TickStats};
+use tendon::ecs::{Animator, Emitter, Headless, StateHistory, TickStats};
 
 use crate::args::{Frames, Limits, SceneArgs};
-use crate::error::{CliError, Result};
+use crate::error::{CliError, Result, say};
 
 /// The scene the arguments name, loaded with their options into a runner of `threads`
 /// worker threads (`None`: rayon's global pool); the loader's warnings go to stderr.
@@ -121,6 +121,24 @@ pub fn summary(scene: &str, s: &TickStats) -> String {
         "{scene}: {} ticks, {per_tick:.3} ms per tick, {} particles alive, IK residual {:.2e}",
         s.ticks, s.particles, s.ik_residual
     )
+}
+
+/// One line per state machine switch the run made (a world with a [`StateHistory`]):
+/// the clock time, the character, the states and the transition's index in its file.
+pub fn print_state_changes(world: &mut tendon::ecs::bevy_ecs::world::World) -> Result<()> {
+    let Some(history) = world.get_resource::<StateHistory>() else {
+        return Ok(());
+    };
+    for c in &history.0 {
+        let who = world
+            .get::<Name>(c.entity)
+            .map_or_else(|| c.entity.to_string(), |n| n.as_str().to_owned());
+        say(format_args!(
+            "{:9.4} s  {who}: {} -> {} (transition {})",
+            c.time, c.from, c.to, c.transition
+        ))?;
+    }
+    Ok(())
 }
 
 /// A bar on stderr for `len` steps of `unit`; drawn only on a terminal.

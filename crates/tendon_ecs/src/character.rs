@@ -20,6 +20,7 @@ use tendon_core::animation::{AnimationPlayer, Clip, Crossing, LoopMode, Marker, 
 use tendon_core::skeleton::{JointRig, LocalToModelJob, Transform as Local};
 
 use crate::clock::Clock;
+use crate::states::{StateChanged, StateHistory, StateMachine};
 use crate::warnings::Warnings;
 
 /// What every instance of a character shares: its rig, clips and markers.
@@ -247,9 +248,10 @@ fn follow_inertial(
     player.set_inertial_elapsed(since - step.abs());
 }
 
-/// Animate: every animator advances by the clock's step and samples its character's
-/// local pose, characters in parallel; root motion moves the character's `Transform`;
-/// crossed markers become [`AnimationEvent`]s.
+/// Animate: every animator advances by the clock's step, its [`StateMachine`] (if it
+/// has one) evaluates, and it samples its character's local pose, characters in
+/// parallel; root motion moves the character's `Transform`; crossed markers become
+/// [`AnimationEvent`]s and state switches [`StateChanged`] messages.
 #[allow(clippy::type_complexity)]
 pub fn animate_characters(
     clock: Res<Clock>,
@@ -261,93 +263,131 @@ pub fn animate_characters(
         &mut Transform,
         Has<FollowClock>,
         Option<&ClockBlend>,
+        Option<&mut StateMachine>,
     )>,
     mut events: MessageWriter<AnimationEvent>,
+    mut changes: MessageWriter<StateChanged>,
+    mut history: Option<ResMut<StateHistory>>,
     mut warnings: ResMut<Warnings>,
 ) {
     let dt = clock.delta;
     let mut items: Vec<_> = characters.iter_mut().collect();
-    let results: Vec<(Entity, Vec<AnimationEvent>, bool)> = items
+    // Per character: its events, its state switch, and a state machine's error.
+    type Outcome = (
+        Entity,
+        Vec<AnimationEvent>,
+        Option<StateChanged>,
+        bool,
+        Option<String>,
+    );
+    let results: Vec<Outcome> = items
         .par_iter_mut()
-        .map(|(e, c, animator, pose, transform, follows, blend)| {
-            let asset = &*c.0;
-            let player = &mut animator.0;
-            // Blended clips loop each on its own length (the clock then runs on).
-            let mode = if clock.loop_range.is_some() || blend.is_some() {
-                LoopMode::Loop
-            } else {
-                LoopMode::Once
-            };
-            if *follows && let Some(b) = blend {
-                match b {
-                    ClockBlend::Inertial {
-                        from,
-                        to,
-                        at,
-                        seconds,
-                    } => follow_inertial(
-                        player,
-                        asset,
-                        [*from, *to],
-                        (f64::from(*at), *seconds),
-                        (clock.elapsed, dt),
-                        mode,
-                    ),
-                    _ => player.set_blend(&b.weights(clock.elapsed)),
+        .map(
+            |(e, c, animator, pose, transform, follows, blend, machine)| {
+                let asset = &*c.0;
+                let player = &mut animator.0;
+                // Blended clips loop each on its own length (the clock then runs on).
+                let mode = if clock.loop_range.is_some() || blend.is_some() {
+                    LoopMode::Loop
+                } else {
+                    LoopMode::Once
+                };
+                if *follows && let Some(b) = blend {
+                    match b {
+                        ClockBlend::Inertial {
+                            from,
+                            to,
+                            at,
+                            seconds,
+                        } => follow_inertial(
+                            player,
+                            asset,
+                            [*from, *to],
+                            (f64::from(*at), *seconds),
+                            (clock.elapsed, dt),
+                            mode,
+                        ),
+                        _ => player.set_blend(&b.weights(clock.elapsed)),
+                    }
                 }
-            }
-            // Following the clock: cross what this tick's clock step crossed, then sit
-            // exactly on the clock's time.
-            let (dt, speed) = if *follows {
-                let step = if clock.speed < 0.0 { -dt } else { dt };
-                player.set_time(clock.time - f64::from(step), mode, &asset.clips);
-                (dt, if clock.speed < 0.0 { -1.0 } else { 1.0 })
-            } else {
-                (dt, player.speed)
-            };
-            let own_speed = std::mem::replace(&mut player.speed, speed);
-            let name = |x: &Crossing| {
-                asset
-                    .clips
-                    .get(x.clip)
-                    .map_or_else(String::new, |c| c.name().to_owned())
-            };
-            let crossed: Vec<AnimationEvent> = player
-                .advance(dt, &asset.clips, &asset.markers)
-                .iter()
-                .map(|x| AnimationEvent {
-                    entity: *e,
-                    clip: name(x),
-                    marker: x.name.clone(),
-                    time: x.time,
-                })
-                .collect();
-            player.speed = own_speed;
-            if *follows {
-                player.set_time(clock.time, mode, &asset.clips);
-            }
-            let n = asset.rig.len();
-            pose.local.resize(n, Local::IDENTITY);
-            let ok = POSE_SCRATCH.with_borrow_mut(|scratch| {
-                player
-                    .pose_with(&asset.clips, &asset.rig.rest, &mut pose.local, scratch)
-                    .is_ok()
-            });
-            let d = player.root_delta;
-            if d.translation != glam::Vec3::ZERO || d.turn != 0.0 {
-                let t = &mut **transform;
-                t.translation += t.rotation * (t.scale * d.translation);
-                let up = player.root_motion.map_or(glam::Vec3::Y, |r| r.up);
-                t.rotation = (t.rotation * Quat::from_axis_angle(up, d.turn)).normalize();
-            }
-            (*e, crossed, ok)
-        })
+                // Following the clock: cross what this tick's clock step crossed, then sit
+                // exactly on the clock's time.
+                let (dt, speed) = if *follows {
+                    let step = if clock.speed < 0.0 { -dt } else { dt };
+                    player.set_time(clock.time - f64::from(step), mode, &asset.clips);
+                    (dt, if clock.speed < 0.0 { -1.0 } else { 1.0 })
+                } else {
+                    (dt, player.speed)
+                };
+                let own_speed = std::mem::replace(&mut player.speed, speed);
+                let name = |x: &Crossing| {
+                    asset
+                        .clips
+                        .get(x.clip)
+                        .map_or_else(String::new, |c| c.name().to_owned())
+                };
+                let crossings = player.advance(dt, &asset.clips, &asset.markers);
+                let crossed: Vec<AnimationEvent> = crossings
+                    .iter()
+                    .map(|x| AnimationEvent {
+                        entity: *e,
+                        clip: name(x),
+                        marker: x.name.clone(),
+                        time: x.time,
+                    })
+                    .collect();
+                let crossings = machine.as_ref().map(|_| crossings.to_vec());
+                player.speed = own_speed;
+                if *follows {
+                    player.set_time(clock.time, mode, &asset.clips);
+                }
+                let mut failed = None;
+                let mut change = None;
+                if let (Some(m), Some(crossings)) = (machine.as_deref_mut(), crossings) {
+                    match m.evaluate(
+                        player,
+                        (dt, clock.elapsed),
+                        &crossings,
+                        &asset.clips,
+                        &asset.rig.rest,
+                    ) {
+                        Ok(Some(f)) => {
+                            change = Some(StateChanged::new(*e, &m.machine.def, f, clock.elapsed));
+                        }
+                        Ok(None) => {}
+                        Err(why) => failed = Some(why),
+                    }
+                }
+                let n = asset.rig.len();
+                pose.local.resize(n, Local::IDENTITY);
+                let ok = POSE_SCRATCH.with_borrow_mut(|scratch| {
+                    player
+                        .pose_with(&asset.clips, &asset.rig.rest, &mut pose.local, scratch)
+                        .is_ok()
+                });
+                let d = player.root_delta;
+                if d.translation != glam::Vec3::ZERO || d.turn != 0.0 {
+                    let t = &mut **transform;
+                    t.translation += t.rotation * (t.scale * d.translation);
+                    let up = player.root_motion.map_or(glam::Vec3::Y, |r| r.up);
+                    t.rotation = (t.rotation * Quat::from_axis_angle(up, d.turn)).normalize();
+                }
+                (*e, crossed, change, ok, failed)
+            },
+        )
         .collect();
-    for (e, crossed, ok) in results {
+    for (e, crossed, change, ok, failed) in results {
         if !ok {
             warnings.once(e, "character's clips do not fit its rig");
         }
+        if let Some(why) = failed {
+            warnings.once_because(e, "state machine", why);
+        }
         events.write_batch(crossed);
+        if let (Some(h), Some(c)) = (history.as_deref_mut(), &change) {
+            h.0.push(c.clone());
+        }
+        changes.write_batch(change);
     }
 }
 

@@ -23,6 +23,7 @@
 //! | `skeleton.rs` | Scotty3D's bone model ([`Skeleton`], [`SkeletonClips`]), its bone tracks, and how it plays as a character |
 //! | `ik.rs` | [`IkSolver`], [`IkHandle`]: Scotty3D's handles on its skeletons |
 //! | `limbs.rs` | [`LimbIk`], [`LookAt`], [`FootPlacement`], [`GroundFollow`], [`IkBlend`]: analytic IK on any character, feet on the ground |
+//! | `states.rs` | [`StateMachine`] on a character: states, parameters, transitions; [`StateChanged`] |
 //! | `collider.rs` | [`Collider`]: fixed, moving and skinned |
 //! | `skin.rs` | [`SkinnedMesh`], [`JointSkin`], [`MorphTargets`], [`MorphWeights`] and their tracks |
 //! | `mesh.rs` | [`RigidMesh`], [`MeshColor`], [`Surface`] |
@@ -49,6 +50,7 @@ pub mod scenes;
 mod skeleton;
 mod skin;
 mod snapshot;
+mod states;
 pub mod threads;
 mod tracks;
 mod warnings;
@@ -80,6 +82,7 @@ pub use skin::{
     animate_morph_tracks, skin_meshes,
 };
 pub use snapshot::{JointState, MeshState, ParticleState, SkeletonState, Snapshot, snapshot};
+pub use states::{StateChanged, StateHistory, StateMachine};
 pub use tracks::{
     ActiveClip, Channel, Extrapolation, KeyError, KeyUnit, PlayingTracks, Setter, SplineTrack,
     TrackTarget, TrackValue, animate_setters, animate_tracks,

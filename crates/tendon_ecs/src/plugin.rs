@@ -79,6 +79,7 @@ impl Plugin for TendonPlugin {
             advance_clock_from_time.run_if(resource_exists::<Time>),
         )
         .add_message::<AnimationEvent>()
+        .add_message::<crate::states::StateChanged>()
         .init_resource::<Clock>()
         .init_resource::<ActiveClip>()
         .init_resource::<Warnings>()

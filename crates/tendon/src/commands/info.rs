@@ -18,11 +18,16 @@ pub struct InfoArgs {
     /// Print JSON (otherwise one line per item).
     #[arg(long)]
     pub json: bool,
+    /// A state machine to check against the scene's clips and list (default:
+    /// NAME.states.json beside the scene, where there is one).
+    #[arg(long, value_name = "FILE")]
+    pub states: Option<std::path::PathBuf>,
 }
 
 /// Prints the scene's inventory.
 pub fn print(args: &InfoArgs) -> crate::error::Result<()> {
-    let inventory = info(&args.scene)?;
+    let mut inventory = info(&args.scene)?;
+    inventory.state_machine = machine(&args.scene, args.states.as_deref(), &inventory.clips)?;
     if args.json {
         print_json(&inventory)
     } else {
@@ -47,6 +52,110 @@ pub struct Info {
     pub emitters: usize,
     /// Nodes or transforms.
     pub nodes: usize,
+    /// The state machine beside the scene (or given), checked against its clips.
+    pub state_machine: Option<MachineInfo>,
+}
+
+/// A state machine's states and parameters.
+#[derive(Debug, Serialize)]
+pub struct MachineInfo {
+    /// Its file.
+    pub file: String,
+    /// The state it starts in.
+    pub initial: String,
+    /// Each state: its name and what it plays.
+    pub states: Vec<(String, String)>,
+    /// Each parameter: its name, kind and default.
+    pub parameters: Vec<(String, String, f32)>,
+    /// How many transitions.
+    pub transitions: usize,
+}
+
+/// The state machine for `scene` (`file`, else the one beside it), read against the
+/// scene's clips.
+fn machine(
+    scene: &str,
+    file: Option<&std::path::Path>,
+    clips: &[ClipInfo],
+) -> Result<Option<MachineInfo>, load::LoadError> {
+    use tendon::core::animation::{Motion, ParamKind};
+    let Some(path) = file
+        .map(std::path::Path::to_path_buf)
+        .or_else(|| load::states_beside(scene))
+    else {
+        return Ok(None);
+    };
+    let shown = path.display().to_string();
+    let failed = |at: &str, message: String| load::LoadError::States {
+        file: shown.clone(),
+        at: at.to_owned(),
+        message,
+    };
+    let len = std::fs::metadata(&path)
+        .map_err(|e| failed("file", e.to_string()))?
+        .len();
+    if len > tendon_io::states::MAX_STATES_BYTES as u64 {
+        return Err(failed(
+            "file",
+            format!("{len} bytes: too large for a state machine"),
+        ));
+    }
+    let text = std::fs::read_to_string(&path).map_err(|e| failed("file", e.to_string()))?;
+    let names: Vec<&str> = clips.iter().map(|c| c.name.as_str()).collect();
+    let def = tendon_io::states::parse(&text, &names).map_err(|e| failed(&e.at, e.message))?;
+    let clip = |i: usize| names.get(i).copied().unwrap_or("?").to_owned();
+    let param = |i: usize| {
+        def.params
+            .get(i)
+            .map_or("?", |p| p.name.as_str())
+            .to_owned()
+    };
+    Ok(Some(MachineInfo {
+        file: shown,
+        initial: def.states[def.initial].name.clone(),
+        states: def
+            .states
+            .iter()
+            .map(|s| {
+                let plays = match &s.motion {
+                    Motion::Clip { clip: c, mode } => format!("clip `{}` ({mode:?})", clip(*c)),
+                    Motion::Line { param: p, points } => format!(
+                        "1D blend on `{}`: {}",
+                        param(*p),
+                        points
+                            .iter()
+                            .map(|(c, v)| format!("`{}` at {v}", clip(*c)))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                    Motion::Plane { params, points } => format!(
+                        "2D blend on `{}`, `{}`: {}",
+                        param(params[0]),
+                        param(params[1]),
+                        points
+                            .iter()
+                            .map(|(c, v)| format!("`{}` at ({}, {})", clip(*c), v.x, v.y))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                };
+                (s.name.clone(), plays)
+            })
+            .collect(),
+        parameters: def
+            .params
+            .iter()
+            .map(|p| {
+                let kind = match p.kind {
+                    ParamKind::Number => "number",
+                    ParamKind::Bool => "bool",
+                    ParamKind::Trigger => "trigger",
+                };
+                (p.name.clone(), kind.to_owned(), p.default)
+            })
+            .collect(),
+        transitions: def.transitions.len(),
+    }))
 }
 
 /// One clip.
@@ -175,6 +284,7 @@ fn built_in(scene: &str) -> Result<Info, load::LoadError> {
         meshes: meshes.into_iter().map(|(_, m)| m).collect(),
         emitters: world.query::<&Emitter>().iter(world).count(),
         nodes: world.query::<&Transform>().iter(world).count(),
+        state_machine: None,
     })
 }
 
@@ -224,6 +334,7 @@ fn gltf(scene: &str, a: &tendon_io::gltf::Asset) -> Info {
             .collect(),
         emitters: 0,
         nodes: a.nodes.len(),
+        state_machine: None,
     }
 }
 
@@ -270,6 +381,7 @@ fn js3d(scene: &str, s: &tendon_io::js3d::Scene) -> Info {
             .collect(),
         emitters: s.particles.len(),
         nodes: s.transforms.len(),
+        state_machine: None,
     }
 }
 
@@ -313,6 +425,26 @@ impl std::fmt::Display for Info {
                 m.morph_targets,
                 if m.skinned { ", skinned" } else { "" }
             )?;
+        }
+        if let Some(sm) = &self.state_machine {
+            writeln!(
+                f,
+                "state machine {}: {} states, {} parameters, {} transitions, starts in `{}`",
+                sm.file,
+                sm.states.len(),
+                sm.parameters.len(),
+                sm.transitions,
+                sm.initial
+            )?;
+            for (name, plays) in &sm.states {
+                writeln!(f, "state `{name}`: {plays}")?;
+            }
+            for (name, kind, default) in &sm.parameters {
+                match kind.as_str() {
+                    "trigger" => writeln!(f, "parameter `{name}`: trigger")?,
+                    _ => writeln!(f, "parameter `{name}`: {kind}, default {default}")?,
+                }
+            }
         }
         Ok(())
     }

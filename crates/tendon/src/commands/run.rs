@@ -4,7 +4,10 @@ use clap::Args;
 
 use crate::args::{Limits, SceneArgs, Threads, threads, tick, time};
 use crate::error::{Result, say};
-use crate::headless::{check_emitters, check_ticks, load, run_with_progress, summary};
+use crate::headless::{
+    check_emitters, check_ticks, load, print_state_changes, run_with_progress, summary,
+};
+use tendon::ecs::StateHistory;
 
 /// `tendon run`'s arguments.
 #[derive(Args, Debug)]
@@ -27,6 +30,8 @@ pub fn run(args: &RunArgs, limits: &Limits) -> Result<()> {
     check_ticks(args.seconds, args.tick, limits.max_ticks)?;
     let mut app = load(&args.scene, args.threads.0)?;
     check_emitters(&mut app, &args.scene.scene, args.seconds, limits)?;
+    app.world_mut().init_resource::<StateHistory>();
     let stats = run_with_progress(&mut app, args.seconds, args.tick);
-    say(summary(&args.scene.scene, &stats))
+    say(summary(&args.scene.scene, &stats))?;
+    print_state_changes(app.world_mut())
 }

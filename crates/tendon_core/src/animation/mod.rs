@@ -41,8 +41,9 @@
 //! `blend_space` (where a blend space's clips sit and their weights: [`line_weights`],
 //! [`plane_weights`]),
 //! `blending` ([`BlendingJob`], [`blend_pair_in_place`], [`additive_delta`]),
-//! `inertial` ([`Inertialization`]: transitions that sample only the new clip) and
-//! `player` ([`AnimationPlayer`], built on the three); `bone_clip` makes a Scotty3D bone
+//! `inertial` ([`Inertialization`]: transitions that sample only the new clip),
+//! `player` ([`AnimationPlayer`], built on the three) and `state_machine` ([`Machine`]
+//! over a shared [`MachineDef`]: states, parameters and transitions driving a player); `bone_clip` makes a Scotty3D bone
 //! model's animation a clip ([`BoneRig::euler_clip`](crate::skeleton::BoneRig::euler_clip)).
 
 mod blend_space;
@@ -53,6 +54,7 @@ mod error;
 mod inertial;
 mod player;
 mod sampling;
+mod state_machine;
 
 pub use blend_space::{BlendPoints, line_weights, plane_weights};
 pub use blending::{BlendLayer, BlendingJob, additive_delta, blend_pair_in_place};
@@ -65,3 +67,7 @@ pub use player::{
     LoopMode, MAX_CROSSINGS_PER_TICK, Marker, PoseScratch, RootDelta, RootMotion,
 };
 pub use sampling::{SamplingCache, SamplingJob};
+pub use state_machine::{
+    Compare, Condition, Fired, InProgress, Machine, MachineDef, Motion, ParamDef, ParamError,
+    ParamKeys, ParamKind, ParamScript, StateDef, StateMachineError, TransitionDef, TransitionKind,
+};

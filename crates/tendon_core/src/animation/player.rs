@@ -612,8 +612,7 @@ impl AnimationPlayer {
                 )
             }
             BlendPoints::Plane(p) => {
-                let p: Vec<(usize, Vec2)> =
-                    p.iter().copied().filter(|p| p.1.is_finite()).collect();
+                let p: Vec<(usize, Vec2)> = p.iter().copied().filter(|p| p.1.is_finite()).collect();
                 (
                     p.iter().map(|p| p.0).collect(),
                     Placement::Plane(p.iter().map(|p| p.1).collect()),

@@ -12,11 +12,13 @@ mod character;
 mod gltf;
 mod js3d;
 mod options;
+mod states;
 
 pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
 pub use options::{ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError, Transition};
+pub use states::{StatesOptions, beside as states_beside};
 
 /// What a loaded file may make the runtime create (the defaults when the world has no
 /// such resource): each limit refused at load with the limit's name.
@@ -127,6 +129,21 @@ pub enum LoadError {
     /// Load options that cannot be right for any scene (a negative fade time, say).
     #[error(transparent)]
     Options(#[from] OptionsError),
+    /// A state machine file that cannot be used: where in it and what is wrong.
+    #[error("{file}: {at}: {message}")]
+    States {
+        /// The state machine's file.
+        file: String,
+        /// The place in it (`states[1] 'move'`, `parameter 'speed'`).
+        at: String,
+        /// What is wrong there.
+        message: String,
+    },
+    /// State machine options for a scene with no machine to take them.
+    #[error(
+        "{0}: no state machine (give one with --states FILE, or put NAME.states.json beside the scene) for a character with clips"
+    )]
+    NoStateMachine(String),
     /// A cross-fade or blend asked of a scene with nothing that plays clips.
     #[error("{0} has no characters or skeletons with clips to cross-fade or blend")]
     NothingToMix(String),
@@ -198,9 +215,16 @@ pub fn spawn_with(
 ) -> Result<Loaded, LoadError> {
     options.clips.validate()?;
     options.ik.validate()?;
+    options.states.validate()?;
+    if options.states.wanted() && options.clips.mix.is_some() {
+        return Err(OptionsError::StatesAndMix.into());
+    }
     world.insert_resource(options.limits);
     let loaded = spawn(world, scene, options.clips.clip.as_deref())?;
     options::mix_clips(world, scene, &options.clips)?;
+    if options.clips.mix.is_none() {
+        states::add_state_machines(world, scene, &options.states)?;
+    }
     options::add_ik(world, scene, &options.ik)?;
     if options.clips.clamp
         && let Some(mut clock) = world.get_resource_mut::<crate::clock::Clock>()

@@ -85,6 +85,12 @@ pub enum OptionsError {
     /// An empty joint name among the feet.
     #[error("a foot's joint name is empty")]
     EmptyJointName,
+    /// A parameter or trigger setting that cannot be right.
+    #[error("--param/--trigger {0}")]
+    Param(String),
+    /// A state machine and a clip mix both asked for.
+    #[error("a state machine decides what plays: --states cannot go with --fade-to or --blend")]
+    StatesAndMix,
 }
 
 impl ClipOptions {
@@ -153,6 +159,8 @@ pub struct LoadOptions {
     pub clips: ClipOptions,
     /// IK turned on for its characters.
     pub ik: IkOptions,
+    /// The state machine its characters run, and what drives it.
+    pub states: super::StatesOptions,
     /// What it may create (put in the world as a resource before the scene loads).
     pub limits: LoadLimits,
 }
