@@ -1510,3 +1510,85 @@ fn an_inertial_transition_flag_switches_without_a_jump() {
         "the following required arguments were not provided --fade-to <FADE_TO> (see --help)",
     );
 }
+
+/// `--param` and `--trigger` drive the state machine beside a file (`Fox.states.json`
+/// beside `Fox.glb`); `tendon run` prints each switch, `tendon info` lists the machine,
+/// and a parameter the machine lacks is refused naming the ones it has.
+#[test]
+fn state_machine_flags_drive_the_machine_beside_a_file() {
+    let fox = "../../assets/Fox.glb";
+    let o = tendon(&[
+        "run",
+        fox,
+        "--seconds",
+        "6",
+        "--param",
+        "speed=0@0,3@2,0@4",
+        "--trigger",
+        "survey@2.5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let switches: Vec<&str> = out.lines().filter(|l| l.contains(" -> ")).collect();
+    assert_eq!(switches.len(), 3, "{out}");
+    assert!(switches[0].contains("idle -> move"), "{out}");
+    // The trigger at 2.5 s, on the first tick at or past it.
+    assert!(
+        switches[1].trim_start().starts_with("2.5000 s") && switches[1].contains("move -> look"),
+        "{out}"
+    );
+    assert!(switches[2].contains("look -> idle"), "{out}");
+    // The same run on one thread prints the same switches.
+    let one = tendon(&[
+        "run",
+        fox,
+        "--seconds",
+        "6",
+        "--threads",
+        "1",
+        "--param",
+        "speed=0@0,3@2,0@4",
+        "--trigger",
+        "survey@2.5",
+    ]);
+    let one_out = stdout(&one);
+    let one_switches: Vec<&str> = one_out.lines().filter(|l| l.contains(" -> ")).collect();
+    assert_eq!(one_switches, switches);
+
+    let info = tendon(&["info", fox]);
+    assert!(info.status.success(), "{}", stderr(&info));
+    let text = stdout(&info);
+    assert!(
+        text.contains("state machine") && text.contains("starts in `idle`"),
+        "{text}"
+    );
+    assert!(
+        text.contains("state `move`: 1D blend on `speed`: `Walk` at 1, `Run` at 3"),
+        "{text}"
+    );
+    assert!(text.contains("parameter `survey`: trigger"), "{text}");
+
+    let bad = tendon(&["run", fox, "--seconds", "1", "--param", "sped=1"]);
+    assert!(!bad.status.success());
+    assert!(
+        stderr(&bad).contains("parameter 'sped': not declared (the machine's parameters: speed (number), survey (trigger))"),
+        "{}",
+        stderr(&bad)
+    );
+    let backwards = tendon(&["run", fox, "--param", "speed=1@2,0@1"]);
+    assert!(!backwards.status.success());
+    assert!(
+        stderr(&backwards).contains("--param"),
+        "{}",
+        stderr(&backwards)
+    );
+    let with_clip = tendon(&["run", fox, "--states", "--clip", "Run"]);
+    assert!(!with_clip.status.success());
+    // Without any state machine flag the file plays its clip as before.
+    let plain = tendon(&["run", fox, "--seconds", "1"]);
+    assert!(
+        plain.status.success() && !stdout(&plain).contains(" -> "),
+        "{}",
+        stdout(&plain)
+    );
+}

@@ -310,10 +310,11 @@ pub struct SceneArgs {
     /// The head joint for --look-at (default: the first joint whose name holds `head`).
     #[arg(long, requires = "look_at")]
     pub head: Option<String>,
-    /// A state machine for the scene's characters (default: NAME.states.json beside
-    /// the scene, where there is one): it decides what they play.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["fade_to", "blend"])]
-    pub states: Option<std::path::PathBuf>,
+    /// Run a state machine on the scene's characters: FILE, or with no value the
+    /// scene's NAME.states.json (also what --param and --trigger use when this is left
+    /// out). It decides what they play.
+    #[arg(long, value_name = "FILE", num_args = 0..=1, conflicts_with_all = ["fade_to", "blend", "clip"])]
+    pub states: Option<Option<std::path::PathBuf>>,
     /// Set a state machine parameter: NAME=VALUE, or keyed over time
     /// NAME=VALUE@SECONDS,... (linear between keys); a boolean is 0 or 1. Repeatable.
     #[arg(long, value_name = "NAME=V[@T,...]", value_parser = param, allow_negative_numbers = true)]
@@ -394,7 +395,8 @@ impl SceneArgs {
                 head: self.head.clone(),
             },
             states: StatesOptions {
-                file: self.states.clone(),
+                file: self.states.clone().flatten(),
+                beside: self.states.is_some(),
                 script: tendon::core::animation::ParamScript {
                     values: self.param.clone(),
                     triggers: self.trigger.clone(),

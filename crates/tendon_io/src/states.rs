@@ -94,7 +94,14 @@ pub fn parse(text: &str, clips: &[&str]) -> Result<MachineDef, StatesError> {
     let mut names = Vec::with_capacity(states_v.len());
     for (i, s) in states_v.iter().enumerate() {
         let o = object(s, &format!("states[{i}]"))?;
-        names.push(string(o.get("name"), &format!("states[{i}]"), "name")?.to_owned());
+        let name = string(o.get("name"), &format!("states[{i}]"), "name")?;
+        if let Some(j) = names.iter().position(|n| n == name) {
+            return err(
+                format!("states[{i}] '{name}'"),
+                format!("state '{name}' is declared twice (first as states[{j}])"),
+            );
+        }
+        names.push(name.to_owned());
     }
     let find_param = |name: &str, at: &str| {
         params

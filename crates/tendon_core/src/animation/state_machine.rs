@@ -10,7 +10,8 @@
 //! values, the current state, the transition in progress.
 //!
 //! # Evaluation order (what makes a run repeat bit for bit)
-//! Each tick, after the player has advanced by the tick's step:
+//! Each tick, after the player has advanced by the tick's step (the first evaluation
+//! starts the initial state from its start, then goes on from 2):
 //! 1. The state's clock and the transition in progress move on; a blend space's
 //!    parameters are read from the machine's parameters.
 //! 2. Candidates are the current state's transitions and the "any state" ones (an any
@@ -763,21 +764,22 @@ impl Machine {
         rest: &[Transform],
     ) -> Result<Option<Fired>, AnimationError> {
         self.fired = None;
-        if !self.entered {
+        let first = !self.entered;
+        if first {
+            // The first evaluation starts the initial state, then looks for a way out.
             self.entered = true;
             let state = self.current;
             self.enter(player, state, None, clips, rest)?;
-            return Ok(None);
         }
-        let step = if dt.is_finite() && !player.paused {
-            (dt * if player.speed.is_finite() {
-                player.speed
-            } else {
-                0.0
-            })
-            .abs()
+        let speed = if player.speed.is_finite() {
+            player.speed
         } else {
             0.0
+        };
+        let step = if first || !dt.is_finite() || player.paused {
+            0.0
+        } else {
+            (dt * speed).abs()
         };
         self.state_time += step;
         if let Some(t) = &mut self.transition {

@@ -141,7 +141,7 @@ pub enum LoadError {
     },
     /// State machine options for a scene with no machine to take them.
     #[error(
-        "{0}: no state machine (give one with --states FILE, or put NAME.states.json beside the scene) for a character with clips"
+        "{0}: no state machine for its characters (give one with --states FILE, or put NAME.states.json beside the scene)"
     )]
     NoStateMachine(String),
     /// A cross-fade or blend asked of a scene with nothing that plays clips.
@@ -216,14 +216,19 @@ pub fn spawn_with(
     options.clips.validate()?;
     options.ik.validate()?;
     options.states.validate()?;
-    if options.states.wanted() && options.clips.mix.is_some() {
+    if options.states.wanted() && (options.clips.mix.is_some() || options.clips.clip.is_some()) {
         return Err(OptionsError::StatesAndMix.into());
     }
     world.insert_resource(options.limits);
+    // A state machine goes on this scene's characters only, not on those already there.
+    let earlier: std::collections::HashSet<Entity> = world
+        .query_filtered::<Entity, With<crate::character::Character>>()
+        .iter(world)
+        .collect();
     let loaded = spawn(world, scene, options.clips.clip.as_deref())?;
     options::mix_clips(world, scene, &options.clips)?;
     if options.clips.mix.is_none() {
-        states::add_state_machines(world, scene, &options.states)?;
+        states::add_state_machines(world, scene, &options.states, &earlier)?;
     }
     options::add_ik(world, scene, &options.ik)?;
     if options.clips.clamp

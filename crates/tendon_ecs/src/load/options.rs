@@ -89,7 +89,9 @@ pub enum OptionsError {
     #[error("--param/--trigger {0}")]
     Param(String),
     /// A state machine and a clip mix both asked for.
-    #[error("a state machine decides what plays: --states cannot go with --fade-to or --blend")]
+    #[error(
+        "a state machine decides what plays: --states, --param and --trigger cannot go with --clip, --fade-to or --blend"
+    )]
     StatesAndMix,
 }
 

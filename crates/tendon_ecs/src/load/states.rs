@@ -13,11 +13,16 @@ use super::options::OptionsError;
 use crate::character::{Animator, Character, ClockBlend, FollowClock};
 use crate::states::StateMachine;
 
-/// Which state machine a load gives its characters, and what drives it.
+/// Which state machine a load gives its characters, and what drives it. A load runs
+/// one only when asked: a file, `beside`, or any keyed parameter or trigger (which take
+/// the file beside the scene unless `file` names one); otherwise the scene's clips
+/// play as they always do.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StatesOptions {
-    /// The machine's file (`None`: the scene's `NAME.states.json` where there is one).
+    /// The machine's file.
     pub file: Option<PathBuf>,
+    /// Use the scene's `NAME.states.json` (`Fox.glb` → `Fox.states.json`).
+    pub beside: bool,
     /// Parameters keyed by clock time and triggers at times.
     pub script: ParamScript,
 }
@@ -61,7 +66,10 @@ impl StatesOptions {
 
     /// Whether anything was asked of a state machine.
     pub fn wanted(&self) -> bool {
-        self.file.is_some() || !self.script.values.is_empty() || !self.script.triggers.is_empty()
+        self.file.is_some()
+            || self.beside
+            || !self.script.values.is_empty()
+            || !self.script.triggers.is_empty()
     }
 }
 
@@ -73,20 +81,21 @@ pub fn beside(scene: &str) -> Option<PathBuf> {
     f.is_file().then_some(f)
 }
 
-/// Reads the machine a load asked for (or finds beside the scene) and puts it on every
-/// character whose clips it fits; those characters play on their own time from then on
+/// Reads the machine a load asked for (given, or beside the scene) and puts it on every
+/// character of the scene (none of the `earlier` ones) whose clips it fits; those characters play on their own time from then on
 /// (no clock following, no clock blend). A file asked for that fits no character, and
 /// keyed parameters with no machine or naming a parameter it lacks, are refused.
 pub(super) fn add_state_machines(
     world: &mut World,
     scene: &str,
     options: &StatesOptions,
+    earlier: &std::collections::HashSet<Entity>,
 ) -> Result<(), LoadError> {
-    let Some(path) = options.file.clone().or_else(|| beside(scene)) else {
-        if options.wanted() {
-            return Err(LoadError::NoStateMachine(scene.to_owned()));
-        }
+    if !options.wanted() {
         return Ok(());
+    }
+    let Some(path) = options.file.clone().or_else(|| beside(scene)) else {
+        return Err(LoadError::NoStateMachine(scene.to_owned()));
     };
     let shown = path.display().to_string();
     let text = read_bounded(&path).map_err(|message| LoadError::States {
@@ -97,7 +106,7 @@ pub(super) fn add_state_machines(
     let characters: Vec<(Entity, Arc<crate::character::CharacterAsset>)> = world
         .query::<(Entity, &Character)>()
         .iter(world)
-        .filter(|(_, c)| !c.0.clips.is_empty())
+        .filter(|(e, c)| !c.0.clips.is_empty() && !earlier.contains(e))
         .map(|(e, c)| (e, c.0.clone()))
         .collect();
     let mut attached = 0;
