@@ -708,6 +708,9 @@ fn a_successful_render_prints_nothing_on_stderr() {
 fn info_lists_what_a_file_holds() {
     let fox = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
     let f = fox.to_str().unwrap();
+    // The state machine beside it (Fox.states.json) is read against its clips.
+    let machine = fox.with_file_name("Fox.states.json");
+    let machine = machine.display();
     let o = tendon(&["info", f]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
@@ -718,7 +721,13 @@ fn info_lists_what_a_file_holds() {
              clip 1 `Walk`: 0.708 s, 21 channels\n\
              clip 2 `Run`: 1.158 s, 21 channels\n\
              skeleton 0 `skin0`: 24 joints\n\
-             mesh 0 `fox1`: 1728 vertices, 576 triangles, 0 morph targets, skinned\n"
+             mesh 0 `fox1`: 1728 vertices, 576 triangles, 0 morph targets, skinned\n\
+             state machine {machine}: 3 states, 2 parameters, 5 transitions, starts in `idle`\n\
+             state `idle`: clip `Survey` (Loop)\n\
+             state `move`: 1D blend on `speed`: `Walk` at 1, `Run` at 3\n\
+             state `look`: clip `Survey` (Once)\n\
+             parameter `speed`: number, default 0\n\
+             parameter `survey`: trigger\n"
         )
     );
     // The JSON says the same as the importer.
@@ -1590,5 +1599,36 @@ fn state_machine_flags_drive_the_machine_beside_a_file() {
         plain.status.success() && !stdout(&plain).contains(" -> "),
         "{}",
         stdout(&plain)
+    );
+    // The built-in human has one built in (assets/human-scene.states.json): idle and walk by
+    // speed, a halt trigger.
+    let human = tendon(&[
+        "run",
+        "human",
+        "--seconds",
+        "3",
+        "--param",
+        "speed=0@0,1@1",
+        "--trigger",
+        "halt@2",
+    ]);
+    assert!(human.status.success(), "{}", stderr(&human));
+    let out = stdout(&human);
+    let switches: Vec<&str> = out.lines().filter(|l| l.contains(" -> ")).collect();
+    assert_eq!(switches.len(), 3, "{out}");
+    assert!(
+        switches[0].contains("human: idle -> walk (transition 0)"),
+        "{out}"
+    );
+    assert!(
+        switches[1].trim_start().starts_with("2.0000 s")
+            && switches[1].contains("walk -> idle (transition 2)"),
+        "{out}"
+    );
+    assert!(switches[2].contains("idle -> walk"), "{out}");
+    let info = stdout(&tendon(&["info", "human"]));
+    assert!(
+        info.contains("human's built-in state machine: 2 states, 2 parameters, 3 transitions"),
+        "{info}"
     );
 }

@@ -34,7 +34,7 @@ pub struct Row {
 }
 
 /// The names [`run`]'s `only` picks rows by, in the order they run.
-pub const NAMES: [&str; 11] = [
+pub const NAMES: [&str; 12] = [
     "splines",
     "fk",
     "skinning",
@@ -46,6 +46,7 @@ pub const NAMES: [&str; 11] = [
     "inertial-foxes",
     "pinned-foxes",
     "footed-foxes",
+    "machine-foxes",
 ];
 
 /// Every benchmark, or where `only` names some (from [`NAMES`]) just those; `quick`
@@ -91,6 +92,7 @@ pub fn run(
         "inertial-foxes",
         "pinned-foxes",
         "footed-foxes",
+        "machine-foxes",
     ];
     if !fox_rows.iter().any(|n| wanted(n)) {
         return rows;
@@ -111,6 +113,9 @@ pub fn run(
         }
         if wanted("footed-foxes") {
             push(footed_foxes(&fox, 1000 / scale, reps), &mut progress);
+        }
+        if wanted("machine-foxes") {
+            push(machine_foxes(&fox, 1000 / scale, reps), &mut progress);
         }
     }
     rows
@@ -311,6 +316,86 @@ fn spawn_foxes(
         }
     }
     app.tick(1.0 / 60.0);
+}
+
+/// A machine of 6 states and 12 transitions over the Fox's clips (numbers, booleans,
+/// triggers, exit times, any-state transitions, a 1D and a 2D blend space), starting in
+/// `run` (Run, looping) where `speed` keeps it.
+const BENCH_MACHINE: &str = r#"{
+  "parameters": [
+    { "name": "speed", "type": "number", "default": 3 },
+    { "name": "vx", "type": "number" }, { "name": "vz", "type": "number" },
+    { "name": "grounded", "type": "bool", "default": true },
+    { "name": "jump", "type": "trigger" }, { "name": "look", "type": "trigger" }
+  ],
+  "initial": "run",
+  "states": [
+    { "name": "idle", "clip": "Survey" },
+    { "name": "walk", "clip": "Walk" },
+    { "name": "run", "clip": "Run" },
+    { "name": "move", "blend": "speed", "clips": [["Walk", 1], ["Run", 3]] },
+    { "name": "strafe", "blend": ["vx", "vz"], "clips": [["Survey", [0, 0]], ["Walk", [0, 1]], ["Run", [0, 3]]] },
+    { "name": "look", "clip": "Survey", "loop": false }
+  ],
+  "transitions": [
+    { "from": "idle", "to": "walk", "when": ["speed > 0.5", "speed < 2"] },
+    { "from": "idle", "to": "run", "when": "speed >= 2" },
+    { "from": "walk", "to": "run", "when": "speed >= 2", "kind": "inertial" },
+    { "from": "run", "to": "walk", "when": ["speed < 2", "speed > 0.5"], "kind": "inertial" },
+    { "from": "walk", "to": "idle", "when": "speed <= 0.5" },
+    { "from": "run", "to": "idle", "when": "speed <= 0.5" },
+    { "from": "*", "to": "look", "when": "look", "priority": 5 },
+    { "from": "look", "to": "idle", "exit_time": 1.0 },
+    { "from": "idle", "to": "move", "when": ["grounded", "speed > 10"] },
+    { "from": "move", "to": "idle", "when": "speed <= 0.5" },
+    { "from": "*", "to": "strafe", "when": ["jump", "grounded"], "priority": 3 },
+    { "from": "strafe", "to": "idle", "exit_time": 2.0 }
+  ]
+}"#;
+
+/// The Fox tick of [`foxes`] with a 6-state, 12-transition state machine on every Fox
+/// (evaluated every tick, holding them in its Run state) against the same Foxes
+/// playing Run without one.
+fn machine_foxes(asset: &tendon_io::gltf::Asset, count: usize, reps: usize) -> Row {
+    use tendon_ecs::load::CharacterTemplate;
+    let dt = 1.0 / 60.0;
+    let Ok(template) = CharacterTemplate::from_gltf(asset, "Fox.glb", 0) else {
+        return row("Fox.glb has no skin".into(), Timing::NONE, "none");
+    };
+    let names: Vec<&str> = template.asset.clips.iter().map(|c| c.name()).collect();
+    let def = match tendon_io::states::parse(BENCH_MACHINE, &names) {
+        Ok(d) => std::sync::Arc::new(d),
+        Err(e) => return row(format!("state machine: {e}"), Timing::NONE, "none"),
+    };
+    let (mut a, mut b) = (Headless::new(), Headless::new());
+    spawn_foxes(&mut a, &template, count, Switch::None);
+    spawn_foxes(&mut b, &template, count, Switch::None);
+    let world = a.world_mut();
+    let foxes: Vec<_> = world
+        .query_filtered::<tendon_ecs::bevy_ecs::entity::Entity, tendon_ecs::bevy_ecs::query::With<tendon_ecs::Animator>>()
+        .iter(world)
+        .collect();
+    for e in foxes {
+        world
+            .entity_mut(e)
+            .insert(tendon_ecs::StateMachine::new(def.clone()));
+    }
+    // The machine starts its Run from the start: so do the Foxes without one.
+    let world = b.world_mut();
+    let mut q = world.query::<&mut tendon_ecs::Animator>();
+    for mut animator in q.iter_mut(world) {
+        animator.0.play(2, Default::default());
+    }
+    a.tick(dt);
+    b.tick(dt);
+    let t = paired(reps, |tendon| if tendon { a.tick(dt) } else { b.tick(dt) });
+    row(
+        format!(
+            "{count} Foxes with a state machine (6 states, 12 transitions) evaluated every tick: animate + FK + palettes, per tick"
+        ),
+        t,
+        "the same Foxes playing Run without one",
+    )
 }
 
 /// Rolling ground under the Fox grid of [`spawn_foxes`]: a 64 × 64 quad heightfield,

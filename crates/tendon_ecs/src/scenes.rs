@@ -53,6 +53,17 @@ pub fn clips(scene: &str) -> &'static [&'static str] {
     }
 }
 
+/// The state machine of built-in scene `scene`'s characters, as text (the human's is
+/// `assets/human-scene.states.json`, built in): what `--states` runs on it.
+pub fn states(scene: &str) -> Option<&'static str> {
+    match scene {
+        "human" | "default" | "terrain" => {
+            Some(include_str!("../../../assets/human-scene.states.json"))
+        }
+        _ => None,
+    }
+}
+
 /// Spawns built-in scene `name` into `world`, playing `clip` (or the scene's default).
 pub fn spawn(world: &mut World, name: &str, clip: Option<&str>) -> Result<(), SceneError> {
     if !NAMES.contains(&name) {

@@ -79,28 +79,14 @@ fn machine(
     clips: &[ClipInfo],
 ) -> Result<Option<MachineInfo>, load::LoadError> {
     use tendon::core::animation::{Motion, ParamKind};
-    let Some(path) = file
-        .map(std::path::Path::to_path_buf)
-        .or_else(|| load::states_beside(scene))
-    else {
+    let Some((shown, text)) = load::machine_text(scene, file)? else {
         return Ok(None);
     };
-    let shown = path.display().to_string();
     let failed = |at: &str, message: String| load::LoadError::States {
         file: shown.clone(),
         at: at.to_owned(),
         message,
     };
-    let len = std::fs::metadata(&path)
-        .map_err(|e| failed("file", e.to_string()))?
-        .len();
-    if len > tendon_io::states::MAX_STATES_BYTES as u64 {
-        return Err(failed(
-            "file",
-            format!("{len} bytes: too large for a state machine"),
-        ));
-    }
-    let text = std::fs::read_to_string(&path).map_err(|e| failed("file", e.to_string()))?;
     let names: Vec<&str> = clips.iter().map(|c| c.name.as_str()).collect();
     let def = tendon_io::states::parse(&text, &names).map_err(|e| failed(&e.at, e.message))?;
     let clip = |i: usize| names.get(i).copied().unwrap_or("?").to_owned();

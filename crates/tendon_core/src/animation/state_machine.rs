@@ -620,8 +620,10 @@ pub struct InProgress {
 pub struct Machine {
     /// The definition.
     pub def: Arc<MachineDef>,
+    /// One value per parameter (a boolean or a set trigger is 1).
     values: Vec<f32>,
-    triggers: Vec<bool>,
+    /// Whether any trigger is set (most evaluations have nothing to clear).
+    armed: bool,
     current: usize,
     state_time: f32,
     transition: Option<InProgress>,
@@ -633,13 +635,22 @@ impl Machine {
     /// A run of `def` (validate it first) in its initial state, parameters at their
     /// defaults; the first [`update`](Self::update) starts the initial state playing.
     pub fn new(def: Arc<MachineDef>) -> Self {
-        let values = def.params.iter().map(|p| p.default).collect();
-        let triggers = vec![false; def.params.len()];
+        let values = def
+            .params
+            .iter()
+            .map(|p| {
+                if p.kind == ParamKind::Trigger {
+                    0.0
+                } else {
+                    p.default
+                }
+            })
+            .collect();
         let current = def.initial;
         Self {
             def,
             values,
-            triggers,
+            armed: false,
             current,
             state_time: 0.0,
             transition: None,
@@ -678,11 +689,7 @@ impl Machine {
 
     /// A parameter's value (a boolean is 0 or 1, a trigger 1 while set).
     pub fn value(&self, param: usize) -> Option<f32> {
-        let p = self.def.params.get(param)?;
-        Some(match p.kind {
-            ParamKind::Trigger => f32::from(u8::from(self.triggers[param])),
-            _ => self.values[param],
-        })
+        self.values.get(param).copied()
     }
 
     /// Sets a number or boolean parameter by name (a boolean: 0 is false, anything
@@ -713,7 +720,10 @@ impl Machine {
         match p.kind {
             ParamKind::Number => self.values[param] = value,
             ParamKind::Bool => self.values[param] = f32::from(u8::from(value != 0.0)),
-            ParamKind::Trigger => self.triggers[param] = value != 0.0,
+            ParamKind::Trigger => {
+                self.values[param] = f32::from(u8::from(value != 0.0));
+                self.armed |= value != 0.0;
+            }
         }
         Ok(())
     }
@@ -731,7 +741,7 @@ impl Machine {
             Condition::Bool { param, value } => {
                 self.values.get(param).is_some_and(|&v| (v != 0.0) == value)
             }
-            Condition::Trigger { param } => self.triggers.get(param).copied().unwrap_or(false),
+            Condition::Trigger { param } => self.values.get(param).is_some_and(|&v| v != 0.0),
         }
     }
 
@@ -794,8 +804,11 @@ impl Machine {
             }
         }
         self.read_space_params(player);
-        let normalized = self.normalized_time(player, clips);
-        let def = Arc::clone(&self.def);
+        // Taken once, and only if a transition waits for it.
+        let mut normalized = None;
+        // Borrowed, not cloned: a thousand characters sharing one definition would
+        // otherwise contend on its reference count every tick.
+        let def = &*self.def;
         let mut best: Option<usize> = None;
         for (i, tr) in def.transitions.iter().enumerate() {
             let from_here = match tr.from {
@@ -804,7 +817,9 @@ impl Machine {
             };
             if !from_here
                 || best.is_some_and(|b| def.transitions[b].priority >= tr.priority)
-                || tr.exit_time.is_some_and(|e| normalized < e)
+                || tr.exit_time.is_some_and(|e| {
+                    *normalized.get_or_insert_with(|| self.normalized_time(player, clips)) < e
+                })
                 || tr
                     .event
                     .as_ref()
@@ -815,24 +830,25 @@ impl Machine {
             }
             best = Some(i);
         }
-        if let Some(b) = best {
-            for c in &def.transitions[b].conditions {
-                if let Condition::Trigger { param } = *c {
-                    self.triggers[param] = false;
+        let to = best.map(|b| def.transitions[b].to);
+        // The fired transition's triggers are consumed, and every other trigger lapses.
+        if self.armed {
+            self.armed = false;
+            for (v, p) in self.values.iter_mut().zip(&self.def.params) {
+                if p.kind == ParamKind::Trigger {
+                    *v = 0.0;
                 }
             }
         }
-        self.triggers.fill(false);
-        let Some(b) = best else {
+        let (Some(b), Some(to)) = (best, to) else {
             return Ok(None);
         };
-        let tr = &def.transitions[b];
         let fired = Fired {
             transition: b,
             from: self.current,
-            to: tr.to,
+            to,
         };
-        self.enter(player, tr.to, Some(b), clips, rest)?;
+        self.enter(player, to, Some(b), clips, rest)?;
         self.fired = Some(fired);
         Ok(Some(fired))
     }

@@ -18,7 +18,7 @@ pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
 pub use options::{ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError, Transition};
-pub use states::{StatesOptions, beside as states_beside};
+pub use states::{StatesOptions, beside as states_beside, machine_text};
 
 /// What a loaded file may make the runtime create (the defaults when the world has no
 /// such resource): each limit refused at load with the limit's name.

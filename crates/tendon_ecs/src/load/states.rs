@@ -11,6 +11,7 @@ use tendon_core::animation::{ParamKind, ParamScript};
 use super::LoadError;
 use super::options::OptionsError;
 use crate::character::{Animator, Character, ClockBlend, FollowClock};
+use crate::skeleton::{Skeleton, play_skeleton_clips};
 use crate::states::StateMachine;
 
 /// Which state machine a load gives its characters, and what drives it. A load runs
@@ -81,6 +82,34 @@ pub fn beside(scene: &str) -> Option<PathBuf> {
     f.is_file().then_some(f)
 }
 
+/// The state machine for `scene`: `file`'s text, else a built-in scene's, else the
+/// file beside the scene's; with how an error names it. `None` where there is none;
+/// an error where the file cannot be read or is over
+/// [`tendon_io::states::MAX_STATES_BYTES`] (checked before it is read).
+pub fn machine_text(
+    scene: &str,
+    file: Option<&Path>,
+) -> Result<Option<(String, String)>, LoadError> {
+    if file.is_none()
+        && let Some(text) = crate::scenes::states(scene)
+    {
+        return Ok(Some((
+            format!("{scene}'s built-in state machine"),
+            text.to_owned(),
+        )));
+    }
+    let Some(path) = file.map(Path::to_path_buf).or_else(|| beside(scene)) else {
+        return Ok(None);
+    };
+    let shown = path.display().to_string();
+    let text = read_bounded(&path).map_err(|message| LoadError::States {
+        file: shown.clone(),
+        at: "file".into(),
+        message,
+    })?;
+    Ok(Some((shown, text)))
+}
+
 /// Reads the machine a load asked for (given, or beside the scene) and puts it on every
 /// character of the scene (none of the `earlier` ones) whose clips it fits; those characters play on their own time from then on
 /// (no clock following, no clock blend). A file asked for that fits no character, and
@@ -94,15 +123,18 @@ pub(super) fn add_state_machines(
     if !options.wanted() {
         return Ok(());
     }
-    let Some(path) = options.file.clone().or_else(|| beside(scene)) else {
+    let Some((shown, text)) = machine_text(scene, options.file.as_deref())? else {
         return Err(LoadError::NoStateMachine(scene.to_owned()));
     };
-    let shown = path.display().to_string();
-    let text = read_bounded(&path).map_err(|message| LoadError::States {
-        file: shown.clone(),
-        at: "file".into(),
-        message,
-    })?;
+    // A Scotty3D skeleton plays its clips through an animator for the machine to drive.
+    let skeletons: Vec<Entity> = world
+        .query_filtered::<Entity, (With<Skeleton>, Without<Animator>)>()
+        .iter(world)
+        .filter(|e| !earlier.contains(e))
+        .collect();
+    for e in skeletons {
+        play_skeleton_clips(world, e);
+    }
     let characters: Vec<(Entity, Arc<crate::character::CharacterAsset>)> = world
         .query::<(Entity, &Character)>()
         .iter(world)
