@@ -592,3 +592,68 @@ fn an_emitter_at_its_limit_is_told_in_the_status_line() {
         editor.status
     );
 }
+
+#[test]
+fn the_state_machine_panel_sets_parameters_and_fires_triggers() {
+    use tendon_ecs::StateMachine;
+    use tendon_ecs::load::{LoadOptions, StatesOptions};
+    let mut app = Headless::new();
+    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+    let options = LoadOptions {
+        states: StatesOptions {
+            beside: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    tendon_ecs::load::spawn_with(app.world_mut(), fox, &options).unwrap();
+    app.tick(1.0 / 60.0);
+    let fox = entity_with::<StateMachine>(&mut app);
+    let mut h = harness_of(app);
+    h.state_mut().editor.selected = Some(fox);
+    h.run();
+    let state = |h: &Harness<State>| {
+        h.state()
+            .app
+            .world()
+            .get::<StateMachine>(fox)
+            .unwrap()
+            .state()
+            .to_owned()
+    };
+    assert_eq!(state(&h), "idle");
+    assert!(h.query_by_label_contains("state `idle`").is_some());
+    // The speed slider: set it past the walk threshold by keyboard (focus, then the
+    // right arrow steps it up), tick, and the machine is moving.
+    // (The machine's panel comes first; the player's below has a speed slider too.)
+    let slider = h
+        .get_all_by_role_and_label(egui::accesskit::Role::Slider, "speed")
+        .next()
+        .unwrap();
+    slider.focus();
+    h.run();
+    for _ in 0..5 {
+        h.key_press(egui::Key::ArrowRight);
+        h.run();
+    }
+    let speed = h
+        .state()
+        .app
+        .world()
+        .get::<StateMachine>(fox)
+        .unwrap()
+        .machine
+        .value(0);
+    assert!(speed.is_some_and(|s| s > 0.1), "{speed:?}");
+    h.state_mut().app.tick(1.0 / 60.0);
+    h.run();
+    assert_eq!(state(&h), "move");
+    assert!(h.query_by_label_contains("state `move`").is_some());
+    // The survey button fires the trigger: the next tick looks around.
+    h.get_by_label("survey").click();
+    h.run();
+    h.state_mut().app.tick(1.0 / 60.0);
+    h.run();
+    assert_eq!(state(&h), "look");
+    assert!(h.query_by_label_contains("into `look`").is_some());
+}

@@ -48,6 +48,11 @@ impl Editor {
                     ui.label("Drag the handle in the viewport, or edit its translation.");
                 });
         }
+        if world.get::<tendon_ecs::StateMachine>(e).is_some() {
+            egui::CollapsingHeader::new("State machine")
+                .default_open(true)
+                .show(ui, |ui| self.machine_ui(ui, world, e));
+        }
         if world.get::<Animator>(e).is_some() && world.get::<Character>(e).is_some() {
             egui::CollapsingHeader::new("Animation player")
                 .default_open(true)

@@ -8,11 +8,13 @@
 //! keyed at the current time instead of set (its track would overwrite it at the next
 //! tick); a bone that only a clip animates gets a new bone track, layered over the clip.
 //!
-//! Each panel is a file: `toolbar`, `timeline`, `outliner`, `inspector` and `player`
-//! (the inspector's controls of a character's player); `state` holds the editor's
+//! Each panel is a file: `toolbar`, `timeline`, `outliner`, `inspector`, `player`
+//! (the inspector's controls of a character's player) and `machine` (its state
+//! machine's state and parameters); `state` holds the editor's
 //! state and the edits they make.
 
 mod inspector;
+mod machine;
 mod outliner;
 mod player;
 mod state;
