@@ -657,3 +657,100 @@ fn the_state_machine_panel_sets_parameters_and_fires_triggers() {
     assert_eq!(state(&h), "look");
     assert!(h.query_by_label_contains("into `look`").is_some());
 }
+
+#[test]
+fn the_keys_drive_a_character_through_its_state_machine() {
+    use tendon_ecs::StateMachine;
+    use tendon_ecs::bevy_transform::components::Transform;
+    use tendon_ecs::load::{LoadOptions, StatesOptions};
+    use tendon_editor::DriveKeys;
+    let mut app = Headless::new();
+    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+    let options = LoadOptions {
+        states: StatesOptions {
+            beside: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    tendon_ecs::load::spawn_with(app.world_mut(), fox, &options).unwrap();
+    app.tick(1.0 / 60.0);
+    let fox = entity_with::<StateMachine>(&mut app);
+    let mut editor = Editor::default();
+    let dt = 1.0 / 60.0;
+    let frame = |app: &mut Headless, editor: &mut Editor, keys: DriveKeys| {
+        assert!(editor.drive(app.world_mut(), fox, keys, dt));
+        app.tick(dt);
+    };
+    let state = |app: &Headless| {
+        app.world()
+            .get::<StateMachine>(fox)
+            .unwrap()
+            .state()
+            .to_owned()
+    };
+    let at = |app: &Headless| *app.world().get::<Transform>(fox).unwrap();
+    let start = at(&app);
+    // Forward held for a second: the speed eases up to the top of the machine's range
+    // (the run at 3) and the Fox leaves idle for its walk/run blend, moving forward.
+    let forward = DriveKeys {
+        forward: true,
+        ..Default::default()
+    };
+    for _ in 0..60 {
+        frame(&mut app, &mut editor, forward);
+    }
+    let speed = app
+        .world()
+        .get::<StateMachine>(fox)
+        .unwrap()
+        .machine
+        .value(0)
+        .unwrap();
+    assert!((speed - 3.0).abs() < 0.06, "{speed}");
+    assert_eq!(state(&app), "move");
+    let moved = at(&app).translation - start.translation;
+    assert!(moved.z > 0.0 && moved.x.abs() < 1e-3, "{moved}");
+    assert_eq!(editor.player.follow, Some(fox), "the camera follows it");
+    // Turning left for half a second turns it by DRIVE_TURN / 2 about +y.
+    let before = at(&app).rotation;
+    let left = DriveKeys {
+        forward: true,
+        left: true,
+        ..Default::default()
+    };
+    for _ in 0..30 {
+        frame(&mut app, &mut editor, left);
+    }
+    let turned = before.angle_between(at(&app).rotation);
+    assert!(
+        (turned - tendon_editor::editor::DRIVE_TURN * 0.5).abs() < 1e-3,
+        "{turned}"
+    );
+    // Space fires the first trigger (survey): the Fox stops to look around, in place.
+    frame(
+        &mut app,
+        &mut editor,
+        DriveKeys {
+            action: true,
+            forward: true,
+            ..Default::default()
+        },
+    );
+    assert_eq!(state(&app), "look");
+    let here = at(&app).translation;
+    frame(&mut app, &mut editor, forward);
+    assert_eq!(at(&app).translation, here, "no walking while it looks");
+    // Letting go eases the speed back to 0 within a second.
+    for _ in 0..70 {
+        frame(&mut app, &mut editor, DriveKeys::default());
+    }
+    let speed = app
+        .world()
+        .get::<StateMachine>(fox)
+        .unwrap()
+        .machine
+        .value(0)
+        .unwrap();
+    assert_eq!(speed, 0.0);
+}

@@ -8,5 +8,5 @@
 pub mod editor;
 pub mod viewer;
 
-pub use editor::{Editor, PlayerControls};
+pub use editor::{DriveKeys, Editor, PlayerControls};
 pub use viewer::{ViewerOptions, run};

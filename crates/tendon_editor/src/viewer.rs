@@ -4,7 +4,10 @@
 //! Each displayed frame simulates the real time since the last one in fixed ticks
 //! ([`Editor::step`]), then draws the world and the panels. In the viewport: left drag
 //! orbits (or, starting on the selected IK handle's target, drags the target in the view
-//! plane), right or middle drag pans, the wheel zooms, `F` frames the scene.
+//! plane), right or middle drag pans, the wheel zooms, `F` frames the scene. With a
+//! character running a state machine (the selected one, else the first), W/A/S/D or
+//! the arrows drive it ([`Editor::drive`]) and space fires its first trigger; without
+//! one, space pauses.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -18,7 +21,10 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-use crate::editor::Editor;
+use crate::editor::{DriveKeys, Editor};
+use tendon_ecs::StateMachine;
+use tendon_ecs::bevy_ecs::entity::Entity;
+use tendon_ecs::bevy_ecs::query::With;
 use tendon_render::{CameraLeash, Orbit, RenderError, Renderer, bounds, first_view, wgpu};
 
 /// How the window opens.
@@ -77,6 +83,7 @@ pub fn run(
         error: None,
         stats: ViewerStats::default(),
         opened: None,
+        keys: DriveKeys::default(),
     };
     event_loop
         .run_app(&mut viewer)
@@ -120,6 +127,22 @@ struct Viewer {
     error: Option<RenderError>,
     stats: ViewerStats,
     opened: Option<Instant>,
+    /// The driving keys held now (space: pressed since the last frame).
+    keys: DriveKeys,
+}
+
+/// The character the keys drive: the selected one if it runs a state machine, else the
+/// first that does.
+fn driven(world: &mut tendon_ecs::bevy_ecs::world::World, editor: &Editor) -> Option<Entity> {
+    if let Some(e) = editor.selected
+        && world.get::<StateMachine>(e).is_some()
+    {
+        return Some(e);
+    }
+    world
+        .query_filtered::<Entity, With<StateMachine>>()
+        .iter(world)
+        .min()
 }
 
 impl Viewer {
@@ -229,6 +252,10 @@ impl Viewer {
         let mut out = g.egui_ctx.run_ui(raw, |ui| editor.ui(ui, app));
         g.egui_state
             .handle_platform_output(&g.window, std::mem::take(&mut out.platform_output));
+        if let Some(e) = driven(self.app.world_mut(), &self.editor) {
+            self.editor.drive(self.app.world_mut(), e, self.keys, dt);
+        }
+        self.keys.action = false;
         self.editor.step(&mut self.app, dt);
         g.orbit.target += self.editor.follow_step(self.app.world());
         if let Some(l) = &mut g.leash {
@@ -382,8 +409,30 @@ impl Viewer {
                 if event.state == ElementState::Pressed
                     && event.logical_key == Key::Named(NamedKey::Space) =>
             {
-                let mut clock = self.app.world_mut().resource_mut::<tendon_ecs::Clock>();
-                clock.paused = !clock.paused;
+                if driven(self.app.world_mut(), &self.editor).is_some() {
+                    self.keys.action = true;
+                } else {
+                    let mut clock = self.app.world_mut().resource_mut::<tendon_ecs::Clock>();
+                    clock.paused = !clock.paused;
+                }
+            }
+            WindowEvent::KeyboardInput { event, .. } => {
+                let held = event.state == ElementState::Pressed;
+                let k = &mut self.keys;
+                match &event.logical_key {
+                    Key::Named(NamedKey::ArrowUp) => k.forward = held,
+                    Key::Named(NamedKey::ArrowDown) => k.back = held,
+                    Key::Named(NamedKey::ArrowLeft) => k.left = held,
+                    Key::Named(NamedKey::ArrowRight) => k.right = held,
+                    Key::Character(c) => match c.to_lowercase().as_str() {
+                        "w" => k.forward = held,
+                        "s" => k.back = held,
+                        "a" => k.left = held,
+                        "d" => k.right = held,
+                        _ => {}
+                    },
+                    _ => {}
+                }
             }
             _ => {}
         }

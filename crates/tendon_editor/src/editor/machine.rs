@@ -1,11 +1,14 @@
 //! The state machine's controls of a character: its current state and the transition
 //! in progress, a slider per number parameter, a checkbox per boolean, a button per
-//! trigger (what `--param` and `--trigger` do headless, by hand).
+//! trigger (what `--param` and `--trigger` do headless, by hand); and driving it from
+//! the keyboard ([`Editor::drive`]: a small game).
 
 use egui::Ui;
+use glam::{Quat, Vec3};
 use tendon_core::animation::{Condition, MachineDef, Motion, ParamKind};
-use tendon_ecs::StateMachine;
 use tendon_ecs::bevy_ecs::prelude::*;
+use tendon_ecs::bevy_transform::components::Transform;
+use tendon_ecs::{Animator, Character, StateMachine};
 
 use super::state::Editor;
 
@@ -95,4 +98,119 @@ impl Editor {
             }
         }
     }
+}
+
+/// The keys held (or pressed) this frame for [`Editor::drive`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DriveKeys {
+    /// W or up: faster.
+    pub forward: bool,
+    /// S or down: slower, to a stop.
+    pub back: bool,
+    /// A or left: turn left.
+    pub left: bool,
+    /// D or right: turn right.
+    pub right: bool,
+    /// Space (pressed this frame): the machine's first trigger.
+    pub action: bool,
+}
+
+/// How fast a driven character turns, radians a second.
+pub const DRIVE_TURN: f32 = 2.0;
+
+impl Editor {
+    /// Drives character `e`'s state machine from the keyboard for a frame of `dt`
+    /// seconds: forward eases its speed parameter (the first number parameter named
+    /// `speed`, else the first number parameter) up to the largest value its machine
+    /// mentions, back and letting go ease it down to 0 (over a second from one to the
+    /// other; not a parameter a [`ParamScript`](tendon_core::animation::ParamScript)
+    /// keys); left and right turn the character; the action fires its first trigger.
+    /// While its state blends on the speed (a locomotion state) a character whose clips
+    /// carry no root motion is moved forward by it, half its height a second per unit
+    /// of speed (game code's job in a game; here so the keys go somewhere). The camera
+    /// follows it. Returns whether `e` has a machine.
+    pub fn drive(&mut self, world: &mut World, e: Entity, keys: DriveKeys, dt: f32) -> bool {
+        let Some(def) = world.get::<StateMachine>(e).map(|m| m.machine.def.clone()) else {
+            return false;
+        };
+        let scripted: Vec<String> = world
+            .get::<StateMachine>(e)
+            .map(|m| m.script.values.iter().map(|k| k.name.clone()).collect())
+            .unwrap_or_default();
+        // A parameter `--param` keys stays the script's.
+        let speed = def
+            .params
+            .iter()
+            .position(|p| p.kind == ParamKind::Number && p.name == "speed")
+            .or_else(|| def.params.iter().position(|p| p.kind == ParamKind::Number))
+            .filter(|&i| !scripted.contains(&def.params[i].name));
+        let trigger = def.params.iter().position(|p| p.kind == ParamKind::Trigger);
+        let dt = if dt.is_finite() {
+            dt.clamp(0.0, 0.25)
+        } else {
+            0.0
+        };
+        let mut now = 0.0;
+        if let Some(mut sm) = world.get_mut::<StateMachine>(e) {
+            if let Some(i) = speed {
+                let (lo, hi) = range(&def, i);
+                let top = (hi - 1.0).max(lo + 1.0);
+                let v = sm.machine.value(i).unwrap_or(0.0);
+                let goal = if keys.forward && !keys.back { top } else { 0.0 };
+                let rate = top.abs().max(1.0) * dt;
+                now = v + (goal - v).clamp(-rate, rate);
+                let _ = sm.machine.set_index(i, now);
+            }
+            if keys.action
+                && let Some(i) = trigger
+            {
+                let _ = sm.machine.set_index(i, 1.0);
+            }
+        }
+        // It walks while its state blends on the speed (a locomotion state), unless its
+        // clips move it by root motion.
+        let walking = world.get::<StateMachine>(e).is_some_and(|m| {
+            let motion = &m.machine.def.states[m.machine.current()].motion;
+            matches!(motion, Motion::Line { param, .. } if Some(*param) == speed)
+                || matches!(motion, Motion::Plane { params, .. } if params.iter().any(|p| Some(*p) == speed))
+        });
+        let rooted = world
+            .get::<Animator>(e)
+            .is_some_and(|a| a.0.root_motion.is_some());
+        let height = world
+            .get::<Character>(e)
+            .map_or(1.0, |c| rest_height(&c.0.rig));
+        if let Some(mut t) = world.get_mut::<Transform>(e) {
+            let turn = f32::from(u8::from(keys.left)) - f32::from(u8::from(keys.right));
+            let rotation = (t.rotation * Quat::from_rotation_y(turn * DRIVE_TURN * dt)).normalize();
+            t.rotation = rotation;
+            if walking && !rooted {
+                t.translation += rotation * Vec3::Z * (now * 0.5 * height * dt);
+            }
+        }
+        if self.player.follow != Some(e) {
+            self.player.follow = Some(e);
+            self.player.followed_at = None;
+        }
+        true
+    }
+}
+
+/// The highest joint of `rig`'s rest pose above its root (1 when it has none).
+fn rest_height(rig: &tendon_core::skeleton::JointRig) -> f32 {
+    let mut models = vec![glam::Affine3A::IDENTITY; rig.len()];
+    let job = tendon_core::skeleton::LocalToModelJob {
+        parents: &rig.parents,
+        locals: &rig.rest,
+        root: glam::Affine3A::IDENTITY,
+        models: &mut models,
+    };
+    if job.run().is_err() {
+        return 1.0;
+    }
+    let h = models
+        .iter()
+        .map(|m| m.translation.y)
+        .fold(0.0f32, f32::max);
+    if h > 0.0 { h } else { 1.0 }
 }

@@ -24,6 +24,7 @@ mod toolbar;
 use egui::Ui;
 use tendon_ecs::Headless;
 
+pub use machine::{DRIVE_TURN, DriveKeys};
 pub use state::{Editor, PlayerControls};
 
 impl Editor {
