@@ -676,7 +676,11 @@ fn the_humans_skin_does_not_tear_when_ik_reaches_anywhere_in_front() {
         "largest edge stretch {:.2}× (an edge of {:.3} m at bind) reaching for {}",
         worst.0, worst.1, worst.2
     );
-    assert!(worst.0 < 2.0, "a skinned edge stretched {:.2}×", worst.0);
+    assert!(
+        worst.0 < 1.8,
+        "a skinned edge stretched {:.2}× (the README says no edge past 1.8×)",
+        worst.0
+    );
 }
 
 #[test]
@@ -782,8 +786,8 @@ fn the_human_s_skin_does_not_tear_wherever_ik_takes_the_hand() {
     println!("{reached} of {tried} targets reached; worst edge stretch {worst:.3} (target {at})");
     assert!(reached * 2 > tried, "IK reaches most of them");
     assert!(
-        worst < 2.0,
-        "an edge stretched {worst}x its bind length (target {at})"
+        worst < 1.8,
+        "an edge stretched {worst}x its bind length, past the README's 1.8x (target {at})"
     );
 }
 

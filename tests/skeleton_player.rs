@@ -55,10 +55,27 @@ fn models(app: &mut Headless, body: Entity) -> Vec<Affine3A> {
         .clone()
 }
 
+/// The largest distance between two poses' joints, and the largest difference of their
+/// rotation (and scale) columns: both poses must name the same joints.
 fn max_distance(a: &[Affine3A], b: &[Affine3A]) -> f32 {
+    assert_eq!(a.len(), b.len(), "the two poses have different joints");
     a.iter()
         .zip(b)
         .map(|(a, b)| (a.translation - b.translation).length())
+        .fold(0.0, f32::max)
+}
+
+fn max_turn(a: &[Affine3A], b: &[Affine3A]) -> f32 {
+    assert_eq!(a.len(), b.len(), "the two poses have different joints");
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| {
+            let d = a.matrix3 - b.matrix3;
+            [d.x_axis, d.y_axis, d.z_axis]
+                .iter()
+                .map(|c| c.abs().max_element())
+                .fold(0.0, f32::max)
+        })
         .fold(0.0, f32::max)
 }
 
@@ -81,8 +98,18 @@ fn a_played_skeleton_clip_poses_the_bones_as_the_clip_does() {
             &models(&mut baked_idle, ibody),
             &models(&mut played_idle, pibody),
         );
-        println!("t {t}: walk {d:.2e} m, idle {di:.2e} m");
-        assert!(d < 2e-5 && di < 2e-5, "t {t}: walk {d}, idle {di}");
+        let r = max_turn(&models(&mut baked, body), &models(&mut played, pbody));
+        let ri = max_turn(
+            &models(&mut baked_idle, ibody),
+            &models(&mut played_idle, pibody),
+        );
+        println!("t {t}: walk {d:.2e} m, idle {di:.2e} m; rotations {r:.2e}, {ri:.2e}");
+        // docs/ecs.md: the baked clips differ by under 2e-7 m.
+        assert!(d < 2e-7 && di < 2e-7, "t {t}: walk {d}, idle {di}");
+        assert!(
+            r < 5e-7 && ri < 5e-7,
+            "t {t}: rotations walk {r}, idle {ri}"
+        );
         // The bones show the played pose: their angles give its rotations.
         let w = played.world_mut();
         let s = w.get::<Skeleton>(pbody).unwrap();
@@ -366,8 +393,10 @@ fn a_js3d_skeleton_played_by_an_animator_gives_its_tracks_numbers() {
         played.run_to(t, TICK);
         let (a, b) = (models(&mut tracks, ts), models(&mut played, ps));
         let d = max_distance(&a, &b);
-        println!("t {t}: {d:.2e}");
-        assert!(d < 1e-5, "t {t}: {d}");
+        let r = max_turn(&a, &b);
+        println!("t {t}: {d:.2e} m, rotations {r:.2e}");
+        // docs/ecs.md: the animator's pose equals the tracks' to 0 m (the same numbers).
+        assert!(d == 0.0 && r == 0.0, "t {t}: {d} m, rotations {r}");
         // And the animator really moves the bones.
         assert!(max_distance(&b, &first) > 0.01, "t {t}: still");
     }
