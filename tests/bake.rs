@@ -53,7 +53,10 @@ fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
         let skinned: Vec<usize> = (0..asset.nodes.len())
             .filter(|&n| asset.nodes[n].skin.is_some())
             .collect();
+        assert_eq!(snap.skeletons.len(), asset.skins.len(), "{name}: skeletons");
+        assert_eq!(asset.skins.len(), skinned.len(), "{name}: skinned nodes");
         for (s, (skin, &node)) in snap.skeletons.iter().zip(asset.skins.iter().zip(&skinned)) {
+            assert_eq!(s.joints.len(), skin.joints.len(), "{name}: joints");
             for (j, &jn) in s.joints.iter().zip(&skin.joints) {
                 let e = Mat4::from(world[jn]).to_cols_array();
                 for (a, b) in j.world.iter().zip(e) {
@@ -70,6 +73,7 @@ fn round_trip(name: &str, clip: Option<&str>, seconds: f32, fps: f32) {
                 .iter()
                 .find(|m| m.name == asset.nodes[node].name)
                 .unwrap();
+            assert_eq!(p.len(), m.positions.len(), "{name} frame {f}: vertices");
             for (got, want) in p.iter().zip(&m.positions) {
                 assert!(
                     (*got - Vec3::from(*want)).length() < 5e-4 * (1.0 + got.length()),

@@ -28,6 +28,7 @@ fn an_animated_property_is_keyed_and_a_still_one_is_set() {
     let world = app.world_mut();
     let handle = the::<IkHandle>(world);
     let body = the::<Skeleton>(world);
+    let original = world.get::<Transform>(handle).unwrap().translation;
     // The hand target has a track: the edit keys it.
     let to = Vec3::new(-0.2, 1.3, 0.4);
     let edit = prop_edit(world, handle, Prop::Translation, TrackValue::Vector(to))
@@ -62,6 +63,11 @@ fn an_animated_property_is_keyed_and_a_still_one_is_set() {
     assert!(history.undo(world));
     app.tick(0.0);
     let back = app.world().get::<Transform>(handle).unwrap().translation;
+    // The key is gone: the track gives what it gave before the edit.
+    assert!(
+        (back - original).length() < 1e-6,
+        "{back} against {original}"
+    );
     assert!((back - to).length() > 1e-3, "the key is gone: {back}");
     let world = app.world_mut();
     assert!(history.redo(world));
@@ -107,8 +113,32 @@ fn weights_recompute_as_one_edit_and_the_range_covers_the_clips() {
     assert_eq!(edits.len(), 1);
     assert!(matches!(edits[0], Edit::Weights { .. }));
     let end = animation_end(world);
-    let tracks = world.query::<&SplineTrack>().iter(world).count();
-    assert!(end >= 1.0 && end.is_finite(), "{end} over {tracks} tracks");
+    // The latest of every track's last key and every skeleton clip's end, in seconds.
+    let rate = world.resource::<tendon_ecs::Clock>().frame_rate;
+    let tracks: Vec<f32> = world
+        .query::<&SplineTrack>()
+        .iter(world)
+        .filter_map(|t| {
+            t.channel
+                .key_times()
+                .last()
+                .map(|&k| t.keys.to_seconds(k, rate))
+        })
+        .collect();
+    let clips: Vec<f32> = world
+        .query::<&tendon_ecs::SkeletonClips>()
+        .iter(world)
+        .flat_map(|c| c.0.iter())
+        .map(|c| c.keys.to_seconds(c.start + c.length, rate))
+        .collect();
+    let wanted = tracks.iter().chain(&clips).copied().fold(1.0f32, f32::max);
+    assert!(!clips.is_empty(), "the human walks by a clip");
+    assert_eq!(
+        end,
+        wanted,
+        "{end} over {} tracks and clips {clips:?}",
+        tracks.len()
+    );
 }
 
 #[test]

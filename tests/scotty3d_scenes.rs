@@ -23,6 +23,7 @@ fn open(path: &std::path::Path) -> Headless {
 fn joints_are_the_rigs_pose(snap: &tendon::ecs::Snapshot, rig: &tendon_core::skeleton::BoneRig) {
     let mut current = vec![Affine3A::IDENTITY; rig.bones.len()];
     rig.current_pose_into(&mut current);
+    assert_eq!(snap.skeletons[0].joints.len(), current.len(), "joints");
     for (j, c) in snap.skeletons[0].joints.iter().zip(&current) {
         for (a, b) in j.world.iter().zip(Mat4::from(*c).to_cols_array()) {
             assert!((a - b).abs() < 1e-5, "{}: {a} vs {b}", j.name);

@@ -74,8 +74,12 @@ fn packed_parallel_skinning_matches_the_reference() {
         }
         .run_parallel()
         .unwrap();
-        assert_eq!(sp, pp, "parallel is bit-identical");
-        assert_eq!(sn, pn);
+        // Bit for bit: compared as bits, so -0 and +0 (and NaN payloads) count.
+        let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
+            v.iter().map(|p| p.to_array().map(f32::to_bits)).collect()
+        };
+        assert_eq!(bits(&sp), bits(&pp), "parallel is bit-identical");
+        assert_eq!(bits(&sn), bits(&pn));
         for v in 0..n {
             assert!(
                 (sp[v] - rp[v]).length() < 1e-5,
