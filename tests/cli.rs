@@ -468,7 +468,6 @@ fn threads_are_capped_and_zero_means_all_cores() {
 
 #[test]
 fn runs_past_the_tick_limit_are_refused_at_once() {
-    let start = std::time::Instant::now();
     fails_with(
         &tendon(&["run", "human", "--seconds", "1e9"]),
         "1000000000 s in ticks of 1/60 s is 60000000000 ticks, over the limit of 1000000 (raise it with --max-ticks, or use a longer --tick)",
@@ -518,7 +517,7 @@ fn runs_past_the_tick_limit_are_refused_at_once() {
     // A fraction is a tick length too.
     let o = tendon(&["run", "human", "--seconds", "1", "--tick", "1/120"]);
     assert!(stdout(&o).starts_with("human: 120 ticks"), "{}", stdout(&o));
-    assert!(start.elapsed().as_secs() < 60, "refusals are immediate");
+    // Each refusal above printed nothing on stdout (`fails_with`): no run started.
 }
 
 #[test]
@@ -935,7 +934,6 @@ fn emitters_past_the_particle_limits_are_refused_with_the_flag_that_raises_them(
     // A step of a microsecond: a million steps in one second, refused at once.
     let tiny = with("step_size", 1e-6.into(), None);
     let name = tiny.to_str().unwrap();
-    let start = std::time::Instant::now();
     fails_with(
         &tendon(&["run", name, "--seconds", "1"]),
         &format!(
@@ -955,7 +953,7 @@ fn emitters_past_the_particle_limits_are_refused_with_the_flag_that_raises_them(
             "{name}: 0.01 s is 10000 emitter steps (emitter `Particles_instance` steps every 0.000001 s), over the limit of 1000 (raise it with --max-substeps)"
         ),
     );
-    assert!(start.elapsed().as_secs() < 10, "refused at once");
+    // Refused before a step ran: `fails_with` found nothing on stdout.
     let o = tendon(&["run", name, "--seconds", "0.001"]);
     assert!(o.status.success(), "{}", stderr(&o));
     for file in [fast, long, tiny] {

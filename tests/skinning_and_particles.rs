@@ -1128,6 +1128,18 @@ fn brute_force_hit(p: &[Vec3], idx: &[u32], origin: Vec3, dir: Vec3, t_max: f32)
     best
 }
 
+/// Levels of inner nodes under `node` (a node whose children are all leaves is 1).
+fn cwbvh_depth(bvh: &obvhs::cwbvh::CwBvh, node: usize) -> u32 {
+    let Some(n) = bvh.nodes.get(node) else {
+        return 0;
+    };
+    1 + (0..8)
+        .filter(|&c| !n.is_child_empty(c) && !n.is_leaf(c))
+        .map(|c| cwbvh_depth(bvh, n.child_node_index(c) as usize))
+        .max()
+        .unwrap_or(0)
+}
+
 #[test]
 fn coincident_and_nested_triangles_build_at_once_and_still_collide() {
     // 100,000 copies of one triangle, 100,000 distinct triangles with one box, and a fan
@@ -1159,10 +1171,17 @@ fn coincident_and_nested_triangles_build_at_once_and_still_collide() {
         let fixed = StaticCollider::new(&p, &idx).unwrap();
         let moving = DeformableCollider::new(&p, &idx).unwrap();
         println!("{distinct}: built both in {:?}", start.elapsed());
+        // What the old quadratic builder made was a degenerate tree: bound the tree,
+        // not the clock. An 8-wide BVH of n leaves is about log8(n) deep; a chain of
+        // one node per triangle would be n deep and have n nodes.
+        let bvh = fixed.bvh();
+        let depth = cwbvh_depth(bvh, 0);
+        println!("{distinct}: {} nodes, {depth} deep", bvh.nodes.len());
+        assert!(depth <= 24, "{distinct}: the tree is {depth} deep");
         assert!(
-            start.elapsed().as_secs_f32() < 30.0,
-            "built in {:?}",
-            start.elapsed()
+            bvh.nodes.len() <= n / 2,
+            "{distinct}: {} nodes for {n} triangles",
+            bvh.nodes.len()
         );
         for (x, y) in [
             (0.2f32, 0.2f32),
