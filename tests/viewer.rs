@@ -25,7 +25,7 @@ impl Drop for Server {
 
 #[test]
 fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
-    let missing: Vec<&str> = ["Xvfb", "import", "xwininfo"]
+    let missing: Vec<&str> = ["Xvfb", "import"]
         .into_iter()
         .filter(|t| !have(t))
         .collect();
@@ -61,40 +61,53 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
     assert!(display.len() > 1, "Xvfb did not start");
     let runtime = std::env::temp_dir().join(format!("tendon-xdg-{}", std::process::id()));
     std::fs::create_dir_all(&runtime).unwrap();
+    // What the README's picture shows: the Fox running in the viewer.
+    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
     let mut play = Command::new(env!("CARGO_BIN_EXE_tendon"))
-        .args(["play", "human", "--clip", "idle", "--size", "1024x768"])
-        .args(["--exit-after", "8"])
+        .args(["play", fox, "--clip", "Run", "--size", "1024x768"])
+        .args(["--exit-after", "8", "--announce-frames", "5"])
         .env("DISPLAY", &display)
         .env("XDG_RUNTIME_DIR", &runtime)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Wait for the window (slow to open on a loaded 2-core machine: 30 s was once too
-    // little there), then for a few frames to be drawn.
+    // Wait until the program says it has drawn five frames (the window can be slow to
+    // open on a loaded 2-core machine), then screenshot at once.
+    let (said, heard) = std::sync::mpsc::channel::<String>();
+    let stderr = play.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            all.push_str(&line);
+            all.push('\n');
+            let _ = said.send(line);
+        }
+        all
+    });
     let start = Instant::now();
     loop {
-        let tree = Command::new("xwininfo")
-            .args(["-root", "-tree", "-display", &display])
-            .output()
-            .unwrap();
-        if String::from_utf8_lossy(&tree.stdout).contains("Tendon: human") {
-            break;
-        }
-        if let Ok(Some(status)) = play.try_wait() {
-            let mut said = String::new();
-            if let Some(mut e) = play.stderr.take() {
-                std::io::Read::read_to_string(&mut e, &mut said).ok();
+        match heard.recv_timeout(Duration::from_millis(200)) {
+            Ok(line) if line == "drew 5 frames" => break,
+            Ok(_) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                let status = play.wait().unwrap();
+                panic!(
+                    "tendon play ended ({status}) before drawing five frames: {}",
+                    reader.join().unwrap_or_default()
+                );
             }
-            panic!("tendon play ended ({status}) before its window appeared: {said}");
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
         }
         assert!(
-            start.elapsed() < Duration::from_secs(90),
-            "no window appeared"
+            start.elapsed() < Duration::from_secs(120),
+            "no frames were drawn"
         );
-        std::thread::sleep(Duration::from_millis(200));
     }
-    std::thread::sleep(Duration::from_secs(3));
     let shot = std::env::temp_dir().join(format!("tendon-window-{}.png", std::process::id()));
     let status = Command::new("import")
         .args(["-display", &display, "-window", "root"])
@@ -104,7 +117,7 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
     assert!(status.success());
     let out = play.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    println!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
+    println!("{stdout}{}", reader.join().unwrap_or_default());
     assert!(out.status.success());
     assert!(stdout.contains("frames in") && stdout.contains("ms per frame"));
 
@@ -118,7 +131,7 @@ fn tendon_play_opens_a_window_that_shows_the_editor_and_the_character() {
     };
     let skin = |c: [u8; 4]| c[0] as i32 > c[2] as i32 + 40 && c[0] > 120;
     let text = |c: [u8; 4]| c.iter().take(3).all(|&v| v > 150);
-    // The character, lit and skin-coloured, fills part of the viewport between the panels.
+    // The Fox, lit and orange, fills part of the viewport between the panels.
     let body = count(250, 60, 800, 650, &skin);
     // The panels carry text: the toolbar at the top and the timeline at the bottom.
     let toolbar = count(0, 0, 1024, 24, &text);

@@ -36,6 +36,9 @@ pub struct ViewerOptions {
     pub size: [u32; 2],
     /// Close by itself after this many seconds (for scripted runs and tests).
     pub exit_after: Option<f32>,
+    /// Once this many frames have been presented, say so on stderr (`drew N frames`,
+    /// one line): what a script waits for before it screenshots the window.
+    pub announce_frames: Option<u64>,
 }
 
 impl Default for ViewerOptions {
@@ -44,6 +47,7 @@ impl Default for ViewerOptions {
             title: "Tendon".into(),
             size: [1280, 800],
             exit_after: None,
+            announce_frames: None,
         }
     }
 }
@@ -344,6 +348,12 @@ impl Viewer {
         g.window.pre_present_notify();
         queue.present(frame);
         self.stats.frames += 1;
+        if self.options.announce_frames == Some(self.stats.frames) {
+            use std::io::Write;
+            let mut err = std::io::stderr().lock();
+            let _ = writeln!(err, "drew {} frames", self.stats.frames);
+            let _ = err.flush();
+        }
     }
 
     /// Mouse and keys that egui did not take.

@@ -25,6 +25,10 @@ pub struct PlayArgs {
     /// How surfaces are shaded: `standard` or `flat` (as for `render`).
     #[arg(long, default_value = "standard", value_parser = look)]
     pub look: Look,
+    /// Print `drew N frames` on stderr once N frames have been drawn (for a script
+    /// that screenshots the window).
+    #[arg(long, value_name = "N")]
+    pub announce_frames: Option<u64>,
 }
 
 impl PlayArgs {
@@ -35,6 +39,7 @@ impl PlayArgs {
             size: (1280, 800),
             exit_after: None,
             look: Look::Standard,
+            announce_frames: None,
         }
     }
 }
@@ -79,6 +84,7 @@ pub fn play(args: &PlayArgs) -> Result<()> {
             title: format!("Tendon: {scene}"),
             size: [w, h],
             exit_after: args.exit_after.map(|t| t as f32),
+            announce_frames: args.announce_frames,
         },
     )?;
     say(format_args!(
