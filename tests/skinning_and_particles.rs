@@ -1099,11 +1099,17 @@ fn the_ballistic_step_keeps_energy_where_scotty3ds_gains_it() {
         gain(Integrator::Scotty3D, 0.1),
         gain(Integrator::Ballistic, 0.1),
     );
-    println!("energy gained in 60 s at dt 1/10: Scotty3D {scotty:+.3}, ballistic {ballistic:+.4}");
-    assert!(scotty > 0.2, "Scotty3D's step gains energy: {scotty}");
-    assert!(ballistic.abs() < 0.01, "ballistic keeps it: {ballistic}");
+    println!("energy gained in 60 s at dt 1/10: Scotty3D {scotty:+.3}, ballistic {ballistic:+.2e}");
+    // docs/core.md: Scotty3D's ends with 3.6x its energy, the ballistic step within 1e-4.
+    assert!(
+        ((1.0 + scotty) - 3.6).abs() < 0.05,
+        "Scotty3D's step ends with {}x its energy",
+        1.0 + scotty
+    );
+    assert!(ballistic.abs() < 1e-4, "ballistic keeps it: {ballistic}");
     let fine = gain(Integrator::Ballistic, 1.0 / 60.0);
-    assert!(fine.abs() < 0.01, "{fine}");
+    println!("ballistic at dt 1/60: {fine:+.2e}");
+    assert!(fine.abs() < 1e-4, "{fine}");
 }
 
 /// The nearest hit of a ray against every triangle, one by one (no BVH).
