@@ -405,21 +405,97 @@ fn sparse_accessors_and_morph_targets_apply() {
     let wt = morph.world(&rest);
     let (p0, _) = &morph.deform(0, &rest, &wt)[0];
     let c = morph.clip("Square").unwrap();
-    let mid = morph.pose(Some(c), morph.clips[c].duration * 0.25, false);
-    let w = &mid[0].weights;
+    let at = morph.clips[c].duration * 0.25;
+    let mid = morph.pose(Some(c), at, false);
     let (p1, _) = &morph.deform(0, &mid, &wt)[0];
-    for (v, (&base, got)) in prim.positions.iter().zip(p1).enumerate() {
+    // The base, the targets and the weights at `at` read from the file itself (the
+    // `gltf` crate's accessor readers, not Tendon's importer), blended by the spec.
+    let file = file_morph(
+        &samples().unwrap().join("AnimatedMorphCube.glb"),
+        "Square",
+        at,
+    );
+    assert_eq!(file.weights.len(), 2);
+    for (i, (&ours, &theirs)) in mid[0].weights.iter().zip(&file.weights).enumerate() {
+        assert!(
+            (ours - theirs).abs() < 1e-6,
+            "weight {i}: {ours} vs the file's {theirs}"
+        );
+    }
+    assert_eq!(p1.len(), file.base.len(), "vertices");
+    for (v, (got, &base)) in p1.iter().zip(&file.base).enumerate() {
         let mut e = base;
-        for (t, &wt) in prim.targets.iter().zip(w) {
-            e += t.positions[v] * wt;
+        for (t, &w) in file.targets.iter().zip(&file.weights) {
+            e += t[v] * w;
         }
         let e = morph.world(&mid)[0].transform_point3(e);
-        assert!((*got - e).length() < 1e-5);
+        assert!((*got - e).length() < 1e-5, "vertex {v}: {got} vs {e}");
     }
     assert!(
         p0.iter().zip(p1).any(|(a, b)| (*a - *b).length() > 1e-3),
         "the weights move the cube"
     );
+}
+
+/// A morph-target mesh and its weights at a time, read from a `.glb` by the `gltf`
+/// crate's readers (the first mesh's first primitive; the named animation's weights
+/// channel, LINEAR or STEP, as glTF 2.0 samples them).
+struct FileMorph {
+    base: Vec<Vec3>,
+    targets: Vec<Vec<Vec3>>,
+    weights: Vec<f32>,
+}
+
+fn file_morph(path: &std::path::Path, clip: &str, time: f32) -> FileMorph {
+    use ::gltf::animation::{Interpolation, Property, util::ReadOutputs};
+    let doc = ::gltf::Gltf::open(path).unwrap();
+    let blob = doc.blob.clone();
+    let buffers = |b: ::gltf::Buffer<'_>| match b.source() {
+        ::gltf::buffer::Source::Bin => blob.as_deref(),
+        ::gltf::buffer::Source::Uri(_) => None,
+    };
+    let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = prim.reader(buffers);
+    let v3 = |p: [f32; 3]| Vec3::from_array(p);
+    let base: Vec<Vec3> = reader.read_positions().unwrap().map(v3).collect();
+    let targets: Vec<Vec<Vec3>> = reader
+        .read_morph_targets()
+        .map(|(p, _, _)| p.unwrap().map(v3).collect())
+        .collect();
+    let anim = doc.animations().find(|a| a.name() == Some(clip)).unwrap();
+    let channel = anim
+        .channels()
+        .find(|c| c.target().property() == Property::MorphTargetWeights)
+        .unwrap();
+    let r = channel.reader(buffers);
+    let times: Vec<f32> = r.read_inputs().unwrap().collect();
+    let Some(ReadOutputs::MorphTargetWeights(w)) = r.read_outputs() else {
+        panic!("no weights");
+    };
+    let w: Vec<f32> = w.into_f32().collect();
+    let n = targets.len();
+    let key = |k: usize| &w[k * n..(k + 1) * n];
+    let i = times
+        .partition_point(|&t| t <= time)
+        .clamp(1, times.len() - 1);
+    let (t0, t1) = (times[i - 1], times[i]);
+    let weights = match channel.sampler().interpolation() {
+        Interpolation::Linear => {
+            let s = ((time - t0) / (t1 - t0)).clamp(0.0, 1.0);
+            key(i - 1)
+                .iter()
+                .zip(key(i))
+                .map(|(a, b)| a + (b - a) * s)
+                .collect()
+        }
+        Interpolation::Step => key(i - 1).to_vec(),
+        Interpolation::CubicSpline => panic!("the test reads LINEAR or STEP weights"),
+    };
+    FileMorph {
+        base,
+        targets,
+        weights,
+    }
 }
 
 /// A sparse part of one element for an accessor with no buffer view, taken from the
