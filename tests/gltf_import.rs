@@ -760,11 +760,15 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
         glb_head = std::fs::read(dir.join("Fox.glb")).unwrap()[..200].to_vec();
     }
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
-        ("empty file", vec![], "not a valid glTF"),
+        (
+            "empty file",
+            vec![],
+            "not a valid glTF file: EOF while parsing a value at line 1 column 0",
+        ),
         (
             "garbage",
             b"\x00\x01garbage\xff".to_vec(),
-            "not a valid glTF",
+            "not a valid glTF file: expected value at line 1 column 1",
         ),
         (
             "truncated GLB",
@@ -773,7 +777,12 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
             } else {
                 glb_head
             },
-            "not a valid glTF",
+            // The first 200 bytes of Fox.glb (CI always has them): its JSON chunk cut.
+            if samples().is_some() {
+                "not a valid glTF file: could not completely read the object"
+            } else {
+                "not a valid glTF file:"
+            },
         ),
         (
             "URI with ..",
@@ -782,7 +791,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "buffers[0]: URI `../secret.bin` leaves",
+            "buffers[0]: URI `../secret.bin` leaves the asset's folder",
         ),
         (
             "absolute URI",
@@ -791,7 +800,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "buffers[0]: URI `/etc/passwd` leaves",
+            "buffers[0]: URI `/etc/passwd` leaves the asset's folder",
         ),
         (
             "bad base64",
@@ -809,7 +818,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "buffers[0]: has 44 bytes",
+            "buffers[0]: has 44 bytes, byteLength says 4000",
         ),
         (
             "count past the view",
@@ -818,7 +827,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "accessors[0]:",
+            "accessors[0]: 1000000000 elements of 12 bytes do not fit bufferViews[0] (36 bytes)",
         ),
         (
             "zeros far past what the file holds",
@@ -888,12 +897,12 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "bufferViews[1]:",
+            "bufferViews[1]: accessors[1]: bytes 36..636 run past its buffer (44 bytes)",
         ),
         (
             "index out of range",
             triangle(|_| {}, tri, [0, 1, 7]),
-            "meshes[0].primitives[0].indices: index 7",
+            "meshes[0].primitives[0].indices: index 7 at 2 is out of range (3 vertices)",
         ),
         (
             "NaN position",
@@ -902,7 +911,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 [f32::NAN, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
                 [0, 1, 2],
             ),
-            "POSITION: element 0 is not finite",
+            "meshes[0].primitives[0].attributes.POSITION: element 0 is not finite",
         ),
         (
             "wrong accessor type",
@@ -935,7 +944,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "not a valid glTF",
+            "invalid glTF: skins[0].joints[0]: Index out of bounds",
         ),
         // Found by fuzzing: the gltf crate's own validation indexed these unchecked.
         (
@@ -972,7 +981,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "accessors[1]:",
+            "accessors[1]: byteOffset 100 is past bufferViews[1] (6 bytes)",
         ),
         (
             "animation of an unknown property",
@@ -981,7 +990,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "animations[0].channels[0].target.path: is not translation",
+            "animations[0].channels[0].target.path: is not translation, rotation, scale or weights",
         ),
         (
             "accessor index out of range",
@@ -990,7 +999,7 @@ fn malformed_inputs_get_typed_errors_that_name_the_place() {
                 tri,
                 [0, 1, 2],
             ),
-            "not a valid glTF",
+            "invalid glTF: meshes[0].primitives[0].indices: Index out of bounds",
         ),
     ];
     println!("| input | error |\n|---|---|");
