@@ -306,10 +306,16 @@ fn results_are_bit_identical_on_one_and_many_threads() {
         app.run_to(1.5, TICK);
         snapshot(app.world_mut())
     };
+    // Bit for bit: the snapshots' JSON (shortest round-trip floats, -0 kept) must be
+    // the same text; float == would let -0 equal +0.
+    let bits = |s: &tendon_ecs::Snapshot| serde_json::to_string(s).unwrap();
     let one = run(1);
     assert!(!one.particles.is_empty());
     for threads in [2, 4] {
-        assert!(one == run(threads), "{threads} threads differ from 1");
+        assert!(
+            bits(&one) == bits(&run(threads)),
+            "{threads} threads differ from 1"
+        );
     }
 }
 
