@@ -1315,3 +1315,221 @@ fn tangents_come_from_the_file_or_mikktspace_with_the_bitangent_up_the_image() {
     let err = load(uv_triangle([0.0; 6], Some(("VEC3", vec![1.0; 9])), true)).unwrap_err();
     assert!(err.to_string().contains("attributes.TANGENT"), "{err}");
 }
+
+/// One node's local transform at `t` under animation `anim` (the glTF spec: each
+/// channel's sampler, LINEAR (slerp for rotations), STEP or CUBICSPLINE, held past its
+/// ends), from the raw file.
+fn spec_local(raw: &Raw, node: usize, anim: Option<usize>, t: f64) -> DMat4 {
+    let n = &raw.json["nodes"][node];
+    let f = |v: &Value| v.as_f64().unwrap();
+    if let Some(m) = n["matrix"].as_array() {
+        let m: Vec<f64> = m.iter().map(f).collect();
+        return DMat4::from_cols_slice(&m);
+    }
+    let get = |k: &str, d: &[f64]| -> Vec<f64> {
+        n[k].as_array()
+            .map_or(d.to_vec(), |a| a.iter().map(f).collect())
+    };
+    let (mut tr, mut rot, mut sc) = (
+        get("translation", &[0.0; 3]),
+        get("rotation", &[0.0, 0.0, 0.0, 1.0]),
+        get("scale", &[1.0; 3]),
+    );
+    if let Some(a) = anim.map(|a| &raw.json["animations"][a]) {
+        for ch in a["channels"].as_array().unwrap() {
+            if ch["target"]["node"].as_u64() != Some(node as u64) {
+                continue;
+            }
+            let path = ch["target"]["path"].as_str().unwrap();
+            if path == "weights" {
+                continue;
+            }
+            let s = &a["samplers"][ch["sampler"].as_u64().unwrap() as usize];
+            let mode = s["interpolation"].as_str().unwrap_or("LINEAR");
+            let times: Vec<f64> = raw
+                .read(s["input"].as_u64().unwrap() as usize)
+                .iter()
+                .map(|v| v[0])
+                .collect();
+            let out = raw.read(s["output"].as_u64().unwrap() as usize);
+            let cubic = mode == "CUBICSPLINE";
+            let key = |k: usize| out[if cubic { 3 * k + 1 } else { k }].clone();
+            let last = times.len() - 1;
+            let v = if t <= times[0] {
+                key(0)
+            } else if t >= times[last] {
+                key(last)
+            } else {
+                let k = times.partition_point(|&x| x <= t) - 1;
+                let dt = times[k + 1] - times[k];
+                let u = (t - times[k]) / dt;
+                match mode {
+                    "STEP" => key(k),
+                    "LINEAR" if path == "rotation" => slerp(dquat(&key(k)), dquat(&key(k + 1)), u)
+                        .to_array()
+                        .to_vec(),
+                    "LINEAR" => key(k)
+                        .iter()
+                        .zip(key(k + 1))
+                        .map(|(a, b)| a + (b - a) * u)
+                        .collect(),
+                    _ => {
+                        let v: Vec<f64> = (0..key(k).len())
+                            .map(|i| {
+                                hermite(
+                                    out[3 * k + 1][i],
+                                    out[3 * k + 2][i],
+                                    out[3 * k + 3][i],
+                                    out[3 * k + 4][i],
+                                    u,
+                                    dt,
+                                )
+                            })
+                            .collect();
+                        if path == "rotation" {
+                            dquat(&v).normalize().to_array().to_vec()
+                        } else {
+                            v
+                        }
+                    }
+                }
+            };
+            match path {
+                "translation" => tr = v,
+                "rotation" => rot = v,
+                _ => sc = v,
+            }
+        }
+    }
+    DMat4::from_scale_rotation_translation(
+        DVec3::new(sc[0], sc[1], sc[2]),
+        dquat(&rot).normalize(),
+        DVec3::new(tr[0], tr[1], tr[2]),
+    )
+}
+
+/// Every node's world transform at `t` (parents from the nodes' `children`).
+fn spec_world(raw: &Raw, anim: Option<usize>, t: f64) -> Vec<DMat4> {
+    let nodes = raw.json["nodes"].as_array().unwrap();
+    let mut parent = vec![None; nodes.len()];
+    for (i, n) in nodes.iter().enumerate() {
+        for c in n["children"].as_array().into_iter().flatten() {
+            parent[c.as_u64().unwrap() as usize] = Some(i);
+        }
+    }
+    fn world(i: usize, parent: &[Option<usize>], local: &dyn Fn(usize) -> DMat4) -> DMat4 {
+        match parent[i] {
+            Some(p) => world(p, parent, local) * local(i),
+            None => local(i),
+        }
+    }
+    let local = |i: usize| spec_local(raw, i, anim, t);
+    (0..nodes.len())
+        .map(|i| world(i, &parent, &local))
+        .collect()
+}
+
+#[test]
+fn every_sample_poses_and_skins_as_the_spec_computed_from_the_file() {
+    // Every joint and node where the spec puts it, and every skinned vertex (linear blend
+    // of world(joint) · inverse bind), at several times of every clip, computed from the
+    // raw file in f64 without Tendon's importer.
+    let mut nodes_checked = 0;
+    let mut vertices_checked = 0;
+    for name in [
+        "RiggedSimple.glb",
+        "RiggedFigure.glb",
+        "CesiumMan.glb",
+        "Fox.glb",
+        "RecursiveSkeletons.glb",
+        "SimpleSkin.gltf",
+        "InterpolationTest.glb",
+        "BoxAnimated.glb",
+        "SimpleMorph.gltf",
+        "AnimatedMorphCube.glb",
+        "AnimatedTriangle.gltf",
+        "SimpleSparseAccessor.gltf",
+    ] {
+        let (Some(a), Some(raw)) = (load(name), Raw::open(name)) else {
+            return;
+        };
+        let anims = raw.json["animations"].as_array().map_or(0, Vec::len);
+        assert_eq!(a.clips.len(), anims, "{name}");
+        for c in (0..anims).map(Some).chain(anims.eq(&0).then_some(None)) {
+            let length = c.map_or(0.0, |c| a.clips[c].duration);
+            for frac in [0.0, 0.23, 0.5, 0.81, 1.0] {
+                let t = length * frac;
+                let pose = a.pose(c, t, false);
+                let world = a.world(&pose);
+                let spec = spec_world(&raw, c, f64::from(t));
+                assert_eq!(world.len(), spec.len(), "{name}: nodes");
+                for (i, (w, s)) in world.iter().zip(&spec).enumerate() {
+                    let w = DMat4::from(tendon_core::glam::Mat4::from(*w).as_dmat4());
+                    let scale = 1.0 + s.w_axis.truncate().length();
+                    let d = (w - *s)
+                        .to_cols_array()
+                        .iter()
+                        .map(|x| x.abs())
+                        .fold(0.0, f64::max);
+                    assert!(
+                        d < 2e-4 * scale,
+                        "{name} clip {c:?} at {t}: node {i} off by {d}"
+                    );
+                    nodes_checked += 1;
+                }
+                // Skinned meshes: the spec's blend of the joints' matrices.
+                for (ni, n) in raw.json["nodes"].as_array().unwrap().iter().enumerate() {
+                    let (Some(skin), Some(mesh)) = (n["skin"].as_u64(), n["mesh"].as_u64()) else {
+                        continue;
+                    };
+                    let skin = &raw.json["skins"][skin as usize];
+                    let joints: Vec<usize> = skin["joints"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|j| j.as_u64().unwrap() as usize)
+                        .collect();
+                    let ibm: Vec<DMat4> = match skin["inverseBindMatrices"].as_u64() {
+                        Some(acc) => raw
+                            .read(acc as usize)
+                            .iter()
+                            .map(|m| DMat4::from_cols_slice(m))
+                            .collect(),
+                        None => vec![DMat4::IDENTITY; joints.len()],
+                    };
+                    let palette: Vec<DMat4> = joints
+                        .iter()
+                        .zip(&ibm)
+                        .map(|(&j, b)| spec[j] * *b)
+                        .collect();
+                    let ours = a.deform(ni, &pose, &world);
+                    let prims = raw.json["meshes"][mesh as usize]["primitives"]
+                        .as_array()
+                        .unwrap();
+                    assert_eq!(ours.len(), prims.len(), "{name}: primitives");
+                    for (p, (got, _)) in prims.iter().zip(&ours) {
+                        let at = &p["attributes"];
+                        let read = |k: &str| raw.read(at[k].as_u64().unwrap() as usize);
+                        let (pos, js, ws) = (read("POSITION"), read("JOINTS_0"), read("WEIGHTS_0"));
+                        assert_eq!(got.len(), pos.len(), "{name}: vertices");
+                        for (v, g) in got.iter().enumerate() {
+                            let mut m = DMat4::ZERO;
+                            for k in 0..4 {
+                                m += palette[js[v][k] as usize] * ws[v][k];
+                            }
+                            let e = m.transform_point3(DVec3::new(pos[v][0], pos[v][1], pos[v][2]));
+                            let d = (g.as_dvec3() - e).length();
+                            assert!(
+                                d < 2e-4 * (1.0 + e.length()),
+                                "{name} clip {c:?} at {t}: vertex {v} off by {d}"
+                            );
+                            vertices_checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!("{nodes_checked} node transforms and {vertices_checked} skinned vertices checked");
+    assert!(nodes_checked > 1000 && vertices_checked > 10_000);
+}
