@@ -103,12 +103,14 @@ fn crowd(threads: usize) -> Headless {
 
 #[test]
 fn many_characters_are_bit_identical_on_any_number_of_threads() {
+    // Bit for bit: compared as JSON text (shortest round-trip floats, -0 kept), since
+    // float == would let -0 equal +0.
+    let bits = |s: &tendon_ecs::Snapshot| serde_json::to_string(s).unwrap();
     let one = snapshot(crowd(1).world_mut());
     assert_eq!(one.skeletons.len(), 60);
     for threads in [2, 4] {
-        assert_eq!(
-            snapshot(crowd(threads).world_mut()),
-            one,
+        assert!(
+            bits(&snapshot(crowd(threads).world_mut())) == bits(&one),
             "{threads} threads"
         );
     }

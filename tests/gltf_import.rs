@@ -1464,7 +1464,7 @@ fn every_sample_poses_and_skins_as_the_spec_computed_from_the_file() {
                 let spec = spec_world(&raw, c, f64::from(t));
                 assert_eq!(world.len(), spec.len(), "{name}: nodes");
                 for (i, (w, s)) in world.iter().zip(&spec).enumerate() {
-                    let w = DMat4::from(tendon_core::glam::Mat4::from(*w).as_dmat4());
+                    let w = tendon_core::glam::Mat4::from(*w).as_dmat4();
                     let scale = 1.0 + s.w_axis.truncate().length();
                     let d = (w - *s)
                         .to_cols_array()
