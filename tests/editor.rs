@@ -33,6 +33,24 @@ fn harness_of(app: Headless) -> Harness<'static, State> {
         )
 }
 
+/// assets/Fox.glb running the state machine beside it (Fox.states.json), one tick on.
+fn fox_running_its_machine() -> (Headless, Entity) {
+    use tendon_ecs::load::{LoadOptions, StatesOptions};
+    let mut app = Headless::new();
+    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
+    let options = LoadOptions {
+        states: StatesOptions {
+            beside: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    tendon_ecs::load::spawn_with(app.world_mut(), fox, &options).unwrap();
+    app.tick(1.0 / 60.0);
+    let fox = entity_with::<tendon_ecs::StateMachine>(&mut app);
+    (app, fox)
+}
+
 fn entity_with<C: Component>(app: &mut Headless) -> Entity {
     let world = app.world_mut();
     world
@@ -596,19 +614,7 @@ fn an_emitter_at_its_limit_is_told_in_the_status_line() {
 #[test]
 fn the_state_machine_panel_sets_parameters_and_fires_triggers() {
     use tendon_ecs::StateMachine;
-    use tendon_ecs::load::{LoadOptions, StatesOptions};
-    let mut app = Headless::new();
-    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
-    let options = LoadOptions {
-        states: StatesOptions {
-            beside: true,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    tendon_ecs::load::spawn_with(app.world_mut(), fox, &options).unwrap();
-    app.tick(1.0 / 60.0);
-    let fox = entity_with::<StateMachine>(&mut app);
+    let (app, fox) = fox_running_its_machine();
     let mut h = harness_of(app);
     h.state_mut().editor.selected = Some(fox);
     h.run();
@@ -662,20 +668,8 @@ fn the_state_machine_panel_sets_parameters_and_fires_triggers() {
 fn the_keys_drive_a_character_through_its_state_machine() {
     use tendon_ecs::StateMachine;
     use tendon_ecs::bevy_transform::components::Transform;
-    use tendon_ecs::load::{LoadOptions, StatesOptions};
     use tendon_editor::DriveKeys;
-    let mut app = Headless::new();
-    let fox = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/Fox.glb");
-    let options = LoadOptions {
-        states: StatesOptions {
-            beside: true,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    tendon_ecs::load::spawn_with(app.world_mut(), fox, &options).unwrap();
-    app.tick(1.0 / 60.0);
-    let fox = entity_with::<StateMachine>(&mut app);
+    let (mut app, fox) = fox_running_its_machine();
     let mut editor = Editor::default();
     let dt = 1.0 / 60.0;
     let frame = |app: &mut Headless, editor: &mut Editor, keys: DriveKeys| {

@@ -182,6 +182,54 @@ fn hermite(p0: f64, out0: f64, in1: f64, p1: f64, s: f64, dt: f64) -> f64 {
         + (s3 - s2) * dt * in1
 }
 
+/// A glTF sampler's value at `t` (the spec: LINEAR, with slerp for rotations; STEP;
+/// CUBICSPLINE's Hermite with its tangents scaled by the segment; held past the ends).
+fn spec_sample(mode: &str, path: &str, times: &[f64], out: &[Vec<f64>], t: f64) -> Vec<f64> {
+    let cubic = mode == "CUBICSPLINE";
+    let key = |k: usize| out[if cubic { 3 * k + 1 } else { k }].clone();
+    let last = times.len() - 1;
+    if t <= times[0] {
+        return key(0);
+    }
+    if t >= times[last] {
+        return key(last);
+    }
+    let k = times.partition_point(|&x| x <= t) - 1;
+    let dt = times[k + 1] - times[k];
+    let u = (t - times[k]) / dt;
+    match mode {
+        "STEP" => key(k),
+        "LINEAR" if path == "rotation" => slerp(dquat(&key(k)), dquat(&key(k + 1)), u)
+            .to_array()
+            .to_vec(),
+        "LINEAR" => key(k)
+            .iter()
+            .zip(key(k + 1))
+            .map(|(a, b)| a + (b - a) * u)
+            .collect(),
+        "CUBICSPLINE" => {
+            let v: Vec<f64> = (0..key(k).len())
+                .map(|i| {
+                    hermite(
+                        out[3 * k + 1][i],
+                        out[3 * k + 2][i],
+                        out[3 * k + 3][i],
+                        out[3 * k + 4][i],
+                        u,
+                        dt,
+                    )
+                })
+                .collect();
+            if path == "rotation" {
+                dquat(&v).normalize().to_array().to_vec()
+            } else {
+                v
+            }
+        }
+        other => panic!("{other}"),
+    }
+}
+
 #[test]
 fn interpolation_test_matches_the_spec_formulas_inside_every_segment() {
     let (Some(a), Some(raw)) = (
@@ -208,48 +256,11 @@ fn interpolation_test_matches_the_spec_formulas_inside_every_segment() {
             .map(|v| v[0])
             .collect();
         let out = raw.read(sampler["output"].as_u64().unwrap() as usize);
-        let key = |k: usize| {
-            if mode == "CUBICSPLINE" {
-                &out[3 * k + 1]
-            } else {
-                &out[k]
-            }
-        };
         for k in 0..times.len() - 1 {
             for s in [0.0, 0.3, 0.75] {
                 let dt = times[k + 1] - times[k];
                 let t = times[k] + s * dt;
-                let expect: Vec<f64> = match (mode, path) {
-                    ("STEP", _) => key(k).clone(),
-                    ("LINEAR", "rotation") => slerp(dquat(key(k)), dquat(key(k + 1)), s)
-                        .to_array()
-                        .to_vec(),
-                    ("LINEAR", _) => key(k)
-                        .iter()
-                        .zip(key(k + 1))
-                        .map(|(x, y)| x + (y - x) * s)
-                        .collect(),
-                    ("CUBICSPLINE", _) => {
-                        let v: Vec<f64> = (0..key(k).len())
-                            .map(|i| {
-                                hermite(
-                                    out[3 * k + 1][i],
-                                    out[3 * k + 2][i],
-                                    out[3 * k + 3][i],
-                                    out[3 * k + 4][i],
-                                    s,
-                                    dt,
-                                )
-                            })
-                            .collect();
-                        if path == "rotation" {
-                            dquat(&v).normalize().to_array().to_vec()
-                        } else {
-                            v
-                        }
-                    }
-                    other => panic!("{other:?}"),
-                };
+                let expect = spec_sample(mode, path, &times, &out, t);
                 let local = a.pose(Some(c), t as f32, false)[node].local;
                 let got: Vec<f64> = match path {
                     "translation" => local
@@ -1352,48 +1363,7 @@ fn spec_local(raw: &Raw, node: usize, anim: Option<usize>, t: f64) -> DMat4 {
                 .map(|v| v[0])
                 .collect();
             let out = raw.read(s["output"].as_u64().unwrap() as usize);
-            let cubic = mode == "CUBICSPLINE";
-            let key = |k: usize| out[if cubic { 3 * k + 1 } else { k }].clone();
-            let last = times.len() - 1;
-            let v = if t <= times[0] {
-                key(0)
-            } else if t >= times[last] {
-                key(last)
-            } else {
-                let k = times.partition_point(|&x| x <= t) - 1;
-                let dt = times[k + 1] - times[k];
-                let u = (t - times[k]) / dt;
-                match mode {
-                    "STEP" => key(k),
-                    "LINEAR" if path == "rotation" => slerp(dquat(&key(k)), dquat(&key(k + 1)), u)
-                        .to_array()
-                        .to_vec(),
-                    "LINEAR" => key(k)
-                        .iter()
-                        .zip(key(k + 1))
-                        .map(|(a, b)| a + (b - a) * u)
-                        .collect(),
-                    _ => {
-                        let v: Vec<f64> = (0..key(k).len())
-                            .map(|i| {
-                                hermite(
-                                    out[3 * k + 1][i],
-                                    out[3 * k + 2][i],
-                                    out[3 * k + 3][i],
-                                    out[3 * k + 4][i],
-                                    u,
-                                    dt,
-                                )
-                            })
-                            .collect();
-                        if path == "rotation" {
-                            dquat(&v).normalize().to_array().to_vec()
-                        } else {
-                            v
-                        }
-                    }
-                }
-            };
+            let v = spec_sample(mode, path, &times, &out, t);
             match path {
                 "translation" => tr = v,
                 "rotation" => rot = v,

@@ -63,19 +63,24 @@ fn keys(name: &str, keys: &[(f32, f32)]) -> ParamKeys {
     }
 }
 
-/// The Fox loaded with `MACHINE` driven by `script`, run tick by tick to `seconds`;
-/// the clock's elapsed time after each tick.
-fn run_fox(script: ParamScript, seconds: f64, threads: usize) -> (Headless, Vec<f64>) {
-    let mut app = Headless::with_threads(threads).unwrap();
+/// A Fox into `app` running the machine in `file`, its parameters driven by `script`.
+fn spawn_fox(app: &mut Headless, file: &std::path::Path, script: ParamScript) {
     let options = LoadOptions {
         states: StatesOptions {
-            file: Some(machine_file(MACHINE, "fox.states.json")),
+            file: Some(file.to_path_buf()),
             beside: false,
             script,
         },
         ..Default::default()
     };
     load::spawn_with(app.world_mut(), fox_path().to_str().unwrap(), &options).unwrap();
+}
+
+/// The Fox loaded with `MACHINE` driven by `script`, run tick by tick to `seconds`;
+/// the clock's elapsed time after each tick.
+fn run_fox(script: ParamScript, seconds: f64, threads: usize) -> (Headless, Vec<f64>) {
+    let mut app = Headless::with_threads(threads).unwrap();
+    spawn_fox(&mut app, &machine_file(MACHINE, "fox.states.json"), script);
     app.world_mut().init_resource::<StateHistory>();
     let mut times = Vec::new();
     while app.clock().elapsed < seconds - 1e-9 {
@@ -166,18 +171,15 @@ fn joints(app: &mut Headless) -> Vec<Vec3> {
 fn an_inertialized_switch_does_not_jump() {
     // Speed jumps from 0 to 3 at 1 s: idle (Survey) to the run, inertialized over 0.3 s.
     let mut app = Headless::new();
-    let options = LoadOptions {
-        states: StatesOptions {
-            file: Some(machine_file(MACHINE, "fox-jump.states.json")),
-            beside: false,
-            script: ParamScript {
-                values: vec![keys("speed", &[(0.0, 0.0), (1.0, 0.0), (1.0, 3.0)])],
-                triggers: Vec::new(),
-            },
-        },
-        ..Default::default()
+    let script = ParamScript {
+        values: vec![keys("speed", &[(0.0, 0.0), (1.0, 0.0), (1.0, 3.0)])],
+        triggers: Vec::new(),
     };
-    load::spawn_with(app.world_mut(), fox_path().to_str().unwrap(), &options).unwrap();
+    spawn_fox(
+        &mut app,
+        &machine_file(MACHINE, "fox-jump.states.json"),
+        script,
+    );
     app.world_mut().init_resource::<StateHistory>();
     let (mut poses, mut times) = (Vec::new(), Vec::new());
     for _ in 0..120 {
@@ -425,25 +427,18 @@ fn runs_repeat_bit_for_bit_on_one_and_two_threads() {
         let mut app = Headless::with_threads(threads).unwrap();
         let file = machine_file(MACHINE, "fox-threads.states.json");
         for i in 0..12 {
-            let options = LoadOptions {
-                states: StatesOptions {
-                    file: Some(file.clone()),
-                    beside: false,
-                    script: ParamScript {
-                        values: vec![keys(
-                            "speed",
-                            &[
-                                (0.0, 0.0),
-                                (0.2 + 0.1 * i as f32, 0.1 * i as f32),
-                                (2.5, 0.0),
-                            ],
-                        )],
-                        triggers: vec![("survey".into(), 0.5 + 0.2 * i as f32)],
-                    },
-                },
-                ..Default::default()
+            let script = ParamScript {
+                values: vec![keys(
+                    "speed",
+                    &[
+                        (0.0, 0.0),
+                        (0.2 + 0.1 * i as f32, 0.1 * i as f32),
+                        (2.5, 0.0),
+                    ],
+                )],
+                triggers: vec![("survey".into(), 0.5 + 0.2 * i as f32)],
             };
-            load::spawn_with(app.world_mut(), fox_path().to_str().unwrap(), &options).unwrap();
+            spawn_fox(&mut app, &file, script);
         }
         for _ in 0..200 {
             app.tick(TICK);

@@ -86,14 +86,11 @@ pub fn run(
     if wanted("crowd") {
         push(crowd(1000 / scale, reps), &mut progress);
     }
-    let fox_rows = [
-        "foxes",
-        "fading-foxes",
-        "inertial-foxes",
-        "pinned-foxes",
-        "footed-foxes",
-        "machine-foxes",
-    ];
+    // Every row from `foxes` on needs Fox.glb (NAMES lists them last).
+    let fox_rows = &NAMES[NAMES
+        .iter()
+        .position(|n| *n == "foxes")
+        .unwrap_or(NAMES.len())..];
     if !fox_rows.iter().any(|n| wanted(n)) {
         return rows;
     }

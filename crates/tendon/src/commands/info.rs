@@ -78,7 +78,7 @@ fn machine(
     file: Option<&std::path::Path>,
     clips: &[ClipInfo],
 ) -> Result<Option<MachineInfo>, load::LoadError> {
-    use tendon::core::animation::{Motion, ParamKind};
+    use tendon::core::animation::Motion;
     let Some((shown, text)) = load::machine_text(scene, file)? else {
         return Ok(None);
     };
@@ -131,14 +131,7 @@ fn machine(
         parameters: def
             .params
             .iter()
-            .map(|p| {
-                let kind = match p.kind {
-                    ParamKind::Number => "number",
-                    ParamKind::Bool => "bool",
-                    ParamKind::Trigger => "trigger",
-                };
-                (p.name.clone(), kind.to_owned(), p.default)
-            })
+            .map(|p| (p.name.clone(), p.kind.name().to_owned(), p.default))
             .collect(),
         transitions: def.transitions.len(),
     }))

@@ -49,6 +49,17 @@ pub enum ParamKind {
     Trigger,
 }
 
+impl ParamKind {
+    /// As a file writes it: `number`, `bool` or `trigger`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ParamKind::Number => "number",
+            ParamKind::Bool => "bool",
+            ParamKind::Trigger => "trigger",
+        }
+    }
+}
+
 /// A named parameter and its starting value (a boolean is 0 or 1; a trigger starts
 /// unset).
 #[derive(Debug, Clone, PartialEq)]

@@ -183,6 +183,27 @@ impl JointRig {
         Ok(())
     }
 
+    /// The height of the rig's highest joint in its rest pose, model space (1 when no
+    /// joint is above the origin, or the rig is malformed): a character's size for
+    /// scaling distances to it.
+    pub fn rest_height(&self) -> f32 {
+        let mut models = vec![Affine3A::IDENTITY; self.len()];
+        let job = LocalToModelJob {
+            parents: &self.parents,
+            locals: &self.rest,
+            root: Affine3A::IDENTITY,
+            models: &mut models,
+        };
+        if job.run().is_err() {
+            return 1.0;
+        }
+        let h = models
+            .iter()
+            .map(|m| m.translation.y)
+            .fold(0.0f32, f32::max);
+        if h > 0.0 { h } else { 1.0 }
+    }
+
     /// A pose equal to the rest transforms.
     pub fn rest_pose(&self) -> JointPose {
         JointPose {

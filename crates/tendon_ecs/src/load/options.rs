@@ -287,20 +287,7 @@ pub(super) fn add_ik(world: &mut World, scene: &str, ik: &IkOptions) -> Result<(
             if !ik.feet.iter().all(|f| names.contains(f)) {
                 continue;
             }
-            // The character's height: its highest joint in the rest pose.
-            let mut models = vec![glam::Affine3A::IDENTITY; rig.len()];
-            let mut locals = vec![glam::Affine3A::IDENTITY; rig.len()];
-            let _ = rig.model_transforms_into(
-                &rig.rest_pose(),
-                glam::Affine3A::IDENTITY,
-                &mut locals,
-                &mut models,
-            );
-            let height = models
-                .iter()
-                .map(|m| m.translation.y)
-                .fold(0.0f32, f32::max);
-            let height = if height > 0.0 { height } else { 1.0 };
+            let height = rig.rest_height();
             let feet = ik.feet.iter().map(|f| JointRef::Name(f.clone())).collect();
             world
                 .entity_mut(*e)

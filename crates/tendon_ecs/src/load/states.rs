@@ -187,7 +187,7 @@ fn check_param(
     let known = || {
         def.params
             .iter()
-            .map(|p| format!("{} ({})", p.name, kind_name(p.kind)))
+            .map(|p| format!("{} ({})", p.name, p.kind.name()))
             .collect::<Vec<_>>()
             .join(", ")
     };
@@ -203,21 +203,13 @@ fn check_param(
             message: if trigger {
                 format!(
                     "is a {} parameter, not a trigger (set it with --param)",
-                    kind_name(p.kind)
+                    p.kind.name()
                 )
             } else {
                 "is a trigger (fire it with --trigger NAME@SECONDS)".to_owned()
             },
         }),
         Some(_) => Ok(()),
-    }
-}
-
-fn kind_name(kind: ParamKind) -> &'static str {
-    match kind {
-        ParamKind::Number => "number",
-        ParamKind::Bool => "bool",
-        ParamKind::Trigger => "trigger",
     }
 }
 

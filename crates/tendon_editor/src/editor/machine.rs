@@ -179,7 +179,7 @@ impl Editor {
             .is_some_and(|a| a.0.root_motion.is_some());
         let height = world
             .get::<Character>(e)
-            .map_or(1.0, |c| rest_height(&c.0.rig));
+            .map_or(1.0, |c| c.0.rig.rest_height());
         if let Some(mut t) = world.get_mut::<Transform>(e) {
             let turn = f32::from(u8::from(keys.left)) - f32::from(u8::from(keys.right));
             let rotation = (t.rotation * Quat::from_rotation_y(turn * DRIVE_TURN * dt)).normalize();
@@ -194,23 +194,4 @@ impl Editor {
         }
         true
     }
-}
-
-/// The highest joint of `rig`'s rest pose above its root (1 when it has none).
-fn rest_height(rig: &tendon_core::skeleton::JointRig) -> f32 {
-    let mut models = vec![glam::Affine3A::IDENTITY; rig.len()];
-    let job = tendon_core::skeleton::LocalToModelJob {
-        parents: &rig.parents,
-        locals: &rig.rest,
-        root: glam::Affine3A::IDENTITY,
-        models: &mut models,
-    };
-    if job.run().is_err() {
-        return 1.0;
-    }
-    let h = models
-        .iter()
-        .map(|m| m.translation.y)
-        .fold(0.0f32, f32::max);
-    if h > 0.0 { h } else { 1.0 }
 }
