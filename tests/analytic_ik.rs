@@ -448,12 +448,41 @@ fn degenerate_limbs_and_targets_give_finite_safe_answers() {
             },
             "pole",
         ),
+        (
+            TwoBoneIkJob {
+                twist: f32::NEG_INFINITY,
+                ..limb.job(Vec3::ONE, Vec3::Z, Vec3::X)
+            },
+            "twist",
+        ),
+        (
+            TwoBoneIkJob {
+                soften: f32::NAN,
+                ..limb.job(Vec3::ONE, Vec3::Z, Vec3::X)
+            },
+            "soften",
+        ),
+        (
+            TwoBoneIkJob {
+                parent: Affine3A::from_translation(Vec3::new(0.0, f32::NAN, 0.0)),
+                ..limb.job(Vec3::ONE, Vec3::Z, Vec3::X)
+            },
+            "parent",
+        ),
     ] {
         match job.run() {
             Err(SkeletonError::InvalidIkInput { field: f, .. }) => assert_eq!(f, field),
             other => panic!("{field}: {other:?}"),
         }
     }
+    // Finite inputs whose sum overflows (the validation's fast path) are not refused.
+    let huge = Vec3::splat(3e38);
+    let job = TwoBoneIkJob {
+        target: huge,
+        pole: huge,
+        ..limb.job(Vec3::ONE, Vec3::Z, Vec3::X)
+    };
+    assert!(job.validate().is_ok(), "{:?}", job.validate());
 }
 
 /// The distance from `target` to the line through `eye` along `gaze`, and whether the

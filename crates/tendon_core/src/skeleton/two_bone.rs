@@ -156,35 +156,44 @@ pub(super) fn rotation_of(a: &Affine3A) -> Quat {
     r.normalize().as_quat()
 }
 
-/// A joint's rotation as a matrix: its transform's linear part with the uniform scale
-/// divided out and, for a mirrored joint, x flipped back ([`rotation_of`]'s rotation,
-/// without turning it into a quaternion), so turning a vector or a correction by it is
-/// one matrix product.
+/// A joint's rotation, kept as its transform's linear part `m`, its uniform scale `k`
+/// (the x column's length) and whether it is mirrored: the rotation is `m / k` with x
+/// flipped back for a mirrored joint ([`rotation_of`]'s rotation, without turning it
+/// into a quaternion). The scale is never divided out: a correction is normalised
+/// anyway, so it is taken in multiplied instead.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Frame(glam::Mat3A);
+pub(super) struct Frame {
+    m: glam::Mat3A,
+    k: f32,
+    mirrored: bool,
+}
 
 impl Frame {
     pub(super) fn of(a: &Affine3A) -> Self {
         let m = a.matrix3;
-        let k = 1.0 / m.x_axis.length();
-        let x = if m.determinant() < 0.0 {
-            -m.x_axis
-        } else {
-            m.x_axis
-        };
-        Self(glam::Mat3A::from_cols(x * k, m.y_axis * k, m.z_axis * k))
+        Self {
+            m,
+            k: m.x_axis.length(),
+            mirrored: m.determinant() < 0.0,
+        }
     }
 
-    /// The vector turned by the joint's rotation.
-    pub(super) fn turn(&self, v: Vec3A) -> Vec3A {
-        self.0 * v
+    /// The vector turned by the joint's rotation and multiplied by its scale.
+    fn turn_scaled(&self, v: Vec3A) -> Vec3A {
+        let flip = if self.mirrored { -1.0 } else { 1.0 };
+        self.m * Vec3A::new(v.x * flip, v.y, v.z)
     }
 
     /// A model-space rotation `delta` (about a point) as a local correction of this
-    /// joint, `joint⁻¹ · delta · joint`: delta's axis taken into the joint's space.
+    /// joint, `joint⁻¹ · delta · joint`: delta's axis taken into the joint's space
+    /// (`mᵀ · axis / k`, x flipped for a mirrored joint), normalised; `k` multiplies
+    /// the real part instead of dividing the axis.
     pub(super) fn correction(&self, delta: Quat) -> Quat {
-        let v = self.0.transpose() * Vec3A::new(delta.x, delta.y, delta.z);
-        Quat::from_xyzw(v.x, v.y, v.z, delta.w).normalize()
+        let d = Vec3A::new(delta.x, delta.y, delta.z);
+        let x = self.m.x_axis.dot(d);
+        let x = if self.mirrored { -x } else { x };
+        let (y, z) = (self.m.y_axis.dot(d), self.m.z_axis.dot(d));
+        Quat::from_xyzw(x, y, z, delta.w * self.k).normalize()
     }
 }
 
@@ -202,58 +211,83 @@ fn across(v: Vec3A, axis: Vec3A) -> Vec3A {
 /// The rotation about unit `axis` that turns `from` to `to` (both taken across the
 /// axis); identity when either has no component across it.
 pub(super) fn turn_about(axis: Vec3A, from: Vec3A, to: Vec3A) -> Quat {
+    turn_about_scaled(axis, from, to).normalize()
+}
+
+/// [`turn_about`]'s rotation as a quaternion times a factor in [1, 2] (see [`turn_scaled`]).
+fn turn_about_scaled(axis: Vec3A, from: Vec3A, to: Vec3A) -> Quat {
     let (a, b) = (across(from, axis), across(to, axis));
     if a.length_squared() < DEGENERATE * DEGENERATE || b.length_squared() < DEGENERATE * DEGENERATE
     {
         return Quat::IDENTITY;
     }
-    turn(axis, a.dot(b), axis.dot(a.cross(b)))
+    turn_scaled(axis, a.dot(b), axis.dot(a.cross(b)))
 }
 
+// Scaled quaternions: the solve chains three rotations and normalises only the
+// product, so each factor may come times a positive number (a square root and a
+// division less apiece, which were a third of a solve's time). The factors are kept
+// within [0.01, 2] so no product comes near f32's range.
+
 /// The rotation about unit `axis` by the angle `atan2(sin, cos)` (`cos` and `sin` any
-/// positive multiple of the angle's): its half angle's cosine and sine from the
-/// half-angle formulas, each taken where it is well conditioned, so it is as exact as
-/// the pair and costs no trigonometry.
-fn turn(axis: Vec3A, cos: f32, sin: f32) -> Quat {
+/// positive multiple of the angle's), with no trigonometry, times a factor in [1, 2]:
+/// with `(c, s)` the unit pair, the half-angle quaternion is proportional to
+/// `(axis · s, 1 + c)`, and for an obtuse angle, where `1 + c` cancels, to
+/// `(axis · (1 - c), |s|)`, so each form is taken where it is well conditioned. The
+/// half angle is kept in (-π/2, π/2].
+fn turn_scaled(axis: Vec3A, cos: f32, sin: f32) -> Quat {
     let r = (cos * cos + sin * sin).sqrt();
     if !(r > 0.0) {
         return Quat::IDENTITY;
     }
-    let (cos, sin) = (cos / r, sin / r);
-    // The half angle is in (-π/2, π/2]: its cosine is not negative.
-    let (ch, sh) = if cos >= 0.0 {
-        let ch = (0.5 * (1.0 + cos)).sqrt();
-        (ch, sin / (2.0 * ch))
+    let k = 1.0 / r;
+    let (c, s) = (cos * k, sin * k);
+    let (v, w) = if c >= 0.0 {
+        (axis * s, 1.0 + c)
     } else {
-        let sh = (0.5 * (1.0 - cos)).sqrt().copysign(sin);
-        (sin / (2.0 * sh), sh)
+        (axis * (1.0 - c).copysign(s), s.abs())
     };
-    let v = axis * sh;
-    Quat::from_xyzw(v.x, v.y, v.z, ch)
+    Quat::from_xyzw(v.x, v.y, v.z, w)
 }
 
 /// The shortest rotation taking unit `from` to unit `to`, accurate however far apart
 /// they are. glam's `from_rotation_arc` divides by `1 + cos`, and `from × to` of two
 /// nearly opposite vectors is mostly rounding: either put a limb's end 10⁻⁵ m off its
-/// target when the turn was near 180°. Here the axis is `from × (to ± from)` (the same
-/// vector; the sum or difference of two close f32 vectors is exact), and the angle's
-/// sine its length; exactly opposite vectors turn about any axis across `from`.
+/// target when the turn was near 180°. See [`arc_scaled`].
 pub(super) fn arc(from: Vec3A, to: Vec3A) -> Quat {
+    arc_scaled(from, to).normalize()
+}
+
+/// [`arc`]'s rotation as a quaternion times a factor in [0.01, 2]. With
+/// `c = from × (to ± from)` (the same vector as `from × to`; the sum or difference of
+/// two close f32 vectors is exact) the half-angle quaternion is `(c, 1 + cos)` up to a
+/// factor, or for an obtuse turn `(c (1 - cos), |c|²)`, divided by `|c|` when that is
+/// below a tenth. Exactly opposite vectors turn about any axis across `from`.
+fn arc_scaled(from: Vec3A, to: Vec3A) -> Quat {
     let cos = from.dot(to);
-    let c = if cos < 0.0 {
-        from.cross(to + from)
+    let (v, w) = if cos < 0.0 {
+        let c = from.cross(to + from);
+        let s2 = c.length_squared();
+        // Opposite within f32's resolution of a direction (about 1e-7): any axis across.
+        if !(s2 > 1e-30) {
+            let axis = from.any_orthonormal_vector();
+            return Quat::from_xyzw(axis.x, axis.y, axis.z, 0.0);
+        }
+        // |(c (1 - cos), |c|²)| is between |c| and 2 |c|.
+        let k = if s2 < 1e-2 { 1.0 / s2.sqrt() } else { 1.0 };
+        (c * ((1.0 - cos) * k), s2 * k)
     } else {
-        from.cross(to - from)
+        // Equal vectors give (0, 2): the identity, exactly, once normalised.
+        (from.cross(to - from), 1.0 + cos)
     };
-    let sin = c.length();
-    let axis = if sin > 1e-30 {
-        c / sin
-    } else if cos > 0.0 {
-        return Quat::IDENTITY;
-    } else {
-        from.any_orthonormal_vector()
-    };
-    turn(axis, cos, sin)
+    Quat::from_xyzw(v.x, v.y, v.z, w)
+}
+
+/// `v` turned by the rotation of a scaled quaternion `q`, times `|q|²`: the sandwich
+/// `q v q*` without the unit-length shortcut.
+fn rotate_scaled(q: Quat, v: Vec3A) -> Vec3A {
+    let u = Vec3A::new(q.x, q.y, q.z);
+    v * (q.w * q.w - u.length_squared()) + u * (2.0 * u.dot(v)) + u.cross(v) * (2.0 * q.w)
 }
 
 /// A model-space rotation (about a point) as a local correction of a joint whose
@@ -278,6 +312,53 @@ impl TwoBoneIkJob {
     /// `(0, 1]`. NaN weights are refused; other weights are clamped.
     pub fn validate(&self) -> Result<(), SkeletonError> {
         let job = "two-bone IK";
+        // Fast path: a sum of finite inputs is finite unless it overflows, and one of
+        // NaN or an infinity is not: only a sum that is not finite looks at each field
+        // (to name it, or to find them all finite after all).
+        let (p, s, m) = (&self.parent, &self.start, &self.mid);
+        let sum = [
+            p.matrix3.x_axis,
+            p.matrix3.y_axis,
+            p.matrix3.z_axis,
+            p.translation,
+            s.matrix3.x_axis,
+            s.matrix3.y_axis,
+            s.matrix3.z_axis,
+            s.translation,
+            m.matrix3.x_axis,
+            m.matrix3.y_axis,
+            m.matrix3.z_axis,
+            m.translation,
+            self.end.into(),
+            self.target.into(),
+            self.pole.into(),
+            self.mid_axis.into(),
+            Vec3A::new(self.twist, self.soften, 0.0),
+        ]
+        .iter()
+        .fold(Vec3A::ZERO, |acc, v| acc + *v);
+        if !sum.is_finite() {
+            self.name_unfinite()?;
+        }
+        if self.weight.is_nan() {
+            return Err(refuse(job, "weight", "is NaN"));
+        }
+        if !(self.soften > 0.0 && self.soften <= 1.0) {
+            return Err(refuse(job, "soften", "is not in (0, 1]"));
+        }
+        if self.mid_axis.length_squared() == 0.0 {
+            return Err(refuse(job, "mid_axis", "is zero"));
+        }
+        if self.parent.matrix3.determinant() == 0.0 {
+            return Err(refuse(job, "parent", "is singular"));
+        }
+        Ok(())
+    }
+
+    /// The first input that is not finite, as an error.
+    #[cold]
+    fn name_unfinite(&self) -> Result<(), SkeletonError> {
+        let job = "two-bone IK";
         for (field, ok) in [
             ("parent", self.parent.is_finite()),
             ("start", self.start.is_finite()),
@@ -291,18 +372,6 @@ impl TwoBoneIkJob {
             if !ok {
                 return Err(refuse(job, field, "is not finite"));
             }
-        }
-        if self.weight.is_nan() {
-            return Err(refuse(job, "weight", "is NaN"));
-        }
-        if !(self.soften > 0.0 && self.soften <= 1.0) {
-            return Err(refuse(job, "soften", "is not in (0, 1]"));
-        }
-        if self.mid_axis.length_squared() == 0.0 {
-            return Err(refuse(job, "mid_axis", "is zero"));
-        }
-        if self.parent.matrix3.determinant() == 0.0 {
-            return Err(refuse(job, "parent", "is singular"));
         }
         Ok(())
     }
@@ -325,9 +394,16 @@ impl TwoBoneIkJob {
         let e = inv.transform_point3a(Vec3A::from(self.end));
         let t = inv.transform_point3a(Vec3A::from(self.target));
         let (upper, lower) = (m - s, e - m);
-        let (l1, l2) = (upper.length(), lower.length());
         let to_target = t - s;
-        let distance = to_target.length();
+        // The three lengths and their reciprocals, a square root and a division each.
+        let lengths = Vec3A::new(
+            upper.length_squared(),
+            lower.length_squared(),
+            to_target.length_squared(),
+        )
+        .sqrt();
+        let (l1, l2, distance) = (lengths.x, lengths.y, lengths.z);
+        let inverse = lengths.recip();
 
         // How far the end should be from the start: the target's distance, eased past
         // the soft band and never beyond full reach (nor inside what a folded limb
@@ -346,10 +422,12 @@ impl TwoBoneIkJob {
         let mut mid_delta = Quat::IDENTITY;
         let mut bent_end = e;
         if l1 > DEGENERATE && l2 > DEGENERATE {
-            let back = -upper / l1;
-            let hinge = mid_frame.turn(Vec3A::from(self.mid_axis.normalize()));
+            let back = upper * -inverse.x;
+            // The hinge in parent space, unnormalised (`n` is normalised below, and its
+            // test is relative to it): not waiting on the frame's scale.
+            let hinge = mid_frame.turn_scaled(Vec3A::from(self.mid_axis));
             let mut n = across(hinge, back);
-            if n.length_squared() < DEGENERATE {
+            if n.length_squared() < DEGENERATE * hinge.length_squared() {
                 // The hinge lies along the upper bone: bend in the plane the limb is in.
                 n = back.cross(lower);
             }
@@ -361,28 +439,31 @@ impl TwoBoneIkJob {
                 // the upper bone's back direction, turned about the hinge (across it).
                 let sin = ((1.0 - cos) * (1.0 + cos)).max(0.0).sqrt();
                 let bent = back * cos + n.cross(back) * sin;
-                mid_delta = arc(lower.normalize(), bent);
-                bent_end = m + Vec3A::from(mid_delta * Vec3::from(lower));
+                mid_delta = arc_scaled(lower * inverse.y, bent);
+                // Where the turn puts the end (`bent` is a unit vector).
+                bent_end = m + bent * l2;
             }
         }
 
         // The start joint: onto the target, then the limb's plane towards the pole, then
-        // the twist.
+        // the twist. Its rotations are scaled quaternions: the correction normalises.
         let mut start_delta = Quat::IDENTITY;
         let end_from_start = bent_end - s;
-        if distance > DEGENERATE && end_from_start.length() > DEGENERATE {
-            let axis = to_target / distance;
-            let aim = arc(end_from_start.normalize(), axis);
-            let knee = Vec3A::from(aim * Vec3::from(upper));
+        let span = end_from_start.length();
+        if distance > DEGENERATE && span > DEGENERATE {
+            let axis = to_target * inverse.z;
+            let aim = arc_scaled(end_from_start * (1.0 / span), axis);
+            // Scaled: only its direction across the axis counts.
+            let knee = rotate_scaled(aim, upper);
             let pole = direction_in(&inv, self.pole);
-            let to_pole = turn_about(axis, knee, pole);
+            let to_pole = turn_about_scaled(axis, knee, pole);
             // Twist is right-handed in model space: a mirrored parent turns it the other way.
             start_delta = if self.twist == 0.0 {
-                (to_pole * aim).normalize()
+                to_pole * aim
             } else {
                 let handed = self.parent.matrix3.determinant().signum();
                 let twist = Quat::from_axis_angle(axis.into(), self.twist * handed);
-                (twist * to_pole * aim).normalize()
+                twist * to_pole * aim
             };
         }
 
