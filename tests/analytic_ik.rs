@@ -858,10 +858,26 @@ fn place(
         max_tilt: 0.5,
         weight,
         contacts: &mut contacts,
-        scratch: &mut scratch,
     }
     .run()
     .unwrap();
+    // What the job leaves in `models` is FK of what it leaves in `locals` (it shifts a
+    // lowered body instead of running FK again).
+    for (s, t) in scratch.iter_mut().zip(&locals) {
+        *s = t.to_affine();
+    }
+    let mut fk = vec![Affine3A::IDENTITY; rig.len()];
+    LocalToModelJob {
+        parents: &rig.parents,
+        locals: &scratch,
+        root: Affine3A::IDENTITY,
+        models: &mut fk,
+    }
+    .run()
+    .unwrap();
+    for (j, (a, b)) in fk.iter().zip(&models).enumerate() {
+        assert!(a.abs_diff_eq(*b, 1e-5), "joint {j}: FK {a:?}, job {b:?}");
+    }
     (locals, models, contacts, clip)
 }
 

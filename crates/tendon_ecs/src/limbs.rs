@@ -585,7 +585,6 @@ struct FeetCache {
     pelvis: Option<u32>,
     heights: Vec<f32>,
     solve: Vec<Leg>,
-    scratch: Vec<Affine3A>,
 }
 
 /// A cache is what its inputs make it: two placements are equal by their settings
@@ -803,7 +802,6 @@ pub fn place_feet(
                             pelvis,
                             heights,
                             solve: Vec::new(),
-                            scratch: vec![Affine3A::IDENTITY; rig.len()],
                         };
                     }
                     Err(err) => {
@@ -868,7 +866,6 @@ pub fn place_feet(
                 max_tilt: feet.max_tilt,
                 weight,
                 contacts: &mut feet.contacts,
-                scratch: &mut cache.scratch,
             }
             .run();
             feet.pelvis_drop = *out.as_ref().unwrap_or(&0.0);

@@ -5,7 +5,7 @@
 
 use glam::{Affine3A, Quat, Vec3, Vec3A};
 
-use super::fk::{JointRig, LocalToModelJob, Transform};
+use super::fk::{JointRig, Transform};
 use super::two_bone::{arc, as_correction, rotation_of};
 use super::{NO_PARENT, SkeletonError, TwoBoneIk, TwoBoneIkJob};
 use crate::collide::RayCast;
@@ -86,8 +86,6 @@ pub struct FootPlacementJob<'a, G: RayCast + ?Sized> {
     pub weight: f32,
     /// Output: one contact per leg.
     pub contacts: &'a mut [FootContact],
-    /// Scratch, one entry per joint (FK's affine locals), so a run allocates nothing.
-    pub scratch: &'a mut [Affine3A],
 }
 
 impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
@@ -98,7 +96,6 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
         crate::check_len("locals", n, self.locals.len())?;
         crate::check_len("models", n, self.models.len())?;
         crate::check_len("contacts", self.legs.len(), self.contacts.len())?;
-        crate::check_len("scratch", n, self.scratch.len())?;
         super::fk::check_parents(&self.rig.parents)?;
         let job = "foot placement";
         for (field, ok) in [
@@ -255,9 +252,18 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
                 let shift = parent.inverse().transform_vector3(-up * drop);
                 self.locals[j].translation += shift;
             }
+            // Every joint below moves by the same model-space shift (their rotations do
+            // not change): no FK needed.
+            let shift = Vec3A::from(-up * drop);
             match self.pelvis {
-                Some(p) => fk_below(self.rig, self.locals, self.models, p as usize),
-                None => fk(self.rig, self.locals, self.scratch, self.models)?,
+                Some(p) => for_subtree(self.rig, p as usize, |j| {
+                    self.models[j].translation += shift;
+                }),
+                None => {
+                    for m in self.models.iter_mut() {
+                        m.translation += shift;
+                    }
+                }
             }
         }
 
@@ -326,34 +332,38 @@ impl<G: RayCast + ?Sized> FootPlacementJob<'_, G> {
     }
 }
 
-/// FK of `rig` from `locals` into `models`, `scratch` holding the affine locals.
-fn fk(
-    rig: &JointRig,
-    locals: &[Transform],
-    scratch: &mut [Affine3A],
-    models: &mut [Affine3A],
-) -> Result<(), SkeletonError> {
-    for (m, t) in scratch.iter_mut().zip(locals) {
-        *m = t.to_affine();
-    }
-    LocalToModelJob {
-        parents: &rig.parents,
-        locals: scratch,
-        root: Affine3A::IDENTITY,
-        models,
-    }
-    .run()
-}
-
 /// FK of the joints at and below `top` (after `validate`: parents come first, so the
 /// subtree lies after `top`), from the models above it; the rest are left as they are.
 fn fk_below(rig: &JointRig, locals: &[Transform], models: &mut [Affine3A], top: usize) {
-    let parent_model = |models: &[Affine3A], j: usize| match rig.parents[j] {
-        NO_PARENT => Affine3A::IDENTITY,
-        p => models[p as usize],
-    };
-    models[top] = parent_model(models, top) * locals[top].to_affine();
-    for j in top + 1..rig.len() {
+    for_subtree(rig, top, |j| {
+        let parent = match rig.parents[j] {
+            NO_PARENT => Affine3A::IDENTITY,
+            p => models[p as usize],
+        };
+        models[j] = parent * locals[j].to_affine();
+    });
+}
+
+/// Calls `f` on `top` and every joint below it, parents first (after `validate`:
+/// parents come first, so the subtree lies after `top`). One pass that marks the
+/// subtree in a bit set for rigs of up to 512 joints; larger ones walk up from each.
+fn for_subtree(rig: &JointRig, top: usize, mut f: impl FnMut(usize)) {
+    const MARKED: usize = 512;
+    f(top);
+    let n = rig.len();
+    if n <= MARKED {
+        let mut inside = [0u64; MARKED / 64];
+        inside[top / 64] |= 1 << (top % 64);
+        for j in top + 1..n {
+            let p = rig.parents[j] as usize;
+            if rig.parents[j] != NO_PARENT && p >= top && (inside[p / 64] >> (p % 64)) & 1 == 1 {
+                inside[j / 64] |= 1 << (j % 64);
+                f(j);
+            }
+        }
+        return;
+    }
+    for j in top + 1..n {
         // Up from `j` until `top` or a joint before it (no joint before `top` is below it).
         let mut k = j;
         let inside = loop {
@@ -365,7 +375,7 @@ fn fk_below(rig: &JointRig, locals: &[Transform], models: &mut [Affine3A], top: 
             }
         };
         if inside {
-            models[j] = parent_model(models, j) * locals[j].to_affine();
+            f(j);
         }
     }
 }
