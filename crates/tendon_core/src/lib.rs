@@ -7,6 +7,8 @@
 //! - [`animation`]: clips sampled and blended on joint rigs (ozz-style jobs: sampling
 //!   with per-instance cursors, weighted and masked blending, additive layers).
 //! - [`skin`]: automatic bone weights and linear blend / dual-quaternion skinning.
+//! - [`retarget`]: one rig's motion on another (bone maps from names and chains, rest
+//!   poses aligned, translation scaled, feet fixed up by IK).
 //! - [`particles`] and [`collide`]: emitters of spherical particles bouncing off meshes
 //!   through ray casts against obvhs BVHs.
 //!
@@ -18,6 +20,7 @@
 pub mod animation;
 pub mod collide;
 pub mod particles;
+pub mod retarget;
 pub mod shapes;
 pub mod skeleton;
 pub mod skin;

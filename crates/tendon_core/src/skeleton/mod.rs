@@ -51,6 +51,7 @@ pub use feet::{FootContact, FootPlacementJob, Leg};
 pub use fk::{JointPose, JointRig, LocalToModelJob, LocalTransform, Transform, check_parents};
 pub use ik::{IkReport, IkStop, IkWorkspace};
 pub use ik_lm::LmOptions;
+pub(crate) use two_bone::arc;
 pub use two_bone::{TwoBoneIk, TwoBoneIkJob};
 
 /// Marks a joint without a parent in parent-index slices.

@@ -254,7 +254,7 @@ fn turn_scaled(axis: Vec3A, cos: f32, sin: f32) -> Quat {
 /// they are. glam's `from_rotation_arc` divides by `1 + cos`, and `from × to` of two
 /// nearly opposite vectors is mostly rounding: either put a limb's end 10⁻⁵ m off its
 /// target when the turn was near 180°. See [`arc_scaled`].
-pub(super) fn arc(from: Vec3A, to: Vec3A) -> Quat {
+pub(crate) fn arc(from: Vec3A, to: Vec3A) -> Quat {
     arc_scaled(from, to).normalize()
 }
 

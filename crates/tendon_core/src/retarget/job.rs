@@ -1,0 +1,409 @@
+//! The retargeting job: a source pose onto a target rig, and a source clip baked into a
+//! clip of the target.
+
+use glam::{Affine3A, Quat, Vec3, Vec3A};
+
+use super::RetargetError;
+use super::map::{BoneMap, SourcePoint, rest_positions};
+use super::names::Part;
+use crate::animation::{Clip, JointCurve, JointTrack, SamplingCache, SamplingJob};
+use crate::skeleton::{
+    JointRig, LocalToModelJob, NO_PARENT, Transform, TwoBoneIk, TwoBoneIkJob, arc, check_parents,
+};
+use crate::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline};
+
+/// How a [`Retargeter`] scales and fixes up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetargetOptions {
+    /// Scale of the hips' horizontal motion (`None`: the target's hips height over the
+    /// source's).
+    pub horizontal: Option<f32>,
+    /// Scale of their vertical motion (`None`: the same ratio).
+    pub vertical: Option<f32>,
+    /// Solve each mapped leg (thigh, shin, foot) by two-bone IK after the FK pass, so
+    /// its foot goes where the source's goes, scaled.
+    pub feet: bool,
+    /// Up, in both rigs' model space.
+    pub up: Vec3,
+}
+
+impl Default for RetargetOptions {
+    fn default() -> Self {
+        Self {
+            horizontal: None,
+            vertical: None,
+            feet: true,
+            up: Vec3::Y,
+        }
+    }
+}
+
+/// A source rig's motion on a target rig (see the [module](super)): set up once from
+/// the two rigs' rest poses (each side's retarget pose) and a [`BoneMap`], then run on
+/// any pose of the source. Rigs are taken to have uniform, positive scales.
+#[derive(Debug, Clone)]
+pub struct Retargeter {
+    source: JointRig,
+    target: JointRig,
+    map: BoneMap,
+    source_rest: Vec<(Quat, Vec3)>,
+    target_rest: Vec<(Quat, Vec3)>,
+    /// Per target joint: the turn of its rest pose that points its bone where its
+    /// source's points at rest.
+    align: Vec<Quat>,
+    /// Target joints that carry the translation, and their source joints.
+    carriers: Vec<(usize, usize)>,
+    /// Horizontal and vertical scale of the carried translation.
+    scale: (f32, f32),
+    up: Vec3,
+    /// Thigh, shin and foot of each leg solved after FK, with the source's foot.
+    legs: Vec<([usize; 3], usize)>,
+}
+
+/// A retargeter's working memory, so [`Retargeter::run_with`] allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub struct RetargetScratch {
+    source_rotations: Vec<Quat>,
+    source_affine: Vec<Affine3A>,
+    source_models: Vec<Affine3A>,
+    deltas: Vec<Quat>,
+    target_rotations: Vec<Quat>,
+    target_models: Vec<Affine3A>,
+}
+
+/// Model-space rotation of each joint, from local rotations (uniform scales).
+fn model_rotations(parents: &[u32], locals: &[Transform], out: &mut [Quat]) {
+    for j in 0..parents.len() {
+        out[j] = match parents[j] {
+            NO_PARENT => locals[j].rotation,
+            p => (out[p as usize] * locals[j].rotation).normalize(),
+        };
+    }
+}
+
+fn rest_of(rig: &JointRig) -> Vec<(Quat, Vec3)> {
+    let mut r = vec![Quat::IDENTITY; rig.len()];
+    model_rotations(&rig.parents, &rig.rest, &mut r);
+    r.into_iter().zip(rest_positions(rig)).collect()
+}
+
+impl Retargeter {
+    /// Sets up `source` → `target` through `map`.
+    pub fn new(
+        source: &JointRig,
+        target: &JointRig,
+        map: BoneMap,
+        options: RetargetOptions,
+    ) -> Result<Self, RetargetError> {
+        check_parents(&source.parents)?;
+        check_parents(&target.parents)?;
+        crate::check_len("bone map", target.len(), map.sources.len())
+            .map_err(crate::skeleton::SkeletonError::from)?;
+        if let Some(p) = map.sources.iter().flatten().find(|p| {
+            p.a as usize >= source.len() || p.b as usize >= source.len() || !p.f.is_finite()
+        }) {
+            return Err(RetargetError::UnknownJoint {
+                side: "source",
+                name: format!("#{}", p.a.max(p.b)),
+            });
+        }
+        let up = options.up.normalize_or(Vec3::Y);
+        let source_rest = rest_of(source);
+        let target_rest = rest_of(target);
+        let point = |p: &SourcePoint| {
+            source_rest[p.a as usize]
+                .1
+                .lerp(source_rest[p.b as usize].1, p.f)
+        };
+        // Each mapped bone's rest turned to point where its source points: the bone
+        // runs to its first mapped child, on both sides.
+        let mut align = vec![Quat::IDENTITY; target.len()];
+        for j in 0..target.len() {
+            let inherited = match target.parents[j] {
+                NO_PARENT => Quat::IDENTITY,
+                p => align[p as usize],
+            };
+            align[j] = inherited;
+            let Some(pj) = map.sources[j] else { continue };
+            let child = (j + 1..target.len())
+                .find(|&c| target.parents[c] == j as u32 && map.sources[c].is_some());
+            let Some(c) = child else { continue };
+            let Some(pc) = map.sources[c] else { continue };
+            let dt = target_rest[c].1 - target_rest[j].1;
+            let ds = point(&pc) - point(&pj);
+            if dt.length_squared() > 1e-12 && ds.length_squared() > 1e-12 {
+                align[j] = arc(dt.normalize().into(), ds.normalize().into());
+            }
+        }
+        let parts = super::map::parts(target);
+        let first_mapped = (0..target.len()).find(|&j| map.sources[j].is_some());
+        let mut carriers: Vec<(usize, usize)> = (0..target.len())
+            .filter(|&j| Some(j) == first_mapped || matches!(parts[j], Part::Hips | Part::Root))
+            .filter_map(|j| map.sources[j].map(|p| (j, p.a as usize)))
+            .collect();
+        carriers.dedup();
+        // The hips' heights: the first carrier that is the hips, else the first.
+        let hips = carriers
+            .iter()
+            .find(|(j, _)| parts[*j] == Part::Hips)
+            .or(carriers.first())
+            .copied();
+        let ratio = hips.map_or(1.0, |(t, s)| {
+            let (ht, hs) = (target_rest[t].1.dot(up), source_rest[s].1.dot(up));
+            if ht.abs() > 1e-6 && hs.abs() > 1e-6 && (ht / hs) > 0.0 {
+                ht / hs
+            } else {
+                1.0
+            }
+        });
+        let horizontal = options.horizontal.unwrap_or(ratio);
+        let vertical = options.vertical.unwrap_or(ratio);
+        for s in [horizontal, vertical] {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(RetargetError::Scale(s));
+            }
+        }
+        let mut legs = Vec::new();
+        if options.feet {
+            for side in [super::Side::Left, super::Side::Right] {
+                let names = super::map::sides(target);
+                let find =
+                    |part: Part| (0..target.len()).find(|&j| parts[j] == part && names[j] == side);
+                let (Some(u), Some(l), Some(f)) =
+                    (find(Part::UpperLeg), find(Part::LowerLeg), find(Part::Foot))
+                else {
+                    continue;
+                };
+                let direct = |j: usize| map.sources[j].filter(|p| p.a == p.b);
+                if target.parents[l] == u as u32
+                    && target.parents[f] == l as u32
+                    && direct(u).is_some()
+                    && direct(l).is_some()
+                    && let Some(sf) = direct(f)
+                {
+                    legs.push(([u, l, f], sf.a as usize));
+                }
+            }
+        }
+        Ok(Self {
+            source: source.clone(),
+            target: target.clone(),
+            map,
+            source_rest,
+            target_rest,
+            align,
+            carriers,
+            scale: (horizontal, vertical),
+            up,
+            legs,
+        })
+    }
+
+    /// The map it uses.
+    pub fn map(&self) -> &BoneMap {
+        &self.map
+    }
+
+    /// The horizontal and vertical scale of the carried translation.
+    pub fn scale(&self) -> (f32, f32) {
+        self.scale
+    }
+
+    /// A source-space offset scaled into the target: horizontally and vertically on
+    /// their own.
+    fn scaled(&self, d: Vec3) -> Vec3 {
+        let v = self.up * d.dot(self.up);
+        (d - v) * self.scale.0 + v * self.scale.1
+    }
+
+    /// The target's pose for source pose `source` (local transforms of the source rig)
+    /// into `out` (one per target joint).
+    pub fn run(&self, source: &[Transform], out: &mut [Transform]) -> Result<(), RetargetError> {
+        self.run_with(source, out, &mut RetargetScratch::default())
+    }
+
+    /// [`run`](Self::run) with working memory kept between calls.
+    pub fn run_with(
+        &self,
+        source: &[Transform],
+        out: &mut [Transform],
+        scratch: &mut RetargetScratch,
+    ) -> Result<(), RetargetError> {
+        let (ns, nt) = (self.source.len(), self.target.len());
+        crate::check_len("source pose", ns, source.len())
+            .map_err(crate::skeleton::SkeletonError::from)?;
+        crate::check_len("target pose", nt, out.len())
+            .map_err(crate::skeleton::SkeletonError::from)?;
+        let s = scratch;
+        s.source_rotations.resize(ns, Quat::IDENTITY);
+        s.source_affine.resize(ns, Affine3A::IDENTITY);
+        s.source_models.resize(ns, Affine3A::IDENTITY);
+        s.deltas.resize(ns, Quat::IDENTITY);
+        s.target_rotations.resize(nt, Quat::IDENTITY);
+        s.target_models.resize(nt, Affine3A::IDENTITY);
+        model_rotations(&self.source.parents, source, &mut s.source_rotations);
+        for (a, t) in s.source_affine.iter_mut().zip(source) {
+            *a = t.to_affine();
+        }
+        LocalToModelJob {
+            parents: &self.source.parents,
+            locals: &s.source_affine,
+            root: Affine3A::IDENTITY,
+            models: &mut s.source_models,
+        }
+        .run()?;
+        for i in 0..ns {
+            s.deltas[i] = (s.source_rotations[i] * self.source_rest[i].0.conjugate()).normalize();
+        }
+        let source_position =
+            |i: usize, s: &RetargetScratch| Vec3::from(s.source_models[i].translation);
+        // Parents first: each joint's parent is done when it is reached.
+        #[allow(clippy::needless_range_loop)]
+        for j in 0..nt {
+            out[j] = self.target.rest[j];
+            let parent = self.target.parents[j];
+            let (parent_rotation, parent_model) = match parent {
+                NO_PARENT => (Quat::IDENTITY, Affine3A::IDENTITY),
+                p => (s.target_rotations[p as usize], s.target_models[p as usize]),
+            };
+            if let Some(p) = self.map.sources[j] {
+                let delta = if p.a == p.b {
+                    s.deltas[p.a as usize]
+                } else {
+                    crate::spline::slerp(s.deltas[p.a as usize], s.deltas[p.b as usize], p.f)
+                };
+                let model = (delta * self.align[j] * self.target_rest[j].0).normalize();
+                out[j].rotation = (parent_rotation.conjugate() * model).normalize();
+                s.target_rotations[j] = model;
+            } else {
+                s.target_rotations[j] = (parent_rotation * out[j].rotation).normalize();
+            }
+            if let Some(&(_, src)) = self.carriers.iter().find(|(t, _)| *t == j) {
+                let moved = source_position(src, s) - self.source_rest[src].1;
+                let want = self.target_rest[j].1 + self.scaled(moved);
+                out[j].translation = parent_model.inverse().transform_point3(want);
+            }
+            s.target_models[j] = parent_model * out[j].to_affine();
+        }
+        for &([u, l, f], src) in &self.legs {
+            let moved = source_position(src, s) - self.source_rest[src].1;
+            let goal = self.target_rest[f].1 + self.scaled(moved);
+            let models = &s.target_models;
+            let [ph, pk, pa] = [u, l, f].map(|j| Vec3::from(models[j].translation));
+            if pa.distance(goal) <= 1e-6 * (1.0 + goal.length()) {
+                continue;
+            }
+            let line = (pa - ph).normalize_or_zero();
+            let off = (pk - ph) - line * (pk - ph).dot(line);
+            let pole = if off.length_squared() > 1e-12 {
+                off
+            } else {
+                Vec3::Z
+            };
+            let hinge = (pk - ph).cross(pa - pk);
+            let hinge = if hinge.length_squared() > 1e-12 {
+                hinge
+            } else {
+                Vec3::Y.cross(pole).normalize_or(Vec3::X)
+            };
+            let parent = match self.target.parents[u] {
+                NO_PARENT => Affine3A::IDENTITY,
+                p => models[p as usize],
+            };
+            let ik = TwoBoneIkJob {
+                parent,
+                start: models[u],
+                mid: models[l],
+                end: pa,
+                target: goal,
+                pole,
+                mid_axis: models[l]
+                    .matrix3
+                    .inverse()
+                    .mul_vec3a(Vec3A::from(hinge))
+                    .into(),
+                ..TwoBoneIkJob::default()
+            }
+            .run()?;
+            out[u].rotation = TwoBoneIk::apply(out[u].rotation, ik.start_correction);
+            out[l].rotation = TwoBoneIk::apply(out[l].rotation, ik.mid_correction);
+            // The foot keeps its turn in the character's space.
+            let above = match self.target.parents[u] {
+                NO_PARENT => Quat::IDENTITY,
+                p => s.target_rotations[p as usize],
+            };
+            let shin = (above * out[u].rotation * out[l].rotation).normalize();
+            out[f].rotation = (shin.conjugate() * s.target_rotations[f]).normalize();
+        }
+        Ok(())
+    }
+
+    /// Source clip `clip` as a clip of the target named `name`: sampled at every key
+    /// time of the clip (and its end), each target joint that moves keyed by rotation
+    /// (slerp between the keys) and the carriers by translation.
+    pub fn bake(&self, clip: &Clip, name: &str) -> Result<Clip, RetargetError> {
+        // Key times are in the clip's key units.
+        let rate = clip.keys_per_second();
+        let mut times: Vec<f32> = clip
+            .tracks()
+            .iter()
+            .flat_map(|t| t.curve.key_times().iter().map(move |k| k / rate))
+            .filter(|t| t.is_finite())
+            .collect();
+        times.push(0.0);
+        times.push(clip.duration());
+        times.sort_by(f32::total_cmp);
+        times.dedup_by(|a, b| (*a - *b).abs() <= 1e-6);
+        let mut cache = SamplingCache::default();
+        let mut local = self.source.rest.clone();
+        let mut pose = self.target.rest.clone();
+        let mut scratch = RetargetScratch::default();
+        let nt = self.target.len();
+        let mut rotations: Vec<Vec<(f32, Quat)>> = vec![Vec::with_capacity(times.len()); nt];
+        let mut translations: Vec<Vec<(f32, Vec3)>> = vec![Vec::new(); nt];
+        for &t in &times {
+            SamplingJob {
+                clip,
+                time: t,
+                cache: &mut cache,
+                rest: &self.source.rest,
+                out: &mut local,
+            }
+            .run()?;
+            self.run_with(&local, &mut pose, &mut scratch)?;
+            for j in 0..nt {
+                rotations[j].push((t, pose[j].rotation));
+                if self.carriers.iter().any(|(c, _)| *c == j) {
+                    translations[j].push((t, pose[j].translation));
+                }
+            }
+        }
+        let mut tracks = Vec::new();
+        for j in 0..nt {
+            let rest = self.target.rest[j].rotation;
+            let moves = self.map.sources[j].is_some()
+                || rotations[j]
+                    .iter()
+                    .any(|(_, q)| q.dot(rest).abs() < 1.0 - 1e-7);
+            if moves {
+                tracks.push(JointTrack {
+                    joint: j as u32,
+                    curve: JointCurve::Rotation(QuatSpline::from_knots(
+                        QuatInterpolation::Slerp,
+                        &rotations[j],
+                    )?),
+                });
+            }
+            if !translations[j].is_empty() {
+                tracks.push(JointTrack {
+                    joint: j as u32,
+                    curve: JointCurve::Translation(Spline::from_knots(
+                        Interpolation::Linear,
+                        &translations[j],
+                    )?),
+                });
+            }
+        }
+        Ok(Clip::new(name, tracks).with_duration(clip.duration()))
+    }
+}
