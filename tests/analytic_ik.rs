@@ -1025,3 +1025,41 @@ fn feet_with_no_ground_or_no_weight_are_left_as_the_clip_has_them() {
         assert!(contacts.iter().all(|c| !c.grounded && !c.reached));
     }
 }
+
+/// A limb solved with the pole and hinge of its own bend ([`limb_bend`]) turns only as
+/// far as its target moves; the opposite hinge folds it the other way and turns it half
+/// round to meet the pole (a leg twisted about itself, seen in retargeted walks).
+#[test]
+fn a_limb_solved_with_its_own_bend_turns_only_as_far_as_its_target_moves() {
+    use tendon_core::skeleton::limb_bend;
+    let turn = |q: Quat| 2.0 * Vec3::new(q.x, q.y, q.z).length().min(1.0).asin();
+    let (h, k, a) = (
+        Vec3::ZERO,
+        Vec3::new(0.0, -0.5, 0.1),
+        Vec3::new(0.0, -1.0, 0.0),
+    );
+    let (pole, hinge) = limb_bend(h, k, a).unwrap();
+    let job = TwoBoneIkJob {
+        start: Affine3A::from_translation(h),
+        mid: Affine3A::from_translation(k),
+        end: a,
+        target: a + Vec3::new(0.0, 0.02, 0.03),
+        pole,
+        mid_axis: hinge,
+        ..TwoBoneIkJob::default()
+    };
+    let ik = job.run().unwrap();
+    assert!(ik.reached);
+    assert!(turn(ik.start_correction) < 0.2, "{:?}", ik.start_correction);
+    assert!(turn(ik.mid_correction) < 0.3, "{:?}", ik.mid_correction);
+    let folded = TwoBoneIkJob {
+        mid_axis: -hinge,
+        ..job
+    }
+    .run()
+    .unwrap();
+    let total = turn(folded.start_correction) + turn(folded.mid_correction);
+    assert!(total > 1.0, "{folded:?}");
+    // Straight: no bend to read.
+    assert_eq!(limb_bend(h, Vec3::new(0.0, -0.5, 0.0), a), None);
+}

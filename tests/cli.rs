@@ -1630,3 +1630,130 @@ fn state_machine_flags_drive_the_machine_beside_a_file() {
         "{info}"
     );
 }
+
+/// `tendon retarget` writes the target file with the clip added and everything else it
+/// had kept; the added clip poses the target as the retargeter does in process; `info
+/// --map` prints the same map; bad clips and map files are named.
+#[test]
+fn retarget_adds_the_clip_to_a_copy_of_the_target_and_keeps_the_rest() {
+    use tendon_core::animation::{SamplingCache, SamplingJob};
+    use tendon_core::retarget::{BoneMap, RetargetOptions, Retargeter};
+    let Some(dir) = gltf_samples() else { return };
+    let (src, dst) = (dir.join("RiggedFigure.glb"), dir.join("CesiumMan.glb"));
+    let out = std::env::temp_dir().join("tendon-cli-retarget.glb");
+    let _ = std::fs::remove_file(&out);
+    let o = tendon(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "--onto",
+        dst.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("21 of 21 target joints mapped"),
+        "{}",
+        stdout(&o)
+    );
+    let before = tendon_io::gltf::load(&dst).unwrap();
+    let after = tendon_io::gltf::load(&out).unwrap();
+    // Everything the target had, as it had it (its textured material and image too).
+    assert_eq!(after.nodes, before.nodes);
+    assert_eq!(after.meshes, before.meshes);
+    assert_eq!(after.skins, before.skins);
+    assert_eq!(after.materials, before.materials);
+    assert_eq!(after.images, before.images);
+    assert!(after.images.iter().flatten().count() > 0);
+    assert_eq!(after.clips[..before.clips.len()], before.clips[..]);
+    assert_eq!(after.clips.len(), before.clips.len() + 1);
+    let added = after.clips.len() - 1;
+    assert_eq!(after.clips[added].name, "animation0 (RiggedFigure)");
+    // The added clip against the retargeter run here.
+    let (s_asset, t_asset) = (tendon_io::gltf::load(&src).unwrap(), before);
+    let (s, t) = (s_asset.skin_rig(0).unwrap(), t_asset.skin_rig(0).unwrap());
+    let map = BoneMap::new(&s.rig, &t.rig, &[]).unwrap();
+    let r = Retargeter::new(&s.rig, &t.rig, map, RetargetOptions::default()).unwrap();
+    let source_clip = s_asset.rig_clip(&s, 0).unwrap();
+    let written = after.rig_clip(&after.skin_rig(0).unwrap(), added).unwrap();
+    let sample =
+        |clip: &tendon_core::animation::Clip, rest: &[tendon_core::skeleton::Transform], t: f32| {
+            let mut out = rest.to_vec();
+            SamplingJob {
+                clip,
+                time: t,
+                cache: &mut SamplingCache::default(),
+                rest,
+                out: &mut out,
+            }
+            .run()
+            .unwrap();
+            out
+        };
+    let keys = written.tracks()[0].curve.key_times().to_vec();
+    assert!(keys.len() >= 2, "{keys:?}");
+    for &k in &keys {
+        let mut want = t.rig.rest.clone();
+        r.run(&sample(&source_clip, &s.rig.rest, k), &mut want)
+            .unwrap();
+        let got = sample(&written, &t.rig.rest, k);
+        for (j, (a, b)) in want.iter().zip(&got).enumerate() {
+            assert!(
+                a.rotation.dot(b.rotation).abs() > 1.0 - 1e-6,
+                "{} at {k}",
+                t.rig.names[j]
+            );
+            assert!(
+                a.translation.distance(b.translation) < 1e-5,
+                "{} at {k}",
+                t.rig.names[j]
+            );
+        }
+    }
+    // The map it used, printed.
+    let o = tendon(&[
+        "info",
+        "--map",
+        src.to_str().unwrap(),
+        dst.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("21 of 21 target joints mapped"), "{text}");
+    assert!(
+        text.contains("  leg_joint_L_1 <- leg_joint_L_1 (name)"),
+        "{text}"
+    );
+    assert!(text.contains("unmapped target joints: none"), "{text}");
+    // Bad input, named.
+    let o = tendon(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "--clip",
+        "Dance",
+        "--onto",
+        dst.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    fails_with(
+        &o,
+        &format!("{}: no clip 'Dance' (its clips: animation0)", src.display()),
+    );
+    let map = std::env::temp_dir().join("tendon-cli-retarget.map.json");
+    std::fs::write(&map, r#"{ "joints": { "thigh_l": "leg_joint_L_1" } }"#).unwrap();
+    let o = tendon(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "--onto",
+        dst.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    fails_with(
+        &o,
+        "the map names target joint 'thigh_l', which the target rig does not have",
+    );
+}

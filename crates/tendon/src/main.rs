@@ -59,6 +59,9 @@ enum Command {
     Info(info::InfoArgs),
     /// Runs the headline benchmarks against same-run baselines.
     Bench(bench::BenchArgs),
+    /// Plays another file's clips on a file's character (a bone map from names, chains
+    /// and an optional map file) and writes that file with the retargeted clips added.
+    Retarget(commands::retarget::RetargetArgs),
 }
 
 /// Without a command: the default scene, in the viewer where there is a display and a
@@ -91,6 +94,7 @@ fn main_inner(cli: Cli) -> Result<()> {
         Some(Command::Play(a)) => commands::play::play(a),
         Some(Command::Info(a)) => info::print(a),
         Some(Command::Bench(a)) => bench::bench(a),
+        Some(Command::Retarget(a)) => commands::retarget::retarget(a),
     }
 }
 

@@ -14,7 +14,7 @@ use glam::{Affine3A, Quat, Vec3};
 use rayon::prelude::*;
 use tendon_core::skeleton::{
     AimChainJob, FootContact, FootPlacementJob, JointRig, Leg, NO_PARENT, SkeletonError, TwoBoneIk,
-    TwoBoneIkJob,
+    TwoBoneIkJob, limb_bend,
 };
 
 use crate::character::{Character, CharacterPose};
@@ -822,19 +822,10 @@ pub fn place_feet(
             for (&[h, k, a], &height) in cache.legs.iter().zip(&cache.heights) {
                 let [ph, pk, pa] =
                     [h, k, a].map(|j| Vec3::from(pose.model[j as usize].translation));
-                let line = (pa - ph).normalize_or_zero();
-                let off = (pk - ph) - line * (pk - ph).dot(line);
-                let pole = if off.length_squared() > 1e-12 {
-                    off
-                } else {
-                    Vec3::Z
-                };
-                let hinge_model = (pk - ph).cross(pa - pk);
-                let hinge_model = if hinge_model.length_squared() > 1e-12 {
-                    hinge_model
-                } else {
-                    Vec3::Y.cross(pole)
-                };
+                // A leg too straight to read bends forward (about the character's
+                // right: lower × upper for a knee pointing forward).
+                let (pole, hinge_model) =
+                    limb_bend(ph, pk, pa).unwrap_or((Vec3::Z, Vec3::Z.cross(Vec3::Y)));
                 let knee = pose.model[k as usize];
                 cache.solve.push(Leg {
                     joints: [h, k, a],

@@ -12,6 +12,7 @@
 pub mod export;
 pub mod gltf;
 pub mod js3d;
+pub mod maps;
 pub mod states;
 
 use std::path::PathBuf;

@@ -13,8 +13,15 @@ use crate::error::{print_json, say};
 /// `tendon info`'s arguments.
 #[derive(Args, Debug)]
 pub struct InfoArgs {
-    #[arg(help = SCENE_HELP)]
-    pub scene: String,
+    #[arg(help = SCENE_HELP, required_unless_present = "map")]
+    pub scene: Option<String>,
+    /// Instead of a scene: the bone map `tendon retarget SRC --onto DST` would use, and
+    /// the joints it leaves unmapped on each side.
+    #[arg(long, num_args = 2, value_names = ["SRC", "DST"], conflicts_with = "states")]
+    pub map: Option<Vec<std::path::PathBuf>>,
+    /// With `--map`: a bone map file applied on top (see docs/retargeting.md).
+    #[arg(long = "map-file", value_name = "FILE", requires = "map")]
+    pub map_file: Option<std::path::PathBuf>,
     /// Print JSON (otherwise one line per item).
     #[arg(long)]
     pub json: bool,
@@ -26,8 +33,12 @@ pub struct InfoArgs {
 
 /// Prints the scene's inventory.
 pub fn print(args: &InfoArgs) -> crate::error::Result<()> {
-    let mut inventory = info(&args.scene)?;
-    inventory.state_machine = machine(&args.scene, args.states.as_deref(), &inventory.clips)?;
+    if let Some([src, dst]) = args.map.as_deref() {
+        return print_map(src, dst, args.map_file.as_deref(), args.json);
+    }
+    let scene = args.scene.as_deref().unwrap_or_default();
+    let mut inventory = info(scene)?;
+    inventory.state_machine = machine(scene, args.states.as_deref(), &inventory.clips)?;
     if args.json {
         print_json(&inventory)
     } else {
@@ -427,4 +438,113 @@ impl std::fmt::Display for Info {
         }
         Ok(())
     }
+}
+
+/// A bone map as printed (`--json` prints this structure).
+#[derive(Debug, Serialize)]
+pub struct MapInfo {
+    /// Per target joint: its name, what it takes its motion from and how.
+    pub joints: Vec<MapEntry>,
+    /// Target joints left unmapped (they keep the target's pose).
+    pub unmapped_target: Vec<String>,
+    /// Source joints no target joint takes its motion from.
+    pub unmapped_source: Vec<String>,
+    /// The hips' travel scale, across and up.
+    pub scale: (f32, f32),
+}
+
+/// One mapped target joint.
+#[derive(Debug, Serialize)]
+pub struct MapEntry {
+    /// The target joint.
+    pub target: String,
+    /// The source joint (or the first of two on a chain).
+    pub source: String,
+    /// The second source joint on a chain, and how far towards it.
+    pub towards: Option<(String, f32)>,
+    /// `explicit`, `name` or `chain`.
+    pub by: &'static str,
+}
+
+fn print_map(
+    src: &std::path::Path,
+    dst: &std::path::Path,
+    file: Option<&std::path::Path>,
+    json: bool,
+) -> crate::error::Result<()> {
+    use tendon::core::retarget::MappedBy;
+    let (_, s) = super::retarget::rig_of(src)?;
+    let (_, t) = super::retarget::rig_of(dst)?;
+    let r = super::retarget::retargeter(&s.rig, &t.rig, file)?;
+    let map = r.map();
+    let name = |rig: &tendon::core::skeleton::JointRig, j: u32| rig.names[j as usize].clone();
+    let joints = map
+        .sources
+        .iter()
+        .zip(&map.how)
+        .enumerate()
+        .filter_map(|(j, (p, how))| {
+            let p = (*p)?;
+            Some(MapEntry {
+                target: name(&t.rig, j as u32),
+                source: name(&s.rig, p.a),
+                towards: (p.a != p.b).then(|| (name(&s.rig, p.b), p.f)),
+                by: match how {
+                    Some(MappedBy::Explicit) => "explicit",
+                    Some(MappedBy::Chain) => "chain",
+                    _ => "name",
+                },
+            })
+        })
+        .collect();
+    let info = MapInfo {
+        joints,
+        unmapped_target: map
+            .unmapped_target()
+            .into_iter()
+            .map(|j| name(&t.rig, j))
+            .collect(),
+        unmapped_source: map
+            .unmapped_source(s.rig.len())
+            .into_iter()
+            .map(|j| name(&s.rig, j))
+            .collect(),
+        scale: r.scale(),
+    };
+    if json {
+        return print_json(&info);
+    }
+    say(format_args!(
+        "map {} -> {}: {} of {} target joints mapped, travel scaled {:.3} across and {:.3} up",
+        src.display(),
+        dst.display(),
+        info.joints.len(),
+        t.rig.len(),
+        info.scale.0,
+        info.scale.1
+    ))?;
+    for e in &info.joints {
+        match &e.towards {
+            Some((b, f)) => say(format_args!(
+                "  {} <- {f:.2} of the way from {} to {b} ({})",
+                e.target, e.source, e.by
+            ))?,
+            None => say(format_args!("  {} <- {} ({})", e.target, e.source, e.by))?,
+        }
+    }
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_owned()
+        } else {
+            v.join(", ")
+        }
+    };
+    say(format_args!(
+        "unmapped target joints: {}",
+        list(&info.unmapped_target)
+    ))?;
+    say(format_args!(
+        "unmapped source joints: {}",
+        list(&info.unmapped_source)
+    ))
 }

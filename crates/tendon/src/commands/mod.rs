@@ -7,6 +7,7 @@ pub mod info;
 pub mod play;
 #[cfg(feature = "render")]
 pub mod render;
+pub mod retarget;
 pub mod run;
 pub mod sample;
 pub mod simulate;

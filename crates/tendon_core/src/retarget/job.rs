@@ -9,6 +9,7 @@ use super::names::Part;
 use crate::animation::{Clip, JointCurve, JointTrack, SamplingCache, SamplingJob};
 use crate::skeleton::{
     JointRig, LocalToModelJob, NO_PARENT, Transform, TwoBoneIk, TwoBoneIkJob, arc, check_parents,
+    limb_bend,
 };
 use crate::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline};
 
@@ -25,6 +26,8 @@ pub struct RetargetOptions {
     pub feet: bool,
     /// Up, in both rigs' model space.
     pub up: Vec3,
+    /// The characters' forward, in both rigs' model space (where knees point).
+    pub forward: Vec3,
 }
 
 impl Default for RetargetOptions {
@@ -34,6 +37,7 @@ impl Default for RetargetOptions {
             vertical: None,
             feet: true,
             up: Vec3::Y,
+            forward: Vec3::Z,
         }
     }
 }
@@ -56,6 +60,7 @@ pub struct Retargeter {
     /// Horizontal and vertical scale of the carried translation.
     scale: (f32, f32),
     up: Vec3,
+    forward: Vec3,
     /// Thigh, shin and foot of each leg solved after FK, with the source's foot.
     legs: Vec<([usize; 3], usize)>,
 }
@@ -195,6 +200,7 @@ impl Retargeter {
             carriers,
             scale: (horizontal, vertical),
             up,
+            forward: options.forward.normalize_or(Vec3::Z),
             legs,
         })
     }
@@ -293,19 +299,15 @@ impl Retargeter {
             if pa.distance(goal) <= 1e-6 * (1.0 + goal.length()) {
                 continue;
             }
-            let line = (pa - ph).normalize_or_zero();
-            let off = (pk - ph) - line * (pk - ph).dot(line);
-            let pole = if off.length_squared() > 1e-12 {
-                off
-            } else {
-                Vec3::Z
-            };
-            let hinge = (pk - ph).cross(pa - pk);
-            let hinge = if hinge.length_squared() > 1e-12 {
-                hinge
-            } else {
-                Vec3::Y.cross(pole).normalize_or(Vec3::X)
-            };
+            // The knee bends as the pose bends it; a leg too straight to read takes the
+            // character's forward (pole) and its right (the hinge, lower × upper for a
+            // knee that points forward) turned as its thigh and shin have turned.
+            let turned =
+                |j: usize, v: Vec3| (s.target_rotations[j] * self.target_rest[j].0.conjugate()) * v;
+            let (pole, hinge) = limb_bend(ph, pk, pa).unwrap_or_else(|| {
+                let right = self.forward.cross(self.up);
+                (turned(u, self.forward), turned(l, right))
+            });
             let parent = match self.target.parents[u] {
                 NO_PARENT => Affine3A::IDENTITY,
                 p => models[p as usize],

@@ -16,7 +16,7 @@ pub enum Side {
 
 /// The body part a name says, as precisely as it says it. The `*Joint` parts are a
 /// limb named only by a number (`leg_joint_R_2`): which joint of the limb it is comes
-/// from its place in the chain ([`JointName::chain_parts`]).
+/// from its place in the chain (see [`BoneMap::new`](super::BoneMap::new)).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Part {
     /// A joint above the hips that carries the whole character (`root`).

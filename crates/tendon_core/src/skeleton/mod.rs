@@ -52,7 +52,7 @@ pub use fk::{JointPose, JointRig, LocalToModelJob, LocalTransform, Transform, ch
 pub use ik::{IkReport, IkStop, IkWorkspace};
 pub use ik_lm::LmOptions;
 pub(crate) use two_bone::arc;
-pub use two_bone::{TwoBoneIk, TwoBoneIkJob};
+pub use two_bone::{TwoBoneIk, TwoBoneIkJob, limb_bend};
 
 /// Marks a joint without a parent in parent-index slices.
 pub const NO_PARENT: u32 = u32::MAX;

@@ -127,6 +127,21 @@ impl TwoBoneIk {
     }
 }
 
+/// The pole and the model-space hinge that keep a limb bending the way it is bent,
+/// from its start, mid and end positions: the mid joint's offset from the start–end
+/// line, and `lower × upper` (the hinge [`TwoBoneIkJob`] bends the limb the same way
+/// about; `upper × lower` would fold it the other way and turn it half round to meet
+/// the pole). `None` for a limb within 3° of straight, which has no bend to read.
+pub fn limb_bend(start: Vec3, mid: Vec3, end: Vec3) -> Option<(Vec3, Vec3)> {
+    let (upper, lower) = (mid - start, end - mid);
+    let hinge = lower.cross(upper);
+    if !(hinge.length() > 0.05 * upper.length() * lower.length()) {
+        return None;
+    }
+    let line = (end - start).normalize_or_zero();
+    Some((upper - line * upper.dot(line), hinge))
+}
+
 /// An input the IK jobs refuse, named.
 pub(super) fn refuse(
     job: &'static str,

@@ -8,9 +8,11 @@
 //! `skins` and `animations` build their parts (`loader` is what they share).
 //! `evaluate` is the reference evaluator ([`Asset::pose`], [`Asset::world`],
 //! [`Asset::joint_matrices`], [`Asset::deform`]) that tests check the runtime against;
-//! `rig` makes a skin a joint rig with clips ([`SkinRig`]).
+//! `rig` makes a skin a joint rig with clips ([`SkinRig`]); `append` writes a file back
+//! with animations added and nothing else changed ([`with_animations`]).
 
 mod animations;
+mod append;
 mod buffers;
 mod evaluate;
 mod import;
@@ -23,6 +25,7 @@ mod rig;
 mod skins;
 mod validate;
 
+pub use append::{ChannelPath, NewAnimation, NewChannel, with_animations};
 pub use import::{from_slice, load};
 pub use model::*;
 pub use rig::SkinRig;
