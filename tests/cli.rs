@@ -1757,3 +1757,76 @@ fn retarget_adds_the_clip_to_a_copy_of_the_target_and_keeps_the_rest() {
         "the map names target joint 'thigh_l', which the target rig does not have",
     );
 }
+
+/// `--clip-from FILE:CLIP` plays another file's clip on a file's characters: the same
+/// pose at any time as the file `tendon retarget` writes, played by its own clip.
+#[test]
+fn clip_from_plays_another_files_clip_as_retarget_writes_it() {
+    let Some(dir) = gltf_samples() else { return };
+    let (src, dst) = (dir.join("CesiumMan.glb"), dir.join("RiggedFigure.glb"));
+    let out = std::env::temp_dir().join("tendon-cli-clip-from.glb");
+    let o = tendon(&[
+        "retarget",
+        src.to_str().unwrap(),
+        "--onto",
+        dst.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let from = format!("{}:animation0", src.display());
+    for time in ["0", "0.7", "1.3"] {
+        let live = tendon(&[
+            "sample",
+            dst.to_str().unwrap(),
+            "--clip-from",
+            &from,
+            "--time",
+            time,
+            "--json",
+        ]);
+        assert!(live.status.success(), "{}", stderr(&live));
+        let written = tendon(&[
+            "sample",
+            out.to_str().unwrap(),
+            "--clip",
+            "animation0 (CesiumMan)",
+            "--time",
+            time,
+            "--json",
+        ]);
+        assert!(written.status.success(), "{}", stderr(&written));
+        let (a, b): (Snapshot, Snapshot) = (
+            serde_json::from_str(&stdout(&live)).unwrap(),
+            serde_json::from_str(&stdout(&written)).unwrap(),
+        );
+        assert_eq!(a.skeletons.len(), 1);
+        assert_eq!(
+            serde_json::to_string(&a.skeletons).unwrap(),
+            serde_json::to_string(&b.skeletons).unwrap(),
+            "at {time}"
+        );
+    }
+    fails_with(
+        &tendon(&[
+            "sample",
+            "human",
+            "--clip-from",
+            &from,
+            "--time",
+            "0",
+            "--json",
+        ]),
+        "--clip-from plays on a glTF file's characters, and human is not a .gltf or .glb file",
+    );
+    let o = tendon(&[
+        "sample",
+        dst.to_str().unwrap(),
+        "--clip-from",
+        "CesiumMan.glb",
+        "--time",
+        "0",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("must be FILE:CLIP"), "{}", stderr(&o));
+}

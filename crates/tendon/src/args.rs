@@ -5,7 +5,9 @@
 use clap::Args;
 use tendon::core::glam::Vec3;
 use tendon::ecs::LoadLimits;
-use tendon::load::{ClipMix, ClipOptions, IkOptions, LoadOptions, StatesOptions, Transition};
+use tendon::load::{
+    ClipFrom, ClipMix, ClipOptions, IkOptions, LoadOptions, StatesOptions, Transition,
+};
 
 /// What a scene argument accepts.
 pub const SCENE_HELP: &str =
@@ -162,6 +164,19 @@ pub fn joint_names(text: &str) -> Parsed<JointNames> {
     Ok(JointNames(names))
 }
 
+/// `FILE:CLIP` (split at the last colon): another file's clip, for `--clip-from`.
+pub fn clip_from(text: &str) -> Parsed<ClipFrom> {
+    match text.rsplit_once(':') {
+        Some((file, clip)) if !file.is_empty() && !clip.is_empty() => Ok(ClipFrom {
+            file: file.into(),
+            clip: clip.to_owned(),
+        }),
+        _ => Err(Box::new(RangeError(format!(
+            "must be FILE:CLIP (for example ../shared/gltf/CesiumMan.glb:animation0), not `{text}`"
+        )))),
+    }
+}
+
 /// Joint names, in the order given.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointNames(pub Vec<String>);
@@ -281,6 +296,10 @@ pub struct SceneArgs {
     /// Clip to play (the scene's default when omitted).
     #[arg(long)]
     pub clip: Option<String>,
+    /// Another file's clip (FILE:CLIP) retargeted onto a glTF scene's characters and
+    /// played (see docs/retargeting.md).
+    #[arg(long, value_parser = clip_from, value_name = "FILE:CLIP", conflicts_with_all = ["clip", "states"])]
+    pub clip_from: Option<ClipFrom>,
     /// Hold a file's clip at its ends instead of looping it.
     #[arg(long)]
     pub clamp: bool,
@@ -349,6 +368,7 @@ impl SceneArgs {
         Self {
             scene: name.into(),
             clip: None,
+            clip_from: None,
             clamp: false,
             fade_to: None,
             fade_at: 0.0,
@@ -388,6 +408,7 @@ impl SceneArgs {
                 clip: self.clip.clone(),
                 clamp: self.clamp,
                 mix,
+                from: self.clip_from.clone(),
             },
             ik: IkOptions {
                 feet: self.feet.as_ref().map_or_else(Vec::new, |f| f.0.clone()),

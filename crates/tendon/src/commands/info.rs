@@ -473,9 +473,9 @@ fn print_map(
     json: bool,
 ) -> crate::error::Result<()> {
     use tendon::core::retarget::MappedBy;
-    let (_, s) = super::retarget::rig_of(src)?;
-    let (_, t) = super::retarget::rig_of(dst)?;
-    let r = super::retarget::retargeter(&s.rig, &t.rig, file)?;
+    let (sa, ta) = (super::retarget::asset(src)?, super::retarget::asset(dst)?);
+    let fr = super::retarget::between((&sa, src), (&ta, dst), file)?;
+    let (s, t, r) = (&fr.source, &fr.target, &fr.retargeter);
     let map = r.map();
     let name = |rig: &tendon::core::skeleton::JointRig, j: u32| rig.names[j as usize].clone();
     let joints = map

@@ -4,10 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use tendon::core::retarget::{BoneMap, RetargetOptions, Retargeter};
-use tendon::core::{animation::JointCurve, skeleton::JointRig};
 use tendon::io as tendon_io;
-use tendon_io::gltf::{Asset, ChannelPath, NewAnimation, NewChannel, SkinRig};
+use tendon_io::gltf::{Asset, FileRetarget};
+use tendon_io::maps::MapFile;
 
 use crate::error::{CliError, Result, say};
 
@@ -31,52 +30,47 @@ pub struct RetargetArgs {
     pub out: PathBuf,
 }
 
-/// A glTF file's first skin as a rig, with the asset.
-pub fn rig_of(path: &Path) -> Result<(Asset, SkinRig)> {
-    let asset = tendon_io::gltf::load(path).map_err(|e| CliError::Usage(e.to_string()))?;
-    let rig = asset
-        .skin_rig(0)
-        .ok_or_else(|| CliError::Usage(format!("{}: has no skin to retarget", path.display())))?;
-    Ok((asset, rig))
+/// A glTF file, loaded.
+pub fn asset(path: &Path) -> Result<Asset> {
+    tendon_io::gltf::load(path).map_err(|e| CliError::Usage(e.to_string()))
 }
 
-/// The map and retargeter of `source` onto `target` (a map file applied).
-pub fn retargeter(source: &JointRig, target: &JointRig, map: Option<&Path>) -> Result<Retargeter> {
-    let file = match map {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?;
-            tendon_io::maps::parse(&text)
-                .map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?
-        }
-        None => Default::default(),
+/// A map file, read (the default map without one).
+pub fn map_file(path: Option<&Path>) -> Result<MapFile> {
+    let Some(p) = path else {
+        return Ok(MapFile::default());
     };
-    let fail = |e: tendon::core::retarget::RetargetError| CliError::Usage(e.to_string());
-    let bone_map = BoneMap::new(source, target, &file.pairs()).map_err(fail)?;
-    let options = RetargetOptions {
-        horizontal: file.horizontal,
-        vertical: file.vertical,
-        feet: file.feet.unwrap_or(true),
-        ..RetargetOptions::default()
-    };
-    Retargeter::new(source, target, bone_map, options).map_err(fail)
+    let text =
+        std::fs::read_to_string(p).map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?;
+    tendon_io::maps::parse(&text).map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))
+}
+
+/// `source`'s first skin onto `target`'s, through `map`.
+pub fn between(
+    source: (&Asset, &Path),
+    target: (&Asset, &Path),
+    map: Option<&Path>,
+) -> Result<FileRetarget> {
+    let files = (
+        source.1.display().to_string(),
+        target.1.display().to_string(),
+    );
+    FileRetarget::new(source.0, target.0, (&files.0, &files.1), &map_file(map)?)
+        .map_err(|e| CliError::Usage(e.to_string()))
 }
 
 /// Retargets and writes the file.
 pub fn retarget(args: &RetargetArgs) -> Result<()> {
-    let (src_asset, src) = rig_of(&args.source)?;
-    let (dst_asset, dst) = rig_of(&args.onto)?;
-    let r = retargeter(&src.rig, &dst.rig, args.map.as_deref())?;
-    let clips: Vec<usize> = match &args.clip {
-        Some(name) => vec![src_asset.clip(name).ok_or_else(|| {
-            let names: Vec<&str> = src_asset.clips.iter().map(|c| c.name.as_str()).collect();
-            CliError::Usage(format!(
-                "{}: no clip '{name}' (its clips: {})",
-                args.source.display(),
-                names.join(", ")
-            ))
-        })?],
-        None => (0..src_asset.clips.len()).collect(),
+    let src = asset(&args.source)?;
+    let mut dst = asset(&args.onto)?;
+    let r = between(
+        (&src, &args.source),
+        (&dst, &args.onto),
+        args.map.as_deref(),
+    )?;
+    let clips: Vec<String> = match &args.clip {
+        Some(name) => vec![name.clone()],
+        None => (0..src.clips.len()).map(|i| i.to_string()).collect(),
     };
     if clips.is_empty() {
         return Err(CliError::Usage(format!(
@@ -84,59 +78,17 @@ pub fn retarget(args: &RetargetArgs) -> Result<()> {
             args.source.display()
         )));
     }
+    let stem = args
+        .source
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let file = args.source.display().to_string();
     let mut animations = Vec::new();
-    for c in clips {
-        let Some(clip) = src_asset.rig_clip(&src, c) else {
-            continue;
-        };
-        let mut name = clip.name().to_owned();
-        if dst_asset.clip(&name).is_some() {
-            let stem = args
-                .source
-                .file_stem()
-                .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-            name = format!("{name} ({stem})");
-        }
-        let baked = r
-            .bake(&clip, &name)
+    for c in &clips {
+        let i = r
+            .add_clip(&src, &file, c, &mut dst, &stem)
             .map_err(|e| CliError::Usage(e.to_string()))?;
-        animations.push(NewAnimation {
-            name,
-            channels: baked
-                .tracks()
-                .iter()
-                .filter_map(|t| {
-                    let node = *dst.nodes.get(t.joint as usize)?;
-                    let (path, times, values) = match &t.curve {
-                        JointCurve::Rotation(q) => (
-                            ChannelPath::Rotation,
-                            q.knots().times().to_vec(),
-                            q.knots()
-                                .values()
-                                .iter()
-                                .flat_map(|v| v.to_array())
-                                .collect(),
-                        ),
-                        JointCurve::Translation(s) => (
-                            ChannelPath::Translation,
-                            s.knots().times().to_vec(),
-                            s.knots()
-                                .values()
-                                .iter()
-                                .flat_map(|v| v.to_array())
-                                .collect(),
-                        ),
-                        _ => return None,
-                    };
-                    Some(NewChannel {
-                        node,
-                        path,
-                        times,
-                        values,
-                    })
-                })
-                .collect(),
-        });
+        animations.push(dst.clips[i].as_new_animation());
     }
     let bytes = std::fs::read(&args.onto)
         .map_err(|e| CliError::Usage(format!("{}: {e}", args.onto.display())))?;
@@ -144,9 +96,9 @@ pub fn retarget(args: &RetargetArgs) -> Result<()> {
     let out = tendon_io::gltf::with_animations(&bytes, &args.onto, Some(&dir), &animations)
         .map_err(|e| CliError::Usage(e.to_string()))?;
     crate::error::write_atomically(&args.out, &out)?;
-    let map = r.map();
+    let map = r.retargeter.map();
     let mapped = map.sources.iter().filter(|s| s.is_some()).count();
-    let (h, v) = r.scale();
+    let (h, v) = r.retargeter.scale();
     say(format_args!(
         "{}: {} clips retargeted ({}), {mapped} of {} target joints mapped, travel scaled {h:.3} across and {v:.3} up, {} bytes",
         args.out.display(),
@@ -156,7 +108,7 @@ pub fn retarget(args: &RetargetArgs) -> Result<()> {
             .map(|a| a.name.as_str())
             .collect::<Vec<_>>()
             .join(", "),
-        dst.rig.len(),
+        r.target.rig.len(),
         out.len()
     ))
 }

@@ -17,7 +17,9 @@ mod states;
 pub use character::CharacterTemplate;
 pub use gltf::{curve_tracks, spawn_gltf};
 pub use js3d::spawn_js3d;
-pub use options::{ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError, Transition};
+pub use options::{
+    ClipFrom, ClipMix, ClipOptions, IkOptions, LoadOptions, OptionsError, Transition,
+};
 pub use states::{StatesOptions, beside as states_beside, machine_text};
 
 /// What a loaded file may make the runtime create (the defaults when the world has no
@@ -61,6 +63,9 @@ pub enum LoadError {
     /// The file could not be imported.
     #[error(transparent)]
     Import(#[from] tendon_io::IoError),
+    /// Another file's clip cannot play on the scene's characters.
+    #[error(transparent)]
+    Retarget(#[from] tendon_io::gltf::RetargetFileError),
     /// No character of the scene has a joint an option names.
     #[error("{scene}: no character has a joint `{joint}` (joints: {known})")]
     UnknownJoint {
@@ -225,8 +230,21 @@ pub fn spawn_with(
         .query_filtered::<Entity, With<crate::character::Character>>()
         .iter(world)
         .collect();
-    let loaded = spawn(world, scene, options.clips.clip.as_deref())?;
-    options::mix_clips(world, scene, &options.clips)?;
+    let (loaded, clips) = match &options.clips.from {
+        None => (
+            spawn(world, scene, options.clips.clip.as_deref())?,
+            options.clips.clone(),
+        ),
+        Some(from) => {
+            let (loaded, name) = spawn_retargeted(world, scene, from)?;
+            let clips = ClipOptions {
+                clip: Some(name),
+                ..options.clips.clone()
+            };
+            (loaded, clips)
+        }
+    };
+    options::mix_clips(world, scene, &clips)?;
     if options.clips.mix.is_none() {
         states::add_state_machines(world, scene, &options.states, &earlier)?;
     }
@@ -237,6 +255,38 @@ pub fn spawn_with(
         clock.loop_range = None;
     }
     Ok(loaded)
+}
+
+/// A glTF scene spawned with another file's clip retargeted onto its first skin and
+/// playing; the clip's name in the scene.
+fn spawn_retargeted(
+    world: &mut World,
+    scene: &str,
+    from: &ClipFrom,
+) -> Result<(Loaded, String), LoadError> {
+    let SceneSource::Gltf(path) = source(scene)? else {
+        return Err(OptionsError::ClipFromNeedsGltf(scene.to_owned()).into());
+    };
+    let mut asset = tendon_io::gltf::load(path)?;
+    let src = tendon_io::gltf::load(&from.file)?;
+    let src_file = from.file.display().to_string();
+    let r = tendon_io::gltf::FileRetarget::new(
+        &src,
+        &asset,
+        (&src_file, scene),
+        &tendon_io::maps::MapFile::default(),
+    )?;
+    let stem = from
+        .file
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let i = r.add_clip(&src, &src_file, &from.clip, &mut asset, &stem)?;
+    let name = asset.clips[i].name.clone();
+    spawn_gltf(world, &asset, scene, Some(&name))?;
+    let mut loaded = Loaded::default();
+    loaded.warnings.extend(asset.warnings.iter().cloned());
+    loaded.warnings.extend(src.warnings.iter().cloned());
+    Ok((loaded, name))
 }
 
 /// What a scene argument names.

@@ -24,6 +24,21 @@ pub struct ClipOptions {
     /// A cross-fade or fixed weights over the clips of every character and every
     /// Scotty3D skeleton with clips (none by default).
     pub mix: Option<ClipMix>,
+    /// Another file's clip, retargeted onto a glTF scene's characters when it loads
+    /// and played as theirs (instead of [`clip`](Self::clip)).
+    pub from: Option<ClipFrom>,
+}
+
+/// Another file's clip played on a scene's characters: retargeted onto the scene
+/// file's first skin (the bone map made from names, `tendon_core::retarget`) when the
+/// scene loads, added to its clips (shared by every instance, blended and layered
+/// like its own) and played.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipFrom {
+    /// The `.glb` or `.gltf` file whose clip plays.
+    pub file: std::path::PathBuf,
+    /// Its clip, by name or index.
+    pub clip: String,
 }
 
 /// How a scene's characters mix their clips over clock time.
@@ -88,6 +103,12 @@ pub enum OptionsError {
     /// A parameter or trigger setting that cannot be right.
     #[error("--param/--trigger {0}")]
     Param(String),
+    /// Another file's clip and one of the scene's own both asked for.
+    #[error("--clip-from plays another file's clip instead of the scene's own: leave out --clip")]
+    ClipFromAndClip,
+    /// Another file's clip asked for on a scene that is not a glTF file.
+    #[error("--clip-from plays on a glTF file's characters, and {0} is not a .gltf or .glb file")]
+    ClipFromNeedsGltf(String),
     /// A state machine and a clip mix both asked for.
     #[error(
         "a state machine decides what plays: --states, --param and --trigger cannot go with --clip, --fade-to or --blend"
@@ -98,6 +119,9 @@ pub enum OptionsError {
 impl ClipOptions {
     /// Checks what can be checked without the scene: times and weights.
     pub fn validate(&self) -> Result<(), OptionsError> {
+        if self.from.is_some() && self.clip.is_some() {
+            return Err(OptionsError::ClipFromAndClip);
+        }
         let time = |what, value: f32| {
             if value.is_finite() && value >= 0.0 {
                 Ok(())
