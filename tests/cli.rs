@@ -1220,10 +1220,16 @@ fn render_video_pipes_every_frame_to_the_encoder_or_says_there_is_none() {
     assert!(
         said.contains("-f rawvideo -pix_fmt rgba -s 64x48 -framerate 4 -i -")
             && said.contains("-c:v libx264")
-            && said.contains("-pix_fmt yuv420p")
-            && said.trim_end().ends_with(&video.display().to_string()),
+            && said.contains("-pix_fmt yuv420p"),
         "{said}"
     );
+    // It writes a temporary file beside the video (the extension kept, as ffmpeg goes
+    // by it), which lands under the video's name once the encoder is done.
+    let written = std::path::PathBuf::from(said.trim_end().rsplit(' ').next().unwrap());
+    assert_eq!(written.parent(), video.parent(), "{said}");
+    let name = written.file_name().unwrap().to_string_lossy().into_owned();
+    assert!(name.starts_with(".out.partial-") && name.ends_with(".mp4"), "{name}");
+    assert!(!written.exists() && video.exists());
     let bytes: usize = std::fs::read_to_string(format!("{}.bytes", log.display()))
         .unwrap()
         .trim()
@@ -1829,4 +1835,51 @@ fn clip_from_plays_another_files_clip_as_retarget_writes_it() {
     ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("must be FILE:CLIP"), "{}", stderr(&o));
+}
+
+/// A bake killed half way leaves the file it would have replaced as it was, byte for
+/// byte, and no partial file beside it; one left to finish replaces it whole.
+#[test]
+fn a_killed_bake_leaves_the_old_file_as_it_was() {
+    let dir = std::env::temp_dir().join(format!("tendon-cli-killed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("scene.glb");
+    let old = b"the scene the user had".to_vec();
+    std::fs::write(&out, &old).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tendon"))
+        .args(["bake", "human", "--seconds", "600", "--fps", "60", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the bake ended before it was killed"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(std::fs::read(&out).unwrap(), old);
+    let names = || -> Vec<String> {
+        std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    };
+    assert_eq!(names(), ["scene.glb"]);
+    let o = tendon(&[
+        "bake",
+        "human",
+        "--seconds",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let new = std::fs::read(&out).unwrap();
+    assert_eq!(&new[..4], b"glTF");
+    assert_eq!(names(), ["scene.glb"]);
+    std::fs::remove_dir_all(&dir).unwrap();
 }

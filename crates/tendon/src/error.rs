@@ -163,33 +163,13 @@ pub fn capped(text: &str) -> std::borrow::Cow<'_, str> {
     }
 }
 
-/// Writes `bytes` to `path` so that an interrupted write leaves what was there: into a
-/// temporary file in the same folder, flushed to disk, then renamed over `path`.
+/// Writes `bytes` in place of `path` so that an interrupted write leaves what was
+/// there ([`tendon_io::files`]).
 pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let fail = |source| CliError::Write {
+    tendon::io::files::write_atomically(path, bytes).map_err(|source| CliError::Write {
         path: path.to_owned(),
         source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_owned(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    let temp = dir.join(format!(".{name}.{}.partial", std::process::id()));
-    let written = (|| {
-        let mut f = std::fs::File::create(&temp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&temp, path)
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&temp);
-        return Err(fail(e));
-    }
-    Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -204,30 +184,5 @@ mod tests {
         assert!(cut.starts_with(&"é".repeat(MAX_ERROR_CHARS)));
         assert!(cut.ends_with("… (5 more characters)"), "{cut}");
         assert_eq!(capped(&"x".repeat(MAX_ERROR_CHARS)).len(), MAX_ERROR_CHARS);
-    }
-
-    #[test]
-    fn atomic_writes_replace_whole_files_and_leave_nothing_behind() {
-        let dir = std::env::temp_dir().join(format!("tendon-atomic-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(dir.join("sub")).unwrap();
-        let f = dir.join("a.glb");
-        std::fs::write(&f, b"old").unwrap();
-        write_atomically(&f, b"new bytes").unwrap();
-        assert_eq!(std::fs::read(&f).unwrap(), b"new bytes");
-        // A write that cannot land (over a folder, into a missing one) names the path,
-        // leaves what was there and no partial file.
-        let e = write_atomically(&dir.join("sub"), b"x").unwrap_err();
-        assert!(e.to_string().contains("sub"), "{e}");
-        let e = write_atomically(&dir.join("missing/b.glb"), b"x").unwrap_err();
-        assert!(e.to_string().contains("missing/b.glb"), "{e}");
-        let mut left: Vec<String> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        left.sort();
-        assert_eq!(left, ["a.glb", "sub"]);
-        assert_eq!(std::fs::read(&f).unwrap(), b"new bytes");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

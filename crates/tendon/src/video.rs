@@ -100,6 +100,8 @@ pub struct Video {
     stdin: Option<ChildStdin>,
     path: String,
     program: String,
+    /// The encoder writes here; the video lands at its path once it is done.
+    file: tendon::io::files::AtomicFile,
 }
 
 impl Video {
@@ -113,6 +115,11 @@ impl Video {
     ) -> Result<Self, VideoError> {
         let shown = path.display().to_string();
         let program = encoder.program.display().to_string();
+        let file = tendon::io::files::AtomicFile::create(path).map_err(|e| VideoError::Failed {
+            path: shown.clone(),
+            program: program.clone(),
+            why: format!("cannot be written: {e}"),
+        })?;
         let mut child = Command::new(&encoder.program)
             .args([
                 "-hide_banner",
@@ -133,7 +140,7 @@ impl Video {
                 "-",
             ])
             .args(encoder.codec)
-            .arg(path)
+            .arg(file.temporary_path())
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -149,6 +156,7 @@ impl Video {
             stdin,
             path: shown,
             program,
+            file,
         })
     }
 
@@ -173,11 +181,20 @@ impl Video {
             program: self.program.clone(),
             why: e.to_string(),
         })?;
-        if status.success() {
-            Ok(())
-        } else {
-            Err(self.failure())
+        if !status.success() {
+            return Err(self.failure());
         }
+        let Self {
+            file,
+            path,
+            program,
+            ..
+        } = self;
+        file.commit().map_err(|e| VideoError::Failed {
+            path,
+            program,
+            why: format!("cannot be put in place: {e}"),
+        })
     }
 
     /// What the encoder said before it failed.

@@ -291,7 +291,7 @@ pub fn save_glb(
     }
     let baked = app.from_the_start(|app| bake(app, seconds, fps));
     let bytes = tendon_io::export::to_glb(&baked);
-    std::fs::write(path, &bytes).map_err(|source| SaveError::Write {
+    tendon_io::files::write_atomically(path, &bytes).map_err(|source| SaveError::Write {
         path: path.to_owned(),
         source,
     })?;

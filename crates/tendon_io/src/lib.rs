@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod export;
+pub mod files;
 pub mod gltf;
 pub mod js3d;
 pub mod maps;

@@ -7,7 +7,7 @@ use clap::Args;
 use tendon::io as tendon_io;
 
 use crate::args::{Frames, Limits, SceneArgs};
-use crate::error::{CliError, Result, say};
+use crate::error::{Result, say};
 use crate::headless::{check_emitters, check_frames, check_ticks, load, progress_bar};
 
 /// `tendon bake`'s arguments.
@@ -35,10 +35,7 @@ pub fn bake(args: &BakeArgs, limits: &Limits) -> Result<()> {
     });
     bar.finish_and_clear();
     let bytes = tendon_io::export::to_glb(&baked);
-    std::fs::write(&args.out, &bytes).map_err(|source| CliError::Write {
-        path: args.out.clone(),
-        source,
-    })?;
+    crate::error::write_atomically(&args.out, &bytes)?;
     say(format_args!(
         "{}: {} frames at {fps} fps, {} skinned meshes, {} rigid meshes, {} bytes",
         args.out.display(),

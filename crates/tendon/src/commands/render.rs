@@ -124,9 +124,13 @@ pub fn render(args: &RenderArgs, limits: &Limits) -> Result<()> {
     let bar = progress_bar(frames, "frames");
     let start = Instant::now();
     let encode = |e: tendon::render::image::ImageError| CliError::Encode(e.to_string());
-    let mut gif = match &args.gif {
-        Some(p) => {
-            let file = std::fs::File::create(p).map_err(write_err(p))?;
+    // The GIF goes to a temporary file that lands whole once its encoder is done.
+    let mut gif_file = match &args.gif {
+        Some(p) => Some(tendon::io::files::AtomicFile::create(p).map_err(write_err(p))?),
+        None => None,
+    };
+    let mut gif = match gif_file.as_mut() {
+        Some(file) => {
             let mut e = GifEncoder::new(file);
             e.set_repeat(Repeat::Infinite).map_err(encode)?;
             Some(e)
@@ -148,7 +152,10 @@ pub fn render(args: &RenderArgs, limits: &Limits) -> Result<()> {
         }
         let img = renderer.render(app.world_mut(), &camera, &style, w, h)?;
         let path = out.join(format!("frame_{f:05}.png"));
-        img.save(&path).map_err(encode)?;
+        let mut png = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut png, tendon::render::image::ImageFormat::Png)
+            .map_err(encode)?;
+        crate::error::write_atomically(&path, png.get_ref())?;
         if let Some(v) = &mut video {
             v.frame(&img)?;
         }
@@ -161,6 +168,11 @@ pub fn render(args: &RenderArgs, limits: &Limits) -> Result<()> {
     bar.finish_and_clear();
     if let Some(v) = video {
         v.finish()?;
+    }
+    // Dropping the encoder writes the GIF's trailer.
+    drop(gif);
+    if let (Some(file), Some(p)) = (gif_file, &args.gif) {
+        file.commit().map_err(write_err(p))?;
     }
     let ms = start.elapsed().as_secs_f64() * 1e3 / frames as f64;
     say(format_args!(
