@@ -187,3 +187,56 @@ fn gltf_json_of(glb: &[u8]) -> serde_json::Value {
     let len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
     serde_json::from_slice(&glb[20..20 + len]).unwrap()
 }
+
+/// A baked Fox is still a textured Fox: its mesh carries the texture coordinates, the
+/// material and the image (the same pixels) it was loaded with.
+#[test]
+fn a_baked_fox_keeps_its_material_texture_and_coordinates() {
+    let fox = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
+    let original = tendon_io::gltf::load(&fox).unwrap();
+    let baked = tendon::bake::bake(&mut scene(fox.to_str().unwrap(), Some("Run")), 0.2, 10.0);
+    let glb = tendon_io::export::to_glb(&baked);
+    let asset = tendon_io::gltf::from_slice(&glb, std::path::Path::new("bake.glb"), None).unwrap();
+    let prim = |a: &Asset| {
+        a.meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .find(|p| p.influences > 0)
+            .cloned()
+            .unwrap()
+    };
+    let (was, now) = (prim(&original), prim(&asset));
+    assert!(!was.uvs.is_empty());
+    assert_eq!(now.uvs, was.uvs);
+    let (m0, m1) = (
+        &original.materials[was.material.unwrap()],
+        &asset.materials[now.material.unwrap()],
+    );
+    assert_eq!(
+        (
+            m1.base_color,
+            m1.metallic,
+            m1.roughness,
+            m1.alpha,
+            m1.double_sided
+        ),
+        (
+            m0.base_color,
+            m0.metallic,
+            m0.roughness,
+            m0.alpha,
+            m0.double_sided
+        )
+    );
+    let (t0, t1) = (
+        m0.base_color_texture.unwrap(),
+        m1.base_color_texture.unwrap(),
+    );
+    assert_eq!(t1.sampler, t0.sampler);
+    let (i0, i1) = (
+        original.images[t0.image].as_ref().unwrap(),
+        asset.images[t1.image].as_ref().unwrap(),
+    );
+    assert_eq!((i1.width, i1.height), (i0.width, i0.height));
+    assert!(i1.rgba == i0.rgba, "the image's pixels changed");
+}

@@ -1228,7 +1228,10 @@ fn render_video_pipes_every_frame_to_the_encoder_or_says_there_is_none() {
     let written = std::path::PathBuf::from(said.trim_end().rsplit(' ').next().unwrap());
     assert_eq!(written.parent(), video.parent(), "{said}");
     let name = written.file_name().unwrap().to_string_lossy().into_owned();
-    assert!(name.starts_with(".out.partial-") && name.ends_with(".mp4"), "{name}");
+    assert!(
+        name.starts_with(".out.partial-") && name.ends_with(".mp4"),
+        "{name}"
+    );
     assert!(!written.exists() && video.exists());
     let bytes: usize = std::fs::read_to_string(format!("{}.bytes", log.display()))
         .unwrap()

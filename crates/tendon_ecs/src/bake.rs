@@ -162,6 +162,14 @@ pub fn bake_with_progress(
                     .map(|t| t.normals.to_vec())
                     .unwrap_or_default(),
                 morph_weights: Vec::new(),
+                look: world
+                    .get::<crate::mesh::Surface>(e)
+                    .map(|s| tendon_io::export::Look {
+                        material: s.material.clone(),
+                        images: s.images.clone(),
+                        uvs: s.uvs.clone(),
+                        colors: s.colors.clone(),
+                    }),
             },
             source,
         ));

@@ -36,6 +36,23 @@ pub struct BakedSkin {
     pub morph_normals: Vec<Vec<Vec3>>,
     /// Per frame, one morph weight per target (missing weights are written as 0).
     pub morph_weights: Vec<Vec<f32>>,
+    /// How it looks, where it has a material: written with it, so a baked textured
+    /// character is still textured.
+    pub look: Option<Look>,
+}
+
+/// A mesh's look: its material, the images its textures name, and the per-vertex
+/// attributes they read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Look {
+    /// The material.
+    pub material: std::sync::Arc<crate::gltf::Material>,
+    /// The file's images, as the material's texture references index them.
+    pub images: std::sync::Arc<[Option<crate::gltf::Image>]>,
+    /// TEXCOORD_0 per vertex (written where there is one per vertex).
+    pub uvs: std::sync::Arc<[glam::Vec2]>,
+    /// COLOR_0 per vertex, linear RGBA (written where there is one per vertex).
+    pub colors: std::sync::Arc<[[f32; 4]]>,
 }
 
 impl BakedSkin {
@@ -133,15 +150,161 @@ impl Writer {
         self.floats(&flat, "VEC3", 3, bounds)
     }
 
+    /// Raw bytes as a view of their own (an image); its index.
+    fn view(&mut self, bytes: &[u8]) -> usize {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+        self.views.len() - 1
+    }
+
     fn indices(&mut self, i: &[u32]) -> usize {
         let bytes: Vec<u8> = i.iter().flat_map(|x| x.to_le_bytes()).collect();
         self.push(&bytes, "SCALAR", 5125, i.len(), json!({}))
     }
 }
 
+/// Materials, textures, samplers and images written once each, however many meshes
+/// share them.
+#[derive(Default)]
+struct Looks {
+    materials: Vec<Value>,
+    textures: Vec<Value>,
+    samplers: Vec<Value>,
+    images: Vec<Value>,
+    /// Written materials by the address of what they were written from.
+    material_of: std::collections::HashMap<*const crate::gltf::Material, usize>,
+    /// Written textures by image (the address of its pixels) and sampler.
+    texture_of: std::collections::HashMap<(*const Vec<u8>, crate::gltf::Sampler), usize>,
+    image_of: std::collections::HashMap<*const Vec<u8>, usize>,
+    sampler_of: std::collections::HashMap<crate::gltf::Sampler, usize>,
+}
+
+impl Looks {
+    /// The material's index, written with its textures on first use.
+    fn material(&mut self, w: &mut Writer, look: &Look) -> usize {
+        use crate::gltf::AlphaMode;
+        let key = std::sync::Arc::as_ptr(&look.material);
+        if let Some(&m) = self.material_of.get(&key) {
+            return m;
+        }
+        let m = &*look.material;
+        let mut tex = |t: &Option<crate::gltf::TextureRef>| {
+            t.and_then(|t| Some(self.texture(w, look.images.get(t.image)?.as_ref()?, t.sampler)))
+        };
+        let mut pbr = json!({
+            "baseColorFactor": m.base_color,
+            "metallicFactor": m.metallic,
+            "roughnessFactor": m.roughness,
+        });
+        if let Some(i) = tex(&m.base_color_texture) {
+            pbr["baseColorTexture"] = json!({ "index": i });
+        }
+        if let Some(i) = tex(&m.metallic_roughness_texture) {
+            pbr["metallicRoughnessTexture"] = json!({ "index": i });
+        }
+        let mut mat = json!({
+            "name": m.name,
+            "pbrMetallicRoughness": pbr,
+            "emissiveFactor": m.emissive,
+            "doubleSided": m.double_sided,
+        });
+        if let Some(i) = tex(&m.normal_texture) {
+            mat["normalTexture"] = json!({ "index": i, "scale": m.normal_scale });
+        }
+        if let Some(i) = tex(&m.occlusion_texture) {
+            mat["occlusionTexture"] = json!({ "index": i, "strength": m.occlusion_strength });
+        }
+        if let Some(i) = tex(&m.emissive_texture) {
+            mat["emissiveTexture"] = json!({ "index": i });
+        }
+        match m.alpha {
+            AlphaMode::Opaque => mat["alphaMode"] = json!("OPAQUE"),
+            AlphaMode::Mask(cut) => {
+                mat["alphaMode"] = json!("MASK");
+                mat["alphaCutoff"] = json!(cut);
+            }
+            AlphaMode::Blend => mat["alphaMode"] = json!("BLEND"),
+        }
+        self.materials.push(mat);
+        let i = self.materials.len() - 1;
+        self.material_of.insert(key, i);
+        i
+    }
+
+    /// A texture of `image` sampled by `sampler`: the image PNG-encoded once (the same
+    /// pixels as decoded), the sampler written once.
+    fn texture(
+        &mut self,
+        w: &mut Writer,
+        image: &crate::gltf::Image,
+        sampler: crate::gltf::Sampler,
+    ) -> usize {
+        use crate::gltf::Wrap;
+        let pixels = std::sync::Arc::as_ptr(&image.rgba);
+        if let Some(&t) = self.texture_of.get(&(pixels, sampler)) {
+            return t;
+        }
+        let source = match self.image_of.get(&pixels) {
+            Some(&i) => i,
+            None => {
+                let mut png = Vec::new();
+                let encoded = image::codecs::png::PngEncoder::new(&mut png);
+                let ok = image::ImageEncoder::write_image(
+                    encoded,
+                    &image.rgba,
+                    image.width,
+                    image.height,
+                    image::ExtendedColorType::Rgba8,
+                )
+                .is_ok();
+                if !ok {
+                    png.clear();
+                }
+                let view = w.view(&png);
+                self.images
+                    .push(json!({ "bufferView": view, "mimeType": "image/png" }));
+                let i = self.images.len() - 1;
+                self.image_of.insert(pixels, i);
+                i
+            }
+        };
+        let sampler_index = *self.sampler_of.entry(sampler).or_insert_with(|| {
+            let wrap = |m: Wrap| match m {
+                Wrap::Repeat => 10497,
+                Wrap::ClampToEdge => 33071,
+                Wrap::MirroredRepeat => 33648,
+            };
+            let min = match (sampler.min_nearest, sampler.mipmaps) {
+                (true, false) => 9728,
+                (false, false) => 9729,
+                (true, true) => 9986,
+                (false, true) => 9987,
+            };
+            self.samplers.push(json!({
+                "wrapS": wrap(sampler.wrap_u),
+                "wrapT": wrap(sampler.wrap_v),
+                "magFilter": if sampler.mag_nearest { 9728 } else { 9729 },
+                "minFilter": min,
+            }));
+            self.samplers.len() - 1
+        });
+        self.textures
+            .push(json!({ "sampler": sampler_index, "source": source }));
+        let t = self.textures.len() - 1;
+        self.texture_of.insert((pixels, sampler), t);
+        t
+    }
+}
+
 /// The bake as a binary glTF (`.glb`).
 pub fn to_glb(bake: &Bake) -> Vec<u8> {
     let mut w = Writer::default();
+    let mut looks = Looks::default();
     let mut nodes: Vec<Value> = Vec::new();
     let mut meshes: Vec<Value> = Vec::new();
     let mut skins: Vec<Value> = Vec::new();
@@ -233,6 +396,19 @@ pub fn to_glb(bake: &Bake) -> Vec<u8> {
             "attributes": {"POSITION": pos, "NORMAL": nrm, "JOINTS_0": joints, "WEIGHTS_0": weights},
             "indices": idx,
         }]});
+        if let Some(look) = &skin.look {
+            let n = skin.positions.len();
+            let prim = &mut mesh["primitives"][0];
+            if look.uvs.len() == n && n > 0 {
+                let uv: Vec<f32> = look.uvs.iter().flat_map(|v| v.to_array()).collect();
+                prim["attributes"]["TEXCOORD_0"] = json!(w.floats(&uv, "VEC2", 2, false));
+            }
+            if look.colors.len() == n && n > 0 {
+                let c: Vec<f32> = look.colors.iter().flatten().copied().collect();
+                prim["attributes"]["COLOR_0"] = json!(w.floats(&c, "VEC4", 4, false));
+            }
+            prim["material"] = json!(looks.material(&mut w, look));
+        }
         let targets = skin.morph_targets();
         // Per frame, one weight per target.
         let weights_at = |frame: usize| -> Vec<f32> {
@@ -329,6 +505,16 @@ pub fn to_glb(bake: &Bake) -> Vec<u8> {
     });
     if !skins.is_empty() {
         doc["skins"] = json!(skins);
+    }
+    for (key, list) in [
+        ("materials", looks.materials),
+        ("textures", looks.textures),
+        ("samplers", looks.samplers),
+        ("images", looks.images),
+    ] {
+        if !list.is_empty() {
+            doc[key] = json!(list);
+        }
     }
     if !channels.is_empty() {
         doc["animations"] = json!([{"name": "bake", "samplers": samplers, "channels": channels}]);
