@@ -1886,3 +1886,30 @@ fn a_killed_bake_leaves_the_old_file_as_it_was() {
     assert_eq!(names(), ["scene.glb"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A command never writes over a file it reads unless asked with --force.
+#[test]
+fn writing_over_the_file_being_read_needs_force() {
+    let dir = std::env::temp_dir().join(format!("tendon-cli-force-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let fox = dir.join("Fox.glb");
+    std::fs::copy(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb"),
+        &fox,
+    )
+    .unwrap();
+    let before = std::fs::read(&fox).unwrap();
+    let f = fox.to_str().unwrap();
+    let refused = format!("{f} is the file being read: give --force to write over it");
+    fails_with(
+        &tendon(&["bake", f, "--seconds", "0.1", "--out", f]),
+        &refused,
+    );
+    fails_with(&tendon(&["retarget", f, "--onto", f, "--out", f]), &refused);
+    assert_eq!(std::fs::read(&fox).unwrap(), before);
+    let o = tendon(&["bake", f, "--seconds", "0.1", "--out", f, "--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(std::fs::read(&fox).unwrap(), before);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

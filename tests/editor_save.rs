@@ -109,3 +109,47 @@ fn a_pose_edited_in_the_ui_is_what_the_saved_gltf_holds() {
     assert!(moved >= 1, "the edit moves the joints below the bone");
     let _ = std::fs::remove_file(&path);
 }
+
+/// Save onto the file the scene was opened from asks once more (a second click) before
+/// writing over it; onto another path it writes at once. The status line says which.
+#[test]
+fn save_asks_once_more_before_writing_over_the_opened_file() {
+    let dir = std::env::temp_dir().join(format!("tendon-opened-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let opened = dir.join("scene.glb");
+    std::fs::write(&opened, b"the scene as opened").unwrap();
+    let mut app = human();
+    let mut editor = Editor {
+        save_path: opened.to_string_lossy().into_owned(),
+        opened: Some(opened.clone()),
+        ..Editor::default()
+    };
+    editor.save(&mut app);
+    assert!(
+        editor.status.ends_with("press Save again to write over it"),
+        "{}",
+        editor.status
+    );
+    assert_eq!(std::fs::read(&opened).unwrap(), b"the scene as opened");
+    editor.save(&mut app);
+    assert!(
+        std::fs::read(&opened).unwrap().starts_with(b"glTF"),
+        "{}",
+        editor.status
+    );
+    let other = dir.join("copy.glb");
+    editor.save_path = other.to_string_lossy().into_owned();
+    editor.save(&mut app);
+    assert!(other.exists(), "{}", editor.status);
+    // An error names the path and keeps the edits: a folder that is not there.
+    editor.save_path = dir.join("missing/x.glb").to_string_lossy().into_owned();
+    editor.save(&mut app);
+    assert!(
+        editor.status.starts_with("not saved: "),
+        "{}",
+        editor.status
+    );
+    assert!(editor.status.contains("missing/x.glb"), "{}", editor.status);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -163,6 +163,17 @@ pub fn capped(text: &str) -> std::borrow::Cow<'_, str> {
     }
 }
 
+/// Refuses to write `out` over `read` (a file the command opened) unless `force`.
+pub fn not_over(read: &std::path::Path, out: &std::path::Path, force: bool) -> Result<()> {
+    if !force && tendon::io::files::same_file(read, out) {
+        return Err(CliError::Usage(format!(
+            "{} is the file being read: give --force to write over it",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Writes `bytes` in place of `path` so that an interrupted write leaves what was
 /// there ([`tendon_io::files`]).
 pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<()> {

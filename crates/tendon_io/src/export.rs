@@ -107,15 +107,9 @@ impl Writer {
         count: usize,
         extra: Value,
     ) -> usize {
-        while !self.bin.len().is_multiple_of(4) {
-            self.bin.push(0);
-        }
-        let offset = self.bin.len();
-        self.bin.extend_from_slice(bytes);
-        self.views
-            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+        let view = self.view(bytes);
         let mut a = json!({
-            "bufferView": self.views.len() - 1,
+            "bufferView": view,
             "componentType": component,
             "count": count,
             "type": ty,

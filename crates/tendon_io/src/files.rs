@@ -79,6 +79,14 @@ impl Drop for AtomicFile {
     }
 }
 
+/// Whether `a` and `b` name the same existing file (links and `..` followed).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
 /// Writes `bytes` in place of `path` through an [`AtomicFile`].
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let mut f = AtomicFile::create(path)?;

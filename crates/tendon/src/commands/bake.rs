@@ -20,10 +20,18 @@ pub struct BakeArgs {
     /// Output file (.glb).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write over the scene's own file when --out names it.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Bakes the frames and writes the file.
 pub fn bake(args: &BakeArgs, limits: &Limits) -> Result<()> {
+    crate::error::not_over(
+        std::path::Path::new(&args.scene.scene),
+        &args.out,
+        args.force,
+    )?;
     let Frames { seconds, fps } = args.frames;
     check_frames(&args.frames, limits.max_frames)?;
     check_ticks(seconds, args.frames.tick(), limits.max_ticks)?;

@@ -74,6 +74,7 @@ pub fn play(args: &PlayArgs) -> Result<()> {
                 .file_stem()
                 .map_or("scene".into(), |s| s.to_string_lossy())
         ),
+        opened: Path::new(scene).is_file().then(|| scene.into()),
         ..Editor::default()
     };
     editor.style.look = args.look;

@@ -28,6 +28,9 @@ pub struct RetargetArgs {
     /// Where the target with the retargeted clips is written (.glb).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write over a file being read when --out names it.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// A glTF file, loaded.
@@ -61,6 +64,9 @@ pub fn between(
 
 /// Retargets and writes the file.
 pub fn retarget(args: &RetargetArgs) -> Result<()> {
+    for read in [&args.source, &args.onto] {
+        crate::error::not_over(read, &args.out, args.force)?;
+    }
     let src = asset(&args.source)?;
     let mut dst = asset(&args.onto)?;
     let r = between(

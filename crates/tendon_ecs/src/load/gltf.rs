@@ -46,16 +46,7 @@ pub fn spawn_gltf(
         Some(c) => Some(asset.clip(c).ok_or_else(|| LoadError::UnknownClip {
             file: file.to_owned(),
             clip: c.to_owned(),
-            known: if asset.clips.is_empty() {
-                "none".to_owned()
-            } else {
-                asset
-                    .clips
-                    .iter()
-                    .map(|c| c.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            },
+            known: asset.clip_names(),
         })?),
     };
     let limit = crate::load::LoadLimits::of(world).max_vertices;

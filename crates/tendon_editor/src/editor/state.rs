@@ -26,6 +26,12 @@ pub struct Editor {
     pub playback: RealTime,
     /// Where "Save" writes (a `.glb`: the scene baked over its animation range).
     pub save_path: String,
+    /// The file the scene was opened from: Save asks once more (a second click) before
+    /// writing over it.
+    pub opened: Option<std::path::PathBuf>,
+    /// Set by a first Save onto [`opened`](Self::opened): the next Save onto the same
+    /// path writes.
+    pub confirm_overwrite: Option<std::path::PathBuf>,
     /// The last message (saved, refused edit, …).
     pub status: String,
     /// Frame that "Move key" moves the current keys to.
@@ -84,6 +90,8 @@ impl Default for Editor {
             },
             playback: RealTime::default(),
             save_path: "edited.glb".into(),
+            opened: None,
+            confirm_overwrite: None,
             status: String::new(),
             move_to_frame: 0.0,
             player: PlayerControls::default(),

@@ -45,17 +45,37 @@ impl Editor {
             ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(140.0))
                 .labelled_by(ui.label("path").id);
             if ui.button("Save").clicked() {
-                let path = std::path::PathBuf::from(&self.save_path);
-                let end = animation_end(app.world_mut());
-                let fps = app.clock().frame_rate;
-                self.status = match tendon_ecs::bake::save_glb(app, &path, end, fps) {
-                    Ok(saved) => saved.to_string(),
-                    Err(e) => format!("not saved: {e}"),
-                };
+                self.save(app);
             }
             ui.separator();
             // A long line ends in an ellipsis within the toolbar; hovering shows it whole.
             ui.add(egui::Label::new(&self.status).truncate());
         });
+    }
+
+    /// Save: the scene baked into `save_path`; onto the file it was opened from only
+    /// when asked twice in a row. The status line says what happened (an error names
+    /// the path and what went wrong; the edits stay).
+    pub fn save(&mut self, app: &mut Headless) {
+        let path = std::path::PathBuf::from(&self.save_path);
+        let onto_opened = self
+            .opened
+            .as_deref()
+            .is_some_and(|o| tendon_io::files::same_file(o, &path));
+        if onto_opened && self.confirm_overwrite.as_deref() != Some(path.as_path()) {
+            self.status = format!(
+                "{} is the file this scene was opened from: press Save again to write over it",
+                path.display()
+            );
+            self.confirm_overwrite = Some(path);
+            return;
+        }
+        self.confirm_overwrite = None;
+        let end = animation_end(app.world_mut());
+        let fps = app.clock().frame_rate;
+        self.status = match tendon_ecs::bake::save_glb(app, &path, end, fps) {
+            Ok(saved) => saved.to_string(),
+            Err(e) => format!("not saved: {e}"),
+        };
     }
 }

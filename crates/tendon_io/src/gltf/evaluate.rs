@@ -20,6 +20,16 @@ impl Asset {
             })
     }
 
+    /// The clips' names, comma-separated (`none` without clips): what an error about a
+    /// clip the file lacks lists.
+    pub fn clip_names(&self) -> String {
+        if self.clips.is_empty() {
+            return "none".to_owned();
+        }
+        let names: Vec<&str> = self.clips.iter().map(|c| c.name.as_str()).collect();
+        names.join(", ")
+    }
+
     /// Every node's pose at `time` of `clip` (rest where a node is not animated; no
     /// clip gives the rest pose). With `looping`, time wraps by the clip's duration;
     /// otherwise it clamps.

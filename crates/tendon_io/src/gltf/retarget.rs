@@ -89,16 +89,7 @@ impl FileRetarget {
         let index = source.clip(clip).ok_or_else(|| RetargetFileError::NoClip {
             file: source_file.to_owned(),
             clip: clip.to_owned(),
-            known: if source.clips.is_empty() {
-                "none".to_owned()
-            } else {
-                source
-                    .clips
-                    .iter()
-                    .map(|c| c.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            },
+            known: source.clip_names(),
         })?;
         let Some(played) = source.rig_clip(&self.source, index) else {
             return Err(RetargetFileError::NoClip {
