@@ -1913,3 +1913,53 @@ fn writing_over_the_file_being_read_needs_force() {
     assert_ne!(std::fs::read(&fox).unwrap(), before);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `tendon convert` loses nothing: every sample model written as one GLB and as one
+/// self-contained .gltf loads back as the same asset (nodes, meshes, skins, clips,
+/// materials, images, warnings), and scenes it cannot write say so.
+#[test]
+fn convert_writes_every_sample_as_glb_and_gltf_and_loads_back_the_same() {
+    let Some(dir) = gltf_samples() else { return };
+    let out = std::env::temp_dir().join(format!("tendon-cli-convert-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let mut converted = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if !matches!(ext, "glb" | "gltf") {
+            continue;
+        }
+        let original = tendon_io::gltf::load(&path).unwrap();
+        for to in ["glb", "gltf"] {
+            let target = out.join(format!("converted.{to}"));
+            let o = tendon(&[
+                "convert",
+                path.to_str().unwrap(),
+                "--out",
+                target.to_str().unwrap(),
+            ]);
+            assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
+            let back = tendon_io::gltf::load(&target).unwrap();
+            assert!(
+                back == original,
+                "{} as .{to} loads back otherwise",
+                path.display()
+            );
+            converted += 1;
+        }
+    }
+    assert!(converted >= 20, "{converted}");
+    fails_with(
+        &tendon(&[
+            "convert",
+            dir.join("Fox.glb").to_str().unwrap(),
+            "--out",
+            out.join("fox.js3d").to_str().unwrap(),
+        ]),
+        &format!(
+            "{}: convert writes .glb or .gltf (a .js3d writer does not exist yet)",
+            out.join("fox.js3d").display()
+        ),
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}

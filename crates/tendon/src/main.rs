@@ -62,6 +62,9 @@ enum Command {
     /// Plays another file's clips on a file's character (a bone map from names, chains
     /// and an optional map file) and writes that file with the retargeted clips added.
     Retarget(commands::retarget::RetargetArgs),
+    /// Writes a glTF or GLB file as one GLB or one self-contained .gltf, losing nothing
+    /// (its JSON, buffers and images kept as they are).
+    Convert(commands::convert::ConvertArgs),
 }
 
 /// Without a command: the default scene, in the viewer where there is a display and a
@@ -95,6 +98,7 @@ fn main_inner(cli: Cli) -> Result<()> {
         Some(Command::Info(a)) => info::print(a),
         Some(Command::Bench(a)) => bench::bench(a),
         Some(Command::Retarget(a)) => commands::retarget::retarget(a),
+        Some(Command::Convert(a)) => commands::convert::convert(a),
     }
 }
 

@@ -2,6 +2,7 @@
 
 pub mod bake;
 pub mod bench;
+pub mod convert;
 pub mod info;
 #[cfg(feature = "render")]
 pub mod play;

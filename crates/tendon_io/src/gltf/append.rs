@@ -283,6 +283,25 @@ fn mime_of(uri: &str, data: &[u8]) -> &'static str {
     }
 }
 
+/// The GLB bytes `glb` (as [`with_animations`] writes) as one `.gltf` JSON file, its
+/// binary chunk carried as a base64 data URI.
+pub fn glb_to_embedded_gltf(glb: &[u8], file: &Path) -> Result<Vec<u8>, IoError> {
+    use base64::Engine;
+    let l = Loader {
+        file: file.to_owned(),
+        bytes: glb.len(),
+    };
+    let (mut root, blob) = split(&l, glb)?;
+    if let Some(bin) = blob.filter(|b| !b.is_empty()) {
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(bin)
+        );
+        root["buffers"] = json!([{ "byteLength": bin.len(), "uri": uri }]);
+    }
+    Ok(serde_json::to_vec(&root).expect("a JSON value serialises"))
+}
+
 /// A GLB of `root` and `bin`.
 fn glb(root: &Value, bin: &[u8]) -> Vec<u8> {
     let mut text = serde_json::to_vec(root).expect("a JSON value serialises");

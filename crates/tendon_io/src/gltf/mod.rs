@@ -26,7 +26,7 @@ mod rig;
 mod skins;
 mod validate;
 
-pub use append::{ChannelPath, NewAnimation, NewChannel, with_animations};
+pub use append::{ChannelPath, NewAnimation, NewChannel, glb_to_embedded_gltf, with_animations};
 pub use import::{from_slice, load};
 pub use model::*;
 pub use retarget::{FileRetarget, RetargetFileError};
