@@ -34,13 +34,14 @@ pub struct Row {
 }
 
 /// The names [`run`]'s `only` picks rows by, in the order they run.
-pub const NAMES: [&str; 12] = [
+pub const NAMES: [&str; 13] = [
     "splines",
     "fk",
     "skinning",
     "particles",
     "deforming-particles",
     "crowd",
+    "retarget",
     "foxes",
     "fading-foxes",
     "inertial-foxes",
@@ -85,6 +86,9 @@ pub fn run(
     }
     if wanted("crowd") {
         push(crowd(1000 / scale, reps), &mut progress);
+    }
+    if wanted("retarget") {
+        push(retarget(1000 / scale, reps), &mut progress);
     }
     // Every row from `foxes` on needs Fox.glb (NAMES lists them last).
     let fox_rows = &NAMES[NAMES
@@ -191,6 +195,103 @@ fn joint_entity_fox(
             p.indices.clone(),
         ));
     }
+}
+
+/// `count` RiggedFigures playing CesiumMan's walk retargeted every tick (the source
+/// clip sampled on CesiumMan's rig, [`Retargeter::run_with`], FK of the target) against
+/// the same RiggedFigures playing their own clip (sampled, FK): the run-time cost of
+/// retargeting. Characters in parallel; both from `../shared/gltf`.
+///
+/// [`Retargeter::run_with`]: tendon_core::retarget::Retargeter::run_with
+fn retarget(count: usize, reps: usize) -> Row {
+    use tendon_core::animation::{SamplingCache, SamplingJob};
+    use tendon_core::retarget::{BoneMap, RetargetOptions, RetargetScratch, Retargeter};
+    use tendon_core::skeleton::Transform;
+    let work = format!("{count} RiggedFigures playing CesiumMan's walk retargeted every tick");
+    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf");
+    let load = |f: &str| tendon_io::gltf::load(&shared.join(f)).ok();
+    let (Some(cesium), Some(figure)) = (load("CesiumMan.glb"), load("RiggedFigure.glb")) else {
+        return row(format!("{work}: ../shared/gltf is absent"), Timing::NONE, "none");
+    };
+    let (Some(s), Some(t)) = (cesium.skin_rig(0), figure.skin_rig(0)) else {
+        return row(format!("{work}: no skins"), Timing::NONE, "none");
+    };
+    let (Some(walk), Some(own)) = (cesium.rig_clip(&s, 0), figure.rig_clip(&t, 0)) else {
+        return row(format!("{work}: no clips"), Timing::NONE, "none");
+    };
+    let Ok(r) = BoneMap::new(&s.rig, &t.rig, &[])
+        .and_then(|m| Retargeter::new(&s.rig, &t.rig, m, RetargetOptions::default()))
+    else {
+        return row(format!("{work}: the rigs do not map"), Timing::NONE, "none");
+    };
+    struct Figure {
+        time: f32,
+        cache: SamplingCache,
+        source: Vec<Transform>,
+        pose: Vec<Transform>,
+        scratch: RetargetScratch,
+        locals: Vec<Affine3A>,
+        models: Vec<Affine3A>,
+    }
+    let mut figures: Vec<Figure> = (0..count)
+        .map(|i| Figure {
+            time: (i as f32 * 0.0137) % walk.duration().max(1e-3),
+            cache: SamplingCache::default(),
+            source: s.rig.rest.clone(),
+            pose: t.rig.rest.clone(),
+            scratch: RetargetScratch::default(),
+            locals: vec![Affine3A::IDENTITY; t.rig.len()],
+            models: vec![Affine3A::IDENTITY; t.rig.len()],
+        })
+        .collect();
+    let fk = |f: &mut Figure| {
+        for (l, p) in f.locals.iter_mut().zip(&f.pose) {
+            *l = p.to_affine();
+        }
+        let _ = black_box(
+            LocalToModelJob {
+                parents: &t.rig.parents,
+                locals: &f.locals,
+                root: Affine3A::IDENTITY,
+                models: &mut f.models,
+            }
+            .run(),
+        );
+    };
+    let dt = 1.0 / 60.0;
+    let tm = paired(reps, |tendon| {
+        figures.par_iter_mut().for_each(|f| {
+            f.time += dt;
+            if tendon {
+                let time = f.time % walk.duration().max(1e-3);
+                let sampled = SamplingJob {
+                    clip: &walk,
+                    time,
+                    cache: &mut f.cache,
+                    rest: &s.rig.rest,
+                    out: &mut f.source,
+                }
+                .run();
+                if sampled.is_ok() {
+                    let _ = black_box(r.run_with(&f.source, &mut f.pose, &mut f.scratch));
+                }
+            } else {
+                let time = f.time % own.duration().max(1e-3);
+                let _ = black_box(
+                    SamplingJob {
+                        clip: &own,
+                        time,
+                        cache: &mut f.cache,
+                        rest: &t.rig.rest,
+                        out: &mut f.pose,
+                    }
+                    .run(),
+                );
+            }
+            fk(f);
+        });
+    });
+    row(work, tm, "the same RiggedFigures playing their own clip (sampled, FK)")
 }
 
 /// Fox.glb: from the repository's assets, else `../shared` beside it.

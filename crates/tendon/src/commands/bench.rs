@@ -17,7 +17,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
     /// Run only the named rows (repeatable): splines, fk, skinning, particles,
-    /// deforming-particles, crowd, foxes, fading-foxes, inertial-foxes, pinned-foxes, footed-foxes, machine-foxes.
+    /// deforming-particles, crowd, retarget, foxes, fading-foxes, inertial-foxes, pinned-foxes, footed-foxes, machine-foxes.
     #[arg(long, value_name = "ROW", value_parser = clap::builder::PossibleValuesParser::new(bench::NAMES))]
     pub only: Vec<String>,
     /// The fewest timed pairs per row (each row reports medians; default 15, and a
