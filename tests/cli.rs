@@ -1816,17 +1816,64 @@ fn clip_from_plays_another_files_clip_as_retarget_writes_it() {
             "at {time}"
         );
     }
+    // On the built-in human (a Scotty3D skeleton): its shins swing as CesiumMan's do
+    // (within 15 degrees, the legs fixed up by IK and the body by its reach), not as in
+    // its own walk (more than 30 degrees off at each time).
+    let joint_positions =
+        |args: &[&str]| -> std::collections::HashMap<String, tendon_core::glam::Vec3> {
+            let o = tendon(args);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let snap: Snapshot = serde_json::from_str(&stdout(&o)).unwrap();
+            snap.skeletons[0]
+                .joints
+                .iter()
+                .map(|j| {
+                    let p = tendon_core::glam::Vec3::new(j.world[12], j.world[13], j.world[14]);
+                    (j.name.clone(), p)
+                })
+                .collect()
+        };
+    let bone = |p: &std::collections::HashMap<String, tendon_core::glam::Vec3>,
+                a: &str,
+                b: &str| { (p[b] - p[a]).normalize() };
+    let cesium = src.to_str().unwrap();
+    for time in ["0.3", "0.9", "1.5"] {
+        let theirs = joint_positions(&["sample", cesium, "--time", time, "--json"]);
+        let want = bone(&theirs, "leg_joint_L_2", "leg_joint_L_3");
+        let played = joint_positions(&[
+            "sample",
+            "human",
+            "--clip-from",
+            &from,
+            "--time",
+            time,
+            "--json",
+        ]);
+        let own = joint_positions(&["sample", "human", "--time", time, "--json"]);
+        let (a, b) = (
+            bone(&played, "shin_l", "foot_l")
+                .angle_between(want)
+                .to_degrees(),
+            bone(&own, "shin_l", "foot_l")
+                .angle_between(want)
+                .to_degrees(),
+        );
+        assert!(
+            a < 15.0 && b > 30.0,
+            "at {time}: {a} retargeted, {b} its own walk"
+        );
+    }
     fails_with(
         &tendon(&[
             "sample",
-            "human",
+            "waterfall",
             "--clip-from",
             &from,
             "--time",
             "0",
             "--json",
         ]),
-        "--clip-from plays on a glTF file's characters, and human is not a .gltf or .glb file",
+        "--clip-from plays on a scene's characters or skeletons, and waterfall has none",
     );
     let o = tendon(&[
         "sample",

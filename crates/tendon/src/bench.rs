@@ -211,7 +211,11 @@ fn retarget(count: usize, reps: usize) -> Row {
     let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/gltf");
     let load = |f: &str| tendon_io::gltf::load(&shared.join(f)).ok();
     let (Some(cesium), Some(figure)) = (load("CesiumMan.glb"), load("RiggedFigure.glb")) else {
-        return row(format!("{work}: ../shared/gltf is absent"), Timing::NONE, "none");
+        return row(
+            format!("{work}: ../shared/gltf is absent"),
+            Timing::NONE,
+            "none",
+        );
     };
     let (Some(s), Some(t)) = (cesium.skin_rig(0), figure.skin_rig(0)) else {
         return row(format!("{work}: no skins"), Timing::NONE, "none");
@@ -291,7 +295,11 @@ fn retarget(count: usize, reps: usize) -> Row {
             fk(f);
         });
     });
-    row(work, tm, "the same RiggedFigures playing their own clip (sampled, FK)")
+    row(
+        work,
+        tm,
+        "the same RiggedFigures playing their own clip (sampled, FK)",
+    )
 }
 
 /// Fox.glb: from the repository's assets, else `../shared` beside it.

@@ -73,7 +73,7 @@ pub use particles::{Emitter, Particle, animate_emitter_tracks, simulate_particle
 pub use plugin::{OwnPropagation, TendonPlugin, TendonSet};
 pub use runner::{Headless, RealTime, TickStats};
 pub use skeleton::{
-    Skeleton, SkeletonClip, SkeletonClips, UNNAMED_CLIP, animate_bone_tracks,
+    AddedClips, Skeleton, SkeletonClip, SkeletonClips, UNNAMED_CLIP, animate_bone_tracks,
     animate_skeleton_clips, play_skeleton_clips, pose_skeletons, rig_skeletons, root_motion_root,
     skeleton_clips,
 };

@@ -448,6 +448,12 @@ fn asset_fits(asset: &CharacterAsset, skeleton: &Skeleton, played: bool) -> bool
             })
 }
 
+/// Clips from elsewhere (another file's clip retargeted onto the skeleton's joints) that
+/// a played skeleton plays after its own: kept when its character is rebuilt from its
+/// bones.
+#[derive(Component, Debug, Clone, Default)]
+pub struct AddedClips(pub Vec<Arc<Clip>>);
+
 /// Animate (first): keeps every Scotty3D skeleton's [`Character`] and [`CharacterSkin`]
 /// in step with its bones, skeletons in parallel. The rig is rebuilt only when an edit
 /// changes the bones' parents or names (for a skeleton played by an [`Animator`], also
@@ -464,6 +470,7 @@ pub fn rig_skeletons(
         Option<Ref<SkeletonClips>>,
         Option<Ref<Animator>>,
         Option<&Transform>,
+        Option<&AddedClips>,
     )>,
     tracks: Query<(Entity, &SplineTrack)>,
     changed: Query<(), Changed<SplineTrack>>,
@@ -480,7 +487,7 @@ pub fn rig_skeletons(
     };
     let mut items: Vec<_> = skeletons
         .iter_mut()
-        .filter(|(e, skeleton, character, skin, clips, animator, _)| {
+        .filter(|(e, skeleton, character, skin, clips, animator, _, _)| {
             skeleton.is_changed()
                 || character.is_changed()
                 || skin.is_changed()
@@ -489,9 +496,8 @@ pub fn rig_skeletons(
                 || unplayed.contains(e)
         })
         .collect();
-    items
-        .par_iter_mut()
-        .for_each(|(e, skeleton, character, skin, clips, animator, frame)| {
+    items.par_iter_mut().for_each(
+        |(e, skeleton, character, skin, clips, animator, frame, added)| {
             let played = animator.is_some();
             let sources_changed = sources_changed(clips, played);
             let skeleton = &**skeleton;
@@ -502,13 +508,16 @@ pub fn rig_skeletons(
                         .filter(|(o, t)| poses_skeleton(*o, t, *e))
                         .map(|(_, t)| t)
                         .collect();
-                    let clips = skeleton_clips(
+                    let mut clips = skeleton_clips(
                         skeleton,
                         clips.as_deref(),
                         own.iter().copied(),
                         clock.frame_rate,
                         &(*frame).copied().unwrap_or_default(),
                     );
+                    if let Some(added) = added {
+                        clips.extend(added.0.iter().cloned());
+                    }
                     skeleton_asset(skeleton, clips, walks_by_tracks(skeleton, &own))
                 } else {
                     CharacterAsset {
@@ -525,7 +534,8 @@ pub fn rig_skeletons(
             }
             skin.inverse_bind.resize(n, Affine3A::IDENTITY);
             skeleton.rig.inverse_bind_into(&mut skin.inverse_bind);
-        });
+        },
+    );
 }
 
 /// Animate (last): every Scotty3D skeleton's bones and its character's local pose are

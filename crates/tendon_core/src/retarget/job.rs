@@ -146,6 +146,17 @@ impl Retargeter {
             .filter(|&j| Some(j) == first_mapped || matches!(parts[j], Part::Hips | Part::Root))
             .filter_map(|j| map.sources[j].map(|p| (j, p.a as usize)))
             .collect();
+        // A rig of several roots (the Scotty3D human's spine and hips all start at its
+        // base) carries the travel at every root, from the first carrier's source.
+        if let Some(&(_, src)) = carriers.first()
+            && target.parents.iter().filter(|&&p| p == NO_PARENT).count() > 1
+        {
+            for j in (0..target.len()).filter(|&j| target.parents[j] == NO_PARENT) {
+                if !carriers.iter().any(|(c, _)| *c == j) {
+                    carriers.push((j, src));
+                }
+            }
+        }
         carriers.dedup();
         // The hips' heights: the first carrier that is the hips, else the first.
         let hips = carriers

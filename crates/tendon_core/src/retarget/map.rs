@@ -120,6 +120,19 @@ impl BoneMap {
                 how[j] = Some(MappedBy::Name);
             }
         }
+        // The hips are the start of the spine chain whatever they are called (the
+        // Scotty3D human's root bone is `spine`).
+        if let (Some(&t), Some(&s)) = (
+            tgt.chain(Region::Spine, Side::Center).first(),
+            src.chain(Region::Spine, Side::Center).first(),
+        ) && sources[t].is_none()
+            && !decided[t]
+            && !taken[s]
+        {
+            taken[s] = true;
+            sources[t] = Some(SourcePoint::joint(s as u32));
+            how[t] = Some(MappedBy::Chain);
+        }
         // The top of the spine and the head are the ends of their chains whatever they
         // are called (`Spine2` against `chest`).
         for region in [Region::Spine, Region::Neck] {

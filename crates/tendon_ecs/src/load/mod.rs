@@ -12,6 +12,7 @@ mod character;
 mod gltf;
 mod js3d;
 mod options;
+mod retarget;
 mod states;
 
 pub use character::CharacterTemplate;
@@ -265,7 +266,10 @@ fn spawn_retargeted(
     from: &ClipFrom,
 ) -> Result<(Loaded, String), LoadError> {
     let SceneSource::Gltf(path) = source(scene)? else {
-        return Err(OptionsError::ClipFromNeedsGltf(scene.to_owned()).into());
+        // Scotty3D skeletons: the scene as it is, then the clip on each skeleton.
+        let loaded = spawn(world, scene, None)?;
+        let name = retarget::play_on_skeletons(world, scene, from)?;
+        return Ok((loaded, name));
     };
     let mut asset = tendon_io::gltf::load(path)?;
     let src = tendon_io::gltf::load(&from.file)?;

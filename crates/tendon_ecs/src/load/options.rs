@@ -106,8 +106,8 @@ pub enum OptionsError {
     /// Another file's clip and one of the scene's own both asked for.
     #[error("--clip-from plays another file's clip instead of the scene's own: leave out --clip")]
     ClipFromAndClip,
-    /// Another file's clip asked for on a scene that is not a glTF file.
-    #[error("--clip-from plays on a glTF file's characters, and {0} is not a .gltf or .glb file")]
+    /// Another file's clip asked for on a scene with no character or skeleton to play it.
+    #[error("--clip-from plays on a scene's characters or skeletons, and {0} has none")]
     ClipFromNeedsGltf(String),
     /// A state machine and a clip mix both asked for.
     #[error(
