@@ -240,3 +240,32 @@ fn a_baked_fox_keeps_its_material_texture_and_coordinates() {
     assert_eq!((i1.width, i1.height), (i0.width, i0.height));
     assert!(i1.rgba == i0.rgba, "the image's pixels changed");
 }
+
+/// A bake says what the scene has that a .glb of baked keys does not keep as such.
+#[test]
+fn a_bake_names_what_the_glb_does_not_keep() {
+    let fox = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/Fox.glb");
+    let mut app = scene(fox.to_str().unwrap(), None);
+    assert_eq!(
+        tendon::bake::baked_away(app.world_mut()),
+        ["clips Survey, Walk, Run (one baked clip)"]
+    );
+    let mut human = scene("human", None);
+    let lost = tendon::bake::baked_away(human.world_mut());
+    assert!(lost.contains(&"1 IK handle".to_owned()), "{lost:?}");
+    assert!(lost.contains(&"clips walk, idle (one baked clip)".to_owned()), "{lost:?}");
+    let mut waterfall = scene("waterfall", None);
+    let lost = tendon::bake::baked_away(waterfall.world_mut());
+    assert!(
+        lost.iter().any(|l| l.ends_with("(its particles as point clouds)")),
+        "{lost:?}"
+    );
+    // The editor's status line carries it.
+    let path = std::env::temp_dir().join(format!("tendon-lost-{}.glb", std::process::id()));
+    let saved = tendon::bake::save_glb(&mut human, &path, 0.2, 10.0).unwrap();
+    assert!(
+        saved.to_string().contains("; baked into keys, not kept: 1 IK handle"),
+        "{saved}"
+    );
+    std::fs::remove_file(&path).unwrap();
+}

@@ -268,6 +268,87 @@ pub struct Saved {
     pub frames: usize,
     /// Bytes written.
     pub bytes: usize,
+    /// What the scene has that a `.glb` of baked keys does not keep as such
+    /// ([`baked_away`]).
+    pub lost: Vec<String>,
+}
+
+/// What a scene has that a baked `.glb` keeps only as its effect (keys, point clouds),
+/// one item each: IK handles, spline tracks, emitters, colliders, state machines, and a
+/// character's several clips (one baked clip of the range shown). Empty when nothing
+/// would be lost.
+pub fn baked_away(world: &mut World) -> Vec<String> {
+    let count = |n: usize, one: &str, many: &str| match n {
+        0 => None,
+        1 => Some(format!("1 {one}")),
+        n => Some(format!("{n} {many}")),
+    };
+    let mut clip_sets: Vec<Vec<String>> = world
+        .query::<&Character>()
+        .iter(world)
+        .filter(|c| c.0.clips.len() > 1)
+        .map(|c| c.0.clips.iter().map(|c| c.name().to_owned()).collect())
+        .collect();
+    clip_sets.extend(
+        world
+            .query_filtered::<&crate::skeleton::SkeletonClips, Without<crate::character::Animator>>(
+            )
+            .iter(world)
+            .filter(|c| c.0.len() > 1)
+            .map(|c| {
+                c.0.iter()
+                    .enumerate()
+                    .map(|(i, c)| c.clip.clone().unwrap_or_else(|| format!("clip {i}")))
+                    .collect()
+            }),
+    );
+    // Instances share their clips: each set once.
+    clip_sets.sort();
+    clip_sets.dedup();
+    let clips: Vec<String> = clip_sets
+        .into_iter()
+        .map(|names| format!("clips {} (one baked clip)", names.join(", ")))
+        .collect();
+    [
+        count(
+            world.query::<&crate::ik::IkHandle>().iter(world).count(),
+            "IK handle",
+            "IK handles",
+        ),
+        count(
+            world
+                .query::<&crate::tracks::SplineTrack>()
+                .iter(world)
+                .count(),
+            "spline track",
+            "spline tracks",
+        ),
+        count(
+            world.query::<&Emitter>().iter(world).count(),
+            "emitter (its particles as point clouds)",
+            "emitters (their particles as point clouds)",
+        ),
+        count(
+            world
+                .query::<&crate::collider::Collider>()
+                .iter(world)
+                .count(),
+            "collider",
+            "colliders",
+        ),
+        count(
+            world
+                .query::<&crate::states::StateMachine>()
+                .iter(world)
+                .count(),
+            "state machine",
+            "state machines",
+        ),
+    ]
+    .into_iter()
+    .flatten()
+    .chain(clips)
+    .collect()
 }
 
 impl std::fmt::Display for Saved {
@@ -278,7 +359,11 @@ impl std::fmt::Display for Saved {
             self.path.display(),
             self.frames,
             self.bytes
-        )
+        )?;
+        if !self.lost.is_empty() {
+            write!(f, "; baked into keys, not kept: {}", self.lost.join(", "))?;
+        }
+        Ok(())
     }
 }
 
@@ -307,5 +392,6 @@ pub fn save_glb(
         path: path.to_owned(),
         frames: baked.frames,
         bytes: bytes.len(),
+        lost: baked_away(app.world_mut()),
     })
 }

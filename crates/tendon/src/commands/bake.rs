@@ -43,6 +43,7 @@ pub fn bake(args: &BakeArgs, limits: &Limits) -> Result<()> {
     });
     bar.finish_and_clear();
     let bytes = tendon_io::export::to_glb(&baked);
+    let lost = tendon::bake::baked_away(app.world_mut());
     crate::error::write_atomically(&args.out, &bytes)?;
     say(format_args!(
         "{}: {} frames at {fps} fps, {} skinned meshes, {} rigid meshes, {} bytes",
@@ -51,5 +52,12 @@ pub fn bake(args: &BakeArgs, limits: &Limits) -> Result<()> {
         baked.skins.len(),
         baked.meshes.len(),
         bytes.len()
+    ))?;
+    if lost.is_empty() {
+        return Ok(());
+    }
+    say(format_args!(
+        "baked into keys, not kept: {}",
+        lost.join(", ")
     ))
 }
