@@ -253,18 +253,24 @@ fn a_bake_names_what_the_glb_does_not_keep() {
     let mut human = scene("human", None);
     let lost = tendon::bake::baked_away(human.world_mut());
     assert!(lost.contains(&"1 IK handle".to_owned()), "{lost:?}");
-    assert!(lost.contains(&"clips walk, idle (one baked clip)".to_owned()), "{lost:?}");
+    assert!(
+        lost.contains(&"clips walk, idle (one baked clip)".to_owned()),
+        "{lost:?}"
+    );
     let mut waterfall = scene("waterfall", None);
     let lost = tendon::bake::baked_away(waterfall.world_mut());
     assert!(
-        lost.iter().any(|l| l.ends_with("(its particles as point clouds)")),
+        lost.iter()
+            .any(|l| l.ends_with("(its particles as point clouds)")),
         "{lost:?}"
     );
     // The editor's status line carries it.
     let path = std::env::temp_dir().join(format!("tendon-lost-{}.glb", std::process::id()));
     let saved = tendon::bake::save_glb(&mut human, &path, 0.2, 10.0).unwrap();
     assert!(
-        saved.to_string().contains("; baked into keys, not kept: 1 IK handle"),
+        saved
+            .to_string()
+            .contains("; baked into keys, not kept: 1 IK handle"),
         "{saved}"
     );
     std::fs::remove_file(&path).unwrap();
