@@ -1810,11 +1810,16 @@ fn clip_from_plays_another_files_clip_as_retarget_writes_it() {
             serde_json::from_str(&stdout(&written)).unwrap(),
         );
         assert_eq!(a.skeletons.len(), 1);
-        assert_eq!(
-            serde_json::to_string(&a.skeletons).unwrap(),
-            serde_json::to_string(&b.skeletons).unwrap(),
-            "at {time}"
-        );
+        // The file stores the baked keys as f32 and its reader normalises rotations
+        // again: the same pose to rounding.
+        let (ja, jb) = (&a.skeletons[0].joints, &b.skeletons[0].joints);
+        assert_eq!(ja.len(), jb.len());
+        for (x, y) in ja.iter().zip(jb) {
+            assert_eq!(x.name, y.name);
+            for (p, q) in x.world.iter().zip(&y.world) {
+                assert!((p - q).abs() < 1e-6, "{} at {time}: {p} vs {q}", x.name);
+            }
+        }
     }
     // On the built-in human (a Scotty3D skeleton): its shins swing as CesiumMan's do
     // (within 15 degrees, the legs fixed up by IK and the body by its reach), not as in

@@ -8,8 +8,7 @@ use super::map::{BoneMap, SourcePoint, rest_positions};
 use super::names::Part;
 use crate::animation::{Clip, JointCurve, JointTrack, SamplingCache, SamplingJob};
 use crate::skeleton::{
-    JointRig, LocalToModelJob, NO_PARENT, Transform, TwoBoneIk, TwoBoneIkJob, arc, check_parents,
-    limb_bend,
+    JointRig, NO_PARENT, Transform, TwoBoneIk, TwoBoneIkJob, arc, check_parents, limb_bend,
 };
 use crate::spline::{Interpolation, QuatInterpolation, QuatSpline, Spline};
 
@@ -63,25 +62,47 @@ pub struct Retargeter {
     forward: Vec3,
     /// Thigh, shin and foot of each leg solved after FK, with the source's foot.
     legs: Vec<([usize; 3], usize)>,
+    /// Source joints whose positions a run needs (the carriers' and the feet's sources
+    /// and what is above them): the rest need no FK.
+    source_placed: Vec<bool>,
+    /// Target joints whose model transforms a run needs (above the carriers, the legs).
+    target_placed: Vec<bool>,
+}
+
+/// `wanted` and every joint above them, marked.
+fn with_ancestors(parents: &[u32], wanted: impl IntoIterator<Item = usize>) -> Vec<bool> {
+    let mut marked = vec![false; parents.len()];
+    for j in wanted {
+        let mut k = j;
+        while k < marked.len() && !marked[k] {
+            marked[k] = true;
+            match parents[k] {
+                NO_PARENT => break,
+                p => k = p as usize,
+            }
+        }
+    }
+    marked
 }
 
 /// A retargeter's working memory, so [`Retargeter::run_with`] allocates nothing.
 #[derive(Debug, Clone, Default)]
 pub struct RetargetScratch {
     source_rotations: Vec<Quat>,
-    source_affine: Vec<Affine3A>,
     source_models: Vec<Affine3A>,
     deltas: Vec<Quat>,
     target_rotations: Vec<Quat>,
     target_models: Vec<Affine3A>,
 }
 
-/// Model-space rotation of each joint, from local rotations (uniform scales).
+/// Model-space rotation of each joint, from local rotations (uniform scales). Products
+/// of unit quaternions are left as they come (their length drifts by rounding only):
+/// what the retargeter writes is normalised once, at the end.
 fn model_rotations(parents: &[u32], locals: &[Transform], out: &mut [Quat]) {
     for j in 0..parents.len() {
         out[j] = match parents[j] {
             NO_PARENT => locals[j].rotation,
-            p => (out[p as usize] * locals[j].rotation).normalize(),
+            p => out[p as usize] * locals[j].rotation,
         };
     }
 }
@@ -201,6 +222,17 @@ impl Retargeter {
                 }
             }
         }
+        let source_placed = with_ancestors(
+            &source.parents,
+            carriers.iter().map(|c| c.1).chain(legs.iter().map(|l| l.1)),
+        );
+        let target_placed = with_ancestors(
+            &target.parents,
+            carriers
+                .iter()
+                .map(|c| c.0)
+                .chain(legs.iter().flat_map(|l| l.0)),
+        );
         Ok(Self {
             source: source.clone(),
             target: target.clone(),
@@ -213,6 +245,8 @@ impl Retargeter {
             up,
             forward: options.forward.normalize_or(Vec3::Z),
             legs,
+            source_placed,
+            target_placed,
         })
     }
 
@@ -253,24 +287,21 @@ impl Retargeter {
             .map_err(crate::skeleton::SkeletonError::from)?;
         let s = scratch;
         s.source_rotations.resize(ns, Quat::IDENTITY);
-        s.source_affine.resize(ns, Affine3A::IDENTITY);
         s.source_models.resize(ns, Affine3A::IDENTITY);
         s.deltas.resize(ns, Quat::IDENTITY);
         s.target_rotations.resize(nt, Quat::IDENTITY);
         s.target_models.resize(nt, Affine3A::IDENTITY);
         model_rotations(&self.source.parents, source, &mut s.source_rotations);
-        for (a, t) in s.source_affine.iter_mut().zip(source) {
-            *a = t.to_affine();
+        // Positions only where the travel and the feet are read (parents first).
+        for i in (0..ns).filter(|&i| self.source_placed[i]) {
+            let local = source[i].to_affine();
+            s.source_models[i] = match self.source.parents[i] {
+                NO_PARENT => local,
+                p => s.source_models[p as usize] * local,
+            };
         }
-        LocalToModelJob {
-            parents: &self.source.parents,
-            locals: &s.source_affine,
-            root: Affine3A::IDENTITY,
-            models: &mut s.source_models,
-        }
-        .run()?;
         for i in 0..ns {
-            s.deltas[i] = (s.source_rotations[i] * self.source_rest[i].0.conjugate()).normalize();
+            s.deltas[i] = s.source_rotations[i] * self.source_rest[i].0.conjugate();
         }
         let source_position =
             |i: usize, s: &RetargetScratch| Vec3::from(s.source_models[i].translation);
@@ -289,18 +320,20 @@ impl Retargeter {
                 } else {
                     crate::spline::slerp(s.deltas[p.a as usize], s.deltas[p.b as usize], p.f)
                 };
-                let model = (delta * self.align[j] * self.target_rest[j].0).normalize();
+                let model = delta * self.align[j] * self.target_rest[j].0;
                 out[j].rotation = (parent_rotation.conjugate() * model).normalize();
                 s.target_rotations[j] = model;
             } else {
-                s.target_rotations[j] = (parent_rotation * out[j].rotation).normalize();
+                s.target_rotations[j] = parent_rotation * out[j].rotation;
             }
             if let Some(&(_, src)) = self.carriers.iter().find(|(t, _)| *t == j) {
                 let moved = source_position(src, s) - self.source_rest[src].1;
                 let want = self.target_rest[j].1 + self.scaled(moved);
                 out[j].translation = parent_model.inverse().transform_point3(want);
             }
-            s.target_models[j] = parent_model * out[j].to_affine();
+            if self.target_placed[j] {
+                s.target_models[j] = parent_model * out[j].to_affine();
+            }
         }
         for &([u, l, f], src) in &self.legs {
             let moved = source_position(src, s) - self.source_rest[src].1;
