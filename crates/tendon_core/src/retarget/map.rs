@@ -156,11 +156,12 @@ impl BoneMap {
         }
         check_order(source, target, &sources)?;
         // Joints of a chain between two mapped ones: at the same share of the length.
+        let rest = (rest_positions(source), rest_positions(target));
         for j in 0..n {
             if sources[j].is_some() || decided[j] || tgt.parts[j].region() == Region::None {
                 continue;
             }
-            if let Some(p) = between(source, target, &tgt, &sources, j) {
+            if let Some(p) = between((source, target), &rest, &tgt, &sources, j) {
                 sources[j] = Some(p);
                 how[j] = Some(MappedBy::Chain);
             }
@@ -396,8 +397,8 @@ fn shares(points: &[Vec3]) -> Option<Vec<f32>> {
 /// The source point of unmapped chain joint `j`: between its nearest mapped joint above
 /// and the nearest mapped joint below it on its chain, at the same share of the length.
 fn between(
-    source: &JointRig,
-    target: &JointRig,
+    (source, target): (&JointRig, &JointRig),
+    (sp, tp): &(Vec<Vec3>, Vec<Vec3>),
     tgt: &Reading,
     sources: &[Option<SourcePoint>],
     j: usize,
@@ -415,7 +416,6 @@ fn between(
     }
     let t_path = path(target, up, down);
     let s_path = path(source, s_up, s_down);
-    let (tp, sp) = (rest_positions(target), rest_positions(source));
     let t_shares = shares(&t_path.iter().map(|&k| tp[k]).collect::<Vec<_>>())?;
     let s_shares = shares(&s_path.iter().map(|&k| sp[k]).collect::<Vec<_>>())?;
     let u = t_shares[t_path.iter().position(|&k| k == j)?];

@@ -20,17 +20,7 @@ pub(super) fn play_on_skeletons(
 ) -> Result<String, LoadError> {
     let src = tendon_io::gltf::load(&from.file)?;
     let file = from.file.display().to_string();
-    let no_skin =
-        || LoadError::Retarget(tendon_io::gltf::RetargetFileError::NoSkin { file: file.clone() });
-    let rig = src.skin_rig(0).ok_or_else(no_skin)?;
-    let index = src.clip(&from.clip).ok_or_else(|| {
-        LoadError::Retarget(tendon_io::gltf::RetargetFileError::NoClip {
-            file: file.clone(),
-            clip: from.clip.clone(),
-            known: src.clip_names(),
-        })
-    })?;
-    let clip = src.rig_clip(&rig, index).ok_or_else(no_skin)?;
+    let (rig, clip, _) = tendon_io::gltf::source_clip(&src, &file, &from.clip)?;
     let skeletons: Vec<Entity> = world
         .query_filtered::<Entity, With<Skeleton>>()
         .iter(world)

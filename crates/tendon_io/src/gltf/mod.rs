@@ -29,5 +29,5 @@ mod validate;
 pub use append::{ChannelPath, NewAnimation, NewChannel, glb_to_embedded_gltf, with_animations};
 pub use import::{from_slice, load};
 pub use model::*;
-pub use retarget::{FileRetarget, RetargetFileError};
+pub use retarget::{FileRetarget, RetargetFileError, source_clip};
 pub use rig::SkinRig;

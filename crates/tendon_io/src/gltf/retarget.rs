@@ -46,6 +46,26 @@ pub struct FileRetarget {
     pub retargeter: Retargeter,
 }
 
+/// `source`'s first skin as a rig and its clip `clip` (a name or an index) as a clip of
+/// it, with the clip's index; errors name `file`.
+pub fn source_clip(
+    source: &Asset,
+    file: &str,
+    clip: &str,
+) -> Result<(SkinRig, tendon_core::animation::Clip, usize), RetargetFileError> {
+    let no_skin = || RetargetFileError::NoSkin {
+        file: file.to_owned(),
+    };
+    let rig = source.skin_rig(0).ok_or_else(no_skin)?;
+    let index = source.clip(clip).ok_or_else(|| RetargetFileError::NoClip {
+        file: file.to_owned(),
+        clip: clip.to_owned(),
+        known: source.clip_names(),
+    })?;
+    let played = source.rig_clip(&rig, index).ok_or_else(no_skin)?;
+    Ok((rig, played, index))
+}
+
 impl FileRetarget {
     /// Sets it up.
     pub fn new(
@@ -86,18 +106,7 @@ impl FileRetarget {
         target: &mut Asset,
         suffix: &str,
     ) -> Result<usize, RetargetFileError> {
-        let index = source.clip(clip).ok_or_else(|| RetargetFileError::NoClip {
-            file: source_file.to_owned(),
-            clip: clip.to_owned(),
-            known: source.clip_names(),
-        })?;
-        let Some(played) = source.rig_clip(&self.source, index) else {
-            return Err(RetargetFileError::NoClip {
-                file: source_file.to_owned(),
-                clip: clip.to_owned(),
-                known: String::new(),
-            });
-        };
+        let (_, played, index) = source_clip(source, source_file, clip)?;
         let mut name = played.name().to_owned();
         if target.clip(&name).is_some() {
             name = format!("{name} ({suffix})");
